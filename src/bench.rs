@@ -1,0 +1,122 @@
+//! `pitwall bench`: throughput of this machine, measured in this process, under the keys that
+//! ARCHITECTURE.md fixes (each capability adds its own as it lands).
+
+use std::fmt::Write as _;
+use std::time::Instant;
+
+use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
+use crate::sim::car::MPS_PER_MPH;
+use crate::sim::expert::{ExpertConfig, LinePolicy, SpeedMode};
+use crate::sim::run::{Pacing, RunOptions, run_expert};
+use crate::sim::simulator::{CameraRequest, SimConfig};
+use crate::sim::track::{Track, TrackPoint};
+
+/// Measured numbers; rates per second, times in milliseconds.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BenchReport {
+    /// Three-camera frames rendered per second (raw RGB).
+    pub render_fps_3cam: f64,
+    /// Three-camera frames rendered and JPEG-encoded per second.
+    pub render_fps_3cam_jpeg: f64,
+    /// Median time to render one camera.
+    pub render_1cam_ms_p50: f64,
+    /// Median time to JPEG-encode one camera image.
+    pub jpeg_1cam_ms_p50: f64,
+    /// Simulated seconds per wall second: headless expert lap, speedway, 80 mph, center camera
+    /// rendered and encoded every frame.
+    pub sim_realtime_factor: f64,
+}
+
+impl BenchReport {
+    /// A human-readable table.
+    pub fn table(&self) -> String {
+        let mut out = String::new();
+        let rows = [
+            ("render_fps_3cam", self.render_fps_3cam, "frames/s"),
+            ("render_fps_3cam_jpeg", self.render_fps_3cam_jpeg, "frames/s"),
+            ("render_1cam_ms_p50", self.render_1cam_ms_p50, "ms"),
+            ("jpeg_1cam_ms_p50", self.jpeg_1cam_ms_p50, "ms"),
+            ("sim_realtime_factor", self.sim_realtime_factor, "x"),
+        ];
+        for (k, v, unit) in rows {
+            let _ = writeln!(out, "{k:<24} {v:>10.2} {unit}");
+        }
+        out
+    }
+}
+
+/// Runs every benchmark (about 15 seconds).
+pub fn run() -> BenchReport {
+    let track = Track::builtin("speedway").expect("built-in tracks parse");
+    // Poses spread around the lap, drawn in turn so caches see a moving car.
+    let poses: Vec<Pose> = (0..64)
+        .map(|i| {
+            let s = i as f64 * track.length() / 64.0;
+            let p = track.line.world(TrackPoint { s, d: -3.5 });
+            Pose { x: p[0], y: p[1], heading: track.line.heading_at(s) }
+        })
+        .collect();
+    let mut renderer = Renderer::new();
+    let _ = track.field();
+    let mut rgb = vec![0u8; WIDTH * HEIGHT * 3];
+    let specs = CameraId::ALL.map(CameraSpec::dashboard);
+
+    let mut per_camera = Vec::new();
+    let started = Instant::now();
+    let mut frames = 0usize;
+    while started.elapsed().as_secs_f64() < 3.0 {
+        for spec in &specs {
+            let t = Instant::now();
+            renderer.render_into(&track, poses[frames % poses.len()], spec, &mut rgb);
+            per_camera.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        frames += 1;
+    }
+    let render_fps_3cam = frames as f64 / started.elapsed().as_secs_f64();
+
+    let mut per_jpeg = Vec::new();
+    let started = Instant::now();
+    let mut frames = 0usize;
+    while started.elapsed().as_secs_f64() < 3.0 {
+        for spec in &specs {
+            renderer.render_into(&track, poses[frames % poses.len()], spec, &mut rgb);
+            let t = Instant::now();
+            std::hint::black_box(encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32));
+            per_jpeg.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        frames += 1;
+    }
+    let render_fps_3cam_jpeg = frames as f64 / started.elapsed().as_secs_f64();
+
+    let options = RunOptions {
+        track,
+        sim: SimConfig { speed_cap_mph: 80.0, ..SimConfig::default() },
+        expert: ExpertConfig {
+            speed: SpeedMode::Cruise { set_mps: 80.0 * MPS_PER_MPH },
+            line: LinePolicy::Diverse,
+            ..ExpertConfig::default()
+        },
+        laps: 1,
+        cameras: CameraRequest::CENTER_JPEG,
+        pacing: Pacing::Headless,
+    };
+    let lap = run_expert(&options, |f| {
+        std::hint::black_box(f);
+    });
+
+    BenchReport {
+        render_fps_3cam,
+        render_fps_3cam_jpeg,
+        render_1cam_ms_p50: median(&mut per_camera),
+        jpeg_1cam_ms_p50: median(&mut per_jpeg),
+        sim_realtime_factor: lap.realtime_factor(),
+    }
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    values.sort_by(f64::total_cmp);
+    values[values.len() / 2]
+}

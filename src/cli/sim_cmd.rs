@@ -1,0 +1,165 @@
+//! `pitwall tracks`, `pitwall sim render` and `pitwall sim run`.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+
+use anyhow::{Context, bail};
+
+use super::{CamerasArg, LineArg, RenderArgs, RunArgs};
+use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
+use crate::sim::car::MPS_PER_MPH;
+use crate::sim::expert::{ExpertConfig, LinePolicy, SpeedMode};
+use crate::sim::run::{Pacing, RunOptions, run_expert};
+use crate::sim::simulator::{CameraRequest, SimConfig};
+use crate::sim::track::{Track, TrackPoint};
+
+/// One row of `pitwall tracks`.
+#[derive(Debug, serde::Serialize)]
+struct TrackRow {
+    name: String,
+    length_miles: f64,
+    length_m: f64,
+    turns: usize,
+    description: String,
+}
+
+pub(super) fn tracks(json: bool) -> anyhow::Result<()> {
+    let mut rows = Vec::new();
+    for name in Track::builtin_names() {
+        let t = Track::builtin(name)?;
+        rows.push(TrackRow {
+            name: t.name.clone(),
+            length_miles: t.length_miles(),
+            length_m: t.length(),
+            turns: t.turns().len(),
+            description: t.description.clone(),
+        });
+    }
+    if json {
+        println!("{}", serde_json::to_string(&rows)?);
+        return Ok(());
+    }
+    let mut out = format!("{:<10} {:>8} {:>6}  {}\n", "track", "miles", "turns", "description");
+    for r in &rows {
+        writeln!(out, "{:<10} {:>8.2} {:>6}  {}", r.name, r.length_miles, r.turns, r.description)?;
+    }
+    print!("{out}");
+    Ok(())
+}
+
+pub(super) fn render(args: &RenderArgs) -> anyhow::Result<()> {
+    let track = Track::resolve(&args.track)?;
+    if !args.at.is_finite() || args.at < 0.0 {
+        bail!("--at must be a distance in metres, 0 or more (the lap is {:.0} m)", track.length());
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let s = track.line.wrap_s(args.at);
+    let p = track.line.world(TrackPoint { s, d: args.offset });
+    let pose = Pose { x: p[0], y: p[1], heading: track.line.heading_at(s) + args.yaw.to_radians() };
+    let mut renderer = Renderer::new();
+    for id in CameraId::ALL {
+        let mut rgb = vec![0u8; WIDTH * HEIGHT * 3];
+        renderer.render_into(&track, pose, &CameraSpec::dashboard(id), &mut rgb);
+        let jpg = args.out.join(format!("{}.jpg", id.name()));
+        std::fs::write(&jpg, encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32))
+            .with_context(|| format!("cannot write {}", jpg.display()))?;
+        if args.png {
+            let png = args.out.join(format!("{}.png", id.name()));
+            image::save_buffer(
+                &png,
+                &rgb,
+                WIDTH as u32,
+                HEIGHT as u32,
+                image::ExtendedColorType::Rgb8,
+            )
+            .with_context(|| format!("cannot write {}", png.display()))?;
+        }
+    }
+    println!(
+        "wrote center, left and right at {s:.1} m of {} to {}",
+        track.name,
+        args.out.display()
+    );
+    Ok(())
+}
+
+pub(super) fn run(args: &RunArgs) -> anyhow::Result<()> {
+    let track = Track::resolve(&args.track)?;
+    if args.laps == 0 {
+        bail!("--laps must be at least 1");
+    }
+    let speed = match (args.speed, args.race) {
+        (Some(mph), false) if mph.is_finite() && mph > 0.0 && mph <= 150.0 => {
+            SpeedMode::Cruise { set_mps: mph * MPS_PER_MPH }
+        }
+        (Some(mph), false) => bail!("--speed {mph} is out of range (0 to 150 mph)"),
+        _ => SpeedMode::Race,
+    };
+    let cap = args.max_speed.unwrap_or(match speed {
+        SpeedMode::Cruise { set_mps } => set_mps / MPS_PER_MPH,
+        SpeedMode::Race => 120.0,
+    });
+    if !(1.0..=150.0).contains(&cap) {
+        bail!("--max-speed {cap} is out of range (1 to 150 mph)");
+    }
+    let line = match args.line {
+        LineArg::Diverse => LinePolicy::Diverse,
+        LineArg::Center => LinePolicy::Center,
+        LineArg::Left => LinePolicy::Lane(0),
+        LineArg::Right => LinePolicy::Lane(track.lanes - 1),
+    };
+    let cameras = match args.cameras {
+        CamerasArg::None => CameraRequest::NONE,
+        CamerasArg::Center => CameraRequest::CENTER_JPEG,
+        CamerasArg::All => CameraRequest::ALL_JPEG,
+    };
+    let options = RunOptions {
+        track,
+        sim: SimConfig { speed_cap_mph: cap, ..SimConfig::default() },
+        expert: ExpertConfig { speed, line, seed: args.seed, ..ExpertConfig::default() },
+        laps: args.laps,
+        cameras,
+        pacing: if args.realtime { Pacing::RealTime } else { Pacing::Headless },
+    };
+    let report = run_expert(&options, |_| {});
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        let mut out = String::new();
+        writeln!(
+            out,
+            "{:>4} {:>9} {:>6} {:>8} {:>10} {:>8}",
+            "lap", "time s", "edges", "edge s", "collisions", "max mph"
+        )?;
+        for (i, l) in report.laps.iter().enumerate() {
+            writeln!(
+                out,
+                "{:>4} {:>9.2} {:>6} {:>8.1} {:>10} {:>8.1}",
+                i + 1,
+                l.time_s,
+                l.edge_excursions,
+                l.edge_time_s,
+                l.collisions,
+                l.max_speed_mph
+            )?;
+        }
+        writeln!(
+            out,
+            "{} frames, {:.0} s simulated in {:.2} s ({:.0}x real time)",
+            report.frames,
+            report.sim_s,
+            report.wall_s,
+            report.realtime_factor()
+        )?;
+        std::io::stdout().write_all(out.as_bytes())?;
+    }
+    if !report.completed {
+        bail!(
+            "the expert completed only {} of {} laps before the time limit",
+            report.laps.len(),
+            args.laps
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,8 @@
+//! pitwall: train end-to-end driving networks with an expert in the loop, from one terminal.
+//!
+//! The library holds everything; `main.rs` only parses the command line and calls [`cli::run`].
+//! [`sim`] is the built-in simulator that every other part drives.
+
+pub mod bench;
+pub mod cli;
+pub mod sim;

@@ -1,0 +1,297 @@
+//! Sky, hills and the ground plane: road surface, lane and edge lines, curbs, grass and water.
+
+use super::texture::MipLevel;
+use super::{HEIGHT, Renderer, View, WIDTH, coverage, lerp3, periodic_coverage};
+use crate::sim::track::Track;
+
+const SKY_TOP: [f32; 3] = [0.30, 0.50, 0.82];
+const SKY_HORIZON: [f32; 3] = [0.72, 0.80, 0.90];
+const HAZE: [f32; 3] = [0.66, 0.72, 0.76];
+const HILLS: [f32; 3] = [0.36, 0.47, 0.42];
+const ASPHALT: [f32; 3] = [0.36, 0.36, 0.38];
+const GRASS: [f32; 3] = [0.30, 0.52, 0.22];
+const ROUGH: [f32; 3] = [0.22, 0.40, 0.17];
+const WATER: [f32; 3] = [0.20, 0.38, 0.55];
+const PAINT: [f32; 3] = [0.92, 0.92, 0.90];
+const CURB_RED: [f32; 3] = [0.78, 0.12, 0.10];
+const CURB_WHITE: [f32; 3] = [0.90, 0.90, 0.88];
+
+/// Edge line width (painted inside the road edge).
+const EDGE_LINE_M: f32 = 0.20;
+/// Lane divider width, dash length and dash period.
+const DIVIDER_M: f32 = 0.15;
+const DASH_M: f32 = 3.0;
+const DASH_PERIOD_M: f32 = 9.0;
+/// Curb stripe period (one red, one white block).
+const CURB_PERIOD_M: f32 = 2.0;
+/// Beyond this the ground is haze.
+const FOG_M: f32 = 700.0;
+
+/// One pixel corner on the ground.
+#[derive(Debug, Clone, Copy, Default)]
+struct Corner {
+    s: f32,
+    d: f32,
+    valid: bool,
+}
+
+/// Two rows of pixel corners, reused across frames.
+#[derive(Debug, Default)]
+pub(super) struct Scratch {
+    top: Vec<Corner>,
+    bottom: Vec<Corner>,
+}
+
+/// Per-row shading inputs: texture levels chosen for the row's footprint.
+struct RowShade<'a> {
+    asphalt: MipLevel<'a>,
+    grass: MipLevel<'a>,
+}
+
+/// Fills every pixel with sky, hills or ground.
+pub(super) fn draw_sky_and_ground(r: &mut Renderer, track: &Track, view: &View) {
+    let sky = SkyColumns::new(view);
+    let horizon = view.horizon_row();
+    let lap = track.field().lap_length();
+    let mut scratch = std::mem::take(&mut r.scratch);
+    scratch.top.resize(WIDTH + 1, Corner::default());
+    scratch.bottom.resize(WIDTH + 1, Corner::default());
+    let mut top_ok = corner_row(track, view, 0.0, &mut scratch.top);
+    for v in 0..HEIGHT {
+        let bottom_ok = corner_row(track, view, (v + 1) as f32, &mut scratch.bottom);
+        let tex = &r.textures;
+        let row = &mut r.linear[v * WIDTH..(v + 1) * WIDTH];
+        let (b_top, b_bot) = (view.b(v as f32), view.b((v + 1) as f32));
+        if !bottom_ok {
+            // Entirely above the horizon, or so far out that the ground is haze.
+            let ground_frac = ((v + 1) as f32 - horizon).clamp(0.0, 1.0);
+            sky.fill_row(view, b_top, b_bot, row);
+            if ground_frac > 0.0 {
+                for px in row.iter_mut() {
+                    *px = lerp3(*px, HAZE, ground_frac);
+                }
+            }
+        } else {
+            let z_top = if top_ok { view.ground_z(b_top) } else { FOG_M };
+            let z_bot = view.ground_z(b_bot);
+            let z_mid = 0.5 * (z_top.min(FOG_M) + z_bot);
+            // Ground footprint of a pixel: its width across the row, or its depth along it.
+            let footprint = (z_mid / view.focal).max(z_top.min(FOG_M) - z_bot);
+            let shade = RowShade {
+                asphalt: tex.asphalt.level(footprint),
+                grass: tex.grass.level(footprint),
+            };
+            let fog = 1.0 - (-z_mid / 350.0).exp();
+            let row_x0 = view.x + view.fwd[0] * z_mid + view.right[0] * z_mid * view.a(0.5);
+            let row_y0 = view.y + view.fwd[1] * z_mid + view.right[1] * z_mid * view.a(0.5);
+            let step = z_mid / view.focal;
+            let (dx, dy) = (view.right[0] * step, view.right[1] * step);
+            let (mut wx, mut wy) = (row_x0, row_y0);
+            for (u, px) in row.iter_mut().enumerate() {
+                let quad =
+                    [scratch.top[u], scratch.top[u + 1], scratch.bottom[u], scratch.bottom[u + 1]];
+                let color = if quad[0].valid && quad[1].valid && quad[2].valid && quad[3].valid {
+                    shade_ground(&shade, track, lap, &quad, wx, wy)
+                } else {
+                    lerp3(GRASS, ROUGH, 0.6 + 0.4 * shade.grass.sample(wx, wy))
+                };
+                *px = lerp3(color, HAZE, fog);
+                wx += dx;
+                wy += dy;
+            }
+            let sky_frac = (horizon - v as f32).clamp(0.0, 1.0);
+            if sky_frac > 0.0 {
+                let mut sky_row = [[0f32; 3]; WIDTH];
+                sky.fill_row(view, b_top, b_bot, &mut sky_row);
+                for (px, s) in row.iter_mut().zip(sky_row) {
+                    *px = lerp3(*px, s, sky_frac);
+                }
+            }
+        }
+        std::mem::swap(&mut scratch.top, &mut scratch.bottom);
+        top_ok = bottom_ok;
+    }
+    r.scratch = scratch;
+}
+
+/// Computes the `(s, d)` of the pixel corners on image row edge `v`; false when the row is at
+/// or above the horizon (or beyond the fog).
+fn corner_row(track: &Track, view: &View, v: f32, out: &mut [Corner]) -> bool {
+    let b = view.b(v);
+    if view.descent(b) <= 1e-4 {
+        return false;
+    }
+    let z = view.ground_z(b);
+    if z > FOG_M {
+        return false;
+    }
+    let field = track.field();
+    let lateral_per_a = view.height / view.descent(b);
+    let (mut wx, mut wy) = (
+        view.x + view.fwd[0] * z + view.right[0] * lateral_per_a * view.a(0.0),
+        view.y + view.fwd[1] * z + view.right[1] * lateral_per_a * view.a(0.0),
+    );
+    let step = lateral_per_a / view.focal;
+    let (dx, dy) = (view.right[0] * step, view.right[1] * step);
+    for c in out.iter_mut() {
+        *c = match field.lookup(f64::from(wx), f64::from(wy)) {
+            Some((s, d)) => Corner { s, d, valid: true },
+            None => Corner::default(),
+        };
+        wx += dx;
+        wy += dy;
+    }
+    true
+}
+
+/// The road, lines, curbs and verge for one pixel from its four ground corners.
+#[inline]
+fn shade_ground(
+    shade: &RowShade<'_>,
+    track: &Track,
+    lap: f32,
+    quad: &[Corner; 4],
+    wx: f32,
+    wy: f32,
+) -> [f32; 3] {
+    let d0 = quad[0].d.min(quad[1].d).min(quad[2].d).min(quad[3].d);
+    let d1 = quad[0].d.max(quad[1].d).max(quad[2].d).max(quad[3].d);
+    let hw = (track.width * 0.5) as f32;
+    let lane_w = hw * 2.0 / track.lanes as f32;
+    let inner = hw - EDGE_LINE_M;
+
+    // Fast path, most pixels: plain asphalt between the lines.
+    if d0 > -inner && d1 < inner {
+        let lane0 = ((hw - d0) / lane_w).floor();
+        let lane1 = ((hw - d1) / lane_w).floor();
+        let divider = hw - lane_w * lane0.max(lane1);
+        let clear_of_divider =
+            lane0 == lane1 && d0 - (divider - lane_w) > DIVIDER_M && divider - d1 > DIVIDER_M;
+        if clear_of_divider || track.lanes == 1 {
+            return asphalt(shade, wx, wy);
+        }
+    }
+    let cw = track.curb_width as f32;
+    let runoff_edge = hw + track.runoff as f32;
+    // Fast path: plain grass between the curbs and the end of the run-off.
+    if (d0 > hw + cw && d1 < runoff_edge) || (d1 < -hw - cw && d0 > -runoff_edge) {
+        return grass(shade, wx, wy);
+    }
+
+    let base = quad[0].s;
+    let mut s0 = base;
+    let mut s1 = base;
+    for c in &quad[1..] {
+        let mut s = c.s;
+        if s - base > lap * 0.5 {
+            s -= lap;
+        } else if base - s > lap * 0.5 {
+            s += lap;
+        }
+        s0 = s0.min(s);
+        s1 = s1.max(s);
+    }
+    let mut s_mid = 0.5 * (s0 + s1);
+    if s_mid < 0.0 {
+        s_mid += lap;
+    }
+    let d_mid = 0.5 * (d0 + d1);
+    let side = if d_mid >= 0.0 { 1.0 } else { -1.0 };
+    let profile = track.profile_at(f64::from(s_mid));
+
+    let mut color = grass(shade, wx, wy);
+    // Beyond the run-off: rough ground, or the lake.
+    let beyond = if side > 0.0 {
+        coverage(runoff_edge, f32::MAX, d0, d1)
+    } else {
+        coverage(f32::MIN, -runoff_edge, d0, d1)
+    };
+    if beyond > 0.0 {
+        let far = if profile.side(side).water { WATER } else { ROUGH };
+        color = lerp3(color, far, beyond);
+    }
+    let road = coverage(-hw, hw, d0, d1);
+    if road > 0.0 {
+        color = lerp3(color, asphalt(shade, wx, wy), road);
+        let edge =
+            coverage(hw - EDGE_LINE_M, hw, d0, d1) + coverage(-hw, -hw + EDGE_LINE_M, d0, d1);
+        if edge > 0.0 {
+            color = lerp3(color, PAINT, edge.min(1.0));
+        }
+        for k in 1..track.lanes {
+            let at = hw - lane_w * k as f32;
+            let across = coverage(at - DIVIDER_M * 0.5, at + DIVIDER_M * 0.5, d0, d1);
+            if across > 0.0 {
+                let along = periodic_coverage(DASH_PERIOD_M, DASH_M, s0, s1);
+                color = lerp3(color, PAINT, across * along);
+            }
+        }
+    }
+    for curb_side in [1.0f32, -1.0] {
+        if profile.side(f64::from(curb_side)).curb {
+            let cov = if curb_side > 0.0 {
+                coverage(hw, hw + cw, d0, d1)
+            } else {
+                coverage(-hw - cw, -hw, d0, d1)
+            };
+            if cov > 0.0 {
+                let red = periodic_coverage(CURB_PERIOD_M, CURB_PERIOD_M * 0.5, s0, s1);
+                color = lerp3(color, lerp3(CURB_WHITE, CURB_RED, red), cov);
+            }
+        }
+    }
+    color
+}
+
+#[inline]
+fn asphalt(shade: &RowShade<'_>, wx: f32, wy: f32) -> [f32; 3] {
+    let n = 0.07 * shade.asphalt.sample(wx, wy);
+    [ASPHALT[0] + n, ASPHALT[1] + n, ASPHALT[2] + n]
+}
+
+#[inline]
+fn grass(shade: &RowShade<'_>, wx: f32, wy: f32) -> [f32; 3] {
+    lerp3(GRASS, ROUGH, 0.5 + 0.5 * shade.grass.sample(wx, wy))
+}
+
+/// Per-column sky data for one frame: the hill silhouette (a fixed function of world azimuth,
+/// so it turns with the car and gives a rotation cue) and the horizontal length of each column's
+/// ray, which turns a row's vertical ray component into an elevation angle.
+struct SkyColumns {
+    hill: [f32; WIDTH],
+    a2: [f32; WIDTH],
+}
+
+impl SkyColumns {
+    fn new(view: &View) -> Self {
+        let mut hill = [0f32; WIDTH];
+        let mut a2 = [0f32; WIDTH];
+        for u in 0..WIDTH {
+            let a = view.a(u as f32 + 0.5);
+            let az = view.heading - a.atan();
+            hill[u] = 0.028
+                + 0.012 * (3.0 * az + 1.0).sin()
+                + 0.008 * (7.0 * az + 2.0).sin()
+                + 0.004 * (17.0 * az).sin();
+            a2[u] = a * a;
+        }
+        Self { hill, a2 }
+    }
+
+    /// Sky gradient and hills for the pixels of the row between normalised rows `b_top..b_bot`.
+    fn fill_row(&self, view: &View, b_top: f32, b_bot: f32, row: &mut [[f32; 3]]) {
+        let b_mid = 0.5 * (b_top + b_bot);
+        let center_elevation = (-view.descent(b_mid)).atan2(view.cos_p - b_mid * view.sin_p);
+        let sky = lerp3(SKY_HORIZON, SKY_TOP, (center_elevation / 0.6).clamp(0.0, 1.0).sqrt());
+        let hills = lerp3(HILLS, HAZE, 0.35);
+        let (h_top, h_bot) = (view.cos_p - b_top * view.sin_p, view.cos_p - b_bot * view.sin_p);
+        let (up_top, up_bot) = (-view.descent(b_top), -view.descent(b_bot));
+        for (u, px) in row.iter_mut().enumerate() {
+            // Small-angle elevation: the hills stand a few degrees above the horizon at most.
+            let e_top = up_top / (h_top * h_top + self.a2[u]).sqrt();
+            let e_bot = up_bot / (h_bot * h_bot + self.a2[u]).sqrt();
+            let cover = coverage(f32::MIN, self.hill[u], e_bot, e_top);
+            *px = if cover > 0.0 { lerp3(sky, hills, cover) } else { sky };
+        }
+    }
+}

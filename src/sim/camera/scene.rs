@@ -1,0 +1,256 @@
+//! Everything that stands up from the ground: walls (traced per column), roadside objects
+//! (sprites with box-filtered edges, drawn far to near) and the car's hood.
+
+use super::{CameraSpec, HEIGHT, Renderer, View, WIDTH, coverage, lerp3};
+use crate::sim::track::{ObjectKind, Track};
+
+const WALL: [f32; 3] = [0.78, 0.78, 0.76];
+const WALL_SEAM: [f32; 3] = [0.55, 0.55, 0.54];
+const WALL_STRIPE: [f32; 3] = [0.85, 0.20, 0.15];
+const HAZE: [f32; 3] = [0.66, 0.72, 0.76];
+const TRUNK: [f32; 3] = [0.33, 0.24, 0.15];
+const LEAVES: [f32; 3] = [0.12, 0.33, 0.14];
+const POST: [f32; 3] = [0.45, 0.45, 0.45];
+const HOOD: [f32; 3] = [0.16, 0.18, 0.22];
+
+/// Walls are traced this far.
+const WALL_RANGE_M: f32 = 450.0;
+/// Objects are drawn this far.
+const OBJECT_RANGE_M: f32 = 320.0;
+
+/// Traces each column's ground ray to the first wall face and paints the wall.
+pub(super) fn draw_walls(r: &mut Renderer, track: &Track, view: &View) {
+    r.wall_t.fill(f32::INFINITY);
+    if track.walls.is_empty() {
+        return;
+    }
+    let field = track.field();
+    // Outside the lookup grid a ray is at least this far from any wall face.
+    let far_step = (crate::sim::track::field::FIELD_BAND_M as f32
+        - track.walls.iter().map(|w| w.offset as f32).fold(0.0, f32::max))
+    .max(2.0);
+    for u in 0..WIDTH {
+        let a = view.a(u as f32 + 0.5);
+        let norm = (1.0 + a * a).sqrt();
+        let dir =
+            [(view.fwd[0] + view.right[0] * a) / norm, (view.fwd[1] + view.right[1] * a) / norm];
+        // Sphere tracing: |d| changes at most 1 m per metre travelled, so the gap to the wall
+        // face is a safe step. Capped so a wall starting just ahead is not stepped over; at
+        // least 0.4 m so grazing rays along a wall finish (the error is then along the wall).
+        let mut t = 0.0f32;
+        let mut hit = None;
+        for _ in 0..160 {
+            if t > WALL_RANGE_M {
+                break;
+            }
+            let px = view.x + dir[0] * t;
+            let py = view.y + dir[1] * t;
+            let Some((s, d)) = field.lookup(f64::from(px), f64::from(py)) else {
+                t += far_step;
+                continue;
+            };
+            let profile = track.profile_at(f64::from(s));
+            let mut gap = f32::INFINITY;
+            for side in [1.0f32, -1.0] {
+                if let Some(offset) = profile.side(f64::from(side)).wall {
+                    let g = offset - side * d;
+                    if g <= 0.02 && g > -1.0 {
+                        hit = Some((t, s, offset));
+                    }
+                    gap = gap.min(g.abs());
+                }
+            }
+            if hit.is_some() {
+                break;
+            }
+            t += gap.clamp(0.4, 5.0);
+        }
+        let Some((t_wall, s_wall, _)) = hit else { continue };
+        r.wall_t[u] = t_wall;
+        let height = wall_height(track, f64::from(s_wall));
+        let fog = 1.0 - (-t_wall / 350.0).exp();
+        // Ray height at the wall for a row edge: camera height minus the descent over distance.
+        let z_at = |b: f32| {
+            let horizontal = ((view.cos_p - b * view.sin_p).powi(2) + a * a).sqrt();
+            view.height - t_wall * view.descent(b) / horizontal
+        };
+        let seam =
+            coverage(0.0, 0.25, (s_wall % 4.0) - 0.02 * t_wall, (s_wall % 4.0) + 0.02 * t_wall);
+        let base = lerp3(WALL, WALL_SEAM, seam * 0.6);
+        for v in 0..HEIGHT {
+            let z_top = z_at(view.b(v as f32));
+            let z_bot = z_at(view.b((v + 1) as f32));
+            if z_top < 0.0 {
+                break;
+            }
+            let cover = coverage(0.0, height, z_bot, z_top);
+            if cover <= 0.0 {
+                continue;
+            }
+            let stripe = coverage(height - 0.18, height, z_bot, z_top) / cover.max(1e-6);
+            let color = lerp3(lerp3(base, WALL_STRIPE, stripe.min(1.0)), HAZE, fog);
+            let px = &mut r.linear[v * WIDTH + u];
+            *px = lerp3(*px, color, cover);
+        }
+    }
+}
+
+fn wall_height(track: &Track, s: f64) -> f32 {
+    track.walls.iter().filter(|w| w.range.contains(s)).map(|w| w.height).fold(1.0, f64::max) as f32
+}
+
+/// Draws trees, billboards and distance boards, far to near, hidden behind nearer walls.
+pub(super) fn draw_objects(r: &mut Renderer, track: &Track, view: &View) {
+    let mut visible: Vec<(f32, usize)> = Vec::new();
+    for (i, o) in track.objects.iter().enumerate() {
+        let dx = o.position[0] as f32 - view.x;
+        let dy = o.position[1] as f32 - view.y;
+        let ahead = dx * view.fwd[0] + dy * view.fwd[1];
+        if ahead < 1.0 || ahead > OBJECT_RANGE_M {
+            continue;
+        }
+        let side = dx * view.right[0] + dy * view.right[1];
+        if side.abs() > ahead * 1.4 + o.size[0] as f32 {
+            continue;
+        }
+        visible.push((ahead, i));
+    }
+    visible.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (_, i) in visible {
+        let o = &track.objects[i];
+        let (ox, oy) = (o.position[0] as f32, o.position[1] as f32);
+        let (w, h) = (o.size[0] as f32, o.size[1] as f32);
+        let distance = (ox - view.x).hypot(oy - view.y);
+        let fog = 1.0 - (-distance / 350.0).exp();
+        let tint = o.tint as f32;
+        match o.kind {
+            ObjectKind::Tree => {
+                let leaves = lerp3(LEAVES, [0.20, 0.40, 0.16], tint);
+                draw_box(r, view, ox, oy, 0.35, 0.0, h * 0.3, lerp3(TRUNK, HAZE, fog), distance);
+                // A conifer: stacked tiers narrowing upwards.
+                for tier in 0..4 {
+                    let t0 = tier as f32 / 4.0;
+                    let width = w * (1.0 - 0.8 * t0);
+                    let z0 = h * (0.25 + 0.75 * t0);
+                    draw_box(
+                        r,
+                        view,
+                        ox,
+                        oy,
+                        width,
+                        z0,
+                        z0 + h * 0.22,
+                        lerp3(leaves, HAZE, fog),
+                        distance,
+                    );
+                }
+            }
+            ObjectKind::Billboard => {
+                let panel = lerp3([0.85, 0.75, 0.20], [0.20, 0.45, 0.80], tint);
+                for post in [-0.35f32, 0.35] {
+                    let (px, py) = (ox + view.right[0] * post * w, oy + view.right[1] * post * w);
+                    draw_box(
+                        r,
+                        view,
+                        px,
+                        py,
+                        0.25,
+                        0.0,
+                        h * 0.45,
+                        lerp3(POST, HAZE, fog),
+                        distance,
+                    );
+                }
+                draw_box(r, view, ox, oy, w, h * 0.45, h, lerp3(panel, HAZE, fog), distance);
+                draw_box(
+                    r,
+                    view,
+                    ox,
+                    oy,
+                    w * 0.8,
+                    h * 0.62,
+                    h * 0.8,
+                    lerp3([0.95, 0.95, 0.95], HAZE, fog),
+                    distance,
+                );
+            }
+            ObjectKind::Marker => {
+                draw_box(r, view, ox, oy, 0.12, 0.0, h * 0.5, lerp3(POST, HAZE, fog), distance);
+                draw_box(
+                    r,
+                    view,
+                    ox,
+                    oy,
+                    w,
+                    h * 0.5,
+                    h,
+                    lerp3([0.95, 0.95, 0.95], HAZE, fog),
+                    distance,
+                );
+                draw_box(
+                    r,
+                    view,
+                    ox,
+                    oy,
+                    w,
+                    h * 0.68,
+                    h * 0.82,
+                    lerp3([0.1, 0.1, 0.1], HAZE, fog),
+                    distance,
+                );
+            }
+        }
+    }
+}
+
+/// Draws a camera-facing rectangle `width` wide from height `z0` to `z1` above the world point,
+/// with box-filtered edges, behind any wall nearer than `distance`.
+#[allow(clippy::too_many_arguments)]
+fn draw_box(
+    r: &mut Renderer,
+    view: &View,
+    x: f32,
+    y: f32,
+    width: f32,
+    z0: f32,
+    z1: f32,
+    color: [f32; 3],
+    distance: f32,
+) {
+    let Some((u, v_bottom, depth)) = view.project(x, y, z0) else { return };
+    let Some((_, v_top, _)) = view.project(x, y, z1) else { return };
+    let half = 0.5 * width * view.focal / depth;
+    let (u0, u1) = (u - half, u + half);
+    let col_lo = u0.floor().max(0.0) as usize;
+    let col_hi = (u1.ceil().min(WIDTH as f32)) as usize;
+    let row_lo = v_top.floor().max(0.0) as usize;
+    let row_hi = (v_bottom.ceil().min(HEIGHT as f32)) as usize;
+    for col in col_lo..col_hi {
+        if r.wall_t[col] < distance {
+            continue;
+        }
+        let cx = coverage(u0, u1, col as f32, col as f32 + 1.0);
+        for row in row_lo..row_hi {
+            let cy = coverage(v_top, v_bottom, row as f32, row as f32 + 1.0);
+            let px = &mut r.linear[row * WIDTH + col];
+            *px = lerp3(*px, color, cx * cy);
+        }
+    }
+}
+
+/// The car's hood along the bottom of the image, curved, seen from where the camera sits.
+pub(super) fn draw_hood(r: &mut Renderer, spec: &CameraSpec) {
+    let shift = (spec.right_m * 60.0) as f32;
+    for u in 0..WIDTH {
+        let x = (u as f32 + 0.5 - WIDTH as f32 / 2.0 + shift) / (WIDTH as f32 / 2.0);
+        let edge = 141.0 + 9.0 * x * x;
+        for v in (edge.floor() as usize).min(HEIGHT)..HEIGHT {
+            let cover = coverage(edge, f32::MAX, v as f32, v as f32 + 1.0);
+            let shade = 1.0 - 0.25 * ((v as f32 - edge) / 20.0).clamp(0.0, 1.0)
+                + 0.15 * (1.0 - x.abs()).max(0.0);
+            let color = [HOOD[0] * shade, HOOD[1] * shade, HOOD[2] * shade];
+            let px = &mut r.linear[v * WIDTH + u];
+            *px = lerp3(*px, color, cover);
+        }
+    }
+}

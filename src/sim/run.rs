@@ -1,0 +1,107 @@
+//! Headless runs of the scripted expert: N laps on a track, as fast as the machine allows or
+//! paced to real time, with the requested cameras rendered every frame.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use super::camera::Renderer;
+use super::car::MPS_PER_MPH;
+use super::controls::Frame;
+use super::expert::{Expert, ExpertConfig};
+use super::race::LapRecord;
+use super::simulator::{CameraRequest, SimConfig, Simulator};
+use super::track::Track;
+
+/// How to pace a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pacing {
+    /// As fast as possible.
+    Headless,
+    /// Simulation time follows the wall clock.
+    RealTime,
+}
+
+/// A headless expert run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The track.
+    pub track: Arc<Track>,
+    /// Simulator setup.
+    pub sim: SimConfig,
+    /// Expert setup.
+    pub expert: ExpertConfig,
+    /// Laps to drive.
+    pub laps: u32,
+    /// Cameras to render each frame.
+    pub cameras: CameraRequest,
+    /// Pacing.
+    pub pacing: Pacing,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunReport {
+    /// Track name.
+    pub track: String,
+    /// Completed laps.
+    pub laps: Vec<LapRecord>,
+    /// Top speed over the run.
+    pub max_speed_mph: f64,
+    /// Simulated time.
+    pub sim_s: f64,
+    /// Wall-clock time.
+    pub wall_s: f64,
+    /// Frames produced.
+    pub frames: u64,
+    /// False when the run stopped on its time limit before all laps were done.
+    pub completed: bool,
+}
+
+impl RunReport {
+    /// Simulated seconds per wall-clock second.
+    pub fn realtime_factor(&self) -> f64 {
+        self.sim_s / self.wall_s.max(1e-9)
+    }
+}
+
+/// Drives `options.laps` laps with the expert, handing every frame to `on_frame`.
+pub fn run_expert(options: &RunOptions, mut on_frame: impl FnMut(&Frame)) -> RunReport {
+    let mut sim = Simulator::new(options.track.clone(), options.sim);
+    let mut expert = Expert::new(
+        &options.track,
+        options.expert,
+        options.sim.car,
+        options.sim.speed_cap_mph * MPS_PER_MPH,
+    );
+    let mut renderer = Renderer::new();
+    // A run that cannot average 3 m/s is stuck; stop it rather than spin forever.
+    let time_limit = f64::from(options.laps) * options.track.length() / 3.0 + 60.0;
+    let started = Instant::now();
+    let mut frames = 0;
+    let mut max_speed: f64 = 0.0;
+    while (sim.race().laps().len() as u32) < options.laps && sim.time() < time_limit {
+        if sim.frame_due() {
+            let frame = sim.frame(&mut renderer, options.cameras);
+            frames += 1;
+            on_frame(&frame);
+            if options.pacing == Pacing::RealTime {
+                let ahead = frame.t - started.elapsed().as_secs_f64();
+                if ahead > 0.0 {
+                    std::thread::sleep(Duration::from_secs_f64(ahead));
+                }
+            }
+        }
+        let controls = expert.control(&sim);
+        sim.step(controls);
+        max_speed = max_speed.max(sim.car().state.speed / MPS_PER_MPH);
+    }
+    RunReport {
+        track: options.track.name.clone(),
+        laps: sim.race().laps().to_vec(),
+        max_speed_mph: max_speed,
+        sim_s: sim.time(),
+        wall_s: started.elapsed().as_secs_f64(),
+        frames,
+        completed: sim.race().laps().len() as u32 >= options.laps,
+    }
+}

@@ -1,0 +1,235 @@
+//! The simulator proper: one car on one track, fixed-step physics, race control, and frames.
+//!
+//! Physics runs at a fixed step (100 Hz by default) and is deterministic: the same track, the
+//! same starting state and the same input sequence give bit-identical results. Frames (camera
+//! images plus telemetry) are produced every `physics_hz / frame_hz` steps. Pacing (real time
+//! for interactive use, as fast as possible headless) belongs to whoever calls [`Simulator::step`].
+
+use std::sync::Arc;
+
+use super::camera::{CameraId, Pose, Renderer};
+use super::car::{Car, CarParams, MPS_PER_MPH};
+use super::controls::{Cameras, Controls, Frame, Truth};
+use super::race::{Footprint, RaceControl, RaceEvents};
+use super::track::{Track, TrackPoint};
+
+/// How a simulator is set up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimConfig {
+    /// Physics steps per second.
+    pub physics_hz: u32,
+    /// Frames per second (must divide `physics_hz`).
+    pub frame_hz: u32,
+    /// The speed cap, mph (the method's "variable maximum speed").
+    pub speed_cap_mph: f64,
+    /// The car.
+    pub car: CarParams,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self { physics_hz: 100, frame_hz: 10, speed_cap_mph: 30.0, car: CarParams::default() }
+    }
+}
+
+/// Which cameras a frame should carry, and whether as JPEG too.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CameraRequest {
+    /// Render the center camera.
+    pub center: bool,
+    /// Render the left and right cameras.
+    pub sides: bool,
+    /// Also JPEG-encode what is rendered.
+    pub jpeg: bool,
+}
+
+impl CameraRequest {
+    /// No images: telemetry only.
+    pub const NONE: Self = Self { center: false, sides: false, jpeg: false };
+    /// The center camera as JPEG.
+    pub const CENTER_JPEG: Self = Self { center: true, sides: false, jpeg: true };
+    /// All three as JPEG (recording).
+    pub const ALL_JPEG: Self = Self { center: true, sides: true, jpeg: true };
+}
+
+/// One car on one track.
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    track: Arc<Track>,
+    config: SimConfig,
+    car: Car,
+    race: RaceControl,
+    at: TrackPoint,
+    step: u64,
+    frame_seq: u64,
+    collided_since_frame: bool,
+    last_controls: Controls,
+}
+
+impl Simulator {
+    /// A car at rest on the start/finish line, in the center of the road.
+    pub fn new(track: Arc<Track>, config: SimConfig) -> Self {
+        assert!(
+            config.physics_hz > 0
+                && config.frame_hz > 0
+                && config.physics_hz % config.frame_hz == 0,
+            "frame_hz must divide physics_hz"
+        );
+        let p = track.line.position(0.0);
+        let heading = track.line.heading_at(0.0);
+        let car = Car::new(config.car, p[0], p[1], heading, config.speed_cap_mph * MPS_PER_MPH);
+        let race = RaceControl::new(&track, 0.0, 0.0);
+        Self {
+            track,
+            config,
+            car,
+            race,
+            at: TrackPoint { s: 0.0, d: 0.0 },
+            step: 0,
+            frame_seq: 0,
+            collided_since_frame: false,
+            last_controls: Controls::default(),
+        }
+    }
+
+    /// Puts the car at rest (or at `speed_mps`) at track point `(s, d)`, aligned with the track.
+    pub fn place(&mut self, s: f64, d: f64, speed_mps: f64) {
+        let p = self.track.line.world(TrackPoint { s, d });
+        let heading = self.track.line.heading_at(s);
+        self.car.reset_to(p[0], p[1], heading);
+        self.car.state.speed = speed_mps;
+        self.at = self.track.line.project_near(p, s, 5.0);
+        self.race.teleported(self.at.s);
+    }
+
+    /// Physics step length.
+    pub fn dt(&self) -> f64 {
+        1.0 / f64::from(self.config.physics_hz)
+    }
+
+    /// Simulation time.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt()
+    }
+
+    /// Whether the next frame is due (call [`Self::frame`] before stepping on).
+    pub fn frame_due(&self) -> bool {
+        self.step % u64::from(self.config.physics_hz / self.config.frame_hz) == 0
+    }
+
+    /// Advances one physics step under `controls`.
+    pub fn step(&mut self, controls: Controls) -> RaceEvents {
+        let dt = self.dt();
+        let controls = controls.clamped();
+        self.last_controls = controls;
+        self.car.step(controls, dt);
+        self.step += 1;
+        let st = self.car.state;
+        self.at = self.track.line.project_near([st.x, st.y], self.at.s, 6.0);
+        let footprint = self.footprint();
+        let events =
+            self.race.update(&self.track, self.time(), dt, &footprint, st.speed / MPS_PER_MPH);
+        if events.collision.is_some() {
+            // The car stops and is put back on the centerline where it left the track.
+            self.collided_since_frame = true;
+            let s = self.at.s;
+            self.place(s, 0.0, 0.0);
+        }
+        events
+    }
+
+    fn footprint(&self) -> Footprint {
+        let p = &self.car.params;
+        Footprint {
+            at: self.at,
+            relative_heading: super::track::centerline::wrap_angle(
+                self.car.state.heading - self.track.line.heading_at(self.at.s),
+            ),
+            wheels: [p.wheelbase_m / 2.0, p.track_m / 2.0],
+            body: [p.body_m[0] / 2.0, p.body_m[1] / 2.0],
+        }
+    }
+
+    /// The ground truth now.
+    pub fn truth(&self) -> Truth {
+        let st = self.car.state;
+        Truth {
+            x: st.x,
+            y: st.y,
+            heading: st.heading,
+            s: self.at.s,
+            lap: self.race.laps().len() as u32,
+            lap_time_s: self.race.lap_time(self.time()),
+            lap_progress: self.race.lap_progress(),
+            lateral_offset_m: self.at.d,
+            off_edge: self.race.off_edge(),
+            collision: self.collided_since_frame,
+            sliding: st.sliding,
+        }
+    }
+
+    /// The current frame: telemetry, truth, and the requested camera images.
+    pub fn frame(&mut self, renderer: &mut Renderer, request: CameraRequest) -> Frame {
+        let pose = self.pose();
+        let render = |r: &mut Renderer, id| r.render(&self.track, pose, id, request.jpeg);
+        let cameras = Cameras {
+            center: request.center.then(|| render(renderer, CameraId::Center)),
+            left: request.sides.then(|| render(renderer, CameraId::Left)),
+            right: request.sides.then(|| render(renderer, CameraId::Right)),
+        };
+        let truth = self.truth();
+        let frame = Frame {
+            t: self.time(),
+            seq: self.frame_seq,
+            cameras,
+            speed_mph: self.car.state.speed / MPS_PER_MPH,
+            steering_deg: self.car.state.steer.to_degrees(),
+            throttle: self.car.state.throttle,
+            truth: Some(truth),
+        };
+        self.frame_seq += 1;
+        self.collided_since_frame = false;
+        frame
+    }
+
+    /// Where the car is, for rendering.
+    pub fn pose(&self) -> Pose {
+        Pose { x: self.car.state.x, y: self.car.state.y, heading: self.car.state.heading }
+    }
+
+    /// The car.
+    pub fn car(&self) -> &Car {
+        &self.car
+    }
+
+    /// The car's position relative to the track.
+    pub fn track_point(&self) -> TrackPoint {
+        self.at
+    }
+
+    /// The track.
+    pub fn track(&self) -> &Arc<Track> {
+        &self.track
+    }
+
+    /// Race control (laps, excursions, collisions).
+    pub fn race(&self) -> &RaceControl {
+        &self.race
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// Changes the speed cap.
+    pub fn set_speed_cap_mph(&mut self, mph: f64) {
+        self.config.speed_cap_mph = mph;
+        self.car.speed_cap = mph * MPS_PER_MPH;
+    }
+
+    /// The controls applied at the last step.
+    pub fn last_controls(&self) -> Controls {
+        self.last_controls
+    }
+}

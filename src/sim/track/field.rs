@@ -1,0 +1,135 @@
+//! A precomputed grid that answers "where is this world point relative to the track" in O(1).
+//!
+//! The renderer asks that question for every pixel corner of every frame (about 50,000 times per
+//! camera), far too often for a centerline search. The grid stores, for each 0.5 m cell within
+//! [`FIELD_BAND_M`] of the centerline, the exact `(s, d)` of the cell centre; lookups interpolate
+//! bilinearly, which is exact to within millimetres because `s` and `d` are smooth away from the
+//! medial axis (and the medial axis lies in the infield, far from anything drawn precisely).
+//! Cells farther out are empty: the renderer draws them as plain far-field ground.
+
+use super::centerline::Centerline;
+
+/// How far either side of the centerline the grid reaches.
+pub const FIELD_BAND_M: f64 = 48.0;
+/// Grid cell size.
+const CELL_M: f64 = 0.5;
+
+/// The `(s, d)` grid of one track.
+#[derive(Debug)]
+pub struct TrackField {
+    origin: [f64; 2],
+    width: usize,
+    height: usize,
+    inv_cell: f64,
+    lap_length: f32,
+    /// `(s, d)` per cell, `NaN` where the track is out of reach.
+    cells: Vec<[f32; 2]>,
+}
+
+impl TrackField {
+    /// Builds the grid by stamping every centerline sample's neighbourhood and keeping, per
+    /// cell, the nearest sample.
+    pub fn build(line: &Centerline) -> Self {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in &line.points {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let margin = FIELD_BAND_M + 2.0;
+        let origin = [lo[0] - margin, lo[1] - margin];
+        let width = ((hi[0] - lo[0] + 2.0 * margin) / CELL_M).ceil() as usize + 1;
+        let height = ((hi[1] - lo[1] + 2.0 * margin) / CELL_M).ceil() as usize + 1;
+        let mut cells = vec![[f32::NAN; 2]; width * height];
+        let mut best = vec![f32::INFINITY; width * height];
+        let steps = (FIELD_BAND_M / (CELL_M * 0.5)) as i64;
+        for (i, c) in line.points.iter().enumerate() {
+            let h = line.heading[i];
+            let (tx, ty) = (h.cos(), h.sin());
+            let s_i = i as f64 * line.spacing;
+            for k in -steps..=steps {
+                let off = k as f64 * CELL_M * 0.5;
+                let px = c[0] - ty * off;
+                let py = c[1] + tx * off;
+                let cx = ((px - origin[0]) / CELL_M).floor() as i64;
+                let cy = ((py - origin[1]) / CELL_M).floor() as i64;
+                for gy in cy - 1..=cy + 1 {
+                    for gx in cx - 1..=cx + 1 {
+                        if gx < 0 || gy < 0 || gx >= width as i64 || gy >= height as i64 {
+                            continue;
+                        }
+                        let idx = gy as usize * width + gx as usize;
+                        let qx = origin[0] + gx as f64 * CELL_M - c[0];
+                        let qy = origin[1] + gy as f64 * CELL_M - c[1];
+                        let d2 = (qx * qx + qy * qy) as f32;
+                        if d2 < best[idx] {
+                            let along = qx * tx + qy * ty;
+                            let across = -qx * ty + qy * tx;
+                            if across.abs() > FIELD_BAND_M {
+                                continue;
+                            }
+                            best[idx] = d2;
+                            cells[idx] = [line.wrap_s(s_i + along) as f32, across as f32];
+                        }
+                    }
+                }
+            }
+        }
+        Self {
+            origin,
+            width,
+            height,
+            inv_cell: 1.0 / CELL_M,
+            lap_length: line.length as f32,
+            cells,
+        }
+    }
+
+    /// `(s, d)` of a world point, or `None` when it is out of the grid's reach.
+    #[inline]
+    pub fn lookup(&self, x: f64, y: f64) -> Option<(f32, f32)> {
+        let fx = (x - self.origin[0]) * self.inv_cell;
+        let fy = (y - self.origin[1]) * self.inv_cell;
+        if fx < 0.0 || fy < 0.0 {
+            return None;
+        }
+        let (ix, iy) = (fx as usize, fy as usize);
+        if ix + 1 >= self.width || iy + 1 >= self.height {
+            return None;
+        }
+        let (tx, ty) = ((fx - ix as f64) as f32, (fy - iy as f64) as f32);
+        let i00 = iy * self.width + ix;
+        let c = [
+            self.cells[i00],
+            self.cells[i00 + 1],
+            self.cells[i00 + self.width],
+            self.cells[i00 + self.width + 1],
+        ];
+        if c.iter().any(|v| v[1].is_nan()) {
+            return None;
+        }
+        // Unwrap s around the start/finish line so the four corners interpolate continuously.
+        let base = c[0][0];
+        let half = self.lap_length * 0.5;
+        let un = |s: f32| {
+            if s - base > half {
+                s - self.lap_length
+            } else if base - s > half {
+                s + self.lap_length
+            } else {
+                s
+            }
+        };
+        let s = (un(c[0][0]) * (1.0 - tx) + un(c[1][0]) * tx) * (1.0 - ty)
+            + (un(c[2][0]) * (1.0 - tx) + un(c[3][0]) * tx) * ty;
+        let d = (c[0][1] * (1.0 - tx) + c[1][1] * tx) * (1.0 - ty)
+            + (c[2][1] * (1.0 - tx) + c[3][1] * tx) * ty;
+        Some((s.rem_euclid(self.lap_length), d))
+    }
+
+    /// The lap length the grid was built for.
+    pub fn lap_length(&self) -> f32 {
+        self.lap_length
+    }
+}

@@ -1,0 +1,578 @@
+//! Tracks: the file format ([`spec`]), the smoothed centerline ([`centerline`]), the render
+//! lookup grid ([`field`]) and the resolved [`Track`] the simulator drives on.
+//!
+//! Built-in tracks are ordinary track files compiled into the binary; any other track loads
+//! from a path. Everything along the lap is resolved here once (sides, wall and curb ranges,
+//! scenery objects), so the physics and the renderer only ever read plain data.
+
+pub mod centerline;
+pub mod field;
+pub mod spec;
+
+use std::path::Path;
+use std::sync::{Arc, OnceLock};
+
+pub use centerline::{Centerline, TrackPoint};
+pub use field::TrackField;
+use spec::{SideRangeSpec, SideSpec, TrackSpec};
+
+use crate::sim::rng::SplitMix64;
+
+/// Metres in a mile.
+pub const METERS_PER_MILE: f64 = 1609.344;
+
+/// The built-in tracks: name and file contents.
+const BUILTIN: &[(&str, &str)] = &[
+    ("speedway", include_str!("builtin/speedway.toml")),
+    ("technical", include_str!("builtin/technical.toml")),
+    ("lake", include_str!("builtin/lake.toml")),
+];
+
+/// Why a track could not be loaded. Every message names the file (or built-in) and the field.
+#[derive(Debug, thiserror::Error)]
+pub enum TrackError {
+    /// The file could not be read.
+    #[error("cannot read track file {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML for the track schema.
+    #[error("track file {path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// The TOML error, with line and column.
+        message: String,
+    },
+    /// The file parsed but describes an impossible track.
+    #[error("track file {path}: `{field}` {problem}")]
+    Invalid {
+        /// The file.
+        path: String,
+        /// The offending field.
+        field: String,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// Neither a built-in name nor an existing file.
+    #[error("unknown track {name:?}: not a built-in track ({known}) and no such file")]
+    Unknown {
+        /// What the user asked for.
+        name: String,
+        /// The built-in names.
+        known: String,
+    },
+}
+
+/// A side of the road, resolved: `+1.0` is left of the driving direction, `-1.0` right.
+pub type SideSign = f64;
+
+/// A stretch of lap, possibly wrapping over the start/finish line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LapRange {
+    /// Start along the lap.
+    pub from: f64,
+    /// End along the lap (smaller than `from` when the range wraps).
+    pub to: f64,
+}
+
+impl LapRange {
+    /// The whole lap.
+    pub const FULL: Self = Self { from: 0.0, to: f64::INFINITY };
+
+    /// Whether `s` (in `[0, length)`) lies in the range.
+    pub fn contains(&self, s: f64) -> bool {
+        if self.from <= self.to {
+            s >= self.from && s <= self.to
+        } else {
+            s >= self.from || s <= self.to
+        }
+    }
+}
+
+/// A wall, resolved to a signed side and an offset from the centerline.
+#[derive(Debug, Clone, Copy)]
+pub struct Wall {
+    /// Which side.
+    pub side: SideSign,
+    /// Distance of the wall face from the centerline.
+    pub offset: f64,
+    /// Height.
+    pub height: f64,
+    /// Where along the lap.
+    pub range: LapRange,
+}
+
+/// A curb strip outside an edge line.
+#[derive(Debug, Clone, Copy)]
+pub struct Curb {
+    /// Which side.
+    pub side: SideSign,
+    /// Where along the lap.
+    pub range: LapRange,
+}
+
+/// What a roadside object looks like.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjectKind {
+    /// A conifer.
+    Tree,
+    /// A billboard on two posts.
+    Billboard,
+    /// A distance board.
+    Marker,
+}
+
+/// A roadside object standing on the ground.
+#[derive(Debug, Clone, Copy)]
+pub struct SceneryObject {
+    /// What it is.
+    pub kind: ObjectKind,
+    /// World position of its foot.
+    pub position: [f64; 2],
+    /// Width and height in metres.
+    pub size: [f64; 2],
+    /// Colour variation in `[0, 1)`.
+    pub tint: f64,
+}
+
+/// A resolved track, ready to drive and render.
+#[derive(Debug)]
+pub struct Track {
+    /// Short name.
+    pub name: String,
+    /// One line for humans.
+    pub description: String,
+    /// Paved width.
+    pub width: f64,
+    /// Number of lanes.
+    pub lanes: u32,
+    /// Grass beyond each edge.
+    pub runoff: f64,
+    /// The smoothed centerline, `s = 0` at the start/finish line.
+    pub line: Centerline,
+    /// Walls and barriers.
+    pub walls: Vec<Wall>,
+    /// Curbs.
+    pub curbs: Vec<Curb>,
+    /// Curb width.
+    pub curb_width: f64,
+    /// Stretches with water beyond the run-off.
+    pub water: Vec<(SideSign, LapRange)>,
+    /// Roadside objects.
+    pub objects: Vec<SceneryObject>,
+    /// Walls, curbs and water per metre of lap, for O(1) lookups.
+    profile: Vec<Profile>,
+    field: OnceLock<TrackField>,
+}
+
+/// What lies on one side of the road at some point of the lap.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SideProfile {
+    /// A curb outside the edge line.
+    pub curb: bool,
+    /// Water beyond the run-off.
+    pub water: bool,
+    /// Lateral offset magnitude of the nearest wall face.
+    pub wall: Option<f32>,
+}
+
+/// Both sides of the road at some point of the lap.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Profile {
+    left: SideProfile,
+    right: SideProfile,
+}
+
+impl Profile {
+    /// The side with sign `side` (positive: left).
+    pub fn side(&self, side: SideSign) -> &SideProfile {
+        if side >= 0.0 { &self.left } else { &self.right }
+    }
+}
+
+impl Track {
+    /// Names of the built-in tracks.
+    pub fn builtin_names() -> Vec<&'static str> {
+        BUILTIN.iter().map(|(n, _)| *n).collect()
+    }
+
+    /// A built-in track by name.
+    pub fn builtin(name: &str) -> Result<Arc<Self>, TrackError> {
+        let (_, text) = BUILTIN.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+            TrackError::Unknown { name: name.to_owned(), known: Self::builtin_names().join(", ") }
+        })?;
+        Self::from_toml(text, &format!("<built-in {name}>")).map(Arc::new)
+    }
+
+    /// A built-in name, or else a path to a track file.
+    pub fn resolve(name_or_path: &str) -> Result<Arc<Self>, TrackError> {
+        if BUILTIN.iter().any(|(n, _)| *n == name_or_path) {
+            return Self::builtin(name_or_path);
+        }
+        let path = Path::new(name_or_path);
+        if path.exists() {
+            return Self::load(path).map(Arc::new);
+        }
+        Err(TrackError::Unknown {
+            name: name_or_path.to_owned(),
+            known: Self::builtin_names().join(", "),
+        })
+    }
+
+    /// Loads a track file.
+    pub fn load(path: &Path) -> Result<Self, TrackError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| TrackError::Io { path: shown.clone(), source })?;
+        Self::from_toml(&text, &shown)
+    }
+
+    /// Parses and resolves track file text; `origin` names it in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, TrackError> {
+        let spec: TrackSpec = toml::from_str(text)
+            .map_err(|e| TrackError::Parse { path: origin.to_owned(), message: e.to_string() })?;
+        Self::from_spec(spec, origin)
+    }
+
+    /// Validates and resolves a parsed track.
+    pub fn from_spec(spec: TrackSpec, origin: &str) -> Result<Self, TrackError> {
+        let invalid = |field: &str, problem: String| TrackError::Invalid {
+            path: origin.to_owned(),
+            field: field.to_owned(),
+            problem,
+        };
+        if !(3.0..=40.0).contains(&spec.width_m) {
+            return Err(invalid(
+                "width_m",
+                format!("is {} m; it must be between 3 and 40", spec.width_m),
+            ));
+        }
+        if !(1..=4).contains(&spec.lanes) {
+            return Err(invalid("lanes", format!("is {}; it must be 1 to 4", spec.lanes)));
+        }
+        if !(0.5..=40.0).contains(&spec.runoff_m) {
+            return Err(invalid(
+                "runoff_m",
+                format!("is {} m; it must be between 0.5 and 40", spec.runoff_m),
+            ));
+        }
+        if spec.points.len() < 4 {
+            return Err(invalid(
+                "points",
+                format!("has {} points; a closed track needs at least 4", spec.points.len()),
+            ));
+        }
+        for (i, p) in spec.points.iter().enumerate() {
+            if !p[0].is_finite() || !p[1].is_finite() {
+                return Err(invalid("points", format!("point {i} is not a finite number")));
+            }
+            let next = spec.points[(i + 1) % spec.points.len()];
+            if (p[0] - next[0]).hypot(p[1] - next[1]) < 0.5 {
+                return Err(invalid(
+                    "points",
+                    format!("points {i} and {} are closer than 0.5 m", (i + 1) % spec.points.len()),
+                ));
+            }
+        }
+        let mut controls = spec.points.clone();
+        let mut line = Centerline::from_controls(&controls, spec.start.position);
+        let want = spec.start.heading_deg.to_radians();
+        if centerline::wrap_angle(line.heading[0] - want).abs() > std::f64::consts::FRAC_PI_2 {
+            controls.reverse();
+            line = Centerline::from_controls(&controls, spec.start.position);
+        }
+        let start_offset = {
+            let p = line.position(0.0);
+            (p[0] - spec.start.position[0]).hypot(p[1] - spec.start.position[1])
+        };
+        if start_offset > 50.0 {
+            return Err(invalid(
+                "start.position",
+                format!("is {start_offset:.0} m from the centerline; it must be within 50 m"),
+            ));
+        }
+        let tightest = line.curvature.iter().map(|k| k.abs()).fold(0.0, f64::max);
+        if tightest * (spec.width_m / 2.0 + 0.5) >= 1.0 {
+            let at = line.curvature.iter().position(|k| k.abs() == tightest).unwrap_or(0);
+            return Err(invalid(
+                "points",
+                format!(
+                    "make a turn of radius {:.1} m at {:.0} m along the lap, tighter than half the track width",
+                    1.0 / tightest,
+                    at as f64 * line.spacing
+                ),
+            ));
+        }
+        let loop_sign = line.signed_area2().signum();
+        let length = line.length;
+        let side_of = |side: SideSpec| -> Vec<SideSign> {
+            match side {
+                SideSpec::Left => vec![1.0],
+                SideSpec::Right => vec![-1.0],
+                SideSpec::Inner => vec![loop_sign],
+                SideSpec::Outer => vec![-loop_sign],
+                SideSpec::Both => vec![1.0, -1.0],
+            }
+        };
+        let range_of = |field: &str, from: f64, to: f64| -> Result<LapRange, TrackError> {
+            for (name, v) in [("from_m", from), ("to_m", to)] {
+                if !(0.0..=length).contains(&v) {
+                    return Err(invalid(
+                        &format!("{field}.{name}"),
+                        format!("is {v} m; the lap is {length:.0} m long"),
+                    ));
+                }
+            }
+            Ok(LapRange { from, to })
+        };
+        let mut walls = Vec::new();
+        for (i, w) in spec.walls.iter().enumerate() {
+            let field = format!("walls[{i}]");
+            if w.side == SideSpec::Both {
+                return Err(invalid(
+                    &format!("{field}.side"),
+                    "cannot be `both`; write two walls".into(),
+                ));
+            }
+            if !(0.0..=spec.runoff_m).contains(&w.offset_m) {
+                return Err(invalid(
+                    &format!("{field}.offset_m"),
+                    format!(
+                        "is {} m; it must lie within the run-off (0 to {} m)",
+                        w.offset_m, spec.runoff_m
+                    ),
+                ));
+            }
+            if !(0.2..=10.0).contains(&w.height_m) {
+                return Err(invalid(
+                    &format!("{field}.height_m"),
+                    format!("is {} m; it must be between 0.2 and 10", w.height_m),
+                ));
+            }
+            let range = match (w.from_m, w.to_m) {
+                (None, None) => LapRange::FULL,
+                (Some(a), Some(b)) => range_of(&field, a, b)?,
+                _ => {
+                    return Err(invalid(
+                        &field,
+                        "needs both `from_m` and `to_m`, or neither".into(),
+                    ));
+                }
+            };
+            for side in side_of(w.side) {
+                walls.push(Wall {
+                    side,
+                    offset: spec.width_m / 2.0 + w.offset_m,
+                    height: w.height_m,
+                    range,
+                });
+            }
+        }
+        let mut curbs = Vec::new();
+        if spec.curbs.auto {
+            for (_, range) in turn_ranges(&line, 1.0 / spec.curbs.max_radius_m, 0.0) {
+                curbs.push(Curb { side: 1.0, range });
+                curbs.push(Curb { side: -1.0, range });
+            }
+        }
+        let sided = |list: &[SideRangeSpec],
+                     field: &str|
+         -> Result<Vec<(SideSign, LapRange)>, TrackError> {
+            let mut out = Vec::new();
+            for (i, r) in list.iter().enumerate() {
+                let range = range_of(&format!("{field}[{i}]"), r.from_m, r.to_m)?;
+                out.extend(side_of(r.side).into_iter().map(|s| (s, range)));
+            }
+            Ok(out)
+        };
+        curbs.extend(
+            sided(&spec.curbs.ranges, "curbs.ranges")?
+                .into_iter()
+                .map(|(side, range)| Curb { side, range }),
+        );
+        let water = sided(&spec.scenery.water, "scenery.water")?;
+        let mut track = Self {
+            name: spec.name.clone(),
+            description: spec.description.clone(),
+            width: spec.width_m,
+            lanes: spec.lanes,
+            runoff: spec.runoff_m,
+            line,
+            walls,
+            curbs,
+            curb_width: spec.curbs.width_m,
+            water,
+            objects: Vec::new(),
+            profile: Vec::new(),
+            field: OnceLock::new(),
+        };
+        track.profile = build_profile(&track);
+        track.objects = place_scenery(&track, &spec.scenery);
+        Ok(track)
+    }
+
+    /// Lap length in metres.
+    pub fn length(&self) -> f64 {
+        self.line.length
+    }
+
+    /// Lap length in miles.
+    pub fn length_miles(&self) -> f64 {
+        self.line.length / METERS_PER_MILE
+    }
+
+    /// The turns: stretches of more than 30 degrees of heading change with radius under 600 m.
+    pub fn turns(&self) -> Vec<LapRange> {
+        turn_ranges(&self.line, 1.0 / 600.0, 30f64.to_radians())
+            .into_iter()
+            .map(|(_, r)| r)
+            .collect()
+    }
+
+    /// Centre of lane `lane` (0 = leftmost) as a lateral offset.
+    pub fn lane_center(&self, lane: u32) -> f64 {
+        let lane_w = self.width / f64::from(self.lanes);
+        self.width / 2.0 - lane_w * (f64::from(lane) + 0.5)
+    }
+
+    /// The render lookup grid, built on first use.
+    pub fn field(&self) -> &TrackField {
+        self.field.get_or_init(|| TrackField::build(&self.line))
+    }
+
+    /// Walls, curbs and water at `s` (resolved to the metre).
+    #[inline]
+    pub fn profile_at(&self, s: f64) -> Profile {
+        let i = (s.max(0.0) as usize) % self.profile.len();
+        self.profile[i]
+    }
+
+    /// The nearest wall face on `side` at `s`, as a lateral offset magnitude.
+    pub fn wall_at(&self, s: f64, side: SideSign) -> Option<f64> {
+        self.profile_at(s).side(side).wall.map(f64::from)
+    }
+}
+
+/// Resolves walls, curbs and water onto a one-metre grid along the lap.
+fn build_profile(track: &Track) -> Vec<Profile> {
+    let n = track.length().ceil() as usize;
+    (0..n)
+        .map(|i| {
+            let s = i as f64 + 0.5;
+            let side = |sign: SideSign| SideProfile {
+                curb: track.curbs.iter().any(|c| c.side == sign && c.range.contains(s)),
+                water: track.water.iter().any(|(ws, r)| *ws == sign && r.contains(s)),
+                wall: track
+                    .walls
+                    .iter()
+                    .filter(|w| w.side == sign && w.range.contains(s))
+                    .map(|w| w.offset as f32)
+                    .reduce(f32::min),
+            };
+            Profile { left: side(1.0), right: side(-1.0) }
+        })
+        .collect()
+}
+
+/// Contiguous stretches where `|curvature| >= min_curvature` turning one way, merged across gaps
+/// under 30 m, keeping those whose heading change exceeds `min_angle`.
+fn turn_ranges(line: &Centerline, min_curvature: f64, min_angle: f64) -> Vec<(f64, LapRange)> {
+    let n = line.len();
+    let sign_at = |i: usize| {
+        let k = line.curvature[i % n];
+        if k.abs() >= min_curvature { k.signum() } else { 0.0 }
+    };
+    // Start scanning at a sample outside any turn so no turn is split by the wrap.
+    let Some(first_straight) = (0..n).find(|&i| sign_at(i) == 0.0) else {
+        return vec![(line.curvature[0].signum(), LapRange::FULL)];
+    };
+    let mut runs: Vec<(f64, usize, usize)> = Vec::new();
+    let mut i = first_straight;
+    while i < first_straight + n {
+        let sign = sign_at(i);
+        if sign == 0.0 {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < first_straight + n && sign_at(i) == sign {
+            i += 1;
+        }
+        let gap_ok = runs
+            .last()
+            .is_some_and(|&(ls, _, le)| ls == sign && (start - le) as f64 * line.spacing < 30.0);
+        if gap_ok {
+            runs.last_mut().expect("checked above").2 = i;
+        } else {
+            runs.push((sign, start, i));
+        }
+    }
+    runs.into_iter()
+        .filter(|&(_, a, b)| {
+            (a..b).map(|k| line.curvature[k % n].abs() * line.spacing).sum::<f64>() >= min_angle
+        })
+        .map(|(sign, a, b)| {
+            (
+                sign,
+                LapRange { from: (a % n) as f64 * line.spacing, to: (b % n) as f64 * line.spacing },
+            )
+        })
+        .collect()
+}
+
+/// Places trees, billboards and distance boards beyond the run-off (and walls), deterministically.
+fn place_scenery(track: &Track, spec: &spec::ScenerySpec) -> Vec<SceneryObject> {
+    let mut rng = SplitMix64::new(spec.seed);
+    let mut out = Vec::new();
+    let length = track.length();
+    let clear = |s: f64, side: SideSign| {
+        let wall = track.wall_at(s, side).unwrap_or(0.0);
+        (track.width / 2.0 + track.curb_width + 2.0).max(wall + 1.5)
+    };
+    let mut place = |rng: &mut SplitMix64,
+                     kind: ObjectKind,
+                     s: f64,
+                     side: SideSign,
+                     extra: f64,
+                     size: [f64; 2]| {
+        let d = side * (clear(s, side) + extra);
+        let position = track.line.world(TrackPoint { s, d });
+        // Objects must not stand on another part of the track (hairpins, infields).
+        let near = track.line.project(position);
+        if near.d.abs() < track.width / 2.0 + track.curb_width + 1.5 {
+            return;
+        }
+        let in_water = track.water.iter().any(|(ws, r)| *ws == side && r.contains(s));
+        if in_water && kind == ObjectKind::Tree {
+            return;
+        }
+        out.push(SceneryObject { kind, position, size, tint: rng.next_f64() });
+    };
+    let trees = (length / 1000.0 * spec.trees_per_km).round() as usize;
+    for _ in 0..trees {
+        let s = rng.next_f64() * length;
+        let side = if rng.next_f64() < 0.5 { 1.0 } else { -1.0 };
+        let extra = 2.0 + rng.next_f64() * 25.0;
+        let h = 5.0 + rng.next_f64() * 7.0;
+        place(&mut rng, ObjectKind::Tree, s, side, extra, [h * 0.45, h]);
+    }
+    let boards = (length / 1000.0 * spec.billboards_per_km).round() as usize;
+    for _ in 0..boards {
+        let s = rng.next_f64() * length;
+        let side = if rng.next_f64() < 0.5 { 1.0 } else { -1.0 };
+        let extra = 3.0 + rng.next_f64() * 4.0;
+        place(&mut rng, ObjectKind::Billboard, s, side, extra, [8.0, 5.0]);
+    }
+    if spec.markers_every_m > 0.0 {
+        let mut s = spec.markers_every_m;
+        while s < length {
+            place(&mut rng, ObjectKind::Marker, s, -1.0, 0.5, [1.0, 1.6]);
+            s += spec.markers_every_m;
+        }
+    }
+    out
+}
