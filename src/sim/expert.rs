@@ -224,7 +224,7 @@ impl Expert {
         let right_lane = track.lane_center(track.lanes - 1);
         let left_lane = track.lane_center(0);
         let roll = self.rng.next_f64();
-        let (to, return_to) = if roll < 0.45 {
+        let (to, return_to) = if roll < 0.35 {
             (
                 if (here - left_lane).abs() < (here - right_lane).abs() {
                     right_lane
@@ -233,13 +233,13 @@ impl Expert {
                 },
                 None,
             )
-        } else if roll < 0.75 {
-            // Out to near the edge on the side we are on, then back: wheels 0.4-0.8 m inside.
+        } else if roll < 0.8 {
+            // Out to near the edge on the side we are on, then back: wheels 0.6-1.0 m inside.
             let side = if here >= 0.0 { 1.0 } else { -1.0 };
-            let clearance = self.car.track_m / 2.0 + self.rng.range(0.4, 0.8);
+            let clearance = self.car.track_m / 2.0 + self.rng.range(0.6, 1.0);
             (side * (hw - clearance), Some(here))
         } else {
-            return Manoeuvre { next_at: odo + self.rng.range(150.0, 500.0), ..hold(odo, here) };
+            return Manoeuvre { next_at: odo + self.rng.range(100.0, 300.0), ..hold(odo, here) };
         };
         let length = (50.0 + 2.5 * speed) * self.rng.range(0.8, 1.5);
         if !self.fits(track, speed, here, to, length) {

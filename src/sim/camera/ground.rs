@@ -1,7 +1,7 @@
 //! Sky, hills and the ground plane: road surface, lane and edge lines, curbs, grass and water.
 
 use super::texture::MipLevel;
-use super::{HEIGHT, Renderer, View, WIDTH, coverage, lerp3, periodic_coverage};
+use super::{Band, Textures, View, WIDTH, coverage, lerp3, periodic_coverage};
 use crate::sim::track::Track;
 
 const SKY_TOP: [f32; 3] = [0.30, 0.50, 0.82];
@@ -48,19 +48,23 @@ struct RowShade<'a> {
     grass: MipLevel<'a>,
 }
 
-/// Fills every pixel with sky, hills or ground.
-pub(super) fn draw_sky_and_ground(r: &mut Renderer, track: &Track, view: &View) {
+/// Fills every pixel of the band with sky, hills or ground.
+pub(super) fn draw_sky_and_ground(
+    tex: &Textures,
+    scratch: &mut Scratch,
+    track: &Track,
+    view: &View,
+    band: &mut Band<'_>,
+) {
     let sky = SkyColumns::new(view);
     let horizon = view.horizon_row();
     let lap = track.field().lap_length();
-    let mut scratch = std::mem::take(&mut r.scratch);
     scratch.top.resize(WIDTH + 1, Corner::default());
     scratch.bottom.resize(WIDTH + 1, Corner::default());
-    let mut top_ok = corner_row(track, view, 0.0, &mut scratch.top);
-    for v in 0..HEIGHT {
+    let mut top_ok = corner_row(track, view, band.rows.start as f32, &mut scratch.top);
+    for v in band.rows.clone() {
         let bottom_ok = corner_row(track, view, (v + 1) as f32, &mut scratch.bottom);
-        let tex = &r.textures;
-        let row = &mut r.linear[v * WIDTH..(v + 1) * WIDTH];
+        let row = band.row(v);
         let (b_top, b_bot) = (view.b(v as f32), view.b((v + 1) as f32));
         if !bottom_ok {
             // Entirely above the horizon, or so far out that the ground is haze.
@@ -111,7 +115,6 @@ pub(super) fn draw_sky_and_ground(r: &mut Renderer, track: &Track, view: &View) 
         std::mem::swap(&mut scratch.top, &mut scratch.bottom);
         top_ok = bottom_ok;
     }
-    r.scratch = scratch;
 }
 
 /// Computes the `(s, d)` of the pixel corners on image row edge `v`; false when the row is at
@@ -127,19 +130,30 @@ fn corner_row(track: &Track, view: &View, v: f32, out: &mut [Corner]) -> bool {
     }
     let field = track.field();
     let lateral_per_a = view.height / view.descent(b);
-    let (mut wx, mut wy) = (
+    let (wx, wy) = (
         view.x + view.fwd[0] * z + view.right[0] * lateral_per_a * view.a(0.0),
         view.y + view.fwd[1] * z + view.right[1] * lateral_per_a * view.a(0.0),
     );
     let step = lateral_per_a / view.focal;
     let (dx, dy) = (view.right[0] * step, view.right[1] * step);
-    for c in out.iter_mut() {
-        *c = match field.lookup(f64::from(wx), f64::from(wy)) {
-            Some((s, d)) => Corner { s, d, valid: true },
-            None => Corner::default(),
+    // Exact lookups at even corners; odd corners interpolate their neighbours, which is exact to
+    // second order because a row is a straight line on the ground and (s, d) vary smoothly
+    // along it. Where the neighbours disagree (grid edge, start/finish line) look up instead.
+    let lookup = |x: f32, y: f32| match field.lookup(f64::from(x), f64::from(y)) {
+        Some((s, d)) => Corner { s, d, valid: true },
+        None => Corner::default(),
+    };
+    let n = out.len();
+    for j in (0..n).step_by(2) {
+        out[j] = lookup(wx + dx * j as f32, wy + dy * j as f32);
+    }
+    for j in (1..n).step_by(2) {
+        let (l, r) = (out[j - 1], out.get(j + 1).copied().unwrap_or_default());
+        out[j] = if l.valid && r.valid && (l.s - r.s).abs() < 20.0 {
+            Corner { s: 0.5 * (l.s + r.s), d: 0.5 * (l.d + r.d), valid: true }
+        } else {
+            lookup(wx + dx * j as f32, wy + dy * j as f32)
         };
-        wx += dx;
-        wy += dy;
     }
     true
 }
@@ -162,8 +176,8 @@ fn shade_ground(
 
     // Fast path, most pixels: plain asphalt between the lines.
     if d0 > -inner && d1 < inner {
-        let lane0 = ((hw - d0) / lane_w).floor();
-        let lane1 = ((hw - d1) / lane_w).floor();
+        let lane0 = super::fast_floor((hw - d0) / lane_w);
+        let lane1 = super::fast_floor((hw - d1) / lane_w);
         let divider = hw - lane_w * lane0.max(lane1);
         let clear_of_divider =
             lane0 == lane1 && d0 - (divider - lane_w) > DIVIDER_M && divider - d1 > DIVIDER_M;

@@ -102,8 +102,23 @@ pub struct Pose {
 pub struct Renderer {
     textures: Textures,
     linear: Vec<[f32; 3]>,
-    scratch: ground::Scratch,
-    wall_t: Vec<f32>,
+    scratch: [ground::Scratch; 2],
+    walls: Vec<scene::WallHit>,
+}
+
+/// A horizontal band of the image that one thread paints.
+struct Band<'a> {
+    rows: std::ops::Range<usize>,
+    pixels: &'a mut [[f32; 3]],
+}
+
+impl Band<'_> {
+    /// Row `v` of the image (which must lie in the band).
+    #[inline]
+    fn row(&mut self, v: usize) -> &mut [[f32; 3]] {
+        let at = (v - self.rows.start) * WIDTH;
+        &mut self.pixels[at..at + WIDTH]
+    }
 }
 
 impl Default for Renderer {
@@ -121,8 +136,8 @@ impl Renderer {
                 grass: NoiseTexture::new(0x6A55, 0.08, 6),
             },
             linear: vec![[0.0; 3]; WIDTH * HEIGHT],
-            scratch: ground::Scratch::default(),
-            wall_t: vec![f32::INFINITY; WIDTH],
+            scratch: Default::default(),
+            walls: Vec::with_capacity(WIDTH),
         }
     }
 
@@ -130,15 +145,49 @@ impl Renderer {
     pub fn render_into(&mut self, track: &Track, pose: Pose, spec: &CameraSpec, rgb: &mut [u8]) {
         assert_eq!(rgb.len(), WIDTH * HEIGHT * 3, "render target must be {WIDTH}x{HEIGHT} RGB");
         let view = View::new(pose, spec);
-        ground::draw_sky_and_ground(self, track, &view);
-        scene::draw_walls(self, track, &view);
-        scene::draw_objects(self, track, &view);
-        scene::draw_hood(self, spec);
-        for (px, out) in self.linear.iter().zip(rgb.chunks_exact_mut(3)) {
-            for k in 0..3 {
-                out[k] = (px[k].clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+        let _ = track.field();
+        self.walls.resize(WIDTH, scene::WallHit { t: f32::INFINITY, s: 0.0 });
+        let visible = scene::visible_objects(track, &view);
+        // The machines this runs on have two cores: each phase splits its work in two, one half
+        // on a scoped helper thread and one here.
+        let (left_walls, right_walls) = self.walls.split_at_mut(WIDTH / 2);
+        std::thread::scope(|scope| {
+            let helper = std::thread::Builder::new()
+                .name("render-walls".into())
+                .spawn_scoped(scope, || scene::trace_walls(track, &view, 0, left_walls))
+                .expect("the OS refused a render thread");
+            scene::trace_walls(track, &view, WIDTH / 2, right_walls);
+            helper.join().expect("render thread panicked");
+        });
+        // Two bands with equal shares of ground rows (the sky above the horizon is cheap).
+        let split = ((view.horizon_row().max(0.0) as usize + HEIGHT) / 2).clamp(1, HEIGHT - 1);
+        let (upper, lower) = self.linear.split_at_mut(split * WIDTH);
+        let (rgb_upper, rgb_lower) = rgb.split_at_mut(split * WIDTH * 3);
+        let [scratch_upper, scratch_lower] = &mut self.scratch;
+        let (textures, walls) = (&self.textures, &self.walls[..]);
+        let paint = |rows: std::ops::Range<usize>,
+                     pixels: &mut [[f32; 3]],
+                     scratch: &mut ground::Scratch,
+                     out: &mut [u8]| {
+            let mut band = Band { rows, pixels };
+            ground::draw_sky_and_ground(textures, scratch, track, &view, &mut band);
+            scene::paint_walls(track, &view, walls, &mut band);
+            scene::draw_objects(track, &view, &visible, walls, &mut band);
+            scene::draw_hood(spec, &mut band);
+            for (px, o) in band.pixels.iter().zip(out.chunks_exact_mut(3)) {
+                for k in 0..3 {
+                    o[k] = (px[k].clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+                }
             }
-        }
+        };
+        std::thread::scope(|scope| {
+            let helper = std::thread::Builder::new()
+                .name("render-band".into())
+                .spawn_scoped(scope, || paint(0..split, upper, scratch_upper, rgb_upper))
+                .expect("the OS refused a render thread");
+            paint(split..HEIGHT, lower, scratch_lower, rgb_lower);
+            helper.join().expect("render thread panicked");
+        });
     }
 
     /// Renders one camera, optionally JPEG-encoding it.
@@ -260,6 +309,14 @@ fn lerp3(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
     [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t]
 }
 
+/// `floor` without a libm call (baseline x86-64 has no rounding instruction); exact for the
+/// magnitudes a frame sees.
+#[inline]
+fn fast_floor(x: f32) -> f32 {
+    let i = x as i32 as f32;
+    if i > x { i - 1.0 } else { i }
+}
+
 /// Fraction of `[lo, hi]` covered by `[a, b]`; a point sample when the interval is degenerate.
 #[inline]
 fn coverage(a: f32, b: f32, lo: f32, hi: f32) -> f32 {
@@ -275,7 +332,7 @@ fn coverage(a: f32, b: f32, lo: f32, hi: f32) -> f32 {
 #[inline]
 fn periodic_coverage(period: f32, duty: f32, lo: f32, hi: f32) -> f32 {
     let integral = |x: f32| {
-        let k = (x / period).floor();
+        let k = fast_floor(x / period);
         k * duty + (x - k * period).min(duty)
     };
     let width = hi - lo;

@@ -1,7 +1,7 @@
 //! Everything that stands up from the ground: walls (traced per column), roadside objects
 //! (sprites with box-filtered edges, drawn far to near) and the car's hood.
 
-use super::{CameraSpec, HEIGHT, Renderer, View, WIDTH, coverage, lerp3};
+use super::{Band, CameraSpec, HEIGHT, View, WIDTH, coverage, lerp3};
 use crate::sim::track::{ObjectKind, Track};
 
 const WALL: [f32; 3] = [0.78, 0.78, 0.76];
@@ -18,9 +18,19 @@ const WALL_RANGE_M: f32 = 450.0;
 /// Objects are drawn this far.
 const OBJECT_RANGE_M: f32 = 320.0;
 
-/// Traces each column's ground ray to the first wall face and paints the wall.
-pub(super) fn draw_walls(r: &mut Renderer, track: &Track, view: &View) {
-    r.wall_t.fill(f32::INFINITY);
+/// Where a column's ground ray meets a wall face.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct WallHit {
+    /// Horizontal distance from the camera.
+    pub t: f32,
+    /// Lap position of the hit.
+    pub s: f32,
+}
+
+/// Traces the ground rays of columns `first..first + hits.len()` to the first wall face;
+/// `INFINITY` where there is none.
+pub(super) fn trace_walls(track: &Track, view: &View, first: usize, hits: &mut [WallHit]) {
+    hits.fill(WallHit { t: f32::INFINITY, s: 0.0 });
     if track.walls.is_empty() {
         return;
     }
@@ -29,14 +39,15 @@ pub(super) fn draw_walls(r: &mut Renderer, track: &Track, view: &View) {
     let far_step = (crate::sim::track::field::FIELD_BAND_M as f32
         - track.walls.iter().map(|w| w.offset as f32).fold(0.0, f32::max))
     .max(2.0);
-    for u in 0..WIDTH {
-        let a = view.a(u as f32 + 0.5);
+    for (k, slot) in hits.iter_mut().enumerate() {
+        let a = view.a((first + k) as f32 + 0.5);
         let norm = (1.0 + a * a).sqrt();
         let dir =
             [(view.fwd[0] + view.right[0] * a) / norm, (view.fwd[1] + view.right[1] * a) / norm];
         // Sphere tracing: |d| changes at most 1 m per metre travelled, so the gap to the wall
         // face is a safe step. Capped so a wall starting just ahead is not stepped over; at
-        // least 0.4 m so grazing rays along a wall finish (the error is then along the wall).
+        // least 0.4 m and 2% of the distance so rays grazing a wall finish (the error is then
+        // along the wall, a fraction of a pixel on screen).
         let mut t = 0.0f32;
         let mut hit = None;
         for _ in 0..160 {
@@ -63,10 +74,22 @@ pub(super) fn draw_walls(r: &mut Renderer, track: &Track, view: &View) {
             if hit.is_some() {
                 break;
             }
-            t += gap.clamp(0.4, 5.0);
+            t += gap.clamp(0.4, 5.0).max(t * 0.02);
         }
-        let Some((t_wall, s_wall, _)) = hit else { continue };
-        r.wall_t[u] = t_wall;
+        if let Some((t, s, _)) = hit {
+            *slot = WallHit { t, s };
+        }
+    }
+}
+
+/// Paints the walls found by [`trace_walls`] into the band.
+pub(super) fn paint_walls(track: &Track, view: &View, hits: &[WallHit], band: &mut Band<'_>) {
+    for (u, hit) in hits.iter().enumerate() {
+        if !hit.t.is_finite() {
+            continue;
+        }
+        let (t_wall, s_wall) = (hit.t, hit.s);
+        let a = view.a(u as f32 + 0.5);
         let height = wall_height(track, f64::from(s_wall));
         let fog = 1.0 - (-t_wall / 350.0).exp();
         // Ray height at the wall for a row edge: camera height minus the descent over distance.
@@ -77,19 +100,26 @@ pub(super) fn draw_walls(r: &mut Renderer, track: &Track, view: &View) {
         let seam =
             coverage(0.0, 0.25, (s_wall % 4.0) - 0.02 * t_wall, (s_wall % 4.0) + 0.02 * t_wall);
         let base = lerp3(WALL, WALL_SEAM, seam * 0.6);
-        for v in 0..HEIGHT {
+        // Only the rows between the wall's projected top and foot can show it.
+        let along = t_wall / (1.0 + a * a).sqrt();
+        let (hx, hy) = (
+            view.x + (view.fwd[0] + view.right[0] * a) * along,
+            view.y + (view.fwd[1] + view.right[1] * a) * along,
+        );
+        let foot = view.project(hx, hy, 0.0).map_or(HEIGHT as f32, |p| p.1);
+        let top = view.project(hx, hy, height).map_or(0.0, |p| p.1);
+        let first = (top.max(0.0) as usize).saturating_sub(1).max(band.rows.start);
+        let last = ((foot.max(0.0) as usize) + 2).min(band.rows.end);
+        for v in first..last {
             let z_top = z_at(view.b(v as f32));
             let z_bot = z_at(view.b((v + 1) as f32));
-            if z_top < 0.0 {
-                break;
-            }
             let cover = coverage(0.0, height, z_bot, z_top);
             if cover <= 0.0 {
                 continue;
             }
             let stripe = coverage(height - 0.18, height, z_bot, z_top) / cover.max(1e-6);
             let color = lerp3(lerp3(base, WALL_STRIPE, stripe.min(1.0)), HAZE, fog);
-            let px = &mut r.linear[v * WIDTH + u];
+            let px = &mut band.row(v)[u];
             *px = lerp3(*px, color, cover);
         }
     }
@@ -99,8 +129,8 @@ fn wall_height(track: &Track, s: f64) -> f32 {
     track.walls.iter().filter(|w| w.range.contains(s)).map(|w| w.height).fold(1.0, f64::max) as f32
 }
 
-/// Draws trees, billboards and distance boards, far to near, hidden behind nearer walls.
-pub(super) fn draw_objects(r: &mut Renderer, track: &Track, view: &View) {
+/// The objects in view, far to near.
+pub(super) fn visible_objects(track: &Track, view: &View) -> Vec<usize> {
     let mut visible: Vec<(f32, usize)> = Vec::new();
     for (i, o) in track.objects.iter().enumerate() {
         let dx = o.position[0] as f32 - view.x;
@@ -116,7 +146,20 @@ pub(super) fn draw_objects(r: &mut Renderer, track: &Track, view: &View) {
         visible.push((ahead, i));
     }
     visible.sort_by(|a, b| b.0.total_cmp(&a.0));
-    for (_, i) in visible {
+    visible.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Draws trees, billboards and distance boards (the `visible` ones, far to near) into the band,
+/// hidden behind nearer walls.
+pub(super) fn draw_objects(
+    track: &Track,
+    view: &View,
+    visible: &[usize],
+    walls: &[WallHit],
+    band: &mut Band<'_>,
+) {
+    let mut ctx = BoxCtx { view, walls, band };
+    for &i in visible {
         let o = &track.objects[i];
         let (ox, oy) = (o.position[0] as f32, o.position[1] as f32);
         let (w, h) = (o.size[0] as f32, o.size[1] as f32);
@@ -126,15 +169,14 @@ pub(super) fn draw_objects(r: &mut Renderer, track: &Track, view: &View) {
         match o.kind {
             ObjectKind::Tree => {
                 let leaves = lerp3(LEAVES, [0.20, 0.40, 0.16], tint);
-                draw_box(r, view, ox, oy, 0.35, 0.0, h * 0.3, lerp3(TRUNK, HAZE, fog), distance);
+                draw_box(&mut ctx, ox, oy, 0.35, 0.0, h * 0.3, lerp3(TRUNK, HAZE, fog), distance);
                 // A conifer: stacked tiers narrowing upwards.
                 for tier in 0..4 {
                     let t0 = tier as f32 / 4.0;
                     let width = w * (1.0 - 0.8 * t0);
                     let z0 = h * (0.25 + 0.75 * t0);
                     draw_box(
-                        r,
-                        view,
+                        &mut ctx,
                         ox,
                         oy,
                         width,
@@ -150,8 +192,7 @@ pub(super) fn draw_objects(r: &mut Renderer, track: &Track, view: &View) {
                 for post in [-0.35f32, 0.35] {
                     let (px, py) = (ox + view.right[0] * post * w, oy + view.right[1] * post * w);
                     draw_box(
-                        r,
-                        view,
+                        &mut ctx,
                         px,
                         py,
                         0.25,
@@ -161,10 +202,9 @@ pub(super) fn draw_objects(r: &mut Renderer, track: &Track, view: &View) {
                         distance,
                     );
                 }
-                draw_box(r, view, ox, oy, w, h * 0.45, h, lerp3(panel, HAZE, fog), distance);
+                draw_box(&mut ctx, ox, oy, w, h * 0.45, h, lerp3(panel, HAZE, fog), distance);
                 draw_box(
-                    r,
-                    view,
+                    &mut ctx,
                     ox,
                     oy,
                     w * 0.8,
@@ -175,10 +215,9 @@ pub(super) fn draw_objects(r: &mut Renderer, track: &Track, view: &View) {
                 );
             }
             ObjectKind::Marker => {
-                draw_box(r, view, ox, oy, 0.12, 0.0, h * 0.5, lerp3(POST, HAZE, fog), distance);
+                draw_box(&mut ctx, ox, oy, 0.12, 0.0, h * 0.5, lerp3(POST, HAZE, fog), distance);
                 draw_box(
-                    r,
-                    view,
+                    &mut ctx,
                     ox,
                     oy,
                     w,
@@ -188,8 +227,7 @@ pub(super) fn draw_objects(r: &mut Renderer, track: &Track, view: &View) {
                     distance,
                 );
                 draw_box(
-                    r,
-                    view,
+                    &mut ctx,
                     ox,
                     oy,
                     w,
@@ -207,8 +245,7 @@ pub(super) fn draw_objects(r: &mut Renderer, track: &Track, view: &View) {
 /// with box-filtered edges, behind any wall nearer than `distance`.
 #[allow(clippy::too_many_arguments)]
 fn draw_box(
-    r: &mut Renderer,
-    view: &View,
+    ctx: &mut BoxCtx<'_, '_, '_>,
     x: f32,
     y: f32,
     width: f32,
@@ -217,39 +254,47 @@ fn draw_box(
     color: [f32; 3],
     distance: f32,
 ) {
+    let view = ctx.view;
     let Some((u, v_bottom, depth)) = view.project(x, y, z0) else { return };
     let Some((_, v_top, _)) = view.project(x, y, z1) else { return };
     let half = 0.5 * width * view.focal / depth;
     let (u0, u1) = (u - half, u + half);
     let col_lo = u0.floor().max(0.0) as usize;
     let col_hi = (u1.ceil().min(WIDTH as f32)) as usize;
-    let row_lo = v_top.floor().max(0.0) as usize;
-    let row_hi = (v_bottom.ceil().min(HEIGHT as f32)) as usize;
+    let row_lo = (v_top.floor().max(0.0) as usize).max(ctx.band.rows.start);
+    let row_hi = ((v_bottom.ceil().min(HEIGHT as f32)) as usize).min(ctx.band.rows.end);
     for col in col_lo..col_hi {
-        if r.wall_t[col] < distance {
+        if ctx.walls[col].t < distance {
             continue;
         }
         let cx = coverage(u0, u1, col as f32, col as f32 + 1.0);
         for row in row_lo..row_hi {
             let cy = coverage(v_top, v_bottom, row as f32, row as f32 + 1.0);
-            let px = &mut r.linear[row * WIDTH + col];
+            let px = &mut ctx.band.row(row)[col];
             *px = lerp3(*px, color, cx * cy);
         }
     }
 }
 
+/// What a sprite needs to draw itself into a band.
+struct BoxCtx<'v, 'w, 'b> {
+    view: &'v View,
+    walls: &'w [WallHit],
+    band: &'w mut Band<'b>,
+}
+
 /// The car's hood along the bottom of the image, curved, seen from where the camera sits.
-pub(super) fn draw_hood(r: &mut Renderer, spec: &CameraSpec) {
+pub(super) fn draw_hood(spec: &CameraSpec, band: &mut Band<'_>) {
     let shift = (spec.right_m * 60.0) as f32;
     for u in 0..WIDTH {
         let x = (u as f32 + 0.5 - WIDTH as f32 / 2.0 + shift) / (WIDTH as f32 / 2.0);
         let edge = 141.0 + 9.0 * x * x;
-        for v in (edge.floor() as usize).min(HEIGHT)..HEIGHT {
+        for v in (edge.floor() as usize).max(band.rows.start)..band.rows.end {
             let cover = coverage(edge, f32::MAX, v as f32, v as f32 + 1.0);
             let shade = 1.0 - 0.25 * ((v as f32 - edge) / 20.0).clamp(0.0, 1.0)
                 + 0.15 * (1.0 - x.abs()).max(0.0);
             let color = [HOOD[0] * shade, HOOD[1] * shade, HOOD[2] * shade];
-            let px = &mut r.linear[v * WIDTH + u];
+            let px = &mut band.row(v)[u];
             *px = lerp3(*px, color, cover);
         }
     }

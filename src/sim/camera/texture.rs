@@ -92,7 +92,7 @@ impl MipLevel<'_> {
     pub fn sample(&self, x: f32, y: f32) -> f32 {
         let fx = x * self.inv_texel;
         let fy = y * self.inv_texel;
-        let (x0, y0) = (fx.floor(), fy.floor());
+        let (x0, y0) = (super::fast_floor(fx), super::fast_floor(fy));
         let (tx, ty) = (fx - x0, fy - y0);
         let mask = self.size - 1;
         let xi = (x0 as i64 as usize) & mask;
