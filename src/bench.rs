@@ -45,13 +45,16 @@ impl BenchReport {
     }
 }
 
-/// Runs every benchmark (about 15 seconds).
+/// Runs every benchmark (about 10 seconds).
+///
+/// # Panics
+/// If a built-in track fails to parse (a build defect the tests catch).
 pub fn run() -> BenchReport {
     let track = Track::builtin("speedway").expect("built-in tracks parse");
     // Poses spread around the lap, drawn in turn so caches see a moving car.
     let poses: Vec<Pose> = (0..64)
         .map(|i| {
-            let s = i as f64 * track.length() / 64.0;
+            let s = f64::from(i) * track.length() / 64.0;
             let p = track.line.world(TrackPoint { s, d: -3.5 });
             Pose { x: p[0], y: p[1], heading: track.line.heading_at(s) }
         })

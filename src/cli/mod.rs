@@ -96,6 +96,7 @@ pub enum CamerasArg {
 
 /// `pitwall sim run`
 #[derive(Debug, Args)]
+#[expect(clippy::struct_excessive_bools, reason = "clap flags")]
 #[command(group(clap::ArgGroup::new("pace").required(true).args(["speed", "race"])))]
 pub struct RunArgs {
     /// Drive with the scripted expert (the only driver of headless runs for now).

@@ -1,7 +1,7 @@
-//! A small seeded generator (SplitMix64): deterministic across platforms and releases, which the
+//! A small seeded generator (`SplitMix64`): deterministic across platforms and releases, which the
 //! simulator's reproducibility promise needs and an external crate's stream would not guarantee.
 
-/// SplitMix64 (Steele, Lea, Flood 2014).
+/// `SplitMix64` (Steele, Lea, Flood 2014).
 #[derive(Debug, Clone)]
 pub struct SplitMix64 {
     state: u64,

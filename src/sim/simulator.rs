@@ -68,11 +68,14 @@ pub struct Simulator {
 
 impl Simulator {
     /// A car at rest on the start/finish line, in the center of the road.
+    ///
+    /// # Panics
+    /// If `frame_hz` does not divide `physics_hz`.
     pub fn new(track: Arc<Track>, config: SimConfig) -> Self {
         assert!(
             config.physics_hz > 0
                 && config.frame_hz > 0
-                && config.physics_hz % config.frame_hz == 0,
+                && config.physics_hz.is_multiple_of(config.frame_hz),
             "frame_hz must divide physics_hz"
         );
         let p = track.line.position(0.0);
@@ -114,7 +117,7 @@ impl Simulator {
 
     /// Whether the next frame is due (call [`Self::frame`] before stepping on).
     pub fn frame_due(&self) -> bool {
-        self.step % u64::from(self.config.physics_hz / self.config.frame_hz) == 0
+        self.step.is_multiple_of(u64::from(self.config.physics_hz / self.config.frame_hz))
     }
 
     /// Advances one physics step under `controls`.

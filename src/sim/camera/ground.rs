@@ -66,16 +66,7 @@ pub(super) fn draw_sky_and_ground(
         let bottom_ok = corner_row(track, view, (v + 1) as f32, &mut scratch.bottom);
         let row = band.row(v);
         let (b_top, b_bot) = (view.b(v as f32), view.b((v + 1) as f32));
-        if !bottom_ok {
-            // Entirely above the horizon, or so far out that the ground is haze.
-            let ground_frac = ((v + 1) as f32 - horizon).clamp(0.0, 1.0);
-            sky.fill_row(view, b_top, b_bot, row);
-            if ground_frac > 0.0 {
-                for px in row.iter_mut() {
-                    *px = lerp3(*px, HAZE, ground_frac);
-                }
-            }
-        } else {
+        if bottom_ok {
             let z_top = if top_ok { view.ground_z(b_top) } else { FOG_M };
             let z_bot = view.ground_z(b_bot);
             let z_mid = 0.5 * (z_top.min(FOG_M) + z_bot);
@@ -109,6 +100,15 @@ pub(super) fn draw_sky_and_ground(
                 sky.fill_row(view, b_top, b_bot, &mut sky_row);
                 for (px, s) in row.iter_mut().zip(sky_row) {
                     *px = lerp3(*px, s, sky_frac);
+                }
+            }
+        } else {
+            // Entirely above the horizon, or so far out that the ground is haze.
+            let ground_frac = ((v + 1) as f32 - horizon).clamp(0.0, 1.0);
+            sky.fill_row(view, b_top, b_bot, row);
+            if ground_frac > 0.0 {
+                for px in row.iter_mut() {
+                    *px = lerp3(*px, HAZE, ground_frac);
                 }
             }
         }

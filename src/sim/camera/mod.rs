@@ -142,6 +142,9 @@ impl Renderer {
     }
 
     /// Renders one camera of a car at `pose` into `rgb` (RGB8, `WIDTH * HEIGHT * 3` bytes).
+    ///
+    /// # Panics
+    /// If `rgb` has the wrong size, or the OS refuses the helper thread.
     pub fn render_into(&mut self, track: &Track, pose: Pose, spec: &CameraSpec, rgb: &mut [u8]) {
         assert_eq!(rgb.len(), WIDTH * HEIGHT * 3, "render target must be {WIDTH}x{HEIGHT} RGB");
         let view = View::new(pose, spec);
@@ -160,7 +163,7 @@ impl Renderer {
             helper.join().expect("render thread panicked");
         });
         // Two bands with equal shares of ground rows (the sky above the horizon is cheap).
-        let split = ((view.horizon_row().max(0.0) as usize + HEIGHT) / 2).clamp(1, HEIGHT - 1);
+        let split = (view.horizon_row().max(0.0) as usize).midpoint(HEIGHT).clamp(1, HEIGHT - 1);
         let (upper, lower) = self.linear.split_at_mut(split * WIDTH);
         let (rgb_upper, rgb_lower) = rgb.split_at_mut(split * WIDTH * 3);
         let [scratch_upper, scratch_lower] = &mut self.scratch;
@@ -207,6 +210,9 @@ struct Textures {
 }
 
 /// JPEG-encodes an RGB8 image at [`JPEG_QUALITY`] (4:2:0, as the Unity simulator's frames).
+///
+/// # Panics
+/// If `rgb` is not `width * height * 3` bytes or a side is 65536 pixels or more.
 ///
 /// jpeg-encoder rather than image's encoder: measured at about a third of the time per frame
 /// on this machine (AVX2 at run time, portable code otherwise), and the center camera is encoded

@@ -136,7 +136,7 @@ pub(super) fn visible_objects(track: &Track, view: &View) -> Vec<usize> {
         let dx = o.position[0] as f32 - view.x;
         let dy = o.position[1] as f32 - view.y;
         let ahead = dx * view.fwd[0] + dy * view.fwd[1];
-        if ahead < 1.0 || ahead > OBJECT_RANGE_M {
+        if !(1.0..=OBJECT_RANGE_M).contains(&ahead) {
             continue;
         }
         let side = dx * view.right[0] + dy * view.right[1];

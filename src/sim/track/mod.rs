@@ -235,11 +235,15 @@ impl Track {
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, TrackError> {
         let spec: TrackSpec = toml::from_str(text)
             .map_err(|e| TrackError::Parse { path: origin.to_owned(), message: e.to_string() })?;
-        Self::from_spec(spec, origin)
+        Self::from_spec(&spec, origin)
     }
 
     /// Validates and resolves a parsed track.
-    pub fn from_spec(spec: TrackSpec, origin: &str) -> Result<Self, TrackError> {
+    #[expect(
+        clippy::too_many_lines,
+        reason = "one linear pass of field checks, clearer in one place"
+    )]
+    pub fn from_spec(spec: &TrackSpec, origin: &str) -> Result<Self, TrackError> {
         let invalid = |field: &str, problem: String| TrackError::Invalid {
             path: origin.to_owned(),
             field: field.to_owned(),

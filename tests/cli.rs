@@ -1,0 +1,83 @@
+//! The command line as a user runs it: the real binary, its output and exit status.
+
+use std::process::Command;
+
+fn pitwall(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_pitwall")).args(args).output().expect("the binary runs")
+}
+
+#[test]
+fn tracks_lists_the_built_in_tracks_with_lengths_and_turns() {
+    let out = pitwall(&["tracks", "--json"]);
+    assert!(out.status.success());
+    let rows: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let names: Vec<&str> =
+        rows.as_array().unwrap().iter().map(|r| r["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["speedway", "technical", "lake"]);
+    assert_eq!(rows[0]["turns"], 4);
+    let table = String::from_utf8(pitwall(&["tracks"]).stdout).unwrap();
+    assert!(table.contains("speedway") && table.contains("1.60"), "{table}");
+}
+
+#[test]
+fn sim_run_json_reports_laps_speed_wall_time_and_frames() {
+    let out = pitwall(&[
+        "sim",
+        "run",
+        "--expert",
+        "--track",
+        "lake",
+        "--laps",
+        "1",
+        "--speed",
+        "30",
+        "--cameras",
+        "none",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let laps = v["laps"].as_array().unwrap();
+    assert_eq!(laps.len(), 1);
+    for key in ["time_s", "edge_excursions", "collisions"] {
+        assert!(laps[0].get(key).is_some(), "lap key {key}");
+    }
+    assert!(laps[0]["time_s"].as_f64().unwrap() > 100.0);
+    assert!((v["max_speed_mph"].as_f64().unwrap() - 30.0).abs() < 1.0);
+    assert!(v["wall_s"].as_f64().unwrap() > 0.0);
+    assert!(v["frames"].as_u64().unwrap() > 1000);
+}
+
+#[test]
+fn sim_render_writes_the_three_cameras() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = pitwall(&[
+        "sim",
+        "render",
+        "--track",
+        "speedway",
+        "--at",
+        "700",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--png",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for cam in ["center", "left", "right"] {
+        for ext in ["jpg", "png"] {
+            let img = image::open(dir.path().join(format!("{cam}.{ext}"))).unwrap();
+            assert_eq!((img.width(), img.height()), (320, 160));
+        }
+    }
+}
+
+#[test]
+fn bad_arguments_fail_with_one_line_naming_the_problem() {
+    let out = pitwall(&["sim", "run", "--expert", "--track", "nowhere", "--speed", "30"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("nowhere"), "{err}");
+    let out = pitwall(&["sim", "run", "--expert", "--speed", "30", "--race"]);
+    assert!(!out.status.success(), "--speed and --race exclude each other");
+}
