@@ -144,7 +144,7 @@ impl RaceControl {
             track.wall_at(car.at.s, side).is_some_and(|wall| body.iter().any(|d| d * side >= wall))
         });
         if hit_wall {
-            events.collision = Some(super::race::CollisionKind::Wall);
+            events.collision = Some(CollisionKind::Wall);
         } else if car.at.d.abs() > half_width + track.runoff {
             events.collision = Some(CollisionKind::OffCourse);
         }

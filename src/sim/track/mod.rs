@@ -7,6 +7,7 @@
 
 pub mod centerline;
 pub mod field;
+mod scenery;
 pub mod spec;
 
 use std::path::Path;
@@ -15,8 +16,6 @@ use std::sync::{Arc, OnceLock};
 pub use centerline::{Centerline, TrackPoint};
 pub use field::TrackField;
 use spec::{SideRangeSpec, SideSpec, TrackSpec};
-
-use crate::sim::rng::SplitMix64;
 
 /// Metres in a mile.
 pub const METERS_PER_MILE: f64 = 1609.344;
@@ -415,7 +414,7 @@ impl Track {
             field: OnceLock::new(),
         };
         track.profile = build_profile(&track);
-        track.objects = place_scenery(&track, &spec.scenery);
+        track.objects = scenery::place(&track, &spec.scenery);
         Ok(track)
     }
 
@@ -526,57 +525,4 @@ fn turn_ranges(line: &Centerline, min_curvature: f64, min_angle: f64) -> Vec<(f6
             )
         })
         .collect()
-}
-
-/// Places trees, billboards and distance boards beyond the run-off (and walls), deterministically.
-fn place_scenery(track: &Track, spec: &spec::ScenerySpec) -> Vec<SceneryObject> {
-    let mut rng = SplitMix64::new(spec.seed);
-    let mut out = Vec::new();
-    let length = track.length();
-    let clear = |s: f64, side: SideSign| {
-        let wall = track.wall_at(s, side).unwrap_or(0.0);
-        (track.width / 2.0 + track.curb_width + 2.0).max(wall + 1.5)
-    };
-    let mut place = |rng: &mut SplitMix64,
-                     kind: ObjectKind,
-                     s: f64,
-                     side: SideSign,
-                     extra: f64,
-                     size: [f64; 2]| {
-        let d = side * (clear(s, side) + extra);
-        let position = track.line.world(TrackPoint { s, d });
-        // Objects must not stand on another part of the track (hairpins, infields).
-        let near = track.line.project(position);
-        if near.d.abs() < track.width / 2.0 + track.curb_width + 1.5 {
-            return;
-        }
-        let in_water = track.water.iter().any(|(ws, r)| *ws == side && r.contains(s));
-        if in_water && kind == ObjectKind::Tree {
-            return;
-        }
-        out.push(SceneryObject { kind, position, size, tint: rng.next_f64() });
-    };
-    let trees = (length / 1000.0 * spec.trees_per_km).round() as usize;
-    for _ in 0..trees {
-        let s = rng.next_f64() * length;
-        let side = if rng.next_f64() < 0.5 { 1.0 } else { -1.0 };
-        let extra = 2.0 + rng.next_f64() * 25.0;
-        let h = 5.0 + rng.next_f64() * 7.0;
-        place(&mut rng, ObjectKind::Tree, s, side, extra, [h * 0.45, h]);
-    }
-    let boards = (length / 1000.0 * spec.billboards_per_km).round() as usize;
-    for _ in 0..boards {
-        let s = rng.next_f64() * length;
-        let side = if rng.next_f64() < 0.5 { 1.0 } else { -1.0 };
-        let extra = 3.0 + rng.next_f64() * 4.0;
-        place(&mut rng, ObjectKind::Billboard, s, side, extra, [8.0, 5.0]);
-    }
-    if spec.markers_every_m > 0.0 {
-        let mut s = spec.markers_every_m;
-        while s < length {
-            place(&mut rng, ObjectKind::Marker, s, -1.0, 0.5, [1.0, 1.6]);
-            s += spec.markers_every_m;
-        }
-    }
-    out
 }
