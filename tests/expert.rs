@@ -59,28 +59,35 @@ fn hold(track: &Arc<Track>, mph: f64, line: LinePolicy) -> (u32, u32, f64) {
     (sim.race().total_collisions(), sim.race().total_excursions(), min_in_turns)
 }
 
-#[test]
-fn speedway_holds_80_mph_through_the_turns_in_either_lane_but_not_90() {
-    let track = Track::builtin("speedway").unwrap();
-    for lane in [LinePolicy::Lane(0), LinePolicy::Lane(1), LinePolicy::Center] {
-        let (collisions, excursions, min) = hold(&track, 80.0, lane);
-        assert_eq!((collisions, excursions), (0, 0), "{lane:?} at 80");
-        assert!(min > 79.0, "{lane:?} at 80 dropped to {min}");
-        let (collisions, excursions, min) = hold(&track, 90.0, lane);
-        assert!(collisions > 0 || excursions > 0 || min < 88.0, "{lane:?} held 90: min {min}");
+/// `holds` mph stays clean at full speed through every turn in each line; `fails` mph cannot:
+/// the car collides, crosses an edge, or has to lose 2 mph in a turn.
+fn assert_operating_point(track: &str, lines: &[LinePolicy], holds: f64, fails: f64) {
+    let track = Track::builtin(track).unwrap();
+    for &line in lines {
+        let (collisions, excursions, min) = hold(&track, holds, line);
+        assert_eq!((collisions, excursions), (0, 0), "{line:?} at {holds}");
+        assert!(min > holds - 1.0, "{line:?} at {holds} dropped to {min}");
+        let (collisions, excursions, min) = hold(&track, fails, line);
+        assert!(
+            collisions > 0 || excursions > 0 || min < fails - 2.0,
+            "{line:?} held {fails}: min {min}"
+        );
     }
 }
 
 #[test]
+fn speedway_holds_80_mph_through_the_turns_in_either_lane_but_not_90() {
+    assert_operating_point(
+        "speedway",
+        &[LinePolicy::Lane(0), LinePolicy::Lane(1), LinePolicy::Center],
+        80.0,
+        90.0,
+    );
+}
+
+#[test]
 fn technical_holds_60_mph_through_the_tightest_turn_but_not_70() {
-    let track = Track::builtin("technical").unwrap();
-    for lane in [LinePolicy::Lane(0), LinePolicy::Lane(1)] {
-        let (collisions, excursions, min) = hold(&track, 60.0, lane);
-        assert_eq!((collisions, excursions), (0, 0), "{lane:?} at 60");
-        assert!(min > 59.0, "{lane:?} at 60 dropped to {min}");
-        let (collisions, excursions, min) = hold(&track, 70.0, lane);
-        assert!(collisions > 0 || excursions > 0 || min < 68.0, "{lane:?} held 70: min {min}");
-    }
+    assert_operating_point("technical", &[LinePolicy::Lane(0), LinePolicy::Lane(1)], 60.0, 70.0);
 }
 
 #[test]

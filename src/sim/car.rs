@@ -143,11 +143,6 @@ impl Car {
         self.state = CarState { x, y, heading, ..CarState::default() };
     }
 
-    /// The highest speed the tyres can hold on a path of the given radius, m/s.
-    pub fn grip_limited_speed(&self, radius_m: f64) -> f64 {
-        (self.params.grip_mps2 * radius_m).sqrt()
-    }
-
     /// Drag plus rolling resistance at `v`, as a throttle fraction (cruise feed-forward).
     fn hold_throttle(&self, v: f64) -> f64 {
         let p = &self.params;
