@@ -1,7 +1,7 @@
 //! Sky, hills and the ground plane: road surface, lane and edge lines, curbs, grass and water.
 
 use super::texture::MipLevel;
-use super::{Band, Textures, View, WIDTH, coverage, lerp3, periodic_coverage};
+use super::{Band, HEIGHT, Textures, View, WIDTH, coverage, lerp3, periodic_coverage};
 use crate::sim::track::Track;
 
 const SKY_TOP: [f32; 3] = [0.30, 0.50, 0.82];
@@ -59,11 +59,14 @@ pub(super) fn draw_sky_and_ground(
     let sky = SkyColumns::new(view);
     let horizon = view.horizon_row();
     let lap = track.field().lap_length();
-    scratch.top.resize(WIDTH + 1, Corner::default());
-    scratch.bottom.resize(WIDTH + 1, Corner::default());
-    let mut top_ok = corner_row(track, view, band.rows.start as f32, &mut scratch.top);
-    for v in band.rows.clone() {
-        let bottom_ok = corner_row(track, view, (v + 1) as f32, &mut scratch.bottom);
+    let cols = band.cols.clone();
+    scratch.top.resize(cols.len() + 1, Corner::default());
+    scratch.bottom.resize(cols.len() + 1, Corner::default());
+    // Rows wholly under the hood are never seen: the hood overdraws them.
+    let ground_end = band.hood_row.min(HEIGHT);
+    let mut top_ok = corner_row(track, view, 0.0, cols.start, &mut scratch.top);
+    for v in 0..ground_end {
+        let bottom_ok = corner_row(track, view, (v + 1) as f32, cols.start, &mut scratch.bottom);
         let row = band.row(v);
         let (b_top, b_bot) = (view.b(v as f32), view.b((v + 1) as f32));
         if bottom_ok {
@@ -77,8 +80,9 @@ pub(super) fn draw_sky_and_ground(
                 grass: tex.grass.level(footprint),
             };
             let fog = 1.0 - (-z_mid / 350.0).exp();
-            let row_x0 = view.x + view.fwd[0] * z_mid + view.right[0] * z_mid * view.a(0.5);
-            let row_y0 = view.y + view.fwd[1] * z_mid + view.right[1] * z_mid * view.a(0.5);
+            let a0 = view.a(cols.start as f32 + 0.5);
+            let row_x0 = view.x + view.fwd[0] * z_mid + view.right[0] * z_mid * a0;
+            let row_y0 = view.y + view.fwd[1] * z_mid + view.right[1] * z_mid * a0;
             let step = z_mid / view.focal;
             let (dx, dy) = (view.right[0] * step, view.right[1] * step);
             let (mut wx, mut wy) = (row_x0, row_y0);
@@ -97,15 +101,16 @@ pub(super) fn draw_sky_and_ground(
             let sky_frac = (horizon - v as f32).clamp(0.0, 1.0);
             if sky_frac > 0.0 {
                 let mut sky_row = [[0f32; 3]; WIDTH];
-                sky.fill_row(view, b_top, b_bot, &mut sky_row);
-                for (px, s) in row.iter_mut().zip(sky_row) {
+                let sky_row = &mut sky_row[..cols.len()];
+                sky.fill_row(view, b_top, b_bot, cols.start, sky_row);
+                for (px, &s) in row.iter_mut().zip(sky_row.iter()) {
                     *px = lerp3(*px, s, sky_frac);
                 }
             }
         } else {
             // Entirely above the horizon, or so far out that the ground is haze.
             let ground_frac = ((v + 1) as f32 - horizon).clamp(0.0, 1.0);
-            sky.fill_row(view, b_top, b_bot, row);
+            sky.fill_row(view, b_top, b_bot, cols.start, row);
             if ground_frac > 0.0 {
                 for px in row.iter_mut() {
                     *px = lerp3(*px, HAZE, ground_frac);
@@ -119,7 +124,8 @@ pub(super) fn draw_sky_and_ground(
 
 /// Computes the `(s, d)` of the pixel corners on image row edge `v`; false when the row is at
 /// or above the horizon (or beyond the fog).
-fn corner_row(track: &Track, view: &View, v: f32, out: &mut [Corner]) -> bool {
+/// `out[j]` is the corner at column edge `first + j`.
+fn corner_row(track: &Track, view: &View, v: f32, first: usize, out: &mut [Corner]) -> bool {
     let b = view.b(v);
     if view.descent(b) <= 1e-4 {
         return false;
@@ -131,8 +137,8 @@ fn corner_row(track: &Track, view: &View, v: f32, out: &mut [Corner]) -> bool {
     let field = track.field();
     let lateral_per_a = view.height / view.descent(b);
     let (wx, wy) = (
-        view.x + view.fwd[0] * z + view.right[0] * lateral_per_a * view.a(0.0),
-        view.y + view.fwd[1] * z + view.right[1] * lateral_per_a * view.a(0.0),
+        view.x + view.fwd[0] * z + view.right[0] * lateral_per_a * view.a(first as f32),
+        view.y + view.fwd[1] * z + view.right[1] * lateral_per_a * view.a(first as f32),
     );
     let step = lateral_per_a / view.focal;
     let (dx, dy) = (view.right[0] * step, view.right[1] * step);
@@ -274,7 +280,11 @@ fn grass(shade: &RowShade<'_>, wx: f32, wy: f32) -> [f32; 3] {
 struct SkyColumns {
     hill: [f32; WIDTH],
     a2: [f32; WIDTH],
+    a2_max: f32,
 }
+
+/// The hill profile's highest elevation (the sum of its amplitudes), radians.
+const HILL_MAX: f32 = 0.028 + 0.012 + 0.008 + 0.004;
 
 impl SkyColumns {
     fn new(view: &View) -> Self {
@@ -289,18 +299,26 @@ impl SkyColumns {
                 + 0.004 * (17.0 * az).sin();
             a2[u] = a * a;
         }
-        Self { hill, a2 }
+        let a2_max = a2.iter().copied().fold(0.0, f32::max);
+        Self { hill, a2, a2_max }
     }
 
     /// Sky gradient and hills for the pixels of the row between normalised rows `b_top..b_bot`.
-    fn fill_row(&self, view: &View, b_top: f32, b_bot: f32, row: &mut [[f32; 3]]) {
+    /// `row[k]` is column `first + k`.
+    fn fill_row(&self, view: &View, b_top: f32, b_bot: f32, first: usize, row: &mut [[f32; 3]]) {
         let b_mid = 0.5 * (b_top + b_bot);
         let center_elevation = (-view.descent(b_mid)).atan2(view.cos_p - b_mid * view.sin_p);
         let sky = lerp3(SKY_HORIZON, SKY_TOP, (center_elevation / 0.6).clamp(0.0, 1.0).sqrt());
         let hills = lerp3(HILLS, HAZE, 0.35);
         let (h_top, h_bot) = (view.cos_p - b_top * view.sin_p, view.cos_p - b_bot * view.sin_p);
         let (up_top, up_bot) = (-view.descent(b_top), -view.descent(b_bot));
-        for (u, px) in row.iter_mut().enumerate() {
+        // Rows wholly above the highest hill are plain sky (the widest column sees lowest).
+        if up_bot / (h_bot * h_bot + self.a2_max).sqrt() > HILL_MAX {
+            row.fill(sky);
+            return;
+        }
+        for (k, px) in row.iter_mut().enumerate() {
+            let u = first + k;
             // Small-angle elevation: the hills stand a few degrees above the horizon at most.
             let e_top = up_top / (h_top * h_top + self.a2[u]).sqrt();
             let e_bot = up_bot / (h_bot * h_bot + self.a2[u]).sqrt();

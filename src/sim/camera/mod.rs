@@ -101,23 +101,38 @@ pub struct Pose {
 #[derive(Debug)]
 pub struct Renderer {
     textures: Textures,
-    linear: Vec<[f32; 3]>,
-    scratch: [ground::Scratch; 2],
+    halves: [Half; 2],
+}
+
+/// What one thread owns while it paints its half of the image.
+#[derive(Debug, Default)]
+struct Half {
+    pixels: Vec<[f32; 3]>,
+    scratch: ground::Scratch,
     walls: Vec<scene::WallHit>,
 }
 
-/// A horizontal band of the image that one thread paints.
+/// A vertical strip of the image (all rows, columns `cols`) that one thread paints.
 struct Band<'a> {
-    rows: std::ops::Range<usize>,
+    cols: std::ops::Range<usize>,
+    /// Rows from here down are wholly under the hood.
+    hood_row: usize,
+    /// Row-major, `cols.len()` pixels a row.
     pixels: &'a mut [[f32; 3]],
 }
 
 impl Band<'_> {
-    /// Row `v` of the image (which must lie in the band).
+    /// Row `v` of the strip.
     #[inline]
     fn row(&mut self, v: usize) -> &mut [[f32; 3]] {
-        let at = (v - self.rows.start) * WIDTH;
-        &mut self.pixels[at..at + WIDTH]
+        let w = self.cols.len();
+        &mut self.pixels[v * w..(v + 1) * w]
+    }
+
+    /// The pixel at image row `v`, image column `u` (which must lie in the strip).
+    #[inline]
+    fn px(&mut self, v: usize, u: usize) -> &mut [f32; 3] {
+        &mut self.pixels[v * self.cols.len() + (u - self.cols.start)]
     }
 }
 
@@ -135,9 +150,7 @@ impl Renderer {
                 asphalt: NoiseTexture::new(0xA5F, 0.04, 6),
                 grass: NoiseTexture::new(0x6A55, 0.08, 6),
             },
-            linear: vec![[0.0; 3]; WIDTH * HEIGHT],
-            scratch: Default::default(),
-            walls: Vec::with_capacity(WIDTH),
+            halves: Default::default(),
         }
     }
 
@@ -149,46 +162,47 @@ impl Renderer {
         assert_eq!(rgb.len(), WIDTH * HEIGHT * 3, "render target must be {WIDTH}x{HEIGHT} RGB");
         let view = View::new(pose, spec);
         let _ = track.field();
-        self.walls.resize(WIDTH, scene::WallHit { t: f32::INFINITY, s: 0.0 });
         let visible = scene::visible_objects(track, &view);
-        // The machines this runs on have two cores: each phase splits its work in two, one half
-        // on a scoped helper thread and one here.
-        let (left_walls, right_walls) = self.walls.split_at_mut(WIDTH / 2);
-        std::thread::scope(|scope| {
-            let helper = std::thread::Builder::new()
-                .name("render-walls".into())
-                .spawn_scoped(scope, || scene::trace_walls(track, &view, 0, left_walls))
-                .expect("the OS refused a render thread");
-            scene::trace_walls(track, &view, WIDTH / 2, right_walls);
-            helper.join().expect("render thread panicked");
-        });
-        // Two bands with equal shares of ground rows (the sky above the horizon is cheap).
-        let split = (view.horizon_row().max(0.0) as usize).midpoint(HEIGHT).clamp(1, HEIGHT - 1);
-        let (upper, lower) = self.linear.split_at_mut(split * WIDTH);
-        let (rgb_upper, rgb_lower) = rgb.split_at_mut(split * WIDTH * 3);
-        let [scratch_upper, scratch_lower] = &mut self.scratch;
-        let (textures, walls) = (&self.textures, &self.walls[..]);
-        let paint = |rows: std::ops::Range<usize>,
-                     pixels: &mut [[f32; 3]],
-                     scratch: &mut ground::Scratch,
-                     out: &mut [u8]| {
-            let mut band = Band { rows, pixels };
-            ground::draw_sky_and_ground(textures, scratch, track, &view, &mut band);
-            scene::paint_walls(track, &view, walls, &mut band);
-            scene::draw_objects(track, &view, &visible, walls, &mut band);
+        // The machines this runs on have two cores, and the two halves of an image cost about
+        // the same (the road is in the middle): each thread paints one vertical strip, walls,
+        // sprites and all, with nothing shared but read-only inputs and no barrier between.
+        let half = WIDTH / 2;
+        let mut left_rows = Vec::with_capacity(HEIGHT);
+        let mut right_rows = Vec::with_capacity(HEIGHT);
+        for row in rgb.chunks_exact_mut(WIDTH * 3) {
+            let (l, r) = row.split_at_mut(half * 3);
+            left_rows.push(l);
+            right_rows.push(r);
+        }
+        let textures = &self.textures;
+        let paint = |cols: std::ops::Range<usize>, strip: &mut Half, out: Vec<&mut [u8]>| {
+            strip.pixels.resize(cols.len() * HEIGHT, [0.0; 3]);
+            strip.walls.resize(cols.len(), scene::WallHit { t: f32::INFINITY, s: 0.0 });
+            scene::trace_walls(track, &view, cols.start, &mut strip.walls);
+            let hood_row = scene::hood_full_row(spec, cols.clone());
+            let mut band = Band { cols, hood_row, pixels: &mut strip.pixels };
+            ground::draw_sky_and_ground(textures, &mut strip.scratch, track, &view, &mut band);
+            scene::paint_walls(track, &view, &strip.walls, &mut band);
+            scene::draw_objects(track, &view, &visible, &strip.walls, &mut band);
             scene::draw_hood(spec, &mut band);
-            for (px, o) in band.pixels.iter().zip(out.chunks_exact_mut(3)) {
-                for k in 0..3 {
-                    o[k] = (px[k].clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+            let width = band.cols.len();
+            for (v, o) in out.into_iter().enumerate() {
+                for (px, c) in
+                    band.pixels[v * width..(v + 1) * width].iter().zip(o.chunks_exact_mut(3))
+                {
+                    for k in 0..3 {
+                        c[k] = (px[k].clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+                    }
                 }
             }
         };
+        let [left, right] = &mut self.halves;
         std::thread::scope(|scope| {
             let helper = std::thread::Builder::new()
-                .name("render-band".into())
-                .spawn_scoped(scope, || paint(0..split, upper, scratch_upper, rgb_upper))
+                .name("render-strip".into())
+                .spawn_scoped(scope, || paint(0..half, left, left_rows))
                 .expect("the OS refused a render thread");
-            paint(split..HEIGHT, lower, scratch_lower, rgb_lower);
+            paint(half..WIDTH, right, right_rows);
             helper.join().expect("render thread panicked");
         });
     }

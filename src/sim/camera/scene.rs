@@ -83,11 +83,14 @@ pub(super) fn trace_walls(track: &Track, view: &View, first: usize, hits: &mut [
 }
 
 /// Paints the walls found by [`trace_walls`] into the band.
+/// `hits[k]` belongs to column `band.cols.start + k`.
 pub(super) fn paint_walls(track: &Track, view: &View, hits: &[WallHit], band: &mut Band<'_>) {
-    for (u, hit) in hits.iter().enumerate() {
+    let first = band.cols.start;
+    for (k, hit) in hits.iter().enumerate() {
         if !hit.t.is_finite() {
             continue;
         }
+        let u = first + k;
         let (t_wall, s_wall) = (hit.t, hit.s);
         let a = view.a(u as f32 + 0.5);
         let height = wall_height(track, f64::from(s_wall));
@@ -108,9 +111,9 @@ pub(super) fn paint_walls(track: &Track, view: &View, hits: &[WallHit], band: &m
         );
         let foot = view.project(hx, hy, 0.0).map_or(HEIGHT as f32, |p| p.1);
         let top = view.project(hx, hy, height).map_or(0.0, |p| p.1);
-        let first = (top.max(0.0) as usize).saturating_sub(1).max(band.rows.start);
-        let last = ((foot.max(0.0) as usize) + 2).min(band.rows.end);
-        for v in first..last {
+        let top_row = (top.max(0.0) as usize).saturating_sub(1);
+        let foot_row = ((foot.max(0.0) as usize) + 2).min(HEIGHT);
+        for v in top_row..foot_row {
             let z_top = z_at(view.b(v as f32));
             let z_bot = z_at(view.b((v + 1) as f32));
             let cover = coverage(0.0, height, z_bot, z_top);
@@ -119,7 +122,7 @@ pub(super) fn paint_walls(track: &Track, view: &View, hits: &[WallHit], band: &m
             }
             let stripe = coverage(height - 0.18, height, z_bot, z_top) / cover.max(1e-6);
             let color = lerp3(lerp3(base, WALL_STRIPE, stripe.min(1.0)), HAZE, fog);
-            let px = &mut band.row(v)[u];
+            let px = band.px(v, u);
             *px = lerp3(*px, color, cover);
         }
     }
@@ -259,18 +262,19 @@ fn draw_box(
     let Some((_, v_top, _)) = view.project(x, y, z1) else { return };
     let half = 0.5 * width * view.focal / depth;
     let (u0, u1) = (u - half, u + half);
-    let col_lo = u0.floor().max(0.0) as usize;
-    let col_hi = (u1.ceil().min(WIDTH as f32)) as usize;
-    let row_lo = (v_top.floor().max(0.0) as usize).max(ctx.band.rows.start);
-    let row_hi = ((v_bottom.ceil().min(HEIGHT as f32)) as usize).min(ctx.band.rows.end);
+    let cols = ctx.band.cols.clone();
+    let col_lo = (u0.floor().max(0.0) as usize).max(cols.start);
+    let col_hi = ((u1.ceil().min(WIDTH as f32)) as usize).min(cols.end);
+    let row_lo = v_top.floor().max(0.0) as usize;
+    let row_hi = (v_bottom.ceil().min(HEIGHT as f32)) as usize;
     for col in col_lo..col_hi {
-        if ctx.walls[col].t < distance {
+        if ctx.walls[col - cols.start].t < distance {
             continue;
         }
         let cx = coverage(u0, u1, col as f32, col as f32 + 1.0);
         for row in row_lo..row_hi {
             let cy = coverage(v_top, v_bottom, row as f32, row as f32 + 1.0);
-            let px = &mut ctx.band.row(row)[col];
+            let px = ctx.band.px(row, col);
             *px = lerp3(*px, color, cx * cy);
         }
     }
@@ -283,18 +287,29 @@ struct BoxCtx<'v, 'w, 'b> {
     band: &'w mut Band<'b>,
 }
 
+/// Where the hood's top edge crosses column `u` (an image row, fractional): a curve, shifted
+/// for the side cameras.
+fn hood_edge(spec: &CameraSpec, u: usize) -> (f32, f32) {
+    let shift = (spec.right_m * 60.0) as f32;
+    let x = (u as f32 + 0.5 - WIDTH as f32 / 2.0 + shift) / (WIDTH as f32 / 2.0);
+    (141.0 + 9.0 * x * x, x)
+}
+
+/// The first image row that the hood covers wholly in every column of `cols`.
+pub(super) fn hood_full_row(spec: &CameraSpec, cols: std::ops::Range<usize>) -> usize {
+    cols.map(|u| hood_edge(spec, u).0.ceil() as usize).max().unwrap_or(HEIGHT)
+}
+
 /// The car's hood along the bottom of the image, curved, seen from where the camera sits.
 pub(super) fn draw_hood(spec: &CameraSpec, band: &mut Band<'_>) {
-    let shift = (spec.right_m * 60.0) as f32;
-    for u in 0..WIDTH {
-        let x = (u as f32 + 0.5 - WIDTH as f32 / 2.0 + shift) / (WIDTH as f32 / 2.0);
-        let edge = 141.0 + 9.0 * x * x;
-        for v in (edge.floor() as usize).max(band.rows.start)..band.rows.end {
+    for u in band.cols.clone() {
+        let (edge, x) = hood_edge(spec, u);
+        for v in (edge.floor() as usize).min(HEIGHT)..HEIGHT {
             let cover = coverage(edge, f32::MAX, v as f32, v as f32 + 1.0);
             let shade = 1.0 - 0.25 * ((v as f32 - edge) / 20.0).clamp(0.0, 1.0)
                 + 0.15 * (1.0 - x.abs()).max(0.0);
             let color = [HOOD[0] * shade, HOOD[1] * shade, HOOD[2] * shade];
-            let px = &mut band.row(v)[u];
+            let px = band.px(v, u);
             *px = lerp3(*px, color, cover);
         }
     }
