@@ -4,6 +4,7 @@
 pub mod camera;
 pub mod car;
 pub mod controls;
+pub mod encoder;
 pub mod expert;
 pub mod race;
 pub mod rng;

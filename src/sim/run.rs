@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use super::camera::Renderer;
 use super::car::MPS_PER_MPH;
 use super::controls::Frame;
+use super::encoder::FrameEncoder;
 use super::expert::{Expert, ExpertConfig};
 use super::race::LapRecord;
 use super::simulator::{CameraRequest, SimConfig, Simulator};
@@ -64,7 +65,10 @@ impl RunReport {
     }
 }
 
-/// Drives `options.laps` laps with the expert, handing every frame to `on_frame`.
+/// Drives `options.laps` laps with the expert, handing every frame to `on_frame` in order.
+///
+/// When JPEGs are asked for they are encoded on a worker thread while the next frames render,
+/// so `on_frame` may see a frame up to [`super::encoder::IN_FLIGHT`] frames after it was taken.
 pub fn run_expert(options: &RunOptions, mut on_frame: impl FnMut(&Frame)) -> RunReport {
     let mut sim = Simulator::new(options.track.clone(), options.sim);
     let mut expert = Expert::new(
@@ -79,13 +83,22 @@ pub fn run_expert(options: &RunOptions, mut on_frame: impl FnMut(&Frame)) -> Run
     let started = Instant::now();
     let mut frames = 0;
     let mut max_speed: f64 = 0.0;
+    let mut deliver = |f: Frame| on_frame(&f);
+    // Without a worker thread (the OS refused one) frames are encoded inline instead.
+    let mut encoder = if options.cameras.jpeg { FrameEncoder::spawn().ok() } else { None };
+    let render_request =
+        CameraRequest { jpeg: options.cameras.jpeg && encoder.is_none(), ..options.cameras };
     while (sim.race().laps().len() as u32) < options.laps && sim.time() < time_limit {
         if sim.frame_due() {
-            let frame = sim.frame(&mut renderer, options.cameras);
+            let frame = sim.frame(&mut renderer, render_request);
             frames += 1;
-            on_frame(&frame);
+            let t = frame.t;
+            match &mut encoder {
+                Some(encoder) => encoder.submit(frame, &mut deliver),
+                None => deliver(frame),
+            }
             if options.pacing == Pacing::RealTime {
-                let ahead = frame.t - started.elapsed().as_secs_f64();
+                let ahead = t - started.elapsed().as_secs_f64();
                 if ahead > 0.0 {
                     std::thread::sleep(Duration::from_secs_f64(ahead));
                 }
@@ -94,6 +107,9 @@ pub fn run_expert(options: &RunOptions, mut on_frame: impl FnMut(&Frame)) -> Run
         let controls = expert.control(&sim);
         sim.step(controls);
         max_speed = max_speed.max(sim.car().state.speed / MPS_PER_MPH);
+    }
+    if let Some(encoder) = encoder {
+        encoder.finish(&mut deliver);
     }
     RunReport {
         track: options.track.name.clone(),

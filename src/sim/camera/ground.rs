@@ -1,6 +1,6 @@
 //! Sky, hills and the ground plane: road surface, lane and edge lines, curbs, grass and water.
 
-use super::texture::MipLevel;
+use super::texture::{MipLevel, TexelPos};
 use super::{Band, HEIGHT, Textures, View, WIDTH, coverage, lerp3, periodic_coverage};
 use crate::sim::track::Track;
 
@@ -43,6 +43,13 @@ pub(super) struct Scratch {
 }
 
 /// Per-row shading inputs: texture levels chosen for the row's footprint.
+/// Where a pixel's ground point falls in each texture.
+#[derive(Clone, Copy)]
+struct TexAt {
+    asphalt: TexelPos,
+    grass: TexelPos,
+}
+
 struct RowShade<'a> {
     asphalt: MipLevel<'a>,
     grass: MipLevel<'a>,
@@ -56,7 +63,7 @@ pub(super) fn draw_sky_and_ground(
     view: &View,
     band: &mut Band<'_>,
 ) {
-    let sky = SkyColumns::new(view);
+    let sky = SkyColumns::new(view, band.cols.clone());
     let horizon = view.horizon_row();
     let lap = track.field().lap_length();
     let cols = band.cols.clone();
@@ -85,18 +92,23 @@ pub(super) fn draw_sky_and_ground(
             let row_y0 = view.y + view.fwd[1] * z_mid + view.right[1] * z_mid * a0;
             let step = z_mid / view.focal;
             let (dx, dy) = (view.right[0] * step, view.right[1] * step);
-            let (mut wx, mut wy) = (row_x0, row_y0);
+            let mut at = TexAt {
+                asphalt: shade.asphalt.position(row_x0, row_y0),
+                grass: shade.grass.position(row_x0, row_y0),
+            };
+            let step =
+                TexAt { asphalt: shade.asphalt.step(dx, dy), grass: shade.grass.step(dx, dy) };
             for (u, px) in row.iter_mut().enumerate() {
                 let quad =
                     [scratch.top[u], scratch.top[u + 1], scratch.bottom[u], scratch.bottom[u + 1]];
                 let color = if quad[0].valid && quad[1].valid && quad[2].valid && quad[3].valid {
-                    shade_ground(&shade, track, lap, &quad, wx, wy)
+                    shade_ground(&shade, track, lap, &quad, at)
                 } else {
-                    lerp3(GRASS, ROUGH, 0.6 + 0.4 * shade.grass.sample(wx, wy))
+                    lerp3(GRASS, ROUGH, 0.6 + 0.4 * shade.grass.sample_at(at.grass))
                 };
                 *px = lerp3(color, HAZE, fog);
-                wx += dx;
-                wy += dy;
+                at.asphalt.advance(step.asphalt);
+                at.grass.advance(step.grass);
             }
             let sky_frac = (horizon - v as f32).clamp(0.0, 1.0);
             if sky_frac > 0.0 {
@@ -171,8 +183,7 @@ fn shade_ground(
     track: &Track,
     lap: f32,
     quad: &[Corner; 4],
-    wx: f32,
-    wy: f32,
+    at: TexAt,
 ) -> [f32; 3] {
     let d0 = quad[0].d.min(quad[1].d).min(quad[2].d).min(quad[3].d);
     let d1 = quad[0].d.max(quad[1].d).max(quad[2].d).max(quad[3].d);
@@ -182,20 +193,19 @@ fn shade_ground(
 
     // Fast path, most pixels: plain asphalt between the lines.
     if d0 > -inner && d1 < inner {
-        let lane0 = super::fast_floor((hw - d0) / lane_w);
-        let lane1 = super::fast_floor((hw - d1) / lane_w);
-        let divider = hw - lane_w * lane0.max(lane1);
-        let clear_of_divider =
-            lane0 == lane1 && d0 - (divider - lane_w) > DIVIDER_M && divider - d1 > DIVIDER_M;
-        if clear_of_divider || track.lanes == 1 {
-            return asphalt(shade, wx, wy);
+        let touches_divider = (1..track.lanes).any(|k| {
+            let at = hw - lane_w * k as f32;
+            d1 > at - DIVIDER_M && d0 < at + DIVIDER_M
+        });
+        if !touches_divider {
+            return asphalt(shade, at);
         }
     }
     let cw = track.curb_width as f32;
     let runoff_edge = hw + track.runoff as f32;
     // Fast path: plain grass between the curbs and the end of the run-off.
     if (d0 > hw + cw && d1 < runoff_edge) || (d1 < -hw - cw && d0 > -runoff_edge) {
-        return grass(shade, wx, wy);
+        return grass(shade, at);
     }
 
     let base = quad[0].s;
@@ -219,7 +229,7 @@ fn shade_ground(
     let side = if d_mid >= 0.0 { 1.0 } else { -1.0 };
     let profile = track.profile_at(f64::from(s_mid));
 
-    let mut color = grass(shade, wx, wy);
+    let mut color = grass(shade, at);
     // Beyond the run-off: rough ground, or the lake.
     let beyond = if side > 0.0 {
         coverage(runoff_edge, f32::MAX, d0, d1)
@@ -232,7 +242,7 @@ fn shade_ground(
     }
     let road = coverage(-hw, hw, d0, d1);
     if road > 0.0 {
-        color = lerp3(color, asphalt(shade, wx, wy), road);
+        color = lerp3(color, asphalt(shade, at), road);
         let edge =
             coverage(hw - EDGE_LINE_M, hw, d0, d1) + coverage(-hw, -hw + EDGE_LINE_M, d0, d1);
         if edge > 0.0 {
@@ -264,14 +274,14 @@ fn shade_ground(
 }
 
 #[inline]
-fn asphalt(shade: &RowShade<'_>, wx: f32, wy: f32) -> [f32; 3] {
-    let n = 0.07 * shade.asphalt.sample(wx, wy);
+fn asphalt(shade: &RowShade<'_>, at: TexAt) -> [f32; 3] {
+    let n = 0.07 * shade.asphalt.sample_at(at.asphalt);
     [ASPHALT[0] + n, ASPHALT[1] + n, ASPHALT[2] + n]
 }
 
 #[inline]
-fn grass(shade: &RowShade<'_>, wx: f32, wy: f32) -> [f32; 3] {
-    lerp3(GRASS, ROUGH, 0.5 + 0.5 * shade.grass.sample(wx, wy))
+fn grass(shade: &RowShade<'_>, at: TexAt) -> [f32; 3] {
+    lerp3(GRASS, ROUGH, 0.5 + 0.5 * shade.grass.sample_at(at.grass))
 }
 
 /// Per-column sky data for one frame: the hill silhouette (a fixed function of world azimuth,
@@ -287,10 +297,11 @@ struct SkyColumns {
 const HILL_MAX: f32 = 0.028 + 0.012 + 0.008 + 0.004;
 
 impl SkyColumns {
-    fn new(view: &View) -> Self {
+    /// The profile for columns `cols` (others stay zero).
+    fn new(view: &View, cols: std::ops::Range<usize>) -> Self {
         let mut hill = [0f32; WIDTH];
         let mut a2 = [0f32; WIDTH];
-        for u in 0..WIDTH {
+        for u in cols {
             let a = view.a(u as f32 + 0.5);
             let az = view.heading - a.atan();
             hill[u] = 0.028

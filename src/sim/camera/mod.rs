@@ -101,12 +101,48 @@ pub struct Pose {
 #[derive(Debug)]
 pub struct Renderer {
     textures: Textures,
-    halves: [Half; 2],
+    strips: [Strip; STRIPS],
 }
 
-/// What one thread owns while it paints its half of the image.
+/// Vertical strips an image is painted in.
+const STRIPS: usize = 8;
+const STRIP_WIDTH: usize = WIDTH / STRIPS;
+
+/// Paints one vertical strip, walls, sprites and all, and writes it out as RGB8 rows.
+#[allow(clippy::too_many_arguments)]
+fn paint_strip(
+    textures: &Textures,
+    track: &Track,
+    view: &View,
+    spec: &CameraSpec,
+    visible: &[usize],
+    cols: std::ops::Range<usize>,
+    strip: &mut Strip,
+    out: Vec<&mut [u8]>,
+) {
+    strip.pixels.resize(cols.len() * HEIGHT, [0.0; 3]);
+    strip.walls.resize(cols.len(), scene::WallHit { t: f32::INFINITY, s: 0.0 });
+    scene::trace_walls(track, view, cols.start, &mut strip.walls);
+    let hood_row = scene::hood_full_row(spec, cols.clone());
+    let mut band = Band { cols, hood_row, pixels: &mut strip.pixels };
+    ground::draw_sky_and_ground(textures, &mut strip.scratch, track, view, &mut band);
+    scene::paint_walls(track, view, &strip.walls, &mut band);
+    scene::draw_objects(track, view, visible, &strip.walls, &mut band);
+    scene::draw_hood(spec, &mut band);
+    let width = band.cols.len();
+    for (v, o) in out.into_iter().enumerate() {
+        for (px, c) in band.pixels[v * width..(v + 1) * width].iter().zip(o.chunks_exact_mut(3)) {
+            // Through i32: the float-to-int conversion vectorises, the integer clamp is cheap.
+            for k in 0..3 {
+                c[k] = ((px[k] * 255.0 + 0.5) as i32).clamp(0, 255) as u8;
+            }
+        }
+    }
+}
+
+/// What a thread works in while it paints one strip of the image.
 #[derive(Debug, Default)]
-struct Half {
+struct Strip {
     pixels: Vec<[f32; 3]>,
     scratch: ground::Scratch,
     walls: Vec<scene::WallHit>,
@@ -150,7 +186,7 @@ impl Renderer {
                 asphalt: NoiseTexture::new(0xA5F, 0.04, 6),
                 grass: NoiseTexture::new(0x6A55, 0.08, 6),
             },
-            halves: Default::default(),
+            strips: Default::default(),
         }
     }
 
@@ -163,46 +199,34 @@ impl Renderer {
         let view = View::new(pose, spec);
         let _ = track.field();
         let visible = scene::visible_objects(track, &view);
-        // The machines this runs on have two cores, and the two halves of an image cost about
-        // the same (the road is in the middle): each thread paints one vertical strip, walls,
-        // sprites and all, with nothing shared but read-only inputs and no barrier between.
-        let half = WIDTH / 2;
-        let mut left_rows = Vec::with_capacity(HEIGHT);
-        let mut right_rows = Vec::with_capacity(HEIGHT);
+        // Vertical strips, taken from a shared queue by this thread and one scoped helper (the
+        // machines this runs on have two cores). Strips need nothing from each other, so there
+        // is no barrier but the end; and because they are small, a thread that the OS pre-empts
+        // (for the JPEG encoder, say) just takes fewer of them.
+        let mut rows: Vec<Vec<&mut [u8]>> =
+            (0..STRIPS).map(|_| Vec::with_capacity(HEIGHT)).collect();
         for row in rgb.chunks_exact_mut(WIDTH * 3) {
-            let (l, r) = row.split_at_mut(half * 3);
-            left_rows.push(l);
-            right_rows.push(r);
+            for (strip_rows, piece) in rows.iter_mut().zip(row.chunks_exact_mut(STRIP_WIDTH * 3)) {
+                strip_rows.push(piece);
+            }
         }
+        let jobs: Vec<_> = self.strips.iter_mut().zip(rows).enumerate().collect();
+        let queue = std::sync::Mutex::new(jobs);
         let textures = &self.textures;
-        let paint = |cols: std::ops::Range<usize>, strip: &mut Half, out: Vec<&mut [u8]>| {
-            strip.pixels.resize(cols.len() * HEIGHT, [0.0; 3]);
-            strip.walls.resize(cols.len(), scene::WallHit { t: f32::INFINITY, s: 0.0 });
-            scene::trace_walls(track, &view, cols.start, &mut strip.walls);
-            let hood_row = scene::hood_full_row(spec, cols.clone());
-            let mut band = Band { cols, hood_row, pixels: &mut strip.pixels };
-            ground::draw_sky_and_ground(textures, &mut strip.scratch, track, &view, &mut band);
-            scene::paint_walls(track, &view, &strip.walls, &mut band);
-            scene::draw_objects(track, &view, &visible, &strip.walls, &mut band);
-            scene::draw_hood(spec, &mut band);
-            let width = band.cols.len();
-            for (v, o) in out.into_iter().enumerate() {
-                for (px, c) in
-                    band.pixels[v * width..(v + 1) * width].iter().zip(o.chunks_exact_mut(3))
-                {
-                    for k in 0..3 {
-                        c[k] = (px[k].clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
-                    }
-                }
+        let work = || {
+            loop {
+                let job = queue.lock().expect("a render thread panicked").pop();
+                let Some((i, (strip, out))) = job else { break };
+                let cols = i * STRIP_WIDTH..(i + 1) * STRIP_WIDTH;
+                paint_strip(textures, track, &view, spec, &visible, cols, strip, out);
             }
         };
-        let [left, right] = &mut self.halves;
         std::thread::scope(|scope| {
             let helper = std::thread::Builder::new()
-                .name("render-strip".into())
-                .spawn_scoped(scope, || paint(0..half, left, left_rows))
+                .name("render-strips".into())
+                .spawn_scoped(scope, work)
                 .expect("the OS refused a render thread");
-            paint(half..WIDTH, right, right_rows);
+            work();
             helper.join().expect("render thread panicked");
         });
     }

@@ -86,17 +86,48 @@ pub struct MipLevel<'a> {
     inv_texel: f32,
 }
 
-impl MipLevel<'_> {
-    /// Bilinear sample at a world point (the texture tiles the plane).
+/// A texture position in 16.16 fixed point, wrapping: the texture tiles the plane, so only the
+/// position modulo its size matters, and stepping along an image row is two integer additions
+/// instead of two float-to-int conversions per pixel.
+#[derive(Debug, Clone, Copy)]
+pub struct TexelPos {
+    x: u32,
+    y: u32,
+}
+
+impl TexelPos {
+    /// Moves by `step` (from [`MipLevel::step`]).
     #[inline]
-    pub fn sample(&self, x: f32, y: f32) -> f32 {
-        let fx = x * self.inv_texel;
-        let fy = y * self.inv_texel;
-        let (x0, y0) = (super::fast_floor(fx), super::fast_floor(fy));
-        let (tx, ty) = (fx - x0, fy - y0);
+    pub fn advance(&mut self, step: TexelPos) {
+        self.x = self.x.wrapping_add(step.x);
+        self.y = self.y.wrapping_add(step.y);
+    }
+}
+
+impl MipLevel<'_> {
+    /// The fixed-point position of a world point in this level.
+    pub fn position(&self, x: f32, y: f32) -> TexelPos {
+        let wrap = |v: f32| {
+            let texels = (v * self.inv_texel).rem_euclid(self.size as f32);
+            (texels * 65536.0) as u32
+        };
+        TexelPos { x: wrap(x), y: wrap(y) }
+    }
+
+    /// The fixed-point step for a world displacement (negative steps wrap around).
+    pub fn step(&self, dx: f32, dy: f32) -> TexelPos {
+        let fixed = |v: f32| ((v * self.inv_texel * 65536.0).round() as i32).cast_unsigned();
+        TexelPos { x: fixed(dx), y: fixed(dy) }
+    }
+
+    /// Bilinear sample at a fixed-point position.
+    #[inline]
+    pub fn sample_at(&self, p: TexelPos) -> f32 {
         let mask = self.size - 1;
-        let xi = (x0 as i64 as usize) & mask;
-        let yi = (y0 as i64 as usize) & mask;
+        let xi = (p.x >> 16) as usize & mask;
+        let yi = (p.y >> 16) as usize & mask;
+        let tx = (p.x & 0xFFFF) as f32 * (1.0 / 65536.0);
+        let ty = (p.y & 0xFFFF) as f32 * (1.0 / 65536.0);
         let x1 = (xi + 1) & mask;
         let y1 = (yi + 1) & mask;
         let t = self.texels;
@@ -117,10 +148,18 @@ mod tests {
     #[test]
     fn far_samples_average_out_near_samples_vary() {
         let tex = NoiseTexture::new(3, 0.05, 5);
-        let near: Vec<f32> =
-            (0..200).map(|i| tex.level(0.01).sample(i as f32 * 0.37, 1.3)).collect();
-        let far: Vec<f32> =
-            (0..200).map(|i| tex.level(50.0).sample(i as f32 * 0.37, 1.3)).collect();
+        let near: Vec<f32> = (0..200)
+            .map(|i| {
+                let l = tex.level(0.01);
+                l.sample_at(l.position(i as f32 * 0.37, 1.3))
+            })
+            .collect();
+        let far: Vec<f32> = (0..200)
+            .map(|i| {
+                let l = tex.level(50.0);
+                l.sample_at(l.position(i as f32 * 0.37, 1.3))
+            })
+            .collect();
         let spread = |v: &[f32]| {
             v.iter().copied().fold(f32::MIN, f32::max) - v.iter().copied().fold(f32::MAX, f32::min)
         };

@@ -1,18 +1,20 @@
 //! A precomputed grid that answers "where is this world point relative to the track" in O(1).
 //!
 //! The renderer asks that question for every pixel corner of every frame (about 50,000 times per
-//! camera), far too often for a centerline search. The grid stores, for each 0.5 m cell within
-//! [`FIELD_BAND_M`] of the centerline, the exact `(s, d)` of the cell centre; lookups interpolate
-//! bilinearly, which is exact to within millimetres because `s` and `d` are smooth away from the
-//! medial axis (and the medial axis lies in the infield, far from anything drawn precisely).
-//! Cells farther out are empty: the renderer draws them as plain far-field ground.
+//! camera), far too often for a centerline search. The grid stores, for each 2 m cell within
+//! [`FIELD_BAND_M`] of the centerline, the exact `(s, d)` of the cell corner; lookups interpolate
+//! bilinearly. That is exact to a few millimetres: `s` and `d` are smooth, and the interpolation
+//! error is about `cell^2 / 8` times the curvature (under 7 mm on a 94 m hairpin). 2 m cells
+//! keep a whole track's grid in a megabyte or two, so lookups hit the cache.
+//! Cells farther out are empty, and so are cells that straddle the medial axis between two parts
+//! of the track (where `d` jumps): the renderer draws both as plain far-field ground.
 
 use super::centerline::Centerline;
 
 /// How far either side of the centerline the grid reaches.
 pub const FIELD_BAND_M: f64 = 48.0;
 /// Grid cell size.
-const CELL_M: f64 = 0.5;
+const CELL_M: f64 = 2.0;
 
 /// The `(s, d)` grid of one track.
 #[derive(Debug)]
@@ -22,6 +24,8 @@ pub struct TrackField {
     height: usize,
     inv_cell: f64,
     lap_length: f32,
+    /// The most `d` can change across one cell (its diagonal, with a margin).
+    jump_limit: f32,
     /// `(s, d)` per cell, `NaN` where the track is out of reach.
     cells: Vec<[f32; 2]>,
 }
@@ -82,6 +86,7 @@ impl TrackField {
             height,
             inv_cell: 1.0 / CELL_M,
             lap_length: line.length as f32,
+            jump_limit: (CELL_M * std::f64::consts::SQRT_2 * 1.1) as f32,
             cells,
         }
     }
@@ -109,6 +114,14 @@ impl TrackField {
         if c.iter().any(|v| v[1].is_nan()) {
             return None;
         }
+        // `d` changes at most one metre per metre (it is a distance): corners further apart
+        // than that straddle a jump from one part of the track to another.
+        let limit = self.jump_limit;
+        let (lo, hi) =
+            c.iter().fold((f32::MAX, f32::MIN), |(lo, hi), v| (lo.min(v[1]), hi.max(v[1])));
+        if hi - lo > limit {
+            return None;
+        }
         // Unwrap s around the start/finish line so the four corners interpolate continuously.
         let base = c[0][0];
         let half = self.lap_length * 0.5;
@@ -125,6 +138,9 @@ impl TrackField {
             + (un(c[2][0]) * (1.0 - tx) + un(c[3][0]) * tx) * ty;
         let d = (c[0][1] * (1.0 - tx) + c[1][1] * tx) * (1.0 - ty)
             + (c[2][1] * (1.0 - tx) + c[3][1] * tx) * ty;
+        if [un(c[1][0]), un(c[2][0]), un(c[3][0])].iter().any(|&s| (s - base).abs() > 2.0 * limit) {
+            return None;
+        }
         Some((s.rem_euclid(self.lap_length), d))
     }
 
