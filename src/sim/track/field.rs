@@ -141,7 +141,15 @@ impl TrackField {
         if [un(c[1][0]), un(c[2][0]), un(c[3][0])].iter().any(|&s| (s - base).abs() > 2.0 * limit) {
             return None;
         }
-        Some((s.rem_euclid(self.lap_length), d))
+        // The unwrapped corners lie within a lap of each other: one step wraps s back.
+        let s = if s < 0.0 {
+            s + self.lap_length
+        } else if s >= self.lap_length {
+            s - self.lap_length
+        } else {
+            s
+        };
+        Some((s, d))
     }
 
     /// The lap length the grid was built for.
