@@ -2,6 +2,7 @@
 //! ARCHITECTURE.md fixes (each capability adds its own as it lands).
 
 use std::fmt::Write as _;
+use std::ops::ControlFlow;
 use std::time::Instant;
 
 use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
@@ -103,8 +104,9 @@ pub fn run() -> BenchReport {
         cameras: CameraRequest::CENTER_JPEG,
         pacing: Pacing::Headless,
     };
-    let lap = run_expert(&options, |f| {
+    let lap = run_expert(&options, |f, _| {
         std::hint::black_box(f);
+        ControlFlow::Continue(())
     });
 
     BenchReport {

@@ -12,7 +12,7 @@ use pitwall::sim::track::Track;
 fn cruise(track: &str, mph: f64, line: LinePolicy, seed: u64, laps: u32) -> RunReport {
     run_expert(
         &options(track, SpeedMode::Cruise { set_mps: mph * MPS_PER_MPH }, mph, line, seed, laps),
-        |_| {},
+        |_, _| std::ops::ControlFlow::Continue(()),
     )
 }
 
@@ -131,8 +131,10 @@ fn the_diverse_expert_uses_both_lanes_and_goes_near_the_edges() {
 fn race_mode_is_clean_and_faster_than_the_constant_speed_laps() {
     for (track, mph) in [("speedway", 80.0), ("technical", 60.0)] {
         let constant = cruise(track, mph, LinePolicy::Lane(1), 1, 2);
-        let race =
-            run_expert(&options(track, SpeedMode::Race, 120.0, LinePolicy::Lane(1), 1, 2), |_| {});
+        let race = run_expert(
+            &options(track, SpeedMode::Race, 120.0, LinePolicy::Lane(1), 1, 2),
+            |_, _| std::ops::ControlFlow::Continue(()),
+        );
         assert!(race.completed);
         assert!(race.laps.iter().all(|l| l.collisions == 0), "{track}: {:?}", race.laps);
         // Flying laps (the second) compare without the standing start.

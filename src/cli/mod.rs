@@ -3,8 +3,10 @@
 //! Headless commands print a short human summary, or with `--json` one JSON document on stdout,
 //! and fail with a one-line reason and a non-zero exit status.
 
+mod record_cmd;
 mod sim_cmd;
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
@@ -30,6 +32,12 @@ pub enum Command {
     /// The built-in simulator, headless.
     #[command(subcommand)]
     Sim(SimCommand),
+    /// Record laps of the scripted expert into a new session folder, headless.
+    Record(RecordArgs),
+    /// Write the effective view of a session (edits applied) as a plain Udacity folder.
+    Export(ExportArgs),
+    /// Summarise a session: frames, laps, rate, cameras, missing images, labels, edits.
+    Info(InfoArgs),
     /// Measure renderer and simulator throughput on this machine.
     Bench {
         /// Print one JSON object.
@@ -94,12 +102,11 @@ pub enum CamerasArg {
     All,
 }
 
-/// `pitwall sim run`
+/// The scripted expert's drive, shared by `sim run` and `record`.
 #[derive(Debug, Args)]
-#[expect(clippy::struct_excessive_bools, reason = "clap flags")]
 #[command(group(clap::ArgGroup::new("pace").required(true).args(["speed", "race"])))]
-pub struct RunArgs {
-    /// Drive with the scripted expert (the only driver of headless runs for now).
+pub struct ExpertArgs {
+    /// Drive with the scripted expert (the only driver of headless runs).
     #[arg(long, required = true)]
     pub expert: bool,
     /// Built-in track name or track file.
@@ -123,12 +130,73 @@ pub struct RunArgs {
     /// Where the expert drives.
     #[arg(long, value_enum, default_value_t = LineArg::Diverse)]
     pub line: LineArg,
-    /// Cameras rendered each frame.
-    #[arg(long, value_enum, default_value_t = CamerasArg::Center)]
-    pub cameras: CamerasArg,
     /// Pace the run to the wall clock instead of running as fast as possible.
     #[arg(long)]
     pub realtime: bool,
+}
+
+/// `pitwall sim run`
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The drive.
+    #[command(flatten)]
+    pub drive: ExpertArgs,
+    /// Cameras rendered each frame.
+    #[arg(long, value_enum, default_value_t = CamerasArg::Center)]
+    pub cameras: CamerasArg,
+    /// Print one JSON document.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Which cameras a recording keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RecordCamerasArg {
+    /// The center camera only.
+    Center,
+    /// Center, left and right (for the side-camera steering correction).
+    All,
+}
+
+/// `pitwall record`
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    /// The drive.
+    #[command(flatten)]
+    pub drive: ExpertArgs,
+    /// The session folder to create (or, with --resume, to continue).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Cameras recorded each frame.
+    #[arg(long, value_enum, default_value_t = RecordCamerasArg::All)]
+    pub cameras: RecordCamerasArg,
+    /// Append to the session in --out (one that was interrupted, or finished) instead of
+    /// starting a new one.
+    #[arg(long)]
+    pub resume: bool,
+    /// Print one JSON document.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `pitwall export`
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The session (a pitwall session or any Udacity `driving_log.csv` folder).
+    pub session: PathBuf,
+    /// The folder to write; it must not exist or be empty.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Print one JSON document.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `pitwall info`
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// The session (a pitwall session or any Udacity `driving_log.csv` folder).
+    pub session: PathBuf,
     /// Print one JSON document.
     #[arg(long)]
     pub json: bool,
@@ -140,10 +208,26 @@ pub fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("pitwall: {e:#}");
+            eprintln!("pitwall: {}", one_line(&e));
             ExitCode::FAILURE
         }
     }
+}
+
+/// The error and its causes on one line, skipping a cause that its parent's message already
+/// quotes (our error types put the OS error in their own message).
+pub fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if !line.contains(&text) {
+            if !line.is_empty() {
+                line.push_str(": ");
+            }
+            line.push_str(&text);
+        }
+    }
+    line
 }
 
 /// Runs a parsed command.
@@ -152,6 +236,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Tracks { json } => sim_cmd::tracks(json),
         Command::Sim(SimCommand::Render(args)) => sim_cmd::render(&args),
         Command::Sim(SimCommand::Run(args)) => sim_cmd::run(&args),
+        Command::Record(args) => record_cmd::record(&args),
+        Command::Export(args) => record_cmd::export(&args),
+        Command::Info(args) => record_cmd::info(&args),
         Command::Bench { json } => {
             let report = crate::bench::run();
             if json {

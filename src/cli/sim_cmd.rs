@@ -5,11 +5,11 @@ use std::io::Write as _;
 
 use anyhow::{Context, bail};
 
-use super::{CamerasArg, LineArg, RenderArgs, RunArgs};
+use super::{CamerasArg, ExpertArgs, LineArg, RenderArgs, RunArgs};
 use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
 use crate::sim::car::MPS_PER_MPH;
 use crate::sim::expert::{ExpertConfig, LinePolicy, SpeedMode};
-use crate::sim::run::{Pacing, RunOptions, run_expert};
+use crate::sim::run::{Pacing, RunOptions, RunReport, run_expert};
 use crate::sim::simulator::{CameraRequest, SimConfig};
 use crate::sim::track::{Track, TrackPoint};
 
@@ -84,7 +84,8 @@ pub(super) fn render(args: &RenderArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub(super) fn run(args: &RunArgs) -> anyhow::Result<()> {
+/// The run that `args` describe, with `cameras` rendered.
+pub(super) fn expert_run(args: &ExpertArgs, cameras: CameraRequest) -> anyhow::Result<RunOptions> {
     let track = Track::resolve(&args.track)?;
     if args.laps == 0 {
         bail!("--laps must be at least 1");
@@ -109,57 +110,66 @@ pub(super) fn run(args: &RunArgs) -> anyhow::Result<()> {
         LineArg::Left => LinePolicy::Lane(0),
         LineArg::Right => LinePolicy::Lane(track.lanes - 1),
     };
-    let cameras = match args.cameras {
-        CamerasArg::None => CameraRequest::NONE,
-        CamerasArg::Center => CameraRequest::CENTER_JPEG,
-        CamerasArg::All => CameraRequest::ALL_JPEG,
-    };
-    let options = RunOptions {
+    Ok(RunOptions {
         track,
         sim: SimConfig { speed_cap_mph: cap, ..SimConfig::default() },
         expert: ExpertConfig { speed, line, seed: args.seed, ..ExpertConfig::default() },
         laps: args.laps,
         cameras,
         pacing: if args.realtime { Pacing::RealTime } else { Pacing::Headless },
+    })
+}
+
+pub(super) fn run(args: &RunArgs) -> anyhow::Result<()> {
+    let cameras = match args.cameras {
+        CamerasArg::None => CameraRequest::NONE,
+        CamerasArg::Center => CameraRequest::CENTER_JPEG,
+        CamerasArg::All => CameraRequest::ALL_JPEG,
     };
-    let report = run_expert(&options, |_| {});
+    let options = expert_run(&args.drive, cameras)?;
+    let report = run_expert(&options, |_, _| std::ops::ControlFlow::Continue(()));
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
-        let mut out = String::new();
-        writeln!(
-            out,
-            "{:>4} {:>9} {:>6} {:>8} {:>10} {:>8}",
-            "lap", "time s", "edges", "edge s", "collisions", "max mph"
-        )?;
-        for (i, l) in report.laps.iter().enumerate() {
-            writeln!(
-                out,
-                "{:>4} {:>9.2} {:>6} {:>8.1} {:>10} {:>8.1}",
-                i + 1,
-                l.time_s,
-                l.edge_excursions,
-                l.edge_time_s,
-                l.collisions,
-                l.max_speed_mph
-            )?;
-        }
-        writeln!(
-            out,
-            "{} frames, {:.0} s simulated in {:.2} s ({:.0}x real time)",
-            report.frames,
-            report.sim_s,
-            report.wall_s,
-            report.realtime_factor()
-        )?;
-        std::io::stdout().write_all(out.as_bytes())?;
+        std::io::stdout().write_all(lap_table(&report)?.as_bytes())?;
     }
     if !report.completed {
         bail!(
             "the expert completed only {} of {} laps before the time limit",
             report.laps.len(),
-            args.laps
+            args.drive.laps
         );
     }
     Ok(())
+}
+
+/// The per-lap table and a summary line.
+pub(super) fn lap_table(report: &RunReport) -> anyhow::Result<String> {
+    let mut out = String::new();
+    writeln!(
+        out,
+        "{:>4} {:>9} {:>6} {:>8} {:>10} {:>8}",
+        "lap", "time s", "edges", "edge s", "collisions", "max mph"
+    )?;
+    for (i, l) in report.laps.iter().enumerate() {
+        writeln!(
+            out,
+            "{:>4} {:>9.2} {:>6} {:>8.1} {:>10} {:>8.1}",
+            i + 1,
+            l.time_s,
+            l.edge_excursions,
+            l.edge_time_s,
+            l.collisions,
+            l.max_speed_mph
+        )?;
+    }
+    writeln!(
+        out,
+        "{} frames, {:.0} s simulated in {:.2} s ({:.0}x real time)",
+        report.frames,
+        report.sim_s,
+        report.wall_s,
+        report.realtime_factor()
+    )?;
+    Ok(out)
 }

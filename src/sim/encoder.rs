@@ -16,26 +16,27 @@ use super::controls::{CameraImage, Frame};
 /// Frames queued for encoding before [`FrameEncoder::submit`] waits.
 pub const IN_FLIGHT: usize = 2;
 
-/// The encoder thread and its two channels.
+/// The encoder thread and its two channels. Each frame travels with a tag of type `T` (the
+/// command issued at that frame, say) that comes back with it untouched.
 #[derive(Debug)]
-pub struct FrameEncoder {
-    to_worker: Option<SyncSender<Frame>>,
-    from_worker: Receiver<Frame>,
+pub struct FrameEncoder<T = ()> {
+    to_worker: Option<SyncSender<(Frame, T)>>,
+    from_worker: Receiver<(Frame, T)>,
     worker: Option<JoinHandle<()>>,
 }
 
-impl FrameEncoder {
+impl<T: Send + 'static> FrameEncoder<T> {
     /// Starts the worker thread.
     pub fn spawn() -> std::io::Result<Self> {
-        let (to_worker, inbox) = sync_channel::<Frame>(IN_FLIGHT);
-        let (outbox, from_worker) = sync_channel::<Frame>(IN_FLIGHT);
+        let (to_worker, inbox) = sync_channel::<(Frame, T)>(IN_FLIGHT);
+        let (outbox, from_worker) = sync_channel::<(Frame, T)>(IN_FLIGHT);
         let worker = std::thread::Builder::new().name("jpeg-encoder".into()).spawn(move || {
-            for mut frame in inbox {
+            for (mut frame, tag) in inbox {
                 let c = &mut frame.cameras;
                 for image in [&mut c.center, &mut c.left, &mut c.right].into_iter().flatten() {
                     encode_in_place(image);
                 }
-                if outbox.send(frame).is_err() {
+                if outbox.send((frame, tag)).is_err() {
                     return;
                 }
             }
@@ -45,8 +46,8 @@ impl FrameEncoder {
 
     /// Queues a frame; its cameras without JPEG bytes get them. Waits while the queue is full,
     /// handing finished frames to `done` meanwhile so the two threads cannot block each other.
-    pub fn submit(&mut self, frame: Frame, done: &mut impl FnMut(Frame)) {
-        let mut pending = Some(frame);
+    pub fn submit(&mut self, frame: Frame, tag: T, done: &mut impl FnMut(Frame, T)) {
+        let mut pending = Some((frame, tag));
         while let Some(frame) = pending.take() {
             let Some(tx) = &self.to_worker else { return };
             match tx.try_send(frame) {
@@ -54,7 +55,7 @@ impl FrameEncoder {
                 Err(std::sync::mpsc::TrySendError::Full(frame)) => {
                     // Wait for one finished frame, which frees a slot.
                     match self.from_worker.recv() {
-                        Ok(f) => done(f),
+                        Ok((f, t)) => done(f, t),
                         Err(_) => return,
                     }
                     pending = Some(frame);
@@ -66,10 +67,10 @@ impl FrameEncoder {
     }
 
     /// Hands every frame finished so far to `done`, without waiting.
-    pub fn poll(&mut self, done: &mut impl FnMut(Frame)) {
+    pub fn poll(&mut self, done: &mut impl FnMut(Frame, T)) {
         loop {
             match self.from_worker.try_recv() {
-                Ok(f) => done(f),
+                Ok((f, t)) => done(f, t),
                 Err(TryRecvError::Empty | TryRecvError::Disconnected) => return,
             }
         }
@@ -79,10 +80,10 @@ impl FrameEncoder {
     ///
     /// # Panics
     /// If the worker panicked (an encoder bug: it only encodes in-memory buffers).
-    pub fn finish(mut self, done: &mut impl FnMut(Frame)) {
+    pub fn finish(mut self, done: &mut impl FnMut(Frame, T)) {
         self.to_worker = None;
-        for f in &self.from_worker {
-            done(f);
+        for (f, t) in &self.from_worker {
+            done(f, t);
         }
         if let Some(worker) = self.worker.take() {
             // The worker only encodes in-memory buffers; a panic there is a bug worth surfacing.
@@ -110,19 +111,19 @@ mod tests {
         let mut sim = Simulator::new(track, SimConfig::default());
         let mut renderer = Renderer::new();
         let mut inline = Vec::new();
-        let mut encoder = FrameEncoder::spawn().unwrap();
+        let mut encoder = FrameEncoder::<()>::spawn().unwrap();
         let mut out = Vec::new();
         for _ in 0..6 {
             let raw =
                 sim.frame(&mut renderer, CameraRequest { jpeg: false, ..CameraRequest::ALL_JPEG });
             let center = raw.cameras.center.as_ref().unwrap();
             inline.push(encode_jpeg(&center.rgb, center.width, center.height));
-            encoder.submit(raw, &mut |f| out.push(f));
+            encoder.submit(raw, (), &mut |f, ()| out.push(f));
             for _ in 0..10 {
                 sim.step(crate::sim::Controls { throttle: 1.0, ..Default::default() });
             }
         }
-        encoder.finish(&mut |f| out.push(f));
+        encoder.finish(&mut |f, ()| out.push(f));
         assert_eq!(out.iter().map(|f| f.seq).collect::<Vec<_>>(), [0, 1, 2, 3, 4, 5]);
         for (f, want) in out.iter().zip(&inline) {
             assert_eq!(f.cameras.center.as_ref().unwrap().jpeg.as_deref(), Some(&want[..]));

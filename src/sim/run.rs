@@ -1,12 +1,14 @@
 //! Headless runs of the scripted expert: N laps on a track, as fast as the machine allows or
 //! paced to real time, with the requested cameras rendered every frame.
 
+use std::cell::Cell;
+use std::ops::ControlFlow;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::camera::Renderer;
 use super::car::MPS_PER_MPH;
-use super::controls::Frame;
+use super::controls::{Controls, Frame};
 use super::encoder::FrameEncoder;
 use super::expert::{Expert, ExpertConfig};
 use super::race::LapRecord;
@@ -65,11 +67,16 @@ impl RunReport {
     }
 }
 
-/// Drives `options.laps` laps with the expert, handing every frame to `on_frame` in order.
+/// Drives `options.laps` laps with the expert, handing every frame to `on_frame` in order with
+/// the command the expert gave on seeing it. `on_frame` returning `ControlFlow::Break` ends
+/// the run early (a recorder that failed); the report then says it did not complete.
 ///
 /// When JPEGs are asked for they are encoded on a worker thread while the next frames render,
 /// so `on_frame` may see a frame up to [`super::encoder::IN_FLIGHT`] frames after it was taken.
-pub fn run_expert(options: &RunOptions, mut on_frame: impl FnMut(&Frame)) -> RunReport {
+pub fn run_expert(
+    options: &RunOptions,
+    mut on_frame: impl FnMut(&Frame, Controls) -> ControlFlow<()>,
+) -> RunReport {
     let mut sim = Simulator::new(options.track.clone(), options.sim);
     let mut expert = Expert::new(
         &options.track,
@@ -83,19 +90,29 @@ pub fn run_expert(options: &RunOptions, mut on_frame: impl FnMut(&Frame)) -> Run
     let started = Instant::now();
     let mut frames = 0;
     let mut max_speed: f64 = 0.0;
-    let mut deliver = |f: Frame| on_frame(&f);
+    let stopped = Cell::new(false);
+    let mut deliver = |f: Frame, command: Controls| {
+        if !stopped.get() && on_frame(&f, command).is_break() {
+            stopped.set(true);
+        }
+    };
     // Without a worker thread (the OS refused one) frames are encoded inline instead.
     let mut encoder = if options.cameras.jpeg { FrameEncoder::spawn().ok() } else { None };
     let render_request =
         CameraRequest { jpeg: options.cameras.jpeg && encoder.is_none(), ..options.cameras };
-    while (sim.race().laps().len() as u32) < options.laps && sim.time() < time_limit {
+    while (sim.race().laps().len() as u32) < options.laps
+        && sim.time() < time_limit
+        && !stopped.get()
+    {
+        // The command is decided on the state the frame shows, so it is the frame's label.
+        let controls = expert.control(&sim);
         if sim.frame_due() {
             let frame = sim.frame(&mut renderer, render_request);
             frames += 1;
             let t = frame.t;
             match &mut encoder {
-                Some(encoder) => encoder.submit(frame, &mut deliver),
-                None => deliver(frame),
+                Some(encoder) => encoder.submit(frame, controls, &mut deliver),
+                None => deliver(frame, controls),
             }
             if options.pacing == Pacing::RealTime {
                 let ahead = t - started.elapsed().as_secs_f64();
@@ -104,7 +121,6 @@ pub fn run_expert(options: &RunOptions, mut on_frame: impl FnMut(&Frame)) -> Run
                 }
             }
         }
-        let controls = expert.control(&sim);
         sim.step(controls);
         max_speed = max_speed.max(sim.car().state.speed / MPS_PER_MPH);
     }
@@ -118,6 +134,6 @@ pub fn run_expert(options: &RunOptions, mut on_frame: impl FnMut(&Frame)) -> Run
         sim_s: sim.time(),
         wall_s: started.elapsed().as_secs_f64(),
         frames,
-        completed: sim.race().laps().len() as u32 >= options.laps,
+        completed: sim.race().laps().len() as u32 >= options.laps && !stopped.get(),
     }
 }

@@ -1,0 +1,210 @@
+//! `pitwall record`, `pitwall export` and `pitwall info`: headless work on session folders.
+
+use std::fmt::Write as _;
+use std::io::IsTerminal as _;
+use std::ops::ControlFlow;
+
+use anyhow::{Context, bail};
+
+use super::sim_cmd::{expert_run, lap_table};
+use super::{ExportArgs, InfoArgs, RecordArgs, RecordCamerasArg};
+use crate::recording::clock::{self, Civil};
+use crate::recording::stats::{HISTOGRAM_BINS, NEAR_ZERO_STEERING, SessionStats};
+use crate::recording::writer::EventSink;
+use crate::recording::{
+    ControlMode, RecordedFrame, Recorder, RecorderEvent, Session, SessionInfo, export,
+};
+use crate::sim::expert::SpeedMode;
+use crate::sim::simulator::CameraRequest;
+
+pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
+    let cameras = match args.cameras {
+        RecordCamerasArg::Center => CameraRequest::CENTER_JPEG,
+        RecordCamerasArg::All => CameraRequest::ALL_JPEG,
+    };
+    let options = expert_run(&args.drive, cameras)?;
+    let recorder = if args.resume {
+        let session = Session::open(&args.out)?;
+        let recorded = session.info.as_ref().and_then(|i| i.track.as_deref());
+        if recorded.is_some_and(|t| t != options.track.name) {
+            bail!(
+                "{} was recorded on {}, not {}",
+                args.out.display(),
+                recorded.unwrap_or_default(),
+                options.track.name
+            );
+        }
+        Recorder::resume(&args.out, progress_sink())?
+    } else {
+        let started_unix_ms = clock::now_unix_ms();
+        let info = SessionInfo {
+            pitwall_version: env!("CARGO_PKG_VERSION").into(),
+            simulator: "builtin".into(),
+            track: Some(options.track.name.clone()),
+            speed_cap_mph: Some(options.sim.speed_cap_mph),
+            set_speed_mph: match options.expert.speed {
+                SpeedMode::Cruise { set_mps } => Some(set_mps / crate::sim::car::MPS_PER_MPH),
+                SpeedMode::Race => None,
+            },
+            driver: "expert-script".into(),
+            model: None,
+            seed: Some(args.drive.seed),
+            started_at: Civil::from_unix_ms(started_unix_ms).rfc3339(),
+            started_unix_ms,
+            frame_rate_hz: f64::from(options.sim.frame_hz),
+            cameras: match args.cameras {
+                RecordCamerasArg::Center => vec!["center".into()],
+                RecordCamerasArg::All => vec!["center".into(), "left".into(), "right".into()],
+            },
+            exported_from: None,
+        };
+        Recorder::create(&args.out, &info, progress_sink())?
+    };
+    let report = crate::sim::run::run_expert(&options, |frame, command| {
+        let frame = RecordedFrame::from_sim(frame, ControlMode::Manual, command);
+        match recorder.submit(frame) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(_) => ControlFlow::Break(()),
+        }
+    });
+    let status = recorder.finish()?;
+    if std::io::stderr().is_terminal() {
+        eprintln!();
+    }
+    if args.json {
+        let doc = serde_json::json!({
+            "session": args.out,
+            "run": report,
+            "recording": status,
+        });
+        println!("{doc}");
+    } else {
+        print!("{}", lap_table(&report)?);
+        println!(
+            "{} frames in {} ({:.1} MB written, writer busy {:.1} s)",
+            status.frames,
+            args.out.display(),
+            status.bytes as f64 / 1e6,
+            status.busy_s
+        );
+    }
+    if !report.completed {
+        bail!(
+            "the expert completed only {} of {} laps before the time limit",
+            report.laps.len(),
+            args.drive.laps
+        );
+    }
+    Ok(())
+}
+
+/// Progress on a terminal's stderr every 50 frames; nothing when piped.
+fn progress_sink() -> EventSink {
+    let tty = std::io::stderr().is_terminal();
+    Box::new(move |event| match event {
+        RecorderEvent::Progress(s) if tty && s.frames % 50 == 0 => {
+            eprint!("\r{} frames, {:.1} MB", s.frames, s.bytes as f64 / 1e6);
+        }
+        RecorderEvent::Failed(message) => eprintln!("\npitwall: {message}"),
+        _ => {}
+    })
+}
+
+pub(super) fn export(args: &ExportArgs) -> anyhow::Result<()> {
+    let session = Session::open(&args.session)?;
+    let report = export::export(&session, &args.out)
+        .with_context(|| format!("exporting {}", args.session.display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "wrote {} frames to {} (edit revision {}; left out: {} deleted, {} with missing \
+             images)",
+            report.frames,
+            report.out.display(),
+            report.revision,
+            report.deleted,
+            report.missing_images
+        );
+    }
+    Ok(())
+}
+
+pub(super) fn info(args: &InfoArgs) -> anyhow::Result<()> {
+    let session = Session::open(&args.session)?;
+    let stats = SessionStats::of(&session);
+    if args.json {
+        println!("{}", serde_json::to_string(&stats)?);
+    } else {
+        print!("{}", info_text(&stats)?);
+    }
+    Ok(())
+}
+
+fn info_text(s: &SessionStats) -> anyhow::Result<String> {
+    let mut out = String::new();
+    writeln!(out, "session    {}", s.dir)?;
+    if let Some(sim) = &s.simulator {
+        writeln!(
+            out,
+            "simulator  {sim}{}",
+            s.track.as_ref().map(|t| format!(", track {t}")).unwrap_or_default()
+        )?;
+    }
+    let rate = s.rate_hz.map_or_else(|| "-".into(), |r| format!("{r:.1} Hz"));
+    writeln!(
+        out,
+        "frames     {} ({} kept, {} deleted, {} relabelled), {:.1} s at {rate} (times from {})",
+        s.frames,
+        s.kept_frames,
+        s.deleted_frames,
+        s.relabelled_frames,
+        s.duration_s,
+        match s.times {
+            crate::recording::TimeSource::Sidecar => "frames.csv".to_owned(),
+            crate::recording::TimeSource::FileNames => "image names".to_owned(),
+            crate::recording::TimeSource::Assumed { rate_hz } => format!("an assumed {rate_hz} Hz"),
+        }
+    )?;
+    if let Some(laps) = s.laps_driven {
+        writeln!(out, "laps       {laps} driven")?;
+    }
+    writeln!(
+        out,
+        "cameras    center {}, left {}, right {}; {} rows with missing images",
+        s.cameras.center, s.cameras.left, s.cameras.right, s.missing_images
+    )?;
+    if let Some(c) = s.control {
+        writeln!(
+            out,
+            "control    manual {}, autonomous {}, intervention {}",
+            c.manual, c.autonomous, c.intervention
+        )?;
+    }
+    writeln!(
+        out,
+        "steering   mean {:+.3}, std {:.3}, range {:+.2}..{:+.2}, |s| < {NEAR_ZERO_STEERING}: {:.1}%",
+        s.steering.mean,
+        s.steering.std,
+        s.steering.min,
+        s.steering.max,
+        s.steering.near_zero_share * 100.0
+    )?;
+    let peak = s.steering.histogram.iter().copied().max().unwrap_or(0).max(1);
+    for (i, count) in s.steering.histogram.iter().enumerate() {
+        let lo = -1.0 + 2.0 * i as f64 / HISTOGRAM_BINS as f64;
+        let bar = "#".repeat((count * 40).div_ceil(peak));
+        writeln!(out, "  {lo:+.1} {count:>7} {bar}")?;
+    }
+    writeln!(out, "throttle   mean {:.3}, std {:.3}", s.throttle.mean, s.throttle.std)?;
+    writeln!(
+        out,
+        "edits      revision {}{}",
+        s.edit_revision,
+        if s.in_progress { "; the recording is open or was interrupted (resumable)" } else { "" }
+    )?;
+    for w in &s.warnings {
+        writeln!(out, "warning    {w}")?;
+    }
+    Ok(out)
+}

@@ -1,0 +1,433 @@
+//! The session writer: a named thread that appends frames to a session folder.
+//!
+//! Per frame, in this order: each camera's JPEG (new files, never overwriting), the
+//! `frames.csv` row, then the `driving_log.csv` row, each with one unbuffered write, so the
+//! frame is in the OS when the next one starts. A process killed at any instant leaves whole
+//! frames plus at most a torn last line, which readers drop. A failed write (disk full,
+//! permissions) truncates both files back to the last whole frame, removes that frame's images,
+//! reports [`RecorderEvent::Failed`] and stops the recorder: what was written stays intact.
+
+use std::fs::File;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use super::clock::{self, Civil};
+use super::reader::{Session, WriterLock};
+use super::schema::{ControlMode, FrameRecord, LogRow, SessionInfo, frame_line, frames_header};
+use super::{DRIVING_LOG, FRAMES, IMG, LOCK, RecordingError, SESSION, write_atomic};
+use crate::sim::camera::{CameraId, encode_jpeg};
+use crate::sim::{CameraImage, Controls, Frame};
+
+/// Frames queued for the writer before [`Recorder::submit`] waits (3.2 s at 10 Hz).
+pub const QUEUE_FRAMES: usize = 32;
+
+/// One frame to record.
+#[derive(Debug, Clone, Default)]
+pub struct RecordedFrame {
+    /// Seconds since this recorder started (a resumed session continues its own clock).
+    pub t: f64,
+    /// JPEG bytes of the center, left and right cameras, each optional.
+    pub jpeg: [Option<Arc<[u8]>>; 3],
+    /// Who drove.
+    pub control: ControlMode,
+    /// The expert's command, when the expert gave one.
+    pub expert: Option<Controls>,
+    /// The model's prediction, when a model ran.
+    pub model: Option<Controls>,
+    /// The command sent to the simulator (the `driving_log.csv` label).
+    pub executed: Controls,
+    /// Speed, mph.
+    pub speed_mph: f64,
+    /// Laps completed, when known.
+    pub lap: Option<u32>,
+    /// Built-in sim truth: offset from the centerline, m.
+    pub lateral_offset_m: Option<f64>,
+    /// Built-in sim truth: beyond an edge line.
+    pub off_edge: Option<bool>,
+    /// Built-in sim truth: collided since the previous frame.
+    pub collision: Option<bool>,
+}
+
+impl RecordedFrame {
+    /// A simulator frame driven with `executed`; images without JPEG bytes are encoded here.
+    pub fn from_sim(frame: &Frame, control: ControlMode, executed: Controls) -> Self {
+        let jpeg = |image: &Option<CameraImage>| {
+            image.as_ref().map(|i| match &i.jpeg {
+                Some(bytes) => bytes.clone(),
+                None => encode_jpeg(&i.rgb, i.width, i.height),
+            })
+        };
+        let c = &frame.cameras;
+        Self {
+            t: frame.t,
+            jpeg: [jpeg(&c.center), jpeg(&c.left), jpeg(&c.right)],
+            control,
+            expert: (control != ControlMode::Autonomous).then_some(executed),
+            model: None,
+            executed,
+            speed_mph: frame.speed_mph,
+            lap: frame.truth.map(|t| t.lap),
+            lateral_offset_m: frame.truth.map(|t| t.lateral_offset_m),
+            off_edge: frame.truth.map(|t| t.off_edge),
+            collision: frame.truth.map(|t| t.collision),
+        }
+    }
+}
+
+/// What the writer has done so far.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct RecorderStatus {
+    /// Frames in the session, including those of earlier runs when resumed.
+    pub frames: u64,
+    /// Bytes written by this recorder (images and rows).
+    pub bytes: u64,
+    /// Seconds the writer thread spent writing (its load: busy seconds per recorded second).
+    pub busy_s: f64,
+}
+
+/// Reports from the writer thread.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RecorderEvent {
+    /// A frame was written.
+    Progress(RecorderStatus),
+    /// Writing failed and recording stopped; the message names the file.
+    Failed(String),
+    /// The recorder was closed cleanly.
+    Finished(RecorderStatus),
+}
+
+/// Where the writer thread reports to (the TUI passes a closure that forwards to its channel).
+pub type EventSink = Box<dyn FnMut(RecorderEvent) + Send>;
+
+/// The writer stopped (after an error, or it was closed); the frame was not recorded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("the recorder has stopped")]
+pub struct Stopped;
+
+/// A recording in progress.
+#[derive(Debug)]
+pub struct Recorder {
+    dir: PathBuf,
+    tx: Option<SyncSender<RecordedFrame>>,
+    worker: Option<JoinHandle<Result<RecorderStatus, RecordingError>>>,
+}
+
+impl Recorder {
+    /// Starts a new session in `dir` (created if missing; it must not hold a recording).
+    pub fn create(
+        dir: impl AsRef<Path>,
+        info: &SessionInfo,
+        sink: EventSink,
+    ) -> Result<Self, RecordingError> {
+        let dir = dir.as_ref().to_owned();
+        if dir.join(DRIVING_LOG).exists() {
+            return Err(RecordingError::Exists { path: dir });
+        }
+        std::fs::create_dir_all(dir.join(IMG)).map_err(RecordingError::io(dir.join(IMG)))?;
+        let toml = toml::to_string(info).map_err(|e| RecordingError::Invalid {
+            path: dir.join(SESSION),
+            message: e.to_string(),
+        })?;
+        write_atomic(&dir.join(SESSION), toml.as_bytes())?;
+        write_lock(&dir)?;
+        write_atomic(&dir.join(FRAMES), frames_header().as_bytes())?;
+        let files = SessionFiles::open(&dir, info.started_unix_ms, 0, 0.0)?;
+        Self::spawn(dir, files, sink)
+    }
+
+    /// Continues the session in `dir` after its last whole frame. A torn tail left by a killed
+    /// writer is cut off first; a session still held by a live writer is refused.
+    pub fn resume(dir: impl AsRef<Path>, sink: EventSink) -> Result<Self, RecordingError> {
+        let dir = dir.as_ref().to_owned();
+        let session = Session::open(&dir)?;
+        let Some(info) = &session.info else {
+            return Err(RecordingError::Invalid {
+                path: dir.join(SESSION),
+                message: "missing: only pitwall sessions can be resumed".into(),
+            });
+        };
+        if let Some(lock) = &session.lock
+            && lock.pid != std::process::id()
+            && lock.writer_alive() == Some(true)
+        {
+            return Err(RecordingError::Busy { path: dir, pid: lock.pid });
+        }
+        let rows = cut_to_whole_frames(&dir)?;
+        let period = 1.0 / info.frame_rate_hz.max(1e-3);
+        let last_t = session.frames.get(rows.saturating_sub(1)).map_or(-period, |f| f.t);
+        write_lock(&dir)?;
+        let files = SessionFiles::open(&dir, info.started_unix_ms, rows as u64, last_t + period)?;
+        Self::spawn(dir, files, sink)
+    }
+
+    fn spawn(dir: PathBuf, files: SessionFiles, sink: EventSink) -> Result<Self, RecordingError> {
+        let (tx, rx) = sync_channel(QUEUE_FRAMES);
+        let worker = std::thread::Builder::new()
+            .name("recorder".into())
+            .spawn(move || write_loop(files, &rx, sink))
+            .map_err(RecordingError::io(&dir))?;
+        Ok(Self { dir, tx: Some(tx), worker: Some(worker) })
+    }
+
+    /// The session folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Queues a frame, waiting while the queue is full (headless recording).
+    pub fn submit(&self, frame: RecordedFrame) -> Result<(), Stopped> {
+        self.tx.as_ref().ok_or(Stopped)?.send(frame).map_err(|_| Stopped)
+    }
+
+    /// Queues a frame without waiting (live driving): `Ok(false)` when the queue is full and
+    /// the frame was dropped.
+    pub fn try_submit(&self, frame: RecordedFrame) -> Result<bool, Stopped> {
+        match self.tx.as_ref().ok_or(Stopped)?.try_send(frame) {
+            Ok(()) => Ok(true),
+            Err(TrySendError::Full(_)) => Ok(false),
+            Err(TrySendError::Disconnected(_)) => Err(Stopped),
+        }
+    }
+
+    /// Writes what is queued, syncs the files, removes the lock and reports the totals, or the
+    /// error that stopped the writer.
+    pub fn finish(mut self) -> Result<RecorderStatus, RecordingError> {
+        self.close()
+    }
+
+    fn close(&mut self) -> Result<RecorderStatus, RecordingError> {
+        self.tx = None;
+        let Some(worker) = self.worker.take() else { return Ok(RecorderStatus::default()) };
+        worker.join().unwrap_or_else(|_| {
+            Err(RecordingError::Invalid {
+                path: self.dir.clone(),
+                message: "the recorder thread panicked; the session is kept as written".into(),
+            })
+        })
+    }
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        // Dropped without finish (an early return, a panic unwinding): still close cleanly.
+        let _ = self.close();
+    }
+}
+
+fn write_lock(dir: &Path) -> Result<(), RecordingError> {
+    let lock = WriterLock { pid: std::process::id(), started_at: clock::now_rfc3339() };
+    let text = toml::to_string(&lock).unwrap_or_default();
+    write_atomic(&dir.join(LOCK), text.as_bytes())
+}
+
+/// Truncates `driving_log.csv` and `frames.csv` to the frames both hold whole; returns how many.
+fn cut_to_whole_frames(dir: &Path) -> Result<usize, RecordingError> {
+    let log_path = dir.join(DRIVING_LOG);
+    let side_path = dir.join(FRAMES);
+    let log = std::fs::read(&log_path).map_err(RecordingError::io(&log_path))?;
+    let side = std::fs::read(&side_path).map_err(RecordingError::io(&side_path))?;
+    let log_ends: Vec<usize> = newline_ends(&log);
+    // The sidecar's first line is its header.
+    let side_ends: Vec<usize> = newline_ends(&side);
+    let rows = log_ends.len().min(side_ends.len().saturating_sub(1));
+    let cut = |path: &Path, len: usize| -> Result<(), RecordingError> {
+        let f =
+            std::fs::OpenOptions::new().write(true).open(path).map_err(RecordingError::io(path))?;
+        f.set_len(len as u64).and_then(|()| f.sync_all()).map_err(RecordingError::io(path))
+    };
+    cut(&log_path, if rows == 0 { 0 } else { log_ends[rows - 1] })?;
+    if side_ends.is_empty() {
+        write_atomic(&side_path, frames_header().as_bytes())?;
+    } else {
+        cut(&side_path, side_ends[rows])?;
+    }
+    Ok(rows)
+}
+
+/// Byte offsets just past each `\n`.
+fn newline_ends(bytes: &[u8]) -> Vec<usize> {
+    bytes.iter().enumerate().filter(|(_, b)| **b == b'\n').map(|(i, _)| i + 1).collect()
+}
+
+/// The open files of a session and the writer's position in it.
+struct SessionFiles {
+    dir: PathBuf,
+    log: File,
+    log_len: u64,
+    sidecar: File,
+    sidecar_len: u64,
+    started_unix_ms: i64,
+    t_offset: f64,
+    last_ms: i64,
+    status: RecorderStatus,
+}
+
+impl SessionFiles {
+    fn open(
+        dir: &Path,
+        started_unix_ms: i64,
+        frames: u64,
+        t_offset: f64,
+    ) -> Result<Self, RecordingError> {
+        let append = |name: &str| -> Result<(File, u64), RecordingError> {
+            let path = dir.join(name);
+            let f = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&path)
+                .map_err(RecordingError::io(&path))?;
+            let len = f.metadata().map_err(RecordingError::io(&path))?.len();
+            Ok((f, len))
+        };
+        let (log, log_len) = append(DRIVING_LOG)?;
+        let (sidecar, sidecar_len) = append(FRAMES)?;
+        Ok(Self {
+            dir: dir.to_owned(),
+            log,
+            log_len,
+            sidecar,
+            sidecar_len,
+            started_unix_ms,
+            t_offset,
+            last_ms: i64::MIN,
+            status: RecorderStatus { frames, ..RecorderStatus::default() },
+        })
+    }
+
+    fn write(&mut self, frame: &RecordedFrame) -> Result<(), RecordingError> {
+        let t = self.t_offset + frame.t.max(0.0);
+        // Image names must be unique and increasing even if two frames share a millisecond.
+        let ms = (self.started_unix_ms + (t * 1000.0).round() as i64).max(self.last_ms + 1);
+        let stamp = Civil::from_unix_ms(ms).stamp();
+        let mut written: Vec<PathBuf> = Vec::new();
+        let result = self.write_parts(frame, t, &stamp, &mut written);
+        if result.is_err() {
+            for path in &written {
+                let _ = std::fs::remove_file(path);
+            }
+            // Put both files back to the last whole frame; if even that fails, readers still
+            // drop the torn line.
+            let _ = self.sidecar.set_len(self.sidecar_len);
+            let _ = self.log.set_len(self.log_len);
+        } else {
+            self.last_ms = ms;
+        }
+        result
+    }
+
+    fn write_parts(
+        &mut self,
+        frame: &RecordedFrame,
+        t: f64,
+        stamp: &str,
+        written: &mut Vec<PathBuf>,
+    ) -> Result<(), RecordingError> {
+        let mut names: [String; 3] = Default::default();
+        let mut bytes = 0u64;
+        for ((camera, jpeg), name) in CameraId::ALL.iter().zip(&frame.jpeg).zip(&mut names) {
+            let Some(jpeg) = jpeg else { continue };
+            let file = format!("{}_{stamp}.jpg", camera.name());
+            let path = self.dir.join(IMG).join(&file);
+            let mut f = std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+                .map_err(RecordingError::io(&path))?;
+            written.push(path.clone());
+            f.write_all(jpeg).map_err(RecordingError::io(&path))?;
+            bytes += jpeg.len() as u64;
+            *name = format!("{IMG}/{file}");
+        }
+        let record = self.record(frame, t);
+        let side_line = frame_line(&record);
+        self.sidecar
+            .write_all(side_line.as_bytes())
+            .map_err(RecordingError::io(self.dir.join(FRAMES)))?;
+        let [center, left, right] = names;
+        let log_line = LogRow {
+            center,
+            left,
+            right,
+            steering: frame.executed.steering,
+            throttle: frame.executed.throttle,
+            brake: frame.executed.brake,
+            speed: frame.speed_mph,
+        }
+        .to_line();
+        self.log
+            .write_all(log_line.as_bytes())
+            .map_err(RecordingError::io(self.dir.join(DRIVING_LOG)))?;
+        self.sidecar_len += side_line.len() as u64;
+        self.log_len += log_line.len() as u64;
+        self.status.frames += 1;
+        self.status.bytes += bytes + (side_line.len() + log_line.len()) as u64;
+        Ok(())
+    }
+
+    fn record(&self, frame: &RecordedFrame, t: f64) -> FrameRecord {
+        FrameRecord {
+            frame: self.status.frames,
+            t: (t * 1000.0).round() / 1000.0,
+            lap: frame.lap,
+            control: frame.control,
+            expert_steering: frame.expert.map(|c| c.steering),
+            expert_throttle: frame.expert.map(|c| c.throttle),
+            expert_brake: frame.expert.map(|c| c.brake),
+            model_steering: frame.model.map(|c| c.steering),
+            model_throttle: frame.model.map(|c| c.throttle),
+            steering: frame.executed.steering,
+            throttle: frame.executed.throttle,
+            brake: frame.executed.brake,
+            speed_mph: frame.speed_mph,
+            lateral_offset_m: frame.lateral_offset_m,
+            off_edge: frame.off_edge,
+            collision: frame.collision,
+        }
+    }
+
+    fn close(&mut self) -> Result<(), RecordingError> {
+        self.log.sync_all().map_err(RecordingError::io(self.dir.join(DRIVING_LOG)))?;
+        self.sidecar.sync_all().map_err(RecordingError::io(self.dir.join(FRAMES)))?;
+        match std::fs::remove_file(self.dir.join(LOCK)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                Err(RecordingError::Io { path: self.dir.join(LOCK), source: e })
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+fn write_loop(
+    mut files: SessionFiles,
+    rx: &Receiver<RecordedFrame>,
+    mut sink: EventSink,
+) -> Result<RecorderStatus, RecordingError> {
+    for frame in rx {
+        let started = Instant::now();
+        let result = files.write(&frame);
+        files.status.busy_s += started.elapsed().as_secs_f64();
+        if let Err(e) = result {
+            sink(RecorderEvent::Failed(format!("recording stopped: {e}")));
+            // The lock stays: the session is still consistent and can be resumed.
+            return Err(e);
+        }
+        sink(RecorderEvent::Progress(files.status));
+    }
+    let started = Instant::now();
+    let closed = files.close();
+    files.status.busy_s += started.elapsed().as_secs_f64();
+    match closed {
+        Ok(()) => {
+            sink(RecorderEvent::Finished(files.status));
+            Ok(files.status)
+        }
+        Err(e) => {
+            sink(RecorderEvent::Failed(format!("closing the recording: {e}")));
+            Err(e)
+        }
+    }
+}
