@@ -81,3 +81,55 @@ fn bad_arguments_fail_with_one_line_naming_the_problem() {
     let out = pitwall(&["sim", "run", "--expert", "--speed", "30", "--race"]);
     assert!(!out.status.success(), "--speed and --race exclude each other");
 }
+
+#[test]
+fn record_info_and_export_work_on_a_real_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = dir.path().join("run1");
+    let s = session.to_str().unwrap();
+    let out = pitwall(&[
+        "record",
+        "--expert",
+        "--track",
+        "lake",
+        "--laps",
+        "1",
+        "--race",
+        "--cameras",
+        "center",
+        "--out",
+        s,
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let frames = v["recording"]["frames"].as_u64().unwrap();
+    assert_eq!(frames, v["run"]["frames"].as_u64().unwrap(), "every frame was recorded");
+
+    let out = pitwall(&["info", s, "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(info["frames"].as_u64(), Some(frames));
+    assert_eq!(info["track"], "lake");
+    assert_eq!(info["laps_driven"], 1);
+    assert_eq!(info["cameras"]["left"], 0);
+    assert_eq!(info["missing_images"], 0);
+    assert!((info["rate_hz"].as_f64().unwrap() - 10.0).abs() < 1e-6);
+    let histogram = info["steering"]["histogram"].as_array().unwrap();
+    assert_eq!(histogram.iter().map(|c| c.as_u64().unwrap()).sum::<u64>(), frames);
+    assert_eq!(info["control"]["manual"].as_u64(), Some(frames));
+
+    let exported = dir.path().join("plain");
+    let out = pitwall(&["export", s, "--out", exported.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let log = std::fs::read_to_string(exported.join("driving_log.csv")).unwrap();
+    assert_eq!(log.lines().count() as u64, frames);
+    let out = pitwall(&["export", s, "--out", exported.to_str().unwrap()]);
+    assert!(!out.status.success(), "export never overwrites");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("already holds a recording"), "{err}");
+
+    let out = pitwall(&["record", "--expert", "--race", "--out", s]);
+    assert!(!out.status.success(), "record never appends without --resume");
+}

@@ -48,6 +48,13 @@ pub fn is_header(line: &str) -> bool {
 /// Parses one data line (without its line ending). The error says which field is wrong.
 pub fn parse_line(line: &str) -> Result<ParsedRow, String> {
     let tokens: Vec<&str> = line.split(',').map(str::trim).collect();
+    // When a path had to be rejoined and the row still fails, the first path that did not end
+    // in an image extension is the likelier culprit than whatever failed downstream.
+    let mut suspect: Option<String> = None;
+    parse_tokens(&tokens, &mut suspect).map_err(|e| suspect.unwrap_or(e))
+}
+
+fn parse_tokens(tokens: &[&str], suspect: &mut Option<String>) -> Result<ParsedRow, String> {
     let mut next = 0;
     let mut paths: [String; 3] = Default::default();
     for (camera, path) in ["center", "left", "right"].iter().zip(&mut paths) {
@@ -58,8 +65,11 @@ pub fn parse_line(line: &str) -> Result<ParsedRow, String> {
         if first.is_empty() {
             continue;
         }
+        let not_an_image =
+            || format!("the {camera} image path `{first}` does not end in .jpg, .jpeg or .png");
         let mut joined = first.to_owned();
         while !is_image_path(&joined) {
+            suspect.get_or_insert_with(not_an_image);
             // Only a path with a comma in it continues into the next token, and it must still
             // leave four numbers behind.
             match tokens.get(next) {
@@ -68,11 +78,7 @@ pub fn parse_line(line: &str) -> Result<ParsedRow, String> {
                     joined.push_str(t);
                     next += 1;
                 }
-                _ => {
-                    return Err(format!(
-                        "the {camera} image path `{first}` does not end in .jpg, .jpeg or .png"
-                    ));
-                }
+                _ => return Err(not_an_image()),
             }
         }
         *path = joined;
@@ -106,31 +112,34 @@ pub fn parse_line(line: &str) -> Result<ParsedRow, String> {
 }
 
 /// Regroups tokens split at comma decimals into four numbers, or `None` when no grouping
-/// gives four plausible values.
+/// gives four plausible values. It works from the end and tries a split decimal before a
+/// whole number at each step, so when a row is ambiguous (`0,12,5`: brake 0.12 and speed 5,
+/// or brake 0 and speed 12.5) the speed, which is almost never a whole number, wins.
 fn regroup_comma_decimals(tokens: &[&str]) -> Option<[f64; 4]> {
-    fn go(tokens: &[&str], out: &mut [f64; 4], k: usize) -> bool {
-        if k == 4 {
+    fn go(tokens: &[&str], out: &mut [f64; 4], filled: usize) -> bool {
+        if filled == 4 {
             return tokens.is_empty();
         }
+        let k = 3 - filled;
         let (lo, hi) = PLAUSIBLE[k];
         let ok = |v: f64| (lo..=hi).contains(&v);
-        // Try `integer,fraction` first: a lone fraction token is rarer than a split decimal.
-        if let [int, frac, rest @ ..] = tokens
+        if let [rest @ .., int, frac] = tokens
             && let Some(v) = join_decimal(int, frac)
             && ok(v)
         {
             out[k] = v;
-            if go(rest, out, k + 1) {
+            if go(rest, out, filled + 1) {
                 return true;
             }
         }
-        if let [one, rest @ ..] = tokens
+        // A lone token with an exponent is the fraction half of a split number.
+        if let [rest @ .., one] = tokens
+            && !one.contains(['e', 'E'])
             && let Some(v) = parse_number(one)
             && ok(v)
-            && !one.contains(['e', 'E'])
         {
             out[k] = v;
-            return go(rest, out, k + 1);
+            return go(rest, out, filled + 1);
         }
         false
     }

@@ -1,6 +1,8 @@
 //! `pitwall bench`: throughput of this machine, measured in this process, under the keys that
 //! ARCHITECTURE.md fixes (each capability adds its own as it lands).
 
+mod recording;
+
 use std::fmt::Write as _;
 use std::ops::ControlFlow;
 use std::time::Instant;
@@ -26,6 +28,10 @@ pub struct BenchReport {
     /// Simulated seconds per wall second: headless expert lap, speedway, 80 mph, center camera
     /// rendered and encoded every frame.
     pub sim_realtime_factor: f64,
+    /// Percent of one core the session writer is busy recording three cameras at 10 Hz.
+    pub recorder_busy_pct_3cam_10hz: f64,
+    /// Median time to open a 50,000-frame session (index only).
+    pub session_open_50k_ms: f64,
 }
 
 impl BenchReport {
@@ -38,15 +44,17 @@ impl BenchReport {
             ("render_1cam_ms_p50", self.render_1cam_ms_p50, "ms"),
             ("jpeg_1cam_ms_p50", self.jpeg_1cam_ms_p50, "ms"),
             ("sim_realtime_factor", self.sim_realtime_factor, "x"),
+            ("recorder_busy_pct_3cam_10hz", self.recorder_busy_pct_3cam_10hz, "% of a core"),
+            ("session_open_50k_ms", self.session_open_50k_ms, "ms"),
         ];
         for (k, v, unit) in rows {
-            let _ = writeln!(out, "{k:<24} {v:>10.2} {unit}");
+            let _ = writeln!(out, "{k:<28} {v:>10.2} {unit}");
         }
         out
     }
 }
 
-/// Runs every benchmark (about 10 seconds).
+/// Runs every benchmark (about 20 seconds).
 ///
 /// # Panics
 /// If a built-in track fails to parse (a build defect the tests catch).
@@ -104,6 +112,7 @@ pub fn run() -> BenchReport {
         cameras: CameraRequest::CENTER_JPEG,
         pacing: Pacing::Headless,
     };
+    let recorder_busy_pct_3cam_10hz = recording::writer_busy_pct_3cam_10hz(&options.track);
     let lap = run_expert(&options, |f, _| {
         std::hint::black_box(f);
         ControlFlow::Continue(())
@@ -115,6 +124,8 @@ pub fn run() -> BenchReport {
         render_1cam_ms_p50: median(&mut per_camera),
         jpeg_1cam_ms_p50: median(&mut per_jpeg),
         sim_realtime_factor: lap.realtime_factor(),
+        recorder_busy_pct_3cam_10hz,
+        session_open_50k_ms: recording::session_open_ms(),
     }
 }
 

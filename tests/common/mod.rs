@@ -1,0 +1,90 @@
+//! Helpers shared by the recording tests: real JPEG bytes and sessions written by the real
+//! recorder.
+
+#![allow(dead_code, reason = "each test binary uses its own subset")]
+
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, channel};
+
+use pitwall::recording::{
+    ControlMode, RecordedFrame, Recorder, RecorderEvent, SessionInfo, clock::Civil,
+};
+use pitwall::sim::Controls;
+use pitwall::sim::camera::encode_jpeg;
+
+/// A real 320x160 JPEG whose pixels depend on `seed`, so images can be told apart.
+pub fn jpeg(seed: u32) -> Arc<[u8]> {
+    let (w, h) = (320u32, 160u32);
+    let mut rgb = Vec::with_capacity((w * h * 3) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            rgb.extend_from_slice(&[
+                (x + seed * 7) as u8,
+                (y * 2 + seed) as u8,
+                ((x ^ y) + seed * 13) as u8,
+            ]);
+        }
+    }
+    encode_jpeg(&rgb, w, h)
+}
+
+/// The session metadata of a test recording.
+pub fn info(started_unix_ms: i64) -> SessionInfo {
+    SessionInfo {
+        pitwall_version: "test".into(),
+        simulator: "builtin".into(),
+        track: Some("speedway".into()),
+        speed_cap_mph: Some(30.0),
+        set_speed_mph: Some(30.0),
+        driver: "human".into(),
+        model: None,
+        seed: None,
+        started_at: Civil::from_unix_ms(started_unix_ms).rfc3339(),
+        started_unix_ms,
+        frame_rate_hz: 10.0,
+        cameras: vec!["center".into(), "left".into(), "right".into()],
+        exported_from: None,
+    }
+}
+
+/// Frame `i` of a synthetic drive: steering follows a slow sine, every camera present.
+pub fn frame(i: u64) -> RecordedFrame {
+    let steering = (i as f64 / 10.0).sin() * 0.5;
+    let executed = Controls { steering, throttle: 0.5 + 0.001 * i as f64, brake: 0.0 };
+    RecordedFrame {
+        t: i as f64 * 0.1,
+        jpeg: [
+            Some(jpeg(i as u32 * 3)),
+            Some(jpeg(i as u32 * 3 + 1)),
+            Some(jpeg(i as u32 * 3 + 2)),
+        ],
+        control: if i % 7 == 3 { ControlMode::Autonomous } else { ControlMode::Manual },
+        expert: Some(executed),
+        model: (i % 7 == 3).then_some(Controls { steering: -0.25, throttle: 0.4, brake: 0.0 }),
+        executed,
+        speed_mph: 20.0 + i as f64 * 0.125,
+        lap: Some((i / 40) as u32),
+        lateral_offset_m: Some(0.5 - i as f64 * 0.01),
+        off_edge: Some(i.is_multiple_of(11)),
+        collision: Some(false),
+    }
+}
+
+/// A recorder whose events arrive on the returned channel.
+pub fn recorder(dir: &Path) -> (Recorder, Receiver<RecorderEvent>) {
+    let (tx, rx) = channel();
+    let sink = Box::new(move |e| {
+        let _ = tx.send(e);
+    });
+    (Recorder::create(dir, &info(1_797_000_000_000), sink).unwrap(), rx)
+}
+
+/// Records `frames` synthetic frames into a new session at `dir`.
+pub fn write_session(dir: &Path, frames: u64) {
+    let (recorder, _events) = recorder(dir);
+    for i in 0..frames {
+        recorder.submit(frame(i)).unwrap();
+    }
+    recorder.finish().unwrap();
+}
