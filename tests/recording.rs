@@ -103,6 +103,7 @@ fn a_writer_killed_mid_recording_leaves_whole_frames_and_resumes() {
         image::load_from_memory(&center).expect("every committed image decodes whole");
     }
 
+    let lap_before = session.frames.last().unwrap().record.as_ref().unwrap().lap.unwrap();
     let (tx, rx) = std::sync::mpsc::channel();
     let resumed = Recorder::resume(&out, Box::new(move |e| drop(tx.send(e)))).unwrap();
     for i in 0..10 {
@@ -115,6 +116,8 @@ fn a_writer_killed_mid_recording_leaves_whole_frames_and_resumes() {
     assert!(session.warnings.is_empty(), "{:?}", session.warnings);
     assert!(session.lock.is_none());
     assert_eq!(session.len(), killed_at + 10);
+    let lap_after = session.frames[killed_at].record.as_ref().unwrap().lap;
+    assert_eq!(lap_after, Some(lap_before + 1), "the resumed drive counts as a new lap");
     let times: Vec<f64> = session.frames.iter().map(|f| f.t).collect();
     assert!(times.windows(2).all(|w| w[1] > w[0]), "time runs on across the resume");
     let names: std::collections::HashSet<_> =

@@ -158,9 +158,13 @@ impl Recorder {
         }
         let rows = cut_to_whole_frames(&dir)?;
         let period = 1.0 / info.frame_rate_hz.max(1e-3);
-        let last_t = session.frames.get(rows.saturating_sub(1)).map_or(-period, |f| f.t);
+        let last = rows.checked_sub(1).and_then(|i| session.frames.get(i));
+        let last_t = last.map_or(-period, |f| f.t);
         write_lock(&dir)?;
-        let files = SessionFiles::open(&dir, info.started_unix_ms, rows as u64, last_t + period)?;
+        let mut files =
+            SessionFiles::open(&dir, info.started_unix_ms, rows as u64, last_t + period)?;
+        // The resumed drive starts a lap of its own; lap numbers carry on from the last one.
+        files.lap_offset = last.and_then(|f| f.record.as_ref()?.lap).map_or(0, |lap| lap + 1);
         Self::spawn(dir, files, sink)
     }
 
@@ -262,6 +266,7 @@ struct SessionFiles {
     sidecar_len: u64,
     started_unix_ms: i64,
     t_offset: f64,
+    lap_offset: u32,
     last_ms: i64,
     status: RecorderStatus,
 }
@@ -293,6 +298,7 @@ impl SessionFiles {
             sidecar_len,
             started_unix_ms,
             t_offset,
+            lap_offset: 0,
             last_ms: i64::MIN,
             status: RecorderStatus { frames, ..RecorderStatus::default() },
         })
@@ -372,7 +378,7 @@ impl SessionFiles {
         FrameRecord {
             frame: self.status.frames,
             t: (t * 1000.0).round() / 1000.0,
-            lap: frame.lap,
+            lap: frame.lap.map(|lap| lap + self.lap_offset),
             control: frame.control,
             expert_steering: frame.expert.map(|c| c.steering),
             expert_throttle: frame.expert.map(|c| c.throttle),
