@@ -5,5 +5,7 @@
 
 pub mod bench;
 pub mod cli;
+pub mod files;
+pub mod model;
 pub mod recording;
 pub mod sim;

@@ -26,7 +26,6 @@ pub mod udacity_log;
 pub mod view;
 pub mod writer;
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 pub use edits::{Edit, FrameRange, Journal, Labels, Smoothing};
@@ -100,28 +99,9 @@ impl RecordingError {
     }
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file beside it, synced, then renamed over
-/// it, so a reader sees the old contents or the new, never a mixture.
+/// [`crate::files::write_atomic`], with the path in the error.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RecordingError> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(source) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(RecordingError::Io { path: path.to_owned(), source });
-    }
-    if let Some(parent) = path.parent()
-        && let Ok(dir) = std::fs::File::open(parent)
-    {
-        // Makes the rename itself durable; not every platform can sync a folder.
-        let _ = dir.sync_all();
-    }
-    Ok(())
+    crate::files::write_atomic(path, bytes).map_err(RecordingError::io(path))
 }
 
 /// The name after the last `/` or `\`, so Windows paths resolve on Linux too.

@@ -142,12 +142,13 @@ impl Car {
     pub fn reset_to(&mut self, x: f64, y: f64, heading: f64) {
         self.state = CarState { x, y, heading, ..CarState::default() };
     }
+}
 
+impl CarParams {
     /// Drag plus rolling resistance at `v`, as a throttle fraction (cruise feed-forward).
-    fn hold_throttle(&self, v: f64) -> f64 {
-        let p = &self.params;
-        let force = p.drag_n_per_mps2 * v * v + p.rolling_n;
-        (force / (p.power_w / v.max(1.0)).min(p.grip_mps2 * p.mass_kg)).clamp(0.0, 1.0)
+    pub fn hold_throttle(&self, v: f64) -> f64 {
+        let force = self.drag_n_per_mps2 * v * v + self.rolling_n;
+        (force / (self.power_w / v.max(1.0)).min(self.grip_mps2 * self.mass_kg)).clamp(0.0, 1.0)
     }
 }
 
@@ -164,10 +165,22 @@ impl CruiseControl {
 
     /// Throttle and brake to move `car` towards `set_mps`; `steering` passes through.
     pub fn update(&mut self, car: &Car, set_mps: f64, steering: f64, dt: f64) -> Controls {
-        let v = car.state.speed;
-        let error = set_mps - v;
+        self.update_from_speed(&car.params, car.state.speed, set_mps, steering, dt)
+    }
+
+    /// The same, from a measured speed alone (a simulator link gives no more), with the
+    /// feed-forward of a car like `params`.
+    pub fn update_from_speed(
+        &mut self,
+        params: &CarParams,
+        speed_mps: f64,
+        set_mps: f64,
+        steering: f64,
+        dt: f64,
+    ) -> Controls {
+        let error = set_mps - speed_mps;
         self.integral = (self.integral + error * dt).clamp(-4.0, 4.0);
-        let u = car.hold_throttle(set_mps) + Self::KP * error + Self::KI * self.integral;
+        let u = params.hold_throttle(set_mps) + Self::KP * error + Self::KI * self.integral;
         if u >= 0.0 {
             Controls { steering, throttle: u.min(1.0), brake: 0.0 }
         } else {

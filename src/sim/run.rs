@@ -67,23 +67,52 @@ impl RunReport {
     }
 }
 
-/// Drives `options.laps` laps with the expert, handing every frame to `on_frame` in order with
-/// the command the expert gave on seeing it. `on_frame` returning `ControlFlow::Break` ends
-/// the run early (a recorder that failed); the report then says it did not complete.
-///
-/// When JPEGs are asked for they are encoded on a worker thread while the next frames render,
-/// so `on_frame` may see a frame up to [`super::encoder::IN_FLIGHT`] frames after it was taken.
+/// Whoever drives a headless run.
+pub trait Driver {
+    /// The command for the next physics step (100 Hz). `frame` is the frame taken at this step
+    /// when one was (10 Hz) and the driver [`sees_frames`](Driver::sees_frames).
+    fn control(&mut self, sim: &Simulator, frame: Option<&Frame>) -> Controls;
+
+    /// Whether the driver looks at camera frames (a model) rather than the simulator's state
+    /// (the scripted expert). Frames are then encoded inline, so the driver sees each at once.
+    fn sees_frames(&self) -> bool {
+        false
+    }
+}
+
+impl Driver for Expert {
+    fn control(&mut self, sim: &Simulator, _frame: Option<&Frame>) -> Controls {
+        Expert::control(self, sim)
+    }
+}
+
+/// Drives `options.laps` laps with the scripted expert (see [`run`]).
 pub fn run_expert(
     options: &RunOptions,
-    mut on_frame: impl FnMut(&Frame, Controls) -> ControlFlow<()>,
+    on_frame: impl FnMut(&Frame, Controls) -> ControlFlow<()>,
 ) -> RunReport {
-    let mut sim = Simulator::new(options.track.clone(), options.sim);
     let mut expert = Expert::new(
         &options.track,
         options.expert,
         options.sim.car,
         options.sim.speed_cap_mph * MPS_PER_MPH,
     );
+    run(options, &mut expert, on_frame)
+}
+
+/// Drives `options.laps` laps with `driver`, handing every frame to `on_frame` in order with
+/// the command the driver gave on seeing it. `on_frame` returning `ControlFlow::Break` ends
+/// the run early (a recorder that failed); the report then says it did not complete.
+///
+/// When JPEGs are asked for and the driver does not look at frames, they are encoded on a
+/// worker thread while the next frames render, so `on_frame` may see a frame up to
+/// [`super::encoder::IN_FLIGHT`] frames after it was taken.
+pub fn run(
+    options: &RunOptions,
+    driver: &mut dyn Driver,
+    mut on_frame: impl FnMut(&Frame, Controls) -> ControlFlow<()>,
+) -> RunReport {
+    let mut sim = Simulator::new(options.track.clone(), options.sim);
     let mut renderer = Renderer::new();
     // A run that cannot average 3 m/s is stuck; stop it rather than spin forever.
     let time_limit = f64::from(options.laps) * options.track.length() / 3.0 + 60.0;
@@ -97,7 +126,11 @@ pub fn run_expert(
         }
     };
     // Without a worker thread (the OS refused one) frames are encoded inline instead.
-    let mut encoder = if options.cameras.jpeg { FrameEncoder::spawn().ok() } else { None };
+    let mut encoder = if options.cameras.jpeg && !driver.sees_frames() {
+        FrameEncoder::spawn().ok()
+    } else {
+        None
+    };
     let render_request =
         CameraRequest { jpeg: options.cameras.jpeg && encoder.is_none(), ..options.cameras };
     while (sim.race().laps().len() as u32) < options.laps
@@ -105,9 +138,9 @@ pub fn run_expert(
         && !stopped.get()
     {
         // The command is decided on the state the frame shows, so it is the frame's label.
-        let controls = expert.control(&sim);
-        if sim.frame_due() {
-            let frame = sim.frame(&mut renderer, render_request);
+        let frame = sim.frame_due().then(|| sim.frame(&mut renderer, render_request));
+        let controls = driver.control(&sim, frame.as_ref().filter(|_| driver.sees_frames()));
+        if let Some(frame) = frame {
             frames += 1;
             let t = frame.t;
             match &mut encoder {

@@ -1,0 +1,334 @@
+//! Model files: one `.safetensors` file holding the weights under the names of
+//! [`super::pilotnet`] and, in its header's `__metadata__` under the key `pitwall`, a JSON
+//! [`ModelMeta`] that says what the model takes and how it was made. Keeping both in one file
+//! means they cannot be separated or mismatched; `pitwall model info FILE` prints the metadata.
+//!
+//! Loading checks everything before building the network and says exactly what is wrong: not
+//! a safetensors file, a foreign one (no pitwall metadata), a newer format, a bad field, a
+//! missing, extra, mistyped or misshapen tensor.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use safetensors::{Dtype, SafeTensors};
+use serde::{Deserialize, Serialize};
+
+use super::pilotnet::{HeadKind, INPUT_HEIGHT, INPUT_WIDTH, PilotNet, variables};
+use super::preprocess::PreprocessSpec;
+
+/// The `format` of pitwall model files.
+pub const FORMAT: &str = "pitwall-pilotnet";
+/// The newest format version this build reads and writes.
+pub const FORMAT_VERSION: u32 = 1;
+/// The normalisation the network applies to 0..255 pixels.
+pub const NORMALISATION: &str = "x / 127.5 - 1";
+/// The metadata key in the safetensors header.
+pub const METADATA_KEY: &str = "pitwall";
+
+/// What went wrong with a model file; every variant names it.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// Reading or writing failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file is not a usable pitwall model; `problem` says why.
+    #[error("{}: {problem}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A tensor operation failed (a bug, not bad input).
+    #[error("model: {0}")]
+    Tensor(#[from] candle_core::Error),
+}
+
+/// The network's input.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputSpec {
+    /// Width in pixels (160).
+    pub width: usize,
+    /// Height in pixels (80).
+    pub height: usize,
+    /// Normalisation applied inside the network.
+    pub normalisation: String,
+}
+
+/// Training state of one head.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeadState {
+    /// Whether the head was trained; an untrained throttle head makes a steering-only model.
+    pub trained: bool,
+    /// Epochs trained.
+    #[serde(default)]
+    pub epochs: u32,
+    /// Last training loss (MSE).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub train_loss: Option<f64>,
+    /// Best validation loss (MSE).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub val_loss: Option<f64>,
+}
+
+/// Both heads.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Heads {
+    /// Steering.
+    pub steering: HeadState,
+    /// Throttle.
+    pub throttle: HeadState,
+}
+
+/// A session a model was trained on, at the edit revision it was read.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SessionRef {
+    /// Folder as given.
+    pub path: String,
+    /// Edit journal revision.
+    pub revision: u64,
+    /// Frames used.
+    pub frames: usize,
+}
+
+/// How a model was trained.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainingInfo {
+    /// The data.
+    pub sessions: Vec<SessionRef>,
+    /// Seed of initialisation, shuffling, dropout and augmentation.
+    pub seed: u64,
+    /// Batch size.
+    pub batch_size: usize,
+    /// Adam learning rate.
+    pub learning_rate: f64,
+    /// Every other setting, by name (augmentation, camera correction, smoothing...).
+    #[serde(default)]
+    pub settings: BTreeMap<String, String>,
+}
+
+/// Everything a model file says about itself.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelMeta {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// [`FORMAT_VERSION`] when written by this build.
+    pub format_version: u32,
+    /// The pitwall version that wrote the file.
+    pub pitwall_version: String,
+    /// When, RFC 3339 UTC.
+    pub created_at: String,
+    /// The network input.
+    pub input: InputSpec,
+    /// Frame size and crop.
+    pub preprocess: PreprocessSpec,
+    /// Which heads are trained.
+    pub heads: Heads,
+    /// Training data and settings, when trained by pitwall.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub training: Option<TrainingInfo>,
+}
+
+impl ModelMeta {
+    /// Metadata of an untrained network with the reference preprocessing.
+    pub fn untrained() -> Self {
+        Self {
+            format: FORMAT.into(),
+            format_version: FORMAT_VERSION,
+            pitwall_version: env!("CARGO_PKG_VERSION").into(),
+            created_at: crate::recording::clock::now_rfc3339(),
+            input: InputSpec {
+                width: INPUT_WIDTH,
+                height: INPUT_HEIGHT,
+                normalisation: NORMALISATION.into(),
+            },
+            preprocess: PreprocessSpec::default(),
+            heads: Heads::default(),
+            training: None,
+        }
+    }
+
+    /// Whether a head is trained.
+    pub fn trained(&self, head: HeadKind) -> bool {
+        match head {
+            HeadKind::Steering => self.heads.steering.trained,
+            HeadKind::Throttle => self.heads.throttle.trained,
+        }
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        if self.format != FORMAT {
+            return Err(format!("`format` is {:?}, not {FORMAT:?}", self.format));
+        }
+        if self.format_version > FORMAT_VERSION || self.format_version == 0 {
+            return Err(format!(
+                "`format_version` {} is not one this pitwall reads (1..={FORMAT_VERSION}): \
+                 the file was written by pitwall {}",
+                self.format_version, self.pitwall_version
+            ));
+        }
+        if (self.input.width, self.input.height) != (INPUT_WIDTH, INPUT_HEIGHT) {
+            return Err(format!(
+                "`input` is {}x{}; PilotNet here takes {INPUT_WIDTH}x{INPUT_HEIGHT}",
+                self.input.width, self.input.height
+            ));
+        }
+        if self.input.normalisation != NORMALISATION {
+            return Err(format!(
+                "`input.normalisation` is {:?}; this pitwall applies {NORMALISATION:?}",
+                self.input.normalisation
+            ));
+        }
+        self.preprocess.validate().map_err(|e| format!("`preprocess`: {e}"))
+    }
+}
+
+/// A loaded model: the network, its metadata and its weights.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// The network, ready for inference.
+    pub net: PilotNet,
+    /// What the file says.
+    pub meta: ModelMeta,
+    tensors: HashMap<String, Tensor>,
+}
+
+impl Model {
+    /// Wraps trained variables (a training run's [`VarMap`]) with their metadata.
+    pub fn from_varmap(varmap: &VarMap, meta: ModelMeta) -> Result<Self, ModelError> {
+        let data =
+            varmap.data().lock().map_err(|_| candle_core::Error::Msg("varmap lock".into()))?;
+        let tensors: HashMap<String, Tensor> = data
+            .iter()
+            .map(|(k, v)| Ok((k.clone(), v.as_tensor().copy()?)))
+            .collect::<candle_core::Result<_>>()?;
+        drop(data);
+        Self::from_tensors(tensors, meta)
+    }
+
+    fn from_tensors(tensors: HashMap<String, Tensor>, meta: ModelMeta) -> Result<Self, ModelError> {
+        let vb = VarBuilder::from_tensors(tensors.clone(), DType::F32, &Device::Cpu);
+        Ok(Self { net: PilotNet::new(&vb)?, meta, tensors })
+    }
+
+    /// The weights by variable name.
+    pub fn tensors(&self) -> &HashMap<String, Tensor> {
+        &self.tensors
+    }
+
+    /// Writes the model to `path` atomically.
+    pub fn save(&self, path: &Path) -> Result<(), ModelError> {
+        let mut buffers: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+        for (name, shape) in variables() {
+            let t = self.tensors.get(&name).ok_or_else(|| ModelError::Invalid {
+                path: path.to_owned(),
+                problem: format!("the model has no tensor `{name}`"),
+            })?;
+            let values: Vec<f32> = t.flatten_all()?.to_vec1()?;
+            buffers.push((name, shape, values.iter().flat_map(|v| v.to_le_bytes()).collect()));
+        }
+        let views = buffers
+            .iter()
+            .map(|(name, shape, bytes)| {
+                safetensors::tensor::TensorView::new(Dtype::F32, shape.clone(), bytes)
+                    .map(|v| (name.clone(), v))
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| invalid(path, format!("cannot lay out the tensors: {e}")))?;
+        let meta = serde_json::to_string(&self.meta)
+            .map_err(|e| invalid(path, format!("cannot write the metadata: {e}")))?;
+        let bytes =
+            safetensors::serialize(views, Some(HashMap::from([(METADATA_KEY.to_owned(), meta)])))
+                .map_err(|e| invalid(path, format!("cannot serialise: {e}")))?;
+        crate::files::write_atomic(path, &bytes)
+            .map_err(|source| ModelError::Io { path: path.to_owned(), source })
+    }
+
+    /// Reads and checks a model file.
+    pub fn load(path: &Path) -> Result<Self, ModelError> {
+        let bytes = std::fs::read(path)
+            .map_err(|source| ModelError::Io { path: path.to_owned(), source })?;
+        let meta = read_meta(path, &bytes)?;
+        let file = SafeTensors::deserialize(&bytes)
+            .map_err(|e| invalid(path, format!("not a safetensors file ({e})")))?;
+        let expected: HashMap<String, Vec<usize>> = variables().into_iter().collect();
+        let mut extra: Vec<String> = file
+            .names()
+            .into_iter()
+            .filter(|n| !expected.contains_key(*n))
+            .map(str::to_owned)
+            .collect();
+        if !extra.is_empty() {
+            extra.sort();
+            return Err(invalid(path, format!("unexpected tensors: {}", extra.join(", "))));
+        }
+        let mut tensors = HashMap::new();
+        for (name, shape) in variables() {
+            let view = file
+                .tensor(&name)
+                .map_err(|_| invalid(path, format!("tensor `{name}` is missing")))?;
+            if view.dtype() != Dtype::F32 {
+                return Err(invalid(
+                    path,
+                    format!("tensor `{name}` is {:?}, not F32", view.dtype()),
+                ));
+            }
+            if view.shape() != shape.as_slice() {
+                return Err(invalid(
+                    path,
+                    format!(
+                        "tensor `{name}` has shape {:?}; PilotNet needs {shape:?}",
+                        view.shape()
+                    ),
+                ));
+            }
+            let t = Tensor::from_raw_buffer(view.data(), DType::F32, &shape, &Device::Cpu)?;
+            let finite = t.flatten_all()?.to_vec1::<f32>()?.iter().all(|v| v.is_finite());
+            if !finite {
+                return Err(invalid(path, format!("tensor `{name}` holds NaN or infinite values")));
+            }
+            tensors.insert(name, t);
+        }
+        Self::from_tensors(tensors, meta)
+    }
+}
+
+/// Reads just the metadata of a model file (for `model info`).
+pub fn read_meta(path: &Path, bytes: &[u8]) -> Result<ModelMeta, ModelError> {
+    let (_, header) = SafeTensors::read_metadata(bytes)
+        .map_err(|e| invalid(path, format!("not a safetensors file ({e})")))?;
+    let Some(json) = header.metadata().as_ref().and_then(|m| m.get(METADATA_KEY)) else {
+        let mut names: Vec<String> = header.tensors().into_keys().collect();
+        names.sort();
+        names.truncate(4);
+        return Err(invalid(
+            path,
+            format!(
+                "a safetensors file without pitwall metadata (not a pitwall model; its tensors \
+                 start {})",
+                names.join(", ")
+            ),
+        ));
+    };
+    let meta: ModelMeta = serde_json::from_str(json)
+        .map_err(|e| invalid(path, format!("bad pitwall metadata: {e}")))?;
+    meta.validate().map_err(|e| invalid(path, e))?;
+    Ok(meta)
+}
+
+fn invalid(path: &Path, problem: String) -> ModelError {
+    ModelError::Invalid { path: path.to_owned(), problem }
+}

@@ -1,0 +1,209 @@
+//! PilotNet at 160 x 80 with one convolutional backbone and two heads (METHOD.md, "Network").
+//!
+//! ```text
+//! input   3 x 80 x 160, pixel values 0..255 (normalised here: x / 127.5 - 1)
+//! conv1   24 @ 5x5 /2  -> 24 x 38 x 78   ELU      backbone.conv1.{weight,bias}
+//! conv2   36 @ 5x5 /2  -> 36 x 17 x 37   ELU      backbone.conv2.*
+//! conv3   48 @ 5x5 /2  -> 48 x  7 x 17   ELU      backbone.conv3.*
+//! conv4   64 @ 3x3     -> 64 x  5 x 15   ELU      backbone.conv4.*
+//! conv5   64 @ 3x3     -> 64 x  3 x 13   ELU      backbone.conv5.*
+//! dropout 0.5 (training only), flatten -> 2496
+//! head    fc1 100 ELU, fc2 50 ELU, fc3 10 ELU, fc4 1    steering.fc{1..4}.{weight,bias}
+//! head    the same shape                                  throttle.fc{1..4}.{weight,bias}
+//! ```
+//!
+//! The variable names above are the stable names in model files. Weights are initialised as
+//! PyTorch initialises `Conv2d` and `Linear` (uniform in +-1/sqrt(`fan_in`)), from a seed, so that
+//! seeded training runs repeat exactly.
+
+use candle_core::{DType, Device, Module, Tensor};
+use candle_nn::{Conv2d, Conv2dConfig, Linear, VarBuilder, VarMap};
+
+use crate::sim::rng::SplitMix64;
+
+/// Input height.
+pub const INPUT_HEIGHT: usize = 80;
+/// Input width.
+pub const INPUT_WIDTH: usize = 160;
+/// Features after the backbone: 64 x 3 x 13.
+pub const FEATURES: usize = 2496;
+/// Dropout probability after the backbone (training only).
+pub const DROPOUT: f64 = 0.5;
+
+/// The two heads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HeadKind {
+    /// Steering, -1..1.
+    Steering,
+    /// Throttle, 0..1.
+    Throttle,
+}
+
+impl HeadKind {
+    /// The variable prefix.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Steering => "steering",
+            Self::Throttle => "throttle",
+        }
+    }
+}
+
+/// Every variable of the network with its shape, in a fixed order.
+pub fn variables() -> Vec<(String, Vec<usize>)> {
+    let mut out = Vec::new();
+    for (i, (cin, cout, k)) in CONVS.iter().enumerate() {
+        out.push((format!("backbone.conv{}.weight", i + 1), vec![*cout, *cin, *k, *k]));
+        out.push((format!("backbone.conv{}.bias", i + 1), vec![*cout]));
+    }
+    for head in [HeadKind::Steering, HeadKind::Throttle] {
+        for (i, (fin, fout)) in DENSE.iter().enumerate() {
+            out.push((format!("{}.fc{}.weight", head.name(), i + 1), vec![*fout, *fin]));
+            out.push((format!("{}.fc{}.bias", head.name(), i + 1), vec![*fout]));
+        }
+    }
+    out
+}
+
+/// (in channels, out channels, kernel) of conv1..conv5; the first three have stride 2.
+const CONVS: [(usize, usize, usize); 5] =
+    [(3, 24, 5), (24, 36, 5), (36, 48, 5), (48, 64, 3), (64, 64, 3)];
+/// (in, out) of fc1..fc4.
+const DENSE: [(usize, usize); 4] = [(FEATURES, 100), (100, 50), (50, 10), (10, 1)];
+
+/// One fully connected head.
+#[derive(Debug, Clone)]
+pub struct Head {
+    layers: Vec<Linear>,
+}
+
+impl Head {
+    fn new(vb: &VarBuilder) -> candle_core::Result<Self> {
+        let layers = DENSE
+            .iter()
+            .enumerate()
+            .map(|(i, (fin, fout))| candle_nn::linear(*fin, *fout, vb.pp(format!("fc{}", i + 1))))
+            .collect::<candle_core::Result<_>>()?;
+        Ok(Self { layers })
+    }
+
+    /// (n, 2496) features to (n,) outputs.
+    pub fn forward(&self, features: &Tensor) -> candle_core::Result<Tensor> {
+        let mut x = features.clone();
+        for (i, layer) in self.layers.iter().enumerate() {
+            x = layer.forward(&x)?;
+            if i + 1 < self.layers.len() {
+                x = x.elu(1.0)?;
+            }
+        }
+        x.squeeze(1)
+    }
+}
+
+/// The network.
+#[derive(Debug, Clone)]
+pub struct PilotNet {
+    convs: Vec<Conv2d>,
+    steering: Head,
+    throttle: Head,
+}
+
+impl PilotNet {
+    /// Builds the network from variables named as in the module docs.
+    pub fn new(vb: &VarBuilder) -> candle_core::Result<Self> {
+        let backbone = vb.pp("backbone");
+        let convs = CONVS
+            .iter()
+            .enumerate()
+            .map(|(i, (cin, cout, k))| {
+                let cfg = Conv2dConfig { stride: if i < 3 { 2 } else { 1 }, ..Default::default() };
+                candle_nn::conv2d(*cin, *cout, *k, cfg, backbone.pp(format!("conv{}", i + 1)))
+            })
+            .collect::<candle_core::Result<_>>()?;
+        Ok(Self {
+            convs,
+            steering: Head::new(&vb.pp(HeadKind::Steering.name()))?,
+            throttle: Head::new(&vb.pp(HeadKind::Throttle.name()))?,
+        })
+    }
+
+    /// A new network in a fresh [`VarMap`], initialised from `seed`.
+    pub fn seeded(seed: u64) -> candle_core::Result<(VarMap, Self)> {
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+        let net = Self::new(&vb)?;
+        reinitialise(&varmap, seed)?;
+        Ok((varmap, net))
+    }
+
+    /// (n, 3, 80, 160) pixels to (n, 2496) features. `dropout_mask`, when training, is an
+    /// (n, 2496) tensor of 0 and 1/(1-p) (see [`dropout_mask`]).
+    pub fn features(
+        &self,
+        x: &Tensor,
+        dropout_mask: Option<&Tensor>,
+    ) -> candle_core::Result<Tensor> {
+        let mut x = ((x / 127.5)? - 1.0)?;
+        for conv in &self.convs {
+            x = conv.forward(&x)?.elu(1.0)?;
+        }
+        let x = x.flatten_from(1)?;
+        match dropout_mask {
+            Some(mask) => x.mul(mask),
+            None => Ok(x),
+        }
+    }
+
+    /// A head.
+    pub fn head(&self, kind: HeadKind) -> &Head {
+        match kind {
+            HeadKind::Steering => &self.steering,
+            HeadKind::Throttle => &self.throttle,
+        }
+    }
+
+    /// Inference: (n, 3, 80, 160) pixels to (n,) steering and, when asked, (n,) throttle.
+    pub fn forward(
+        &self,
+        x: &Tensor,
+        with_throttle: bool,
+    ) -> candle_core::Result<(Tensor, Option<Tensor>)> {
+        let f = self.features(x, None)?;
+        let steering = self.steering.forward(&f)?;
+        let throttle = if with_throttle { Some(self.throttle.forward(&f)?) } else { None };
+        Ok((steering, throttle))
+    }
+}
+
+/// An inverted-dropout mask for `n` samples: each feature kept with probability 1-p and scaled
+/// by 1/(1-p), drawn from `rng` (candle's CPU random source cannot be seeded).
+pub fn dropout_mask(n: usize, rng: &mut SplitMix64) -> candle_core::Result<Tensor> {
+    let keep = 1.0 - DROPOUT;
+    let scale = (1.0 / keep) as f32;
+    let mask: Vec<f32> =
+        (0..n * FEATURES).map(|_| if rng.next_f64() < keep { scale } else { 0.0 }).collect();
+    Tensor::from_vec(mask, (n, FEATURES), &Device::Cpu)
+}
+
+/// Sets every variable of `varmap` to PyTorch's default initialisation, drawn from `seed`
+/// and the variable's name (so the order variables were created in does not matter).
+pub fn reinitialise(varmap: &VarMap, seed: u64) -> candle_core::Result<()> {
+    let shapes: std::collections::HashMap<String, Vec<usize>> = variables().into_iter().collect();
+    let data = varmap.data().lock().map_err(|_| candle_core::Error::Msg("varmap lock".into()))?;
+    for (name, var) in data.iter() {
+        // A bias takes the fan-in of its layer's weight.
+        let weight = name.replace(".bias", ".weight");
+        let fan_in: usize = shapes.get(&weight).map_or(1, |s| s[1..].iter().product());
+        let bound = 1.0 / (fan_in as f64).sqrt();
+        let mut rng = SplitMix64::new(seed ^ fnv1a(name));
+        let values: Vec<f32> =
+            (0..var.elem_count()).map(|_| ((rng.next_f64() * 2.0 - 1.0) * bound) as f32).collect();
+        var.set(&Tensor::from_vec(values, var.shape(), &Device::Cpu)?)?;
+    }
+    Ok(())
+}
+
+fn fnv1a(s: &str) -> u64 {
+    s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}
