@@ -1,0 +1,357 @@
+//! The model: shapes, model files (round trip, corrupt and foreign files), the steering-only
+//! fallback to the cruise control, and a model driving the built-in simulator end to end.
+
+use std::ops::ControlFlow;
+use std::path::Path;
+
+use candle_core::{DType, Device, Tensor};
+use pitwall::model::file::{METADATA_KEY, ModelMeta};
+use pitwall::model::pilot::ModelDriver;
+use pitwall::model::pilotnet::{FEATURES, variables};
+use pitwall::model::preprocess::{Input, batch_tensor};
+use pitwall::model::{Model, PilotEvent, PilotNet, Policy, Preprocessor};
+use pitwall::sim::car::MPS_PER_MPH;
+use pitwall::sim::expert::{ExpertConfig, LinePolicy, SpeedMode};
+use pitwall::sim::run::{Pacing, RunOptions, run, run_expert};
+use pitwall::sim::simulator::{CameraRequest, SimConfig};
+use pitwall::sim::track::Track;
+
+fn untrained(seed: u64) -> Model {
+    let (varmap, _) = PilotNet::seeded(seed).unwrap();
+    Model::from_varmap(&varmap, ModelMeta::untrained()).unwrap()
+}
+
+fn random_batch(n: usize) -> Tensor {
+    Tensor::rand(0f32, 255f32, (n, 3, 80, 160), &Device::Cpu).unwrap()
+}
+
+#[test]
+fn outputs_have_the_documented_shapes_and_the_seed_fixes_the_weights() {
+    let model = untrained(7);
+    let x = random_batch(4);
+    assert_eq!(model.net.features(&x, None).unwrap().dims(), [4, FEATURES]);
+    let (s, t) = model.net.forward(&x, true).unwrap();
+    assert_eq!(s.dims(), [4]);
+    assert_eq!(t.unwrap().dims(), [4]);
+    let params: usize = variables().iter().map(|(_, s)| s.iter().product::<usize>()).sum();
+    // 386,619 for the steering network (CRATES.md), plus a second head of 255,271.
+    assert_eq!(params, 386_619 + 255_271);
+    let again = untrained(7);
+    let other = untrained(8);
+    let w = |m: &Model| {
+        m.tensors()["backbone.conv1.weight"].flatten_all().unwrap().to_vec1::<f32>().unwrap()
+    };
+    assert_eq!(w(&model), w(&again));
+    assert_ne!(w(&model), w(&other));
+}
+
+#[test]
+fn a_saved_model_reloads_to_identical_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.safetensors");
+    let mut model = untrained(3);
+    model.meta.heads.steering.trained = true;
+    model.meta.heads.steering.epochs = 12;
+    model.save(&path).unwrap();
+    let loaded = Model::load(&path).unwrap();
+    assert_eq!(loaded.meta, model.meta);
+    let x = random_batch(3);
+    let (a, _) = model.net.forward(&x, false).unwrap();
+    let (b, _) = loaded.net.forward(&x, false).unwrap();
+    assert_eq!(a.to_vec1::<f32>().unwrap(), b.to_vec1::<f32>().unwrap());
+}
+
+fn load_err(path: &Path) -> String {
+    Model::load(path).unwrap_err().to_string()
+}
+
+#[test]
+fn corrupt_foreign_and_mismatched_files_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.safetensors");
+    untrained(1).save(&path).unwrap();
+    let good = std::fs::read(&path).unwrap();
+
+    std::fs::write(&path, &good[..good.len() / 2]).unwrap();
+    let e = load_err(&path);
+    assert!(e.contains("m.safetensors") && e.contains("not a safetensors file"), "{e}");
+    std::fs::write(&path, b"garbage").unwrap();
+    assert!(load_err(&path).contains("not a safetensors file"));
+
+    // A foreign safetensors file (no pitwall metadata).
+    let t = Tensor::zeros((2, 2), DType::F32, &Device::Cpu).unwrap();
+    candle_core::safetensors::save(&std::collections::HashMap::from([("dense.weight", t)]), &path)
+        .unwrap();
+    let e = load_err(&path);
+    assert!(e.contains("without pitwall metadata") && e.contains("dense.weight"), "{e}");
+
+    // Right metadata, wrong tensors.
+    let meta = serde_json::to_string(&ModelMeta::untrained()).unwrap();
+    let write = |tensors: Vec<(&str, Vec<usize>)>, meta: &str| {
+        let bufs: Vec<(String, Vec<usize>, Vec<u8>)> = tensors
+            .into_iter()
+            .map(|(n, s)| (n.to_owned(), s.clone(), vec![0u8; s.iter().product::<usize>() * 4]))
+            .collect();
+        let views: Vec<_> = bufs
+            .iter()
+            .map(|(n, s, b)| {
+                (
+                    n.clone(),
+                    safetensors::tensor::TensorView::new(safetensors::Dtype::F32, s.clone(), b)
+                        .unwrap(),
+                )
+            })
+            .collect();
+        let bytes = safetensors::serialize(
+            views,
+            Some([(METADATA_KEY.to_owned(), meta.to_owned())].into()),
+        )
+        .unwrap();
+        std::fs::write(&path, bytes).unwrap();
+    };
+    let mut vars: Vec<(String, Vec<usize>)> = variables();
+    vars[0].1 = vec![24, 3, 3, 3];
+    write(vars.iter().map(|(n, s)| (n.as_str(), s.clone())).collect(), &meta);
+    let e = load_err(&path);
+    assert!(
+        e.contains("`backbone.conv1.weight` has shape [24, 3, 3, 3]; PilotNet needs [24, 3, 5, 5]"),
+        "{e}"
+    );
+    let vars = variables();
+    write(vars[1..].iter().map(|(n, s)| (n.as_str(), s.clone())).collect(), &meta);
+    assert!(load_err(&path).contains("tensor `backbone.conv1.weight` is missing"));
+    let mut with_extra: Vec<(&str, Vec<usize>)> =
+        vars.iter().map(|(n, s)| (n.as_str(), s.clone())).collect();
+    with_extra.push(("speed.fc1.weight", vec![1]));
+    write(with_extra, &meta);
+    assert!(load_err(&path).contains("unexpected tensors: speed.fc1.weight"));
+    let all: Vec<(&str, Vec<usize>)> = vars.iter().map(|(n, s)| (n.as_str(), s.clone())).collect();
+    write(all.clone(), &meta.replace("\"crop_top\":60", "\"crop_top\":150"));
+    let e = load_err(&path);
+    assert!(e.contains("`preprocess`: crop rows 150..135"), "{e}");
+    write(all.clone(), &meta.replace("\"format_version\":1", "\"format_version\":9"));
+    assert!(load_err(&path).contains("`format_version` 9"));
+    write(all, &meta.replace("\"trained\":false", "\"trainde\":false"));
+    assert!(load_err(&path).contains("bad pitwall metadata: unknown field `trainde`"));
+    let missing = dir.path().join("none.safetensors");
+    assert!(load_err(&missing).contains("none.safetensors"));
+}
+
+#[test]
+fn a_steering_only_model_takes_throttle_from_the_cruise_control() {
+    let mut model = untrained(5);
+    model.meta.heads.steering.trained = true;
+    let jpeg = pitwall::sim::camera::encode_jpeg(&vec![90u8; 320 * 160 * 3], 320, 160);
+    let mut policy = Policy::new(model.clone(), 30.0);
+    let slow = policy.decide_jpeg(0, 0.0, &jpeg, 10.0).unwrap();
+    assert_eq!(slow.prediction.throttle, None);
+    assert!(slow.controls.throttle > 0.5 && slow.controls.brake == 0.0, "{slow:?}");
+    let fast = policy.decide_jpeg(1, 0.1, &jpeg, 50.0).unwrap();
+    assert!(fast.controls.throttle == 0.0 && fast.controls.brake > 0.0, "{fast:?}");
+    assert_eq!(fast.controls.steering, fast.prediction.steering);
+
+    model.meta.heads.throttle.trained = true;
+    let mut two_heads = Policy::new(model, 30.0);
+    let d = two_heads.decide_jpeg(0, 0.0, &jpeg, 50.0).unwrap();
+    let t = d.prediction.throttle.expect("a trained throttle head predicts");
+    assert_eq!((d.controls.throttle, d.controls.brake), (t, 0.0), "the model drives the throttle");
+}
+
+#[test]
+fn the_pilot_thread_answers_frames_and_hot_reloads_without_stopping() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.safetensors"), dir.path().join("b.safetensors"));
+    untrained(1).save(&a).unwrap();
+    untrained(2).save(&b).unwrap();
+    std::fs::write(dir.path().join("bad.safetensors"), b"not a model").unwrap();
+    let (tx, events) = std::sync::mpsc::channel();
+    let pilot = pitwall::model::Pilot::spawn(
+        pitwall::model::pilot::load_policy(&a, 30.0).unwrap(),
+        Box::new(move |e| drop(tx.send(e))),
+    )
+    .unwrap();
+    let jpeg: std::sync::Arc<[u8]> =
+        pitwall::sim::camera::encode_jpeg(&vec![120u8; 320 * 160 * 3], 320, 160);
+    let frame = |seq| pitwall::model::PilotFrame {
+        seq,
+        t: seq as f64 * 0.1,
+        jpeg: jpeg.clone(),
+        speed_mph: 25.0,
+    };
+    let steering = |e: PilotEvent, want: u64| match e {
+        PilotEvent::Decision { seq, decision, latency_s } => {
+            assert_eq!(seq, want);
+            assert!(latency_s >= 0.0);
+            decision.prediction.steering
+        }
+        other => panic!("expected a decision, got {other:?}"),
+    };
+    pilot.submit(frame(0));
+    let first = steering(events.recv().unwrap(), 0);
+    pilot.reload(b.clone());
+    assert_eq!(events.recv().unwrap(), PilotEvent::Loaded { path: b });
+    pilot.submit(frame(1));
+    let second = steering(events.recv().unwrap(), 1);
+    assert_ne!(first, second, "the new model drives");
+    pilot.reload(dir.path().join("bad.safetensors"));
+    match events.recv().unwrap() {
+        PilotEvent::Failed(message) => assert!(message.contains("bad.safetensors"), "{message}"),
+        other => panic!("expected a failure, got {other:?}"),
+    }
+    pilot.submit(frame(2));
+    assert_eq!(steering(events.recv().unwrap(), 2), second, "the old model keeps driving");
+    pilot.submit(pitwall::model::PilotFrame {
+        jpeg: std::sync::Arc::from(&b"junk"[..]),
+        ..frame(3)
+    });
+    assert!(matches!(events.recv().unwrap(), PilotEvent::Failed(m) if m.contains("frame 3")));
+}
+
+/// Expert frames of the speedway at `mph`: preprocessed center images and steering labels.
+fn expert_frames(track: &std::sync::Arc<Track>, mph: f64, laps: u32) -> (Vec<Input>, Vec<f32>) {
+    let options = RunOptions {
+        track: track.clone(),
+        sim: SimConfig { speed_cap_mph: mph, ..SimConfig::default() },
+        expert: ExpertConfig {
+            speed: SpeedMode::Cruise { set_mps: mph * MPS_PER_MPH },
+            line: LinePolicy::Diverse,
+            seed: 11,
+            ..ExpertConfig::default()
+        },
+        laps,
+        cameras: CameraRequest { jpeg: false, ..CameraRequest::CENTER_JPEG },
+        pacing: Pacing::Headless,
+    };
+    let mut pre = Preprocessor::new(pitwall::model::PreprocessSpec::default());
+    let (mut inputs, mut labels) = (Vec::new(), Vec::new());
+    let report = run_expert(&options, |frame, command| {
+        let c = frame.cameras.center.as_ref().unwrap();
+        inputs.push(pre.rgb(c.width, c.height, &c.rgb).unwrap());
+        labels.push(command.steering as f32);
+        ControlFlow::Continue(())
+    });
+    assert!(report.completed);
+    (inputs, labels)
+}
+
+/// Speed of the end-to-end test's expert lap and of the model's lap.
+const MPH: f64 = 35.0;
+
+#[test]
+fn a_fitted_model_drives_the_built_in_simulator() {
+    // The wiring under test: preprocessing, the network, a model file, the policy and the
+    // cruise control driving the simulator from its camera. To stay fast the backbone keeps
+    // its seeded random weights (frozen, as in the method's second stage), and the steering
+    // head is set to the ridge-regression readout of those features fitted to the expert's
+    // steering on its own lap: fc1's first unit computes w.f + b (+10 to stay in ELU's linear
+    // part), fc2 and fc3 pass it on, fc4 takes the 10 off. Training proper is the trainer's.
+    let track = Track::builtin("speedway").unwrap();
+    let (inputs, labels) = expert_frames(&track, MPH, 1);
+    let labels: Vec<f64> = labels.into_iter().map(f64::from).collect();
+    let (varmap, net) = PilotNet::seeded(2024).unwrap();
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    for chunk in inputs.chunks(100) {
+        let f = net.features(&batch_tensor(chunk).unwrap(), None).unwrap();
+        for row in f.to_dtype(DType::F64).unwrap().to_vec2::<f64>().unwrap() {
+            rows.push(row);
+        }
+    }
+    let (w, b) = ridge(&rows, &labels, 0.1);
+    let fitted: Vec<f64> = rows.iter().map(|f| dot(f, &w) + b).collect();
+    let mse =
+        fitted.iter().zip(&labels).map(|(p, y)| (p - y).powi(2)).sum::<f64>() / labels.len() as f64;
+    let mean = labels.iter().sum::<f64>() / labels.len() as f64;
+    let var = labels.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / labels.len() as f64;
+    assert!(mse < var * 0.2, "the readout explains the steering: mse {mse} vs variance {var}");
+    set_linear_head(&varmap, &w, b);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fitted.safetensors");
+    let mut meta = ModelMeta::untrained();
+    meta.heads.steering.trained = true;
+    Model::from_varmap(&varmap, meta).unwrap().save(&path).unwrap();
+
+    let policy = pitwall::model::pilot::load_policy(&path, MPH).unwrap();
+    let mut driver = ModelDriver::new(policy);
+    let options = RunOptions {
+        track,
+        sim: SimConfig { speed_cap_mph: MPH + 5.0, ..SimConfig::default() },
+        expert: ExpertConfig::default(),
+        laps: 1,
+        cameras: CameraRequest { jpeg: false, ..CameraRequest::CENTER_JPEG },
+        pacing: Pacing::Headless,
+    };
+    let report = run(&options, &mut driver, |_, _| ControlFlow::Continue(()));
+    assert!(driver.errors.is_empty(), "{:?}", driver.errors);
+    assert!(report.completed, "the model completes a lap: {report:?}");
+    assert_eq!(report.laps[0].collisions, 0, "{report:?}");
+    assert!(report.laps[0].edge_excursions <= 2, "it keeps to the road: {report:?}");
+    assert!(
+        (report.max_speed_mph - MPH).abs() < 2.5,
+        "the cruise control holds the speed: {report:?}"
+    );
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Ridge regression y ~ w.x + b in the dual form (n samples < d features), with the penalty
+/// `rel` times the mean squared norm of the centred samples.
+fn ridge(x: &[Vec<f64>], y: &[f64], rel: f64) -> (Vec<f64>, f64) {
+    let (n, d) = (x.len(), x[0].len());
+    let mu: Vec<f64> = (0..d).map(|j| x.iter().map(|r| r[j]).sum::<f64>() / n as f64).collect();
+    let y_mean = y.iter().sum::<f64>() / n as f64;
+    let xc: Vec<Vec<f64>> =
+        x.iter().map(|r| r.iter().zip(&mu).map(|(v, m)| v - m).collect()).collect();
+    let flat: Vec<f64> = xc.iter().flatten().copied().collect();
+    let t = Tensor::from_vec(flat, (n, d), &Device::Cpu).unwrap();
+    let mut k: Vec<Vec<f64>> = t.matmul(&t.t().unwrap()).unwrap().to_vec2().unwrap();
+    let lambda = rel * (0..n).map(|i| k[i][i]).sum::<f64>() / n as f64;
+    for (i, row) in k.iter_mut().enumerate() {
+        row[i] += lambda;
+    }
+    // Cholesky: K = L L^T, then two triangular solves for alpha.
+    let mut l = vec![vec![0.0; n]; n];
+    for i in 0..n {
+        for j in 0..=i {
+            let s = k[i][j] - dot(&l[i][..j], &l[j][..j]);
+            l[i][j] = if i == j { s.sqrt() } else { s / l[j][j] };
+        }
+    }
+    let mut z = vec![0.0; n];
+    for i in 0..n {
+        z[i] = (y[i] - y_mean - dot(&l[i][..i], &z[..i])) / l[i][i];
+    }
+    let mut alpha = vec![0.0; n];
+    for i in (0..n).rev() {
+        let s: f64 = (i + 1..n).map(|j| l[j][i] * alpha[j]).sum();
+        alpha[i] = (z[i] - s) / l[i][i];
+    }
+    let w: Vec<f64> = (0..d).map(|j| (0..n).map(|i| alpha[i] * xc[i][j]).sum()).collect();
+    let b = y_mean - dot(&mu, &w);
+    (w, b)
+}
+
+/// Sets the steering head to compute exactly `w.f + b` (see the test's comment).
+fn set_linear_head(varmap: &candle_nn::VarMap, w: &[f64], b: f64) {
+    const LIFT: f64 = 10.0;
+    let data = varmap.data().lock().unwrap();
+    let set = |name: &str, values: Vec<f64>| {
+        let var = &data[name];
+        let values: Vec<f32> = values.iter().map(|v| *v as f32).collect();
+        var.set(&Tensor::from_vec(values, var.shape(), &Device::Cpu).unwrap()).unwrap();
+    };
+    let one_hot = |rows: usize, cols: usize, first: &[f64]| {
+        let mut v = vec![0.0; rows * cols];
+        v[..first.len()].copy_from_slice(first);
+        v
+    };
+    set("steering.fc1.weight", one_hot(100, FEATURES, w));
+    set("steering.fc1.bias", one_hot(100, 1, &[b + LIFT]));
+    set("steering.fc2.weight", one_hot(50, 100, &[1.0]));
+    set("steering.fc2.bias", vec![0.0; 50]);
+    set("steering.fc3.weight", one_hot(10, 50, &[1.0]));
+    set("steering.fc3.bias", vec![0.0; 10]);
+    set("steering.fc4.weight", one_hot(1, 10, &[1.0]));
+    set("steering.fc4.bias", vec![-LIFT]);
+}
