@@ -133,3 +133,24 @@ fn record_info_and_export_work_on_a_real_session() {
     let out = pitwall(&["record", "--expert", "--race", "--out", s]);
     assert!(!out.status.success(), "record never appends without --resume");
 }
+
+#[test]
+fn model_init_info_and_a_steering_only_model_needs_a_set_speed() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("m.safetensors");
+    let f = file.to_str().unwrap();
+    let out = pitwall(&["model", "init", "--out", f, "--seed", "3"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = pitwall(&["model", "info", f, "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(meta["format"], "pitwall-pilotnet");
+    assert_eq!(meta["preprocess"]["crop_top"], 60);
+    assert_eq!(meta["heads"]["throttle"]["trained"], false);
+    let out = pitwall(&["sim", "run", "--model", f, "--race", "--track", "lake"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("steers only: give --speed"), "{err}");
+    let out = pitwall(&["model", "info", dir.path().join("none").to_str().unwrap()]);
+    assert!(!out.status.success());
+}

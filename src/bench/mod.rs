@@ -1,6 +1,7 @@
 //! `pitwall bench`: throughput of this machine, measured in this process, under the keys that
 //! ARCHITECTURE.md fixes (each capability adds its own as it lands).
 
+mod model;
 mod recording;
 
 use std::fmt::Write as _;
@@ -32,6 +33,14 @@ pub struct BenchReport {
     pub recorder_busy_pct_3cam_10hz: f64,
     /// Median time to open a 50,000-frame session (index only).
     pub session_open_50k_ms: f64,
+    /// Median PilotNet forward time for one frame.
+    pub infer_1_ms_p50: f64,
+    /// 99th percentile PilotNet forward time for one frame.
+    pub infer_1_ms_p99: f64,
+    /// PilotNet forward images per second at batch 100.
+    pub infer_100_images_per_s: f64,
+    /// JPEG frames to network input per second, one thread.
+    pub preprocess_images_per_s: f64,
 }
 
 impl BenchReport {
@@ -46,6 +55,10 @@ impl BenchReport {
             ("sim_realtime_factor", self.sim_realtime_factor, "x"),
             ("recorder_busy_pct_3cam_10hz", self.recorder_busy_pct_3cam_10hz, "% of a core"),
             ("session_open_50k_ms", self.session_open_50k_ms, "ms"),
+            ("infer_1_ms_p50", self.infer_1_ms_p50, "ms"),
+            ("infer_1_ms_p99", self.infer_1_ms_p99, "ms"),
+            ("infer_100_images_per_s", self.infer_100_images_per_s, "images/s"),
+            ("preprocess_images_per_s", self.preprocess_images_per_s, "images/s"),
         ];
         for (k, v, unit) in rows {
             let _ = writeln!(out, "{k:<28} {v:>10.2} {unit}");
@@ -54,7 +67,7 @@ impl BenchReport {
     }
 }
 
-/// Runs every benchmark (about 20 seconds).
+/// Runs every benchmark (about 30 seconds).
 ///
 /// # Panics
 /// If a built-in track fails to parse (a build defect the tests catch).
@@ -113,6 +126,7 @@ pub fn run() -> BenchReport {
         pacing: Pacing::Headless,
     };
     let recorder_busy_pct_3cam_10hz = recording::writer_busy_pct_3cam_10hz(&options.track);
+    let model = model::run(&options.track);
     let lap = run_expert(&options, |f, _| {
         std::hint::black_box(f);
         ControlFlow::Continue(())
@@ -126,6 +140,10 @@ pub fn run() -> BenchReport {
         sim_realtime_factor: lap.realtime_factor(),
         recorder_busy_pct_3cam_10hz,
         session_open_50k_ms: recording::session_open_ms(),
+        infer_1_ms_p50: model.infer_1_ms_p50,
+        infer_1_ms_p99: model.infer_1_ms_p99,
+        infer_100_images_per_s: model.infer_100_images_per_s,
+        preprocess_images_per_s: model.preprocess_images_per_s,
     }
 }
 

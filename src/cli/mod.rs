@@ -3,6 +3,7 @@
 //! Headless commands print a short human summary, or with `--json` one JSON document on stdout,
 //! and fail with a one-line reason and a non-zero exit status.
 
+mod model_cmd;
 mod record_cmd;
 mod sim_cmd;
 
@@ -38,11 +39,36 @@ pub enum Command {
     Export(ExportArgs),
     /// Summarise a session: frames, laps, rate, cameras, missing images, labels, edits.
     Info(InfoArgs),
-    /// Measure renderer and simulator throughput on this machine.
+    /// Model files: inspect one, or write a new untrained one.
+    #[command(subcommand)]
+    Model(ModelCommand),
+    /// Measure renderer, simulator, recording and model throughput on this machine.
     Bench {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+    },
+}
+
+/// `pitwall model ...`
+#[derive(Debug, Subcommand)]
+pub enum ModelCommand {
+    /// Print what a model file says about itself: input, crop, trained heads, training data.
+    Info {
+        /// The model file.
+        file: PathBuf,
+        /// Print the metadata as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write an untrained PilotNet with seeded weights (a starting point, or for testing links).
+    Init {
+        /// The file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Seed of the initial weights.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
     },
 }
 
@@ -106,8 +132,8 @@ pub enum CamerasArg {
 #[derive(Debug, Args)]
 #[command(group(clap::ArgGroup::new("pace").required(true).args(["speed", "race"])))]
 pub struct ExpertArgs {
-    /// Drive with the scripted expert (the only driver of headless runs).
-    #[arg(long, required = true)]
+    /// Drive with the scripted expert.
+    #[arg(long)]
     pub expert: bool,
     /// Built-in track name or track file.
     #[arg(long, default_value = "speedway")]
@@ -137,10 +163,15 @@ pub struct ExpertArgs {
 
 /// `pitwall sim run`
 #[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("driver").required(true).args(["expert", "model"])))]
 pub struct RunArgs {
     /// The drive.
     #[command(flatten)]
     pub drive: ExpertArgs,
+    /// Drive with this model instead of the expert (autonomous, from the center camera); a
+    /// steering-only model holds --speed with the cruise control.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Cameras rendered each frame.
     #[arg(long, value_enum, default_value_t = CamerasArg::Center)]
     pub cameras: CamerasArg,
@@ -160,6 +191,7 @@ pub enum RecordCamerasArg {
 
 /// `pitwall record`
 #[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("driver").required(true).args(["expert"])))]
 pub struct RecordArgs {
     /// The drive.
     #[command(flatten)]
@@ -239,6 +271,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Record(args) => record_cmd::record(&args),
         Command::Export(args) => record_cmd::export(&args),
         Command::Info(args) => record_cmd::info(&args),
+        Command::Model(ModelCommand::Info { file, json }) => model_cmd::info(&file, json),
+        Command::Model(ModelCommand::Init { out, seed }) => model_cmd::init(&out, seed),
         Command::Bench { json } => {
             let report = crate::bench::run();
             if json {

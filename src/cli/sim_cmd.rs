@@ -127,7 +127,10 @@ pub(super) fn run(args: &RunArgs) -> anyhow::Result<()> {
         CamerasArg::All => CameraRequest::ALL_JPEG,
     };
     let options = expert_run(&args.drive, cameras)?;
-    let report = run_expert(&options, |_, _| std::ops::ControlFlow::Continue(()));
+    let report = match &args.model {
+        Some(model) => super::model_cmd::drive(model, &args.drive, options)?,
+        None => run_expert(&options, |_, _| std::ops::ControlFlow::Continue(())),
+    };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
@@ -135,7 +138,7 @@ pub(super) fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     if !report.completed {
         bail!(
-            "the expert completed only {} of {} laps before the time limit",
+            "the driver completed only {} of {} laps before the time limit",
             report.laps.len(),
             args.drive.laps
         );

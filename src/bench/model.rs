@@ -1,0 +1,103 @@
+//! Model benchmarks: PilotNet forward latency for one frame (p50, p99), batch-100 throughput,
+//! and preprocessing throughput (JPEG bytes to input, one thread). The network has seeded
+//! random weights: speed does not depend on their values.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::model::pilotnet::PilotNet;
+use crate::model::preprocess::{Input, PreprocessSpec, Preprocessor, batch_tensor};
+use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
+use crate::sim::track::{Track, TrackPoint};
+
+/// The model numbers of `pitwall bench`.
+#[derive(Debug, Clone, Copy)]
+pub struct ModelBench {
+    /// Median single-frame forward time.
+    pub infer_1_ms_p50: f64,
+    /// 99th percentile single-frame forward time.
+    pub infer_1_ms_p99: f64,
+    /// Images per second through forward at batch 100.
+    pub infer_100_images_per_s: f64,
+    /// JPEG frames preprocessed per second on one thread.
+    pub preprocess_images_per_s: f64,
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+/// Runs the model benchmarks (about 10 seconds). `NaN` marks a number that could not be taken.
+pub fn run(track: &Track) -> ModelBench {
+    let jpegs = center_jpegs(track, 32);
+    let mut pre = Preprocessor::new(PreprocessSpec::default());
+    let inputs: Vec<Input> = jpegs.iter().filter_map(|j| pre.jpeg(j).ok()).collect();
+
+    let started = Instant::now();
+    let mut done = 0usize;
+    while started.elapsed().as_secs_f64() < 2.0 {
+        for j in &jpegs {
+            if pre.jpeg(j).is_ok() {
+                done += 1;
+            }
+        }
+    }
+    let preprocess_images_per_s = done as f64 / started.elapsed().as_secs_f64();
+
+    let Ok((_, net)) = PilotNet::seeded(1) else {
+        return ModelBench {
+            infer_1_ms_p50: f64::NAN,
+            infer_1_ms_p99: f64::NAN,
+            infer_100_images_per_s: f64::NAN,
+            preprocess_images_per_s,
+        };
+    };
+    let forward = |batch: &[&Input]| -> Option<f64> {
+        let t = Instant::now();
+        let x = batch_tensor(batch.iter().copied()).ok()?;
+        let (s, _) = net.forward(&x, false).ok()?;
+        std::hint::black_box(s.to_vec1::<f32>().ok()?);
+        Some(t.elapsed().as_secs_f64())
+    };
+    // Warm up allocators and thread pools, then time.
+    for input in inputs.iter().take(10) {
+        let _ = forward(&[input]);
+    }
+    let mut single: Vec<f64> = Vec::new();
+    let started = Instant::now();
+    while started.elapsed().as_secs_f64() < 3.0 || single.len() < 100 {
+        let input = &inputs[single.len() % inputs.len()];
+        match forward(&[input]) {
+            Some(s) => single.push(s * 1e3),
+            None => break,
+        }
+    }
+    single.sort_by(f64::total_cmp);
+    let batch: Vec<&Input> = (0..100).map(|i| &inputs[i % inputs.len()]).collect();
+    let _ = forward(&batch);
+    let mut rates: Vec<f64> = (0..5).filter_map(|_| forward(&batch)).map(|s| 100.0 / s).collect();
+    ModelBench {
+        infer_1_ms_p50: percentile(&single, 0.5),
+        infer_1_ms_p99: percentile(&single, 0.99),
+        infer_100_images_per_s: super::median(&mut rates),
+        preprocess_images_per_s,
+    }
+}
+
+/// Center-camera JPEGs from around the lap.
+fn center_jpegs(track: &Track, n: usize) -> Vec<Arc<[u8]>> {
+    let mut renderer = Renderer::new();
+    let mut rgb = vec![0u8; WIDTH * HEIGHT * 3];
+    (0..n)
+        .map(|k| {
+            let s = k as f64 * track.length() / n as f64;
+            let p = track.line.world(TrackPoint { s, d: 1.0 });
+            let pose = Pose { x: p[0], y: p[1], heading: track.line.heading_at(s) };
+            renderer.render_into(track, pose, &CameraSpec::dashboard(CameraId::Center), &mut rgb);
+            encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32)
+        })
+        .collect()
+}
