@@ -6,6 +6,7 @@
 pub mod bench;
 pub mod cli;
 pub mod files;
+pub mod link;
 pub mod model;
 pub mod recording;
 pub mod sim;

@@ -1,0 +1,9 @@
+//! The Udacity Unity simulator's protocol (udacity-protocol.md): the wire format, the server
+//! the sim connects to, and the built-in simulator as a client of `drive.py`-style servers.
+
+pub mod client;
+pub mod server;
+pub mod wire;
+
+pub use server::{LinkEvent, Responder, ServerConfig, UdacityServer};
+pub use wire::Telemetry;

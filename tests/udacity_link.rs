@@ -1,0 +1,186 @@
+//! The Udacity link over real loopback sockets: pitwall's server against the built-in sim as
+//! a Unity-style client, reconnects, the manual and watchdog paths, and hostile clients.
+
+use std::net::{SocketAddr, TcpStream};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::sync::mpsc::{Receiver, channel};
+
+use pitwall::link::udacity::client::{ClientConfig, ClientEvent, run_client};
+use pitwall::link::udacity::wire::{self, Packet, Telemetry};
+use pitwall::link::udacity::{LinkEvent, ServerConfig, UdacityServer};
+use pitwall::sim::Controls;
+use pitwall::sim::simulator::SimConfig;
+use pitwall::sim::track::Track;
+use tungstenite::Message;
+
+const COMMAND: Controls = Controls { steering: 0.05, throttle: 0.6, brake: 0.0 };
+
+fn server_on(port: u16) -> (UdacityServer, Receiver<LinkEvent>) {
+    let (tx, rx) = channel();
+    let config = ServerConfig {
+        listen: SocketAddr::from(([127, 0, 0, 1], port)),
+        ..ServerConfig::default()
+    };
+    let server = UdacityServer::spawn(
+        config,
+        Box::new(|_: &Telemetry| COMMAND),
+        Box::new(move |e| drop(tx.send(e))),
+    )
+    .unwrap();
+    (server, rx)
+}
+
+fn client_config(addr: SocketAddr, max: u64, reconnect: bool) -> ClientConfig {
+    ClientConfig {
+        url: format!("ws://{addr}"),
+        track: Track::builtin("speedway").unwrap(),
+        sim: SimConfig { speed_cap_mph: 40.0, ..SimConfig::default() },
+        max_telemetry: Some(max),
+        realtime: false,
+        reconnect,
+    }
+}
+
+#[test]
+fn the_built_in_sim_drives_against_the_server_frame_by_frame() {
+    let (server, events) = server_on(0);
+    let config = client_config(server.local_addr(), 120, false);
+    let mut steers = Vec::new();
+    let report = run_client(&config, &AtomicBool::new(false), |e| {
+        if let ClientEvent::Steer(c) = e {
+            steers.push(c);
+        }
+    })
+    .unwrap();
+    drop(server);
+    assert_eq!(report.connections, 1);
+    assert_eq!(report.telemetry, 120);
+    assert!(report.steers >= 115, "every telemetry but the last in flight is answered: {report:?}");
+    assert!(
+        steers.iter().all(
+            |c| (c.steering - COMMAND.steering).abs() < 1e-9 && (c.throttle - 0.6).abs() < 1e-9
+        )
+    );
+    let telemetry: Vec<Box<Telemetry>> = events
+        .try_iter()
+        .filter_map(|e| match e {
+            LinkEvent::Telemetry { telemetry, .. } => Some(telemetry),
+            _ => None,
+        })
+        .collect();
+    assert!(telemetry.len() >= 115);
+    let first = image::load_from_memory(&telemetry[0].jpeg).unwrap();
+    assert_eq!((first.width(), first.height()), (320, 160), "the center camera goes out as JPEG");
+    let last = telemetry.last().unwrap();
+    assert!(
+        last.speed_mph > 15.0,
+        "the car accelerates under the server's throttle: {}",
+        last.speed_mph
+    );
+    assert!(last.steering_deg > 0.0, "and steers as told: {}", last.steering_deg);
+}
+
+#[test]
+fn the_client_reconnects_when_the_server_comes_back() {
+    let (server, events) = server_on(0);
+    let addr = server.local_addr();
+    let config = client_config(addr, 400, true);
+    let (tx, client_events) = channel();
+    let stop = Arc::new(AtomicBool::new(false));
+    let client = {
+        let stop = stop.clone();
+        std::thread::spawn(move || run_client(&config, &stop, move |e| drop(tx.send(e))).unwrap())
+    };
+    // Let some frames through, then take the server away and bring a new one up on the port.
+    events.iter().filter(|e| matches!(e, LinkEvent::Telemetry { .. })).nth(30).unwrap();
+    drop(server);
+    client_events.iter().find(|e| matches!(e, ClientEvent::Disconnected(_))).unwrap();
+    let (_again, events) = server_on(addr.port());
+    assert!(matches!(events.recv().unwrap(), LinkEvent::Listening(_)));
+    events.iter().filter(|e| matches!(e, LinkEvent::Telemetry { .. })).nth(30).unwrap();
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    let report = client.join().unwrap();
+    assert!(report.connections >= 2, "{report:?}");
+    assert!(report.steers >= 60, "{report:?}");
+}
+
+fn raw_client(
+    addr: SocketAddr,
+) -> tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>> {
+    let (ws, _) =
+        tungstenite::connect(format!("ws://{addr}/socket.io/?EIO=4&transport=websocket")).unwrap();
+    ws
+}
+
+fn read_text(
+    ws: &mut tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>>,
+) -> String {
+    loop {
+        match ws.read().unwrap() {
+            Message::Text(t) => return t.as_str().to_owned(),
+            _ => continue,
+        }
+    }
+}
+
+#[test]
+fn handshake_manual_watchdog_and_ping() {
+    let (server, events) = server_on(0);
+    let mut ws = raw_client(server.local_addr());
+    assert!(matches!(wire::parse(&read_text(&mut ws)), Ok(Packet::Open(_))));
+    assert_eq!(read_text(&mut ws), "40");
+    ws.send(Message::text("2")).unwrap();
+    assert_eq!(read_text(&mut ws), "3");
+    ws.send(Message::text(wire::NULL_TELEMETRY)).unwrap();
+    assert_eq!(read_text(&mut ws), wire::MANUAL, "null telemetry is answered with manual");
+    // Now say nothing: the watchdog restarts the loop with a manual.
+    assert_eq!(read_text(&mut ws), wire::MANUAL);
+    let seen: Vec<LinkEvent> = events.try_iter().collect();
+    assert!(seen.contains(&LinkEvent::Manual));
+    assert!(seen.contains(&LinkEvent::Watchdog), "{seen:?}");
+}
+
+#[test]
+fn hostile_clients_do_not_stop_the_server() {
+    let (tx, events) = channel();
+    let config = ServerConfig {
+        listen: SocketAddr::from(([127, 0, 0, 1], 0)),
+        max_message_bytes: 64 * 1024,
+        ..ServerConfig::default()
+    };
+    let server = UdacityServer::spawn(
+        config,
+        Box::new(|_: &Telemetry| COMMAND),
+        Box::new(move |e| drop(tx.send(e))),
+    )
+    .unwrap();
+    let addr = server.local_addr();
+    // A client that connects and says nothing, and one that speaks no WebSocket at all.
+    let _silent = TcpStream::connect(addr).unwrap();
+    {
+        use std::io::Write as _;
+        let mut junk = TcpStream::connect(addr).unwrap();
+        junk.write_all(b"GET / HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+    }
+    let mut ws = raw_client(addr);
+    read_text(&mut ws);
+    read_text(&mut ws);
+    for bad in ["", "xyz", "42[", r#"42["telemetry",{"speed":"fast"}]"#, "42[1]"] {
+        ws.send(Message::text(bad)).unwrap();
+    }
+    ws.send(Message::binary(vec![1u8, 2, 3])).unwrap();
+    ws.send(Message::text("2probe")).unwrap();
+    assert_eq!(read_text(&mut ws), "3probe", "still serving after garbage");
+    // A huge message closes only that connection.
+    let huge = format!("42[\"telemetry\",{{\"image\":\"{}\"}}]", "A".repeat(200_000));
+    let _ = ws.send(Message::text(huge));
+    let closed = (0..50).any(|_| matches!(ws.read(), Err(_) | Ok(Message::Close(_))));
+    assert!(closed, "the oversized message ends that connection");
+    let garbage = events.try_iter().filter(|e| matches!(e, LinkEvent::Garbage(_))).count();
+    assert!(garbage >= 6, "each bad message is reported ({garbage})");
+    // A well-behaved sim is served afterwards.
+    let report =
+        run_client(&client_config(addr, 20, false), &AtomicBool::new(false), |_| {}).unwrap();
+    assert!(report.steers >= 15, "{report:?}");
+}
