@@ -117,9 +117,8 @@ fn read_text(
     ws: &mut tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>>,
 ) -> String {
     loop {
-        match ws.read().unwrap() {
-            Message::Text(t) => return t.as_str().to_owned(),
-            _ => continue,
+        if let Message::Text(t) = ws.read().unwrap() {
+            return t.as_str().to_owned();
         }
     }
 }

@@ -3,6 +3,7 @@
 //! Headless commands print a short human summary, or with `--json` one JSON document on stdout,
 //! and fail with a one-line reason and a non-zero exit status.
 
+mod link_cmd;
 mod model_cmd;
 mod record_cmd;
 mod sim_cmd;
@@ -39,6 +40,9 @@ pub enum Command {
     Export(ExportArgs),
     /// Summarise a session: frames, laps, rate, cameras, missing images, labels, edits.
     Info(InfoArgs),
+    /// Drive the Unity simulator autonomously with a model: a drive.py drop-in that listens for
+    /// the sim (it connects to 127.0.0.1:4567 in autonomous mode).
+    Serve(ServeArgs),
     /// Model files: inspect one, or write a new untrained one.
     #[command(subcommand)]
     Model(ModelCommand),
@@ -72,13 +76,61 @@ pub enum ModelCommand {
     },
 }
 
+/// `pitwall serve`
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// The model that drives.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1:4567")]
+    pub listen: std::net::SocketAddr,
+    /// Set speed of the cruise control for a steering-only model, mph.
+    #[arg(long, default_value_t = 20.0)]
+    pub set_speed: f64,
+    /// Send steer values as JSON numbers (Term 2 sims) instead of strings (Term 1).
+    #[arg(long)]
+    pub numeric_json: bool,
+    /// Stop after answering this many telemetry messages (for scripts and tests).
+    #[arg(long)]
+    pub max_telemetry: Option<u64>,
+}
+
+/// `pitwall sim connect`
+#[derive(Debug, Args)]
+pub struct ConnectArgs {
+    /// The drive.py-style server to drive against.
+    #[arg(long, default_value = "ws://127.0.0.1:4567")]
+    pub url: String,
+    /// Built-in track name or track file.
+    #[arg(long, default_value = "speedway")]
+    pub track: String,
+    /// Speed cap, mph (the Unity sim's is 30).
+    #[arg(long, default_value_t = 30.0)]
+    pub max_speed: f64,
+    /// Pace the simulation to the wall clock instead of answering as fast as the server does.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Stop after sending this many telemetry messages.
+    #[arg(long)]
+    pub frames: Option<u64>,
+    /// Give up when the server goes away instead of reconnecting.
+    #[arg(long)]
+    pub no_reconnect: bool,
+    /// Print one JSON document at the end.
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// `pitwall sim ...`
 #[derive(Debug, Subcommand)]
 pub enum SimCommand {
     /// Write the three camera images at a point of a track, for inspection.
     Render(RenderArgs),
-    /// Drive laps with the scripted expert.
+    /// Drive laps with the scripted expert or a model.
     Run(RunArgs),
+    /// Run the built-in simulator as a Udacity-protocol client of a drive.py-style server.
+    Connect(ConnectArgs),
 }
 
 /// `pitwall sim render`
@@ -268,6 +320,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Tracks { json } => sim_cmd::tracks(json),
         Command::Sim(SimCommand::Render(args)) => sim_cmd::render(&args),
         Command::Sim(SimCommand::Run(args)) => sim_cmd::run(&args),
+        Command::Sim(SimCommand::Connect(args)) => link_cmd::connect(&args),
+        Command::Serve(args) => link_cmd::serve(&args),
         Command::Record(args) => record_cmd::record(&args),
         Command::Export(args) => record_cmd::export(&args),
         Command::Info(args) => record_cmd::info(&args),

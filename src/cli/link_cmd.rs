@@ -1,0 +1,105 @@
+//! `pitwall serve` (a drive.py drop-in for the Unity sim) and `pitwall sim connect` (the
+//! built-in sim as a client of drive.py-style servers).
+
+use std::sync::atomic::AtomicBool;
+use std::sync::mpsc::channel;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+
+use super::{ConnectArgs, ServeArgs};
+use crate::link::udacity::client::{ClientConfig, ClientEvent, run_client};
+use crate::link::udacity::{LinkEvent, ServerConfig, Telemetry, UdacityServer};
+use crate::model::pilot::{Policy, load_policy};
+use crate::sim::Controls;
+use crate::sim::simulator::SimConfig;
+use crate::sim::track::Track;
+
+pub(super) fn serve(args: &ServeArgs) -> anyhow::Result<()> {
+    if !(args.set_speed > 0.0 && args.set_speed <= 150.0) {
+        bail!("--set-speed {} is out of range (0 to 150 mph)", args.set_speed);
+    }
+    let mut policy: Policy = load_policy(&args.model, args.set_speed)?;
+    let started = Instant::now();
+    let mut seq = 0u64;
+    let responder = move |t: &Telemetry| -> Controls {
+        seq += 1;
+        match policy.decide_jpeg(seq, started.elapsed().as_secs_f64(), &t.jpeg, t.speed_mph) {
+            Ok(d) => d.controls,
+            Err(e) => {
+                eprintln!("pitwall: {e}; braking");
+                Controls { steering: 0.0, throttle: 0.0, brake: 1.0 }
+            }
+        }
+    };
+    let (tx, events) = channel();
+    let config = ServerConfig {
+        listen: args.listen,
+        numeric_json: args.numeric_json,
+        ..ServerConfig::default()
+    };
+    let server =
+        UdacityServer::spawn(config, Box::new(responder), Box::new(move |e| drop(tx.send(e))))
+            .with_context(|| format!("cannot listen on {}", args.listen))?;
+    let mut answered = 0u64;
+    let mut manual = false;
+    for event in events {
+        match event {
+            LinkEvent::Listening(addr) => {
+                eprintln!("pitwall: listening on {addr}; start the simulator in autonomous mode");
+            }
+            LinkEvent::Connected(peer) => eprintln!("pitwall: simulator connected from {peer}"),
+            LinkEvent::Disconnected(why) => eprintln!("pitwall: simulator disconnected ({why})"),
+            LinkEvent::Garbage(what) => eprintln!("pitwall: ignored a bad message: {what}"),
+            LinkEvent::Watchdog => eprintln!("pitwall: telemetry stopped; restarting it"),
+            LinkEvent::Manual if !manual => {
+                manual = true;
+                eprintln!("pitwall: the sim is being driven by hand");
+            }
+            LinkEvent::Manual => {}
+            LinkEvent::Telemetry { .. } => {
+                manual = false;
+                answered += 1;
+                if args.max_telemetry.is_some_and(|n| answered >= n) {
+                    break;
+                }
+            }
+        }
+    }
+    drop(server);
+    println!("answered {answered} telemetry messages");
+    Ok(())
+}
+
+pub(super) fn connect(args: &ConnectArgs) -> anyhow::Result<()> {
+    if !(1.0..=150.0).contains(&args.max_speed) {
+        bail!("--max-speed {} is out of range (1 to 150 mph)", args.max_speed);
+    }
+    let config = ClientConfig {
+        url: args.url.clone(),
+        track: Track::resolve(&args.track)?,
+        sim: SimConfig { speed_cap_mph: args.max_speed, ..SimConfig::default() },
+        max_telemetry: args.frames,
+        realtime: args.realtime,
+        reconnect: !args.no_reconnect,
+    };
+    let report = run_client(&config, &AtomicBool::new(false), |e| match e {
+        ClientEvent::Connected => eprintln!("pitwall: connected to {}", args.url),
+        ClientEvent::Disconnected(why) => eprintln!("pitwall: disconnected ({why})"),
+        ClientEvent::Steer(_) => {}
+    })
+    .map_err(anyhow::Error::msg)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "{} telemetry sent, {} steers applied, {:.1} s simulated, {} laps, {} connections",
+            report.telemetry,
+            report.steers,
+            report.sim_s,
+            report.laps.len(),
+            report.connections
+        );
+    }
+    Ok(())
+}
