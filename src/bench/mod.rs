@@ -1,6 +1,7 @@
 //! `pitwall bench`: throughput of this machine, measured in this process, under the keys that
 //! ARCHITECTURE.md fixes (each capability adds its own as it lands).
 
+mod link;
 mod model;
 mod recording;
 
@@ -41,6 +42,12 @@ pub struct BenchReport {
     pub infer_100_images_per_s: f64,
     /// JPEG frames to network input per second, one thread.
     pub preprocess_images_per_s: f64,
+    /// Median Udacity-link round trip over loopback (telemetry out, steer back), trivial policy.
+    pub link_roundtrip_ms_p50: f64,
+    /// 99th percentile of the same.
+    pub link_roundtrip_ms_p99: f64,
+    /// Telemetry messages per second one request chain sustains.
+    pub link_messages_per_s: f64,
 }
 
 impl BenchReport {
@@ -59,6 +66,9 @@ impl BenchReport {
             ("infer_1_ms_p99", self.infer_1_ms_p99, "ms"),
             ("infer_100_images_per_s", self.infer_100_images_per_s, "images/s"),
             ("preprocess_images_per_s", self.preprocess_images_per_s, "images/s"),
+            ("link_roundtrip_ms_p50", self.link_roundtrip_ms_p50, "ms"),
+            ("link_roundtrip_ms_p99", self.link_roundtrip_ms_p99, "ms"),
+            ("link_messages_per_s", self.link_messages_per_s, "messages/s"),
         ];
         for (k, v, unit) in rows {
             let _ = writeln!(out, "{k:<28} {v:>10.2} {unit}");
@@ -127,6 +137,9 @@ pub fn run() -> BenchReport {
     };
     let recorder_busy_pct_3cam_10hz = recording::writer_busy_pct_3cam_10hz(&options.track);
     let model = model::run(&options.track);
+    renderer.render_into(&options.track, poses[0], &specs[0], &mut rgb);
+    let (link_p50, link_p99, link_rate) = link::run(encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32))
+        .unwrap_or((f64::NAN, f64::NAN, f64::NAN));
     let lap = run_expert(&options, |f, _| {
         std::hint::black_box(f);
         ControlFlow::Continue(())
@@ -144,6 +157,9 @@ pub fn run() -> BenchReport {
         infer_1_ms_p99: model.infer_1_ms_p99,
         infer_100_images_per_s: model.infer_100_images_per_s,
         preprocess_images_per_s: model.preprocess_images_per_s,
+        link_roundtrip_ms_p50: link_p50,
+        link_roundtrip_ms_p99: link_p99,
+        link_messages_per_s: link_rate,
     }
 }
 
