@@ -154,3 +154,61 @@ fn model_init_info_and_a_steering_only_model_needs_a_set_speed() {
     let out = pitwall(&["model", "info", dir.path().join("none").to_str().unwrap()]);
     assert!(!out.status.success());
 }
+
+#[test]
+fn serve_records_what_sim_connect_sends() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("m.safetensors");
+    let session = dir.path().join("udacity-run");
+    assert!(pitwall(&["model", "init", "--out", model.to_str().unwrap()]).status.success());
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let listen = format!("127.0.0.1:{port}");
+    let mut serve = Command::new(env!("CARGO_BIN_EXE_pitwall"))
+        .args(["serve", "--listen", &listen, "--max-telemetry", "30", "--set-speed", "15"])
+        .arg("--model")
+        .arg(&model)
+        .arg("--record")
+        .arg(&session)
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = std::io::BufRead::lines(std::io::BufReader::new(serve.stderr.take().unwrap()));
+    assert!(stderr.next().unwrap().unwrap().contains("listening on"));
+    let client = pitwall(&[
+        "sim",
+        "connect",
+        "--url",
+        &format!("ws://{listen}"),
+        "--frames",
+        "40",
+        "--no-reconnect",
+        "--json",
+    ]);
+    let served = serve.wait_with_output().unwrap();
+    assert!(served.status.success());
+    assert!(
+        String::from_utf8_lossy(&served.stdout).contains("recorded 30 frames"),
+        "{}",
+        String::from_utf8_lossy(&served.stdout)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&client.stdout).unwrap();
+    assert!(report["steers"].as_u64().unwrap() >= 30, "{report}");
+    let s = pitwall::recording::Session::open(&session).unwrap();
+    assert_eq!(s.len(), 30);
+    let info = s.info.as_ref().unwrap();
+    assert_eq!(
+        (info.simulator.as_str(), info.cameras.as_slice()),
+        ("udacity", &["center".to_owned()][..])
+    );
+    assert_eq!(info.set_speed_mph, Some(15.0));
+    for f in &s.frames {
+        assert!(f.complete() && f.images[1].is_none());
+        let r = f.record.as_ref().unwrap();
+        assert_eq!(r.control, pitwall::recording::ControlMode::Autonomous);
+        assert!(
+            r.model_steering.is_some() && r.lateral_offset_m.is_none(),
+            "no truth over the Udacity link"
+        );
+    }
+}

@@ -3,6 +3,7 @@
 
 use std::sync::atomic::AtomicBool;
 use std::sync::mpsc::channel;
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
@@ -11,6 +12,8 @@ use super::{ConnectArgs, ServeArgs};
 use crate::link::udacity::client::{ClientConfig, ClientEvent, run_client};
 use crate::link::udacity::{LinkEvent, ServerConfig, Telemetry, UdacityServer};
 use crate::model::pilot::{Policy, load_policy};
+use crate::model::pilotnet::HeadKind;
+use crate::recording::{ControlMode, RecordedFrame, Recorder, RecorderEvent, SessionInfo, clock};
 use crate::sim::Controls;
 use crate::sim::simulator::SimConfig;
 use crate::sim::track::Track;
@@ -21,16 +24,43 @@ pub(super) fn serve(args: &ServeArgs) -> anyhow::Result<()> {
     }
     let mut policy: Policy = load_policy(&args.model, args.set_speed)?;
     let started = Instant::now();
+    let recorder = match &args.record {
+        Some(dir) => Some(Recorder::create(dir, &udacity_session(args, &policy), recorder_log())?),
+        None => None,
+    };
+    let recorder = Arc::new(Mutex::new(recorder));
+    let recording = recorder.clone();
     let mut seq = 0u64;
     let responder = move |t: &Telemetry| -> Controls {
         seq += 1;
-        match policy.decide_jpeg(seq, started.elapsed().as_secs_f64(), &t.jpeg, t.speed_mph) {
-            Ok(d) => d.controls,
+        let now = started.elapsed().as_secs_f64();
+        let (controls, prediction) = match policy.decide_jpeg(seq, now, &t.jpeg, t.speed_mph) {
+            Ok(d) => (d.controls, Some(d.prediction)),
             Err(e) => {
                 eprintln!("pitwall: {e}; braking");
-                Controls { steering: 0.0, throttle: 0.0, brake: 1.0 }
+                (Controls { steering: 0.0, throttle: 0.0, brake: 1.0 }, None)
+            }
+        };
+        if let Some(r) = recording.lock().unwrap_or_else(PoisonError::into_inner).as_ref() {
+            let frame = RecordedFrame {
+                t: now,
+                jpeg: [Some(t.jpeg.clone()), None, None],
+                control: ControlMode::Autonomous,
+                model: prediction.map(|p| Controls {
+                    steering: p.steering,
+                    throttle: p.throttle.unwrap_or(controls.throttle),
+                    brake: 0.0,
+                }),
+                executed: controls,
+                speed_mph: t.speed_mph,
+                ..RecordedFrame::default()
+            };
+            // Never hold up the sim for the disk: a full queue drops the frame (and says so).
+            if r.try_submit(frame) == Ok(false) {
+                eprintln!("pitwall: the recorder is behind; frame {seq} not recorded");
             }
         }
+        controls
     };
     let (tx, events) = channel();
     let config = ServerConfig {
@@ -68,7 +98,43 @@ pub(super) fn serve(args: &ServeArgs) -> anyhow::Result<()> {
     }
     drop(server);
     println!("answered {answered} telemetry messages");
+    let finished = recorder.lock().unwrap_or_else(PoisonError::into_inner).take();
+    if let Some(r) = finished {
+        let dir = r.dir().to_owned();
+        let status = r.finish()?;
+        println!("recorded {} frames in {}", status.frames, dir.display());
+    }
     Ok(())
+}
+
+/// session.toml of a recording made through the Udacity link: center camera only, no truth.
+fn udacity_session(args: &ServeArgs, policy: &Policy) -> SessionInfo {
+    let now = clock::now_unix_ms();
+    let steering_only = !policy.model().meta.trained(HeadKind::Throttle);
+    SessionInfo {
+        pitwall_version: env!("CARGO_PKG_VERSION").into(),
+        simulator: "udacity".into(),
+        track: None,
+        speed_cap_mph: None,
+        set_speed_mph: steering_only.then_some(args.set_speed),
+        driver: "model".into(),
+        model: Some(args.model.display().to_string()),
+        seed: None,
+        started_at: clock::Civil::from_unix_ms(now).rfc3339(),
+        started_unix_ms: now,
+        // The Unity sim answers as fast as its frame rate allows; times are in frames.csv.
+        frame_rate_hz: 10.0,
+        cameras: vec!["center".into()],
+        exported_from: None,
+    }
+}
+
+fn recorder_log() -> crate::recording::writer::EventSink {
+    Box::new(|event| {
+        if let RecorderEvent::Failed(message) = event {
+            eprintln!("pitwall: {message}");
+        }
+    })
 }
 
 pub(super) fn connect(args: &ConnectArgs) -> anyhow::Result<()> {

@@ -94,6 +94,9 @@ pub struct ServeArgs {
     /// Stop after answering this many telemetry messages (for scripts and tests).
     #[arg(long)]
     pub max_telemetry: Option<u64>,
+    /// Record every frame the sim sends (center camera, as sent) into this new session folder.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
 }
 
 /// `pitwall sim connect`
