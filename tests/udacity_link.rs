@@ -162,6 +162,16 @@ fn hostile_clients_do_not_stop_the_server() {
         let mut junk = TcpStream::connect(addr).unwrap();
         junk.write_all(b"GET / HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
     }
+    // A client that stops in the middle of a frame.
+    {
+        use std::io::Write as _;
+        let mut torn = raw_client(addr);
+        read_text(&mut torn);
+        if let tungstenite::stream::MaybeTlsStream::Plain(tcp) = torn.get_mut() {
+            // A masked text frame announcing 300 bytes, then 7 of them.
+            tcp.write_all(&[0x81, 0xFE, 0x01, 0x2C, 1, 2, 3, 4, b'4', b'2', b'[']).unwrap();
+        }
+    }
     let mut ws = raw_client(addr);
     read_text(&mut ws);
     read_text(&mut ws);
