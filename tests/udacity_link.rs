@@ -135,9 +135,10 @@ fn handshake_manual_watchdog_and_ping() {
     assert_eq!(read_text(&mut ws), wire::MANUAL, "null telemetry is answered with manual");
     // Now say nothing: the watchdog restarts the loop with a manual.
     assert_eq!(read_text(&mut ws), wire::MANUAL);
-    let seen: Vec<LinkEvent> = events.try_iter().collect();
-    assert!(seen.contains(&LinkEvent::Manual));
-    assert!(seen.contains(&LinkEvent::Watchdog), "{seen:?}");
+    // Both are reported (the server may report just after writing): wait for them in order.
+    let mut seen = events.iter();
+    assert!(seen.any(|e| e == LinkEvent::Manual));
+    assert!(seen.any(|e| e == LinkEvent::Watchdog));
 }
 
 #[test]

@@ -31,6 +31,7 @@ pub(super) fn serve(args: &ServeArgs) -> anyhow::Result<()> {
     let recorder = Arc::new(Mutex::new(recorder));
     let recording = recorder.clone();
     let mut seq = 0u64;
+    let max = args.max_telemetry;
     let responder = move |t: &Telemetry| -> Controls {
         seq += 1;
         let now = started.elapsed().as_secs_f64();
@@ -41,7 +42,11 @@ pub(super) fn serve(args: &ServeArgs) -> anyhow::Result<()> {
                 (Controls { steering: 0.0, throttle: 0.0, brake: 1.0 }, None)
             }
         };
-        if let Some(r) = recording.lock().unwrap_or_else(PoisonError::into_inner).as_ref() {
+        // Messages already in flight when the limit is reached are answered, not recorded.
+        let within = max.is_none_or(|n| seq <= n);
+        if let Some(r) = recording.lock().unwrap_or_else(PoisonError::into_inner).as_ref()
+            && within
+        {
             let frame = RecordedFrame {
                 t: now,
                 jpeg: [Some(t.jpeg.clone()), None, None],
