@@ -10,3 +10,4 @@ pub mod link;
 pub mod model;
 pub mod recording;
 pub mod sim;
+pub mod train;

@@ -154,6 +154,12 @@ fn clamp_throttle(v: f64) -> f64 {
     v.clamp(0.0, 1.0)
 }
 
+/// `column` smoothed as a whole (ends renormalised): the training set's label smoothing.
+pub fn smoothed(column: &[f64], smoothing: Smoothing) -> Vec<f64> {
+    let kernel = kernel(smoothing);
+    (0..column.len()).map(|i| convolve(column, i, &kernel)).collect()
+}
+
 /// Symmetric weights, centre at index `len / 2`.
 fn kernel(smoothing: Smoothing) -> Vec<f64> {
     match smoothing {

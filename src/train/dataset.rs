@@ -1,0 +1,150 @@
+//! The training set: frames from one or more sessions through their effective view (deleted
+//! frames out, relabels in), the left and right cameras with a steering correction, optional
+//! Gaussian smoothing of the label sequence, and a validation split that holds out whole
+//! stretches of driving, so that validation frames are not near-copies of training frames
+//! taken a tenth of a second apart.
+//!
+//! Frames the model drove (`autonomous` in the sidecar) carry the model's command, not the
+//! expert's, and are left out; intervention frames carry the expert's and stay in. Every image
+//! is decoded and preprocessed once, into memory (38.4 kB each), so epochs after the first never
+//! touch a JPEG.
+
+use std::path::PathBuf;
+
+use crate::model::preprocess::{Input, PreprocessSpec, Preprocessor};
+use crate::recording::view::smoothed;
+use crate::recording::{ControlMode, Session, Smoothing};
+use crate::sim::rng::SplitMix64;
+
+/// How to build the set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DatasetConfig {
+    /// Use the left and right cameras too (when recorded).
+    pub side_cameras: bool,
+    /// Steering added for the left camera and subtracted for the right (steer back to center).
+    pub side_correction: f64,
+    /// Gaussian smoothing of each session's label sequence, sigma in frames (off when `None`).
+    pub smooth_sigma: Option<f64>,
+    /// Share of stretches held out for validation.
+    pub val_fraction: f64,
+    /// Frames per stretch (10 s at 10 Hz).
+    pub stretch_frames: usize,
+    /// Seed of the split.
+    pub seed: u64,
+}
+
+impl Default for DatasetConfig {
+    fn default() -> Self {
+        Self {
+            side_cameras: true,
+            side_correction: 0.2,
+            smooth_sigma: None,
+            val_fraction: 0.2,
+            stretch_frames: 100,
+            seed: 1,
+        }
+    }
+}
+
+/// One training example.
+#[derive(Debug, Clone)]
+pub struct Sample {
+    /// The preprocessed image.
+    pub input: Input,
+    /// Steering label, -1..1.
+    pub steering: f32,
+    /// Throttle label, 0..1.
+    pub throttle: f32,
+    /// Session index and frame index, for messages and tests.
+    pub origin: (usize, usize),
+    /// 0 center, 1 left, 2 right.
+    pub camera: usize,
+}
+
+/// Where a session's frames went.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SessionUse {
+    /// The folder.
+    pub path: PathBuf,
+    /// The edit revision read.
+    pub revision: u64,
+    /// Frames used (any camera).
+    pub frames: usize,
+}
+
+/// The training and validation samples.
+#[derive(Debug, Clone, Default)]
+pub struct Dataset {
+    /// Training samples.
+    pub train: Vec<Sample>,
+    /// Validation samples (center camera only: that is what drives).
+    pub val: Vec<Sample>,
+    /// Per session: revision and frames used.
+    pub sessions: Vec<SessionUse>,
+    /// Images that could not be read, with the reason.
+    pub skipped: Vec<String>,
+}
+
+impl Dataset {
+    /// Builds the set from opened sessions.
+    pub fn build(sessions: &[Session], config: &DatasetConfig, spec: PreprocessSpec) -> Self {
+        let mut out = Self::default();
+        let mut pre = Preprocessor::new(spec);
+        for (s_index, session) in sessions.iter().enumerate() {
+            let view = session.effective();
+            let mut steering: Vec<f64> = view.frames.iter().map(|f| f.steering).collect();
+            let mut throttle: Vec<f64> = view.frames.iter().map(|f| f.throttle).collect();
+            if let Some(sigma) = config.smooth_sigma {
+                steering = smoothed(&steering, Smoothing::Gaussian { sigma });
+                throttle = smoothed(&throttle, Smoothing::Gaussian { sigma });
+            }
+            let mut used = 0;
+            for edited in view.kept() {
+                let i = edited.index;
+                let frame = &session.frames[i];
+                let autonomous =
+                    frame.record.as_ref().is_some_and(|r| r.control == ControlMode::Autonomous);
+                if autonomous || !frame.complete() {
+                    continue;
+                }
+                let stretch = (i / config.stretch_frames.max(1)) as u64;
+                let mut rng = SplitMix64::new(config.seed ^ ((s_index as u64) << 32) ^ stretch);
+                let is_val = rng.next_f64() < config.val_fraction;
+                let cameras: &[(usize, f64)] = if config.side_cameras && !is_val {
+                    &[(0, 0.0), (1, 1.0), (2, -1.0)]
+                } else {
+                    &[(0, 0.0)]
+                };
+                for &(camera, side) in cameras {
+                    let Some(image) = &frame.images[camera] else { continue };
+                    let input = match std::fs::read(&image.path)
+                        .map_err(|e| e.to_string())
+                        .and_then(|b| pre.jpeg(&b).map_err(|e| e.to_string()))
+                    {
+                        Ok(input) => input,
+                        Err(e) => {
+                            out.skipped.push(format!("{}: {e}", image.path.display()));
+                            continue;
+                        }
+                    };
+                    let sample = Sample {
+                        input,
+                        steering: (steering[i] + side * config.side_correction).clamp(-1.0, 1.0)
+                            as f32,
+                        throttle: throttle[i].clamp(0.0, 1.0) as f32,
+                        origin: (s_index, i),
+                        camera,
+                    };
+                    if is_val { out.val.push(sample) } else { out.train.push(sample) }
+                }
+                used += 1;
+            }
+            out.sessions.push(SessionUse {
+                path: session.dir.clone(),
+                revision: view.revision,
+                frames: used,
+            });
+        }
+        out
+    }
+}

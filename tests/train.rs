@@ -1,0 +1,126 @@
+//! The trainer's contracts on small real sessions: the frozen backbone stays bit-identical in
+//! stage 2, the merged model equals its stages, edits change the data set, the split holds out
+//! whole stretches, seeds reproduce, cancel stops at a batch.
+
+mod common;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use pitwall::model::preprocess::batch_tensor;
+use pitwall::model::{Model, PreprocessSpec};
+use pitwall::recording::{Edit, FrameRange, Labels, Session};
+use pitwall::train::{Augment, Dataset, DatasetConfig, Stage, TrainConfig, TrainEvent, train};
+
+fn session(frames: u64) -> (tempfile::TempDir, Session) {
+    let dir = tempfile::tempdir().unwrap();
+    common::write_session(dir.path(), frames);
+    let s = Session::open(dir.path()).unwrap();
+    (dir, s)
+}
+
+fn dataset(s: &Session, config: &DatasetConfig) -> Dataset {
+    Dataset::build(std::slice::from_ref(s), config, PreprocessSpec::default())
+}
+
+fn quick(stage: Stage) -> TrainConfig {
+    TrainConfig { stage, epochs: 2, batch: 16, lr: 1e-3, seed: 4, augment: Augment::default() }
+}
+
+fn tensors(m: &Model, prefix: &str) -> Vec<(String, Vec<f32>)> {
+    let mut v: Vec<_> = m
+        .tensors()
+        .iter()
+        .filter(|(k, _)| k.starts_with(prefix))
+        .map(|(k, t)| (k.clone(), t.flatten_all().unwrap().to_vec1::<f32>().unwrap()))
+        .collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
+
+#[test]
+fn stage_two_leaves_the_backbone_bit_identical_and_the_merge_equals_the_stages() {
+    let (_dir, s) = session(40);
+    let config = DatasetConfig { stretch_frames: 10, val_fraction: 0.5, ..DatasetConfig::default() };
+    let data = dataset(&s, &config);
+    assert!(!data.train.is_empty() && !data.val.is_empty());
+    let never = AtomicBool::new(false);
+    let (steering_model, r1) = train(None, &data, &quick(Stage::Steering), &never, |_| {}).unwrap();
+    assert!(steering_model.meta.heads.steering.trained && !steering_model.meta.heads.throttle.trained);
+    assert_eq!(r1.stages.len(), 1);
+    let (throttle_model, _) = train(Some(&steering_model), &data, &quick(Stage::Throttle), &never, |_| {}).unwrap();
+    for prefix in ["backbone.", "steering."] {
+        assert_eq!(tensors(&throttle_model, prefix), tensors(&steering_model, prefix), "{prefix} is frozen");
+    }
+    assert_ne!(tensors(&throttle_model, "throttle."), tensors(&steering_model, "throttle."));
+    assert!(throttle_model.meta.heads.throttle.trained);
+
+    let (both, report) = train(None, &data, &quick(Stage::Both), &never, |_| {}).unwrap();
+    assert_eq!(report.stages.len(), 2);
+    let x = batch_tensor(data.val.iter().map(|s| &s.input)).unwrap();
+    let out = |m: &Model| {
+        let (s, t) = m.net.forward(&x, true).unwrap();
+        (s.to_vec1::<f32>().unwrap(), t.unwrap().to_vec1::<f32>().unwrap())
+    };
+    assert_eq!(out(&both).0, out(&steering_model).0, "merged steering = the steering stage's");
+    assert_eq!(out(&both).1, out(&throttle_model).1, "merged throttle = the throttle stage's");
+    let sessions = &both.meta.training.as_ref().unwrap().sessions;
+    assert_eq!(sessions[0].frames, 40 - 6, "every frame but the 6 the model drove");
+}
+
+#[test]
+fn the_same_seed_gives_the_same_losses_and_cancel_stops_at_a_batch() {
+    let (_dir, s) = session(30);
+    let data = dataset(&s, &DatasetConfig { stretch_frames: 10, ..DatasetConfig::default() });
+    let never = AtomicBool::new(false);
+    let losses = |seed: u64| {
+        let mut seen = Vec::new();
+        let config = TrainConfig { seed, ..quick(Stage::Steering) };
+        train(None, &data, &config, &never, |e| {
+            if let TrainEvent::Batch { loss, .. } = e {
+                seen.push(loss);
+            }
+        })
+        .unwrap();
+        seen
+    };
+    let a = losses(4);
+    assert_eq!(a, losses(4));
+    assert_ne!(a, losses(5));
+
+    let cancel = AtomicBool::new(false);
+    let mut batches = 0;
+    let (_, report) = train(None, &data, &quick(Stage::Both), &cancel, |e| {
+        if matches!(e, TrainEvent::Batch { .. }) {
+            batches += 1;
+            cancel.store(true, Ordering::SeqCst);
+        }
+    })
+    .unwrap();
+    assert!(report.cancelled);
+    assert_eq!(batches, 1, "nothing runs after the cancelled batch");
+    assert_eq!(report.stages.len(), 1);
+}
+
+#[test]
+fn edits_change_what_the_dataset_yields_and_stretches_stay_whole() {
+    let (_dir, mut s) = session(60);
+    let config = DatasetConfig { stretch_frames: 10, val_fraction: 0.3, ..DatasetConfig::default() };
+    let before = dataset(&s, &config);
+    // Three cameras for training frames, the center one for validation frames.
+    assert_eq!(before.train.len() / 3 + before.val.len(), 60 - 60 / 7 - 1, "autonomous frames are left out");
+    for stretch in 0..6 {
+        let in_val = before.val.iter().filter(|x| x.origin.1 / 10 == stretch).count();
+        let in_train = before.train.iter().filter(|x| x.origin.1 / 10 == stretch).count();
+        assert!(in_val == 0 || in_train == 0, "stretch {stretch} is split between train and validation");
+    }
+    let left = before.train.iter().find(|x| x.camera == 1).unwrap();
+    let center = before.train.iter().find(|x| x.camera == 0 && x.origin == left.origin).unwrap();
+    assert!((left.steering - (center.steering + 0.2).min(1.0)).abs() < 1e-6, "left camera steers back right");
+
+    s.edit(Edit::Delete { range: FrameRange::new(0, 20) }).unwrap();
+    s.edit(Edit::Set { range: FrameRange::new(20, 60), labels: Labels::Steering, value: -0.5 }).unwrap();
+    let after = dataset(&s, &config);
+    assert!(after.train.iter().chain(&after.val).all(|x| x.origin.1 >= 20), "deleted frames are gone");
+    assert!(after.train.iter().chain(&after.val).filter(|x| x.camera == 0).all(|x| x.steering == -0.5));
+    assert_eq!(after.sessions[0].revision, 2);
+}
