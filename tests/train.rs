@@ -40,16 +40,24 @@ fn tensors(m: &Model, prefix: &str) -> Vec<(String, Vec<f32>)> {
 #[test]
 fn stage_two_leaves_the_backbone_bit_identical_and_the_merge_equals_the_stages() {
     let (_dir, s) = session(40);
-    let config = DatasetConfig { stretch_frames: 10, val_fraction: 0.5, ..DatasetConfig::default() };
+    let config =
+        DatasetConfig { stretch_frames: 10, val_fraction: 0.5, ..DatasetConfig::default() };
     let data = dataset(&s, &config);
     assert!(!data.train.is_empty() && !data.val.is_empty());
     let never = AtomicBool::new(false);
     let (steering_model, r1) = train(None, &data, &quick(Stage::Steering), &never, |_| {}).unwrap();
-    assert!(steering_model.meta.heads.steering.trained && !steering_model.meta.heads.throttle.trained);
+    assert!(
+        steering_model.meta.heads.steering.trained && !steering_model.meta.heads.throttle.trained
+    );
     assert_eq!(r1.stages.len(), 1);
-    let (throttle_model, _) = train(Some(&steering_model), &data, &quick(Stage::Throttle), &never, |_| {}).unwrap();
+    let (throttle_model, _) =
+        train(Some(&steering_model), &data, &quick(Stage::Throttle), &never, |_| {}).unwrap();
     for prefix in ["backbone.", "steering."] {
-        assert_eq!(tensors(&throttle_model, prefix), tensors(&steering_model, prefix), "{prefix} is frozen");
+        assert_eq!(
+            tensors(&throttle_model, prefix),
+            tensors(&steering_model, prefix),
+            "{prefix} is frozen"
+        );
     }
     assert_ne!(tensors(&throttle_model, "throttle."), tensors(&steering_model, "throttle."));
     assert!(throttle_model.meta.heads.throttle.trained);
@@ -104,23 +112,40 @@ fn the_same_seed_gives_the_same_losses_and_cancel_stops_at_a_batch() {
 #[test]
 fn edits_change_what_the_dataset_yields_and_stretches_stay_whole() {
     let (_dir, mut s) = session(60);
-    let config = DatasetConfig { stretch_frames: 10, val_fraction: 0.3, ..DatasetConfig::default() };
+    let config =
+        DatasetConfig { stretch_frames: 10, val_fraction: 0.3, ..DatasetConfig::default() };
     let before = dataset(&s, &config);
     // Three cameras for training frames, the center one for validation frames.
-    assert_eq!(before.train.len() / 3 + before.val.len(), 60 - 60 / 7 - 1, "autonomous frames are left out");
+    assert_eq!(
+        before.train.len() / 3 + before.val.len(),
+        60 - 60 / 7 - 1,
+        "autonomous frames are left out"
+    );
     for stretch in 0..6 {
         let in_val = before.val.iter().filter(|x| x.origin.1 / 10 == stretch).count();
         let in_train = before.train.iter().filter(|x| x.origin.1 / 10 == stretch).count();
-        assert!(in_val == 0 || in_train == 0, "stretch {stretch} is split between train and validation");
+        assert!(
+            in_val == 0 || in_train == 0,
+            "stretch {stretch} is split between train and validation"
+        );
     }
     let left = before.train.iter().find(|x| x.camera == 1).unwrap();
     let center = before.train.iter().find(|x| x.camera == 0 && x.origin == left.origin).unwrap();
-    assert!((left.steering - (center.steering + 0.2).min(1.0)).abs() < 1e-6, "left camera steers back right");
+    assert!(
+        (left.steering - (center.steering + 0.2).min(1.0)).abs() < 1e-6,
+        "left camera steers back right"
+    );
 
     s.edit(Edit::Delete { range: FrameRange::new(0, 20) }).unwrap();
-    s.edit(Edit::Set { range: FrameRange::new(20, 60), labels: Labels::Steering, value: -0.5 }).unwrap();
+    s.edit(Edit::Set { range: FrameRange::new(20, 60), labels: Labels::Steering, value: -0.5 })
+        .unwrap();
     let after = dataset(&s, &config);
-    assert!(after.train.iter().chain(&after.val).all(|x| x.origin.1 >= 20), "deleted frames are gone");
-    assert!(after.train.iter().chain(&after.val).filter(|x| x.camera == 0).all(|x| x.steering == -0.5));
+    assert!(
+        after.train.iter().chain(&after.val).all(|x| x.origin.1 >= 20),
+        "deleted frames are gone"
+    );
+    assert!(
+        after.train.iter().chain(&after.val).filter(|x| x.camera == 0).all(|x| x.steering == -0.5)
+    );
     assert_eq!(after.sessions[0].revision, 2);
 }

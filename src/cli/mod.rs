@@ -7,6 +7,7 @@ mod link_cmd;
 mod model_cmd;
 mod record_cmd;
 mod sim_cmd;
+mod train_cmd;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -43,6 +44,8 @@ pub enum Command {
     /// Drive the Unity simulator autonomously with a model: a drive.py drop-in that listens for
     /// the sim (it connects to 127.0.0.1:4567 in autonomous mode).
     Serve(ServeArgs),
+    /// Train a model on sessions: steering first, then a throttle head on the frozen backbone.
+    Train(TrainArgs),
     /// Model files: inspect one, or write a new untrained one.
     #[command(subcommand)]
     Model(ModelCommand),
@@ -74,6 +77,68 @@ pub enum ModelCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+}
+
+/// Which stages `pitwall train` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StageArg {
+    /// Backbone and steering head.
+    Steering,
+    /// The throttle head on the frozen backbone of --init.
+    Throttle,
+    /// Steering, then throttle.
+    Both,
+}
+
+/// `pitwall train`
+#[derive(Debug, Args)]
+#[expect(clippy::struct_excessive_bools, reason = "clap flags")]
+pub struct TrainArgs {
+    /// Session folders (pitwall sessions or Udacity folders), read through their edits.
+    #[arg(required = true)]
+    pub sessions: Vec<PathBuf>,
+    /// The model file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Stages to run.
+    #[arg(long, value_enum, default_value_t = StageArg::Steering)]
+    pub stage: StageArg,
+    /// A model to start from (required for --stage throttle).
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// Epochs per stage.
+    #[arg(long, default_value_t = 10)]
+    pub epochs: u32,
+    /// Batch size.
+    #[arg(long, default_value_t = 100)]
+    pub batch: usize,
+    /// Adam learning rate.
+    #[arg(long, default_value_t = 1e-4)]
+    pub lr: f64,
+    /// Seed of initialisation, split, shuffling, dropout and augmentation.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Steering correction for the side cameras (0 uses the center camera only).
+    #[arg(long, default_value_t = 0.2)]
+    pub side_correction: f64,
+    /// Gaussian smoothing of the labels, sigma in frames.
+    #[arg(long)]
+    pub smooth: Option<f64>,
+    /// Share of 10-second stretches held out for validation.
+    #[arg(long, default_value_t = 0.2)]
+    pub val_fraction: f64,
+    /// Turn augmentation off.
+    #[arg(long)]
+    pub no_augment: bool,
+    /// Turn the horizontal flip off.
+    #[arg(long)]
+    pub no_flip: bool,
+    /// Print one JSON document at the end.
+    #[arg(long)]
+    pub json: bool,
+    /// Print per-epoch lines even when not on a terminal.
+    #[arg(long)]
+    pub verbose: bool,
 }
 
 /// `pitwall serve`
@@ -325,6 +390,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sim(SimCommand::Run(args)) => sim_cmd::run(&args),
         Command::Sim(SimCommand::Connect(args)) => link_cmd::connect(&args),
         Command::Serve(args) => link_cmd::serve(&args),
+        Command::Train(args) => train_cmd::train(&args),
         Command::Record(args) => record_cmd::record(&args),
         Command::Export(args) => record_cmd::export(&args),
         Command::Info(args) => record_cmd::info(&args),

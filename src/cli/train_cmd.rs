@@ -1,0 +1,133 @@
+//! `pitwall train`: headless training with a progress line on a terminal.
+
+use std::io::IsTerminal as _;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use anyhow::bail;
+
+use super::{StageArg, TrainArgs};
+use crate::model::Model;
+use crate::model::preprocess::PreprocessSpec;
+use crate::recording::Session;
+use crate::train::{Augment, Dataset, DatasetConfig, Stage, TrainConfig, TrainEvent, train as run};
+
+pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
+    if args.epochs == 0 || args.batch == 0 {
+        bail!("--epochs and --batch must be at least 1");
+    }
+    if !(args.lr > 0.0 && args.lr.is_finite()) {
+        bail!("--lr {} must be a positive number", args.lr);
+    }
+    if !(0.0..1.0).contains(&args.val_fraction) {
+        bail!("--val-fraction {} must be in 0..1", args.val_fraction);
+    }
+    let init = match &args.init {
+        Some(path) => Some(Model::load(path)?),
+        None if args.stage == StageArg::Throttle => {
+            bail!(
+                "--stage throttle trains on the frozen backbone of a trained model: give --init FILE"
+            )
+        }
+        None => None,
+    };
+    let sessions = args.sessions.iter().map(Session::open).collect::<Result<Vec<_>, _>>()?;
+    let spec = init.as_ref().map_or_else(PreprocessSpec::default, |m| m.meta.preprocess);
+    let config = DatasetConfig {
+        side_cameras: args.side_correction != 0.0,
+        side_correction: args.side_correction,
+        smooth_sigma: args.smooth,
+        val_fraction: args.val_fraction,
+        seed: args.seed,
+        ..DatasetConfig::default()
+    };
+    let loading = Instant::now();
+    let data = Dataset::build(&sessions, &config, spec);
+    let tty = std::io::stderr().is_terminal();
+    let talk = tty || args.verbose;
+    if talk {
+        eprintln!(
+            "pitwall: {} training and {} validation samples decoded in {:.1} s",
+            data.train.len(),
+            data.val.len(),
+            loading.elapsed().as_secs_f64()
+        );
+    }
+    for skipped in data.skipped.iter().take(5) {
+        eprintln!("pitwall: skipped {skipped}");
+    }
+    if data.train.is_empty() {
+        bail!("no usable frames in {} session(s)", sessions.len());
+    }
+    let train_config = train_config(args);
+    let started = Instant::now();
+    let (model, report) = run(init.as_ref(), &data, &train_config, &AtomicBool::new(false), |e| {
+        match e {
+            TrainEvent::Batch { head, epoch, batch, batches, loss } if tty => {
+                eprint!(
+                    "\r{} epoch {epoch}/{} batch {batch}/{batches} loss {loss:.5}   ",
+                    head.name(),
+                    args.epochs
+                );
+            }
+            TrainEvent::Epoch(e) if talk => {
+                let val = e.val_loss.map_or_else(|| "-".to_owned(), |v| format!("{v:.5}"));
+                eprintln!(
+                    "\r{} epoch {}/{}: train {:.5}, validation {val}{}, {:.0} samples/s, {:.0} s elapsed",
+                    e.head.name(),
+                    e.epoch,
+                    args.epochs,
+                    e.train_loss,
+                    if e.best { " (best)" } else { "" },
+                    e.samples_per_s,
+                    started.elapsed().as_secs_f64()
+                );
+            }
+            _ => {}
+        }
+    })?;
+    model.save(&args.out)?;
+    print_summary(args, &report)?;
+    Ok(())
+}
+
+fn train_config(args: &TrainArgs) -> TrainConfig {
+    let augment = if args.no_augment {
+        Augment::OFF
+    } else {
+        Augment { flip: !args.no_flip, ..Augment::default() }
+    };
+    TrainConfig {
+        stage: match args.stage {
+            StageArg::Steering => Stage::Steering,
+            StageArg::Throttle => Stage::Throttle,
+            StageArg::Both => Stage::Both,
+        },
+        epochs: args.epochs,
+        batch: args.batch,
+        lr: args.lr,
+        seed: args.seed,
+        augment,
+    }
+}
+
+fn print_summary(args: &TrainArgs, report: &crate::train::TrainReport) -> anyhow::Result<()> {
+    if args.json {
+        println!("{}", serde_json::json!({ "out": args.out, "report": report }));
+    } else {
+        for s in &report.stages {
+            let baseline = s
+                .baseline_val_loss
+                .map_or_else(String::new, |b| format!(" (predicting the mean: {b:.5})"));
+            println!(
+                "{}: best epoch {} of {}, loss {:.5}{baseline}",
+                s.head.name(),
+                s.best_epoch,
+                s.epochs.len(),
+                s.best_loss
+            );
+        }
+        println!("wrote {}", args.out.display());
+    }
+    Ok(())
+}
