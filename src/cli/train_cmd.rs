@@ -87,7 +87,7 @@ pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
         }
     })?;
     model.save(&args.out)?;
-    print_summary(args, &report)?;
+    print_summary(args, &report);
     Ok(())
 }
 
@@ -111,7 +111,7 @@ fn train_config(args: &TrainArgs) -> TrainConfig {
     }
 }
 
-fn print_summary(args: &TrainArgs, report: &crate::train::TrainReport) -> anyhow::Result<()> {
+fn print_summary(args: &TrainArgs, report: &crate::train::TrainReport) {
     if args.json {
         println!("{}", serde_json::json!({ "out": args.out, "report": report }));
     } else {
@@ -129,5 +129,4 @@ fn print_summary(args: &TrainArgs, report: &crate::train::TrainReport) -> anyhow
         }
         println!("wrote {}", args.out.display());
     }
-    Ok(())
 }
