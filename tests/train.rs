@@ -149,3 +149,60 @@ fn edits_change_what_the_dataset_yields_and_stretches_stay_whole() {
     );
     assert_eq!(after.sessions[0].revision, 2);
 }
+
+#[test]
+fn a_short_run_on_expert_laps_learns_well_below_the_mean_baseline() {
+    // One expert lap of the speedway at 60 mph, center camera, recorded by the real recorder;
+    // two epochs of stage 1 at lr 1e-3 (18 Adam steps of 100 with augmentation and dropout).
+    // Measured on the 2-core dev machine with the same settings through the CLI (`pitwall record
+    // --expert --track speedway --laps 1 --speed 60 --cameras center`, then `pitwall train
+    // --epochs 6 --lr 1e-3 --side-correction 0`): validation MSE 0.00143 after epoch 1, 0.00022
+    // after epoch 2 (0.00016 after 6), against 0.00054 for predicting the mean; 28-32 samples/s
+    // in release with stock candle conv2d. This test takes about 2 minutes in the debug profile.
+    use std::ops::ControlFlow;
+
+    use pitwall::recording::{ControlMode, RecordedFrame, Recorder};
+    use pitwall::sim::car::MPS_PER_MPH;
+    use pitwall::sim::expert::{ExpertConfig, SpeedMode};
+    use pitwall::sim::run::{Pacing, RunOptions, run_expert};
+    use pitwall::sim::simulator::{CameraRequest, SimConfig};
+
+    let dir = tempfile::tempdir().unwrap();
+    let recorder =
+        Recorder::create(dir.path(), &common::info(1_797_000_000_000), Box::new(drop)).unwrap();
+    let options = RunOptions {
+        track: pitwall::sim::track::Track::builtin("speedway").unwrap(),
+        sim: SimConfig { speed_cap_mph: 60.0, ..SimConfig::default() },
+        expert: ExpertConfig {
+            speed: SpeedMode::Cruise { set_mps: 60.0 * MPS_PER_MPH },
+            ..ExpertConfig::default()
+        },
+        laps: 1,
+        cameras: CameraRequest::CENTER_JPEG,
+        pacing: Pacing::Headless,
+    };
+    run_expert(&options, |frame, command| {
+        recorder.submit(RecordedFrame::from_sim(frame, ControlMode::Manual, command)).unwrap();
+        ControlFlow::Continue(())
+    });
+    recorder.finish().unwrap();
+    let session = Session::open(dir.path()).unwrap();
+    let data =
+        dataset(&session, &DatasetConfig { side_cameras: false, ..DatasetConfig::default() });
+    let config = TrainConfig {
+        stage: Stage::Steering,
+        epochs: 2,
+        batch: 100,
+        lr: 1e-3,
+        seed: 1,
+        augment: Augment::default(),
+    };
+    let (_, report) = train(None, &data, &config, &AtomicBool::new(false), |_| {}).unwrap();
+    let stage = &report.stages[0];
+    let baseline = stage.baseline_val_loss.unwrap();
+    assert!(
+        stage.best_loss < 0.6 * baseline,
+        "validation {} vs predicting the mean {baseline}",
+        stage.best_loss
+    );
+}

@@ -42,6 +42,8 @@ pub struct BenchReport {
     pub infer_100_images_per_s: f64,
     /// JPEG frames to network input per second, one thread.
     pub preprocess_images_per_s: f64,
+    /// Training samples per second (batch 100, Adam, full steps).
+    pub train_samples_per_s: f64,
     /// Median Udacity-link round trip over loopback (telemetry out, steer back), trivial policy.
     pub link_roundtrip_ms_p50: f64,
     /// 99th percentile of the same.
@@ -66,6 +68,7 @@ impl BenchReport {
             ("infer_1_ms_p99", self.infer_1_ms_p99, "ms"),
             ("infer_100_images_per_s", self.infer_100_images_per_s, "images/s"),
             ("preprocess_images_per_s", self.preprocess_images_per_s, "images/s"),
+            ("train_samples_per_s", self.train_samples_per_s, "samples/s"),
             ("link_roundtrip_ms_p50", self.link_roundtrip_ms_p50, "ms"),
             ("link_roundtrip_ms_p99", self.link_roundtrip_ms_p99, "ms"),
             ("link_messages_per_s", self.link_messages_per_s, "messages/s"),
@@ -77,7 +80,7 @@ impl BenchReport {
     }
 }
 
-/// Runs every benchmark (about 30 seconds).
+/// Runs every benchmark (about 45 seconds).
 ///
 /// # Panics
 /// If a built-in track fails to parse (a build defect the tests catch).
@@ -157,6 +160,7 @@ pub fn run() -> BenchReport {
         infer_1_ms_p99: model.infer_1_ms_p99,
         infer_100_images_per_s: model.infer_100_images_per_s,
         preprocess_images_per_s: model.preprocess_images_per_s,
+        train_samples_per_s: model.train_samples_per_s,
         link_roundtrip_ms_p50: link_p50,
         link_roundtrip_ms_p99: link_p99,
         link_messages_per_s: link_rate,

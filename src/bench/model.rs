@@ -3,12 +3,15 @@
 //! random weights: speed does not depend on their values.
 
 use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use crate::model::pilotnet::PilotNet;
 use crate::model::preprocess::{Input, PreprocessSpec, Preprocessor, batch_tensor};
 use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
 use crate::sim::track::{Track, TrackPoint};
+use crate::train::dataset::Sample;
+use crate::train::{Dataset, TrainConfig, TrainEvent};
 
 /// The model numbers of `pitwall bench`.
 #[derive(Debug, Clone, Copy)]
@@ -21,6 +24,8 @@ pub struct ModelBench {
     pub infer_100_images_per_s: f64,
     /// JPEG frames preprocessed per second on one thread.
     pub preprocess_images_per_s: f64,
+    /// Training samples per second: batch 100, Adam, augmentation and dropout, full steps.
+    pub train_samples_per_s: f64,
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -53,6 +58,7 @@ pub fn run(track: &Track) -> ModelBench {
             infer_1_ms_p99: f64::NAN,
             infer_100_images_per_s: f64::NAN,
             preprocess_images_per_s,
+            train_samples_per_s: f64::NAN,
         };
     };
     let forward = |batch: &[&Input]| -> Option<f64> {
@@ -84,7 +90,30 @@ pub fn run(track: &Track) -> ModelBench {
         infer_1_ms_p99: percentile(&single, 0.99),
         infer_100_images_per_s: super::median(&mut rates),
         preprocess_images_per_s,
+        train_samples_per_s: train_rate(&inputs),
     }
+}
+
+/// One epoch of three batches of 100 through the real trainer (stage 1).
+fn train_rate(inputs: &[Input]) -> f64 {
+    let train = (0..300)
+        .map(|i| Sample {
+            input: inputs[i % inputs.len()].clone(),
+            steering: ((i as f32) * 0.01).sin() * 0.2,
+            throttle: 0.5,
+            origin: (0, i),
+            camera: 0,
+        })
+        .collect();
+    let data = Dataset { train, ..Dataset::default() };
+    let config = TrainConfig { epochs: 1, ..TrainConfig::default() };
+    let mut rate = f64::NAN;
+    let result = crate::train::train(None, &data, &config, &AtomicBool::new(false), |e| {
+        if let TrainEvent::Epoch(e) = e {
+            rate = e.samples_per_s;
+        }
+    });
+    if result.is_ok() { rate } else { f64::NAN }
 }
 
 /// Center-camera JPEGs from around the lap.
