@@ -10,7 +10,7 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
-use candle_core::{DType, Device, Tensor};
+use candle_core::{DType, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use safetensors::{Dtype, SafeTensors};
 use serde::{Deserialize, Serialize};
@@ -220,7 +220,7 @@ impl Model {
     }
 
     fn from_tensors(tensors: HashMap<String, Tensor>, meta: ModelMeta) -> Result<Self, ModelError> {
-        let vb = VarBuilder::from_tensors(tensors.clone(), DType::F32, &Device::Cpu);
+        let vb = VarBuilder::from_tensors(tensors.clone(), DType::F32, &crate::model::device());
         Ok(Self { net: PilotNet::new(&vb)?, meta, tensors })
     }
 
@@ -295,7 +295,8 @@ impl Model {
                     ),
                 ));
             }
-            let t = Tensor::from_raw_buffer(view.data(), DType::F32, &shape, &Device::Cpu)?;
+            let t =
+                Tensor::from_raw_buffer(view.data(), DType::F32, &shape, &crate::model::device())?;
             let finite = t.flatten_all()?.to_vec1::<f32>()?.iter().all(|v| v.is_finite());
             if !finite {
                 return Err(invalid(path, format!("tensor `{name}` holds NaN or infinite values")));

@@ -8,6 +8,12 @@ pub mod pilotnet;
 pub mod preprocess;
 
 pub use file::{Model, ModelError, ModelMeta};
+
+/// The compute device of every tensor pitwall makes: the one place to change for a GPU build
+/// (candle's `cuda` feature), which CI cannot build and so is not offered yet.
+pub fn device() -> candle_core::Device {
+    candle_core::Device::Cpu
+}
 pub use pilot::{Decision, Pilot, PilotEvent, PilotFrame, Policy, Prediction};
 pub use pilotnet::{HeadKind, PilotNet};
 pub use preprocess::{Input, PreprocessSpec, Preprocessor};

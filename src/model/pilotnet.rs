@@ -16,7 +16,7 @@
 //! PyTorch initialises `Conv2d` and `Linear` (uniform in +-1/sqrt(`fan_in`)), from a seed, so that
 //! seeded training runs repeat exactly.
 
-use candle_core::{DType, Device, Module, Tensor};
+use candle_core::{DType, Module, Tensor};
 use candle_nn::{Conv2d, Conv2dConfig, Linear, VarBuilder, VarMap};
 
 use crate::sim::rng::SplitMix64;
@@ -131,7 +131,7 @@ impl PilotNet {
     /// A new network in a fresh [`VarMap`], initialised from `seed`.
     pub fn seeded(seed: u64) -> candle_core::Result<(VarMap, Self)> {
         let varmap = VarMap::new();
-        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &crate::model::device());
         let net = Self::new(&vb)?;
         reinitialise(&varmap, seed)?;
         Ok((varmap, net))
@@ -183,7 +183,7 @@ pub fn dropout_mask(n: usize, rng: &mut SplitMix64) -> candle_core::Result<Tenso
     let scale = (1.0 / keep) as f32;
     let mask: Vec<f32> =
         (0..n * FEATURES).map(|_| if rng.next_f64() < keep { scale } else { 0.0 }).collect();
-    Tensor::from_vec(mask, (n, FEATURES), &Device::Cpu)
+    Tensor::from_vec(mask, (n, FEATURES), &crate::model::device())
 }
 
 /// Sets every variable of `varmap` to PyTorch's default initialisation, drawn from `seed`
@@ -199,7 +199,7 @@ pub fn reinitialise(varmap: &VarMap, seed: u64) -> candle_core::Result<()> {
         let mut rng = SplitMix64::new(seed ^ fnv1a(name));
         let values: Vec<f32> =
             (0..var.elem_count()).map(|_| ((rng.next_f64() * 2.0 - 1.0) * bound) as f32).collect();
-        var.set(&Tensor::from_vec(values, var.shape(), &Device::Cpu)?)?;
+        var.set(&Tensor::from_vec(values, var.shape(), &crate::model::device())?)?;
     }
     Ok(())
 }

@@ -7,7 +7,7 @@
 //! dataset), turned into a float tensor for a batch by [`batch_tensor`]. Normalisation happens
 //! inside the network.
 
-use candle_core::{Device, Tensor};
+use candle_core::Tensor;
 use fast_image_resize::images::{Image, ImageRef};
 use fast_image_resize::{FilterType, PixelType, ResizeAlg, ResizeOptions, Resizer};
 use zune_jpeg::JpegDecoder;
@@ -201,7 +201,7 @@ pub fn batch_tensor<'a>(
         }
         n += 1;
     }
-    Tensor::from_vec(data, (n, 3, INPUT_HEIGHT, INPUT_WIDTH), &Device::Cpu)
+    Tensor::from_vec(data, (n, 3, INPUT_HEIGHT, INPUT_WIDTH), &crate::model::device())
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use candle_core::{Device, Tensor, Var};
+use candle_core::{Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
 
 use super::augment::Augment;
@@ -289,7 +289,7 @@ fn run_stage(
                 HeadKind::Throttle => net.features(&x, None)?.detach().mul(&mask)?,
             };
             let pred = net.head(head).forward(&features)?;
-            let target = Tensor::from_vec(targets, chunk.len(), &Device::Cpu)?;
+            let target = Tensor::from_vec(targets, chunk.len(), &crate::model::device())?;
             let loss = candle_nn::loss::mse(&pred, &target)?;
             adam.backward_step(&loss)?;
             let l = f64::from(loss.to_scalar::<f32>()?);
