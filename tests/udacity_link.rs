@@ -17,11 +17,12 @@ use tungstenite::Message;
 const COMMAND: Controls = Controls { steering: 0.05, throttle: 0.6, brake: 0.0 };
 
 fn server_on(port: u16) -> (UdacityServer, Receiver<LinkEvent>) {
+    let listen = SocketAddr::from(([127, 0, 0, 1], port));
+    server_with(ServerConfig { listen, ..ServerConfig::default() })
+}
+
+fn server_with(config: ServerConfig) -> (UdacityServer, Receiver<LinkEvent>) {
     let (tx, rx) = channel();
-    let config = ServerConfig {
-        listen: SocketAddr::from(([127, 0, 0, 1], port)),
-        ..ServerConfig::default()
-    };
     let server = UdacityServer::spawn(
         config,
         Box::new(|_: &Telemetry| COMMAND),
@@ -143,18 +144,11 @@ fn handshake_manual_watchdog_and_ping() {
 
 #[test]
 fn hostile_clients_do_not_stop_the_server() {
-    let (tx, events) = channel();
-    let config = ServerConfig {
+    let (server, events) = server_with(ServerConfig {
         listen: SocketAddr::from(([127, 0, 0, 1], 0)),
         max_message_bytes: 64 * 1024,
         ..ServerConfig::default()
-    };
-    let server = UdacityServer::spawn(
-        config,
-        Box::new(|_: &Telemetry| COMMAND),
-        Box::new(move |e| drop(tx.send(e))),
-    )
-    .unwrap();
+    });
     let addr = server.local_addr();
     // A client that connects and says nothing, and one that speaks no WebSocket at all.
     let _silent = TcpStream::connect(addr).unwrap();

@@ -6,7 +6,7 @@ use std::ops::ControlFlow;
 
 use anyhow::{Context, bail};
 
-use super::sim_cmd::{expert_run, lap_table};
+use super::sim_cmd::{expert_run, lap_table, require_completed};
 use super::{ExportArgs, InfoArgs, RecordArgs, RecordCamerasArg};
 use crate::recording::clock::{self, Civil};
 use crate::recording::stats::{HISTOGRAM_BINS, NEAR_ZERO_STEERING, SessionStats};
@@ -88,14 +88,7 @@ pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
             status.busy_s
         );
     }
-    if !report.completed {
-        bail!(
-            "the expert completed only {} of {} laps before the time limit",
-            report.laps.len(),
-            args.drive.laps
-        );
-    }
-    Ok(())
+    require_completed(&report, args.drive.laps)
 }
 
 /// Progress on a terminal's stderr every 50 frames; nothing when piped.

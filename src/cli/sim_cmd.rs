@@ -136,11 +136,15 @@ pub(super) fn run(args: &RunArgs) -> anyhow::Result<()> {
     } else {
         std::io::stdout().write_all(lap_table(&report)?.as_bytes())?;
     }
+    require_completed(&report, args.drive.laps)
+}
+
+/// Fails a run that stopped before its laps were done.
+pub(super) fn require_completed(report: &RunReport, laps: u32) -> anyhow::Result<()> {
     if !report.completed {
         bail!(
-            "the driver completed only {} of {} laps before the time limit",
-            report.laps.len(),
-            args.drive.laps
+            "the driver completed only {} of {laps} laps before the time limit (or was stopped)",
+            report.laps.len()
         );
     }
     Ok(())
