@@ -79,6 +79,7 @@ fn stage_two_leaves_the_backbone_bit_identical_and_the_merge_equals_the_stages()
 fn the_same_seed_gives_the_same_losses_and_cancel_stops_at_a_batch() {
     let (_dir, s) = session(30);
     let data = dataset(&s, &DatasetConfig { stretch_frames: 10, ..DatasetConfig::default() });
+    assert!(!data.val.is_empty(), "even a short session holds a stretch out");
     let never = AtomicBool::new(false);
     let losses = |seed: u64| {
         let mut seen = Vec::new();

@@ -23,7 +23,8 @@ pub(super) fn info(file: &Path, json: bool) -> anyhow::Result<()> {
         if h.trained {
             let loss =
                 h.val_loss.map(|l| format!(", best validation MSE {l:.5}")).unwrap_or_default();
-            format!("trained, {} epochs{loss}", h.epochs)
+            let s = if h.epochs == 1 { "" } else { "s" };
+            format!("trained, {} epoch{s}{loss}", h.epochs)
         } else {
             "untrained".to_owned()
         }

@@ -85,6 +85,21 @@ pub struct Dataset {
     pub skipped: Vec<String>,
 }
 
+/// Which stretches of a session of `frames` frames are held out. At least one is, whenever the
+/// session has two or more and a fraction is asked for, so that a short session still validates.
+fn held_out_stretches(frames: usize, session: usize, config: &DatasetConfig) -> Vec<bool> {
+    let n = frames.div_ceil(config.stretch_frames.max(1));
+    let draws: Vec<f64> = (0..n as u64)
+        .map(|k| SplitMix64::new(config.seed ^ ((session as u64) << 32) ^ k).next_f64())
+        .collect();
+    let mut out: Vec<bool> = draws.iter().map(|d| *d < config.val_fraction).collect();
+    if n >= 2 && config.val_fraction > 0.0 && !out.contains(&true) {
+        let lowest = (0..n).min_by(|a, b| draws[*a].total_cmp(&draws[*b])).unwrap_or(0);
+        out[lowest] = true;
+    }
+    out
+}
+
 impl Dataset {
     /// Builds the set from opened sessions.
     pub fn build(sessions: &[Session], config: &DatasetConfig, spec: PreprocessSpec) -> Self {
@@ -98,6 +113,7 @@ impl Dataset {
                 steering = smoothed(&steering, Smoothing::Gaussian { sigma });
                 throttle = smoothed(&throttle, Smoothing::Gaussian { sigma });
             }
+            let held_out = held_out_stretches(view.frames.len(), s_index, config);
             let mut used = 0;
             for edited in view.kept() {
                 let i = edited.index;
@@ -107,9 +123,7 @@ impl Dataset {
                 if autonomous || !frame.complete() {
                     continue;
                 }
-                let stretch = (i / config.stretch_frames.max(1)) as u64;
-                let mut rng = SplitMix64::new(config.seed ^ ((s_index as u64) << 32) ^ stretch);
-                let is_val = rng.next_f64() < config.val_fraction;
+                let is_val = held_out[i / config.stretch_frames.max(1)];
                 let cameras: &[(usize, f64)] = if config.side_cameras && !is_val {
                     &[(0, 0.0), (1, 1.0), (2, -1.0)]
                 } else {
