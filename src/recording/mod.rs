@@ -19,7 +19,9 @@
 pub mod clock;
 pub mod edits;
 pub mod export;
+pub mod journal;
 pub mod reader;
+mod repair;
 pub mod schema;
 pub mod stats;
 pub mod udacity_log;
@@ -28,7 +30,8 @@ pub mod writer;
 
 use std::path::{Path, PathBuf};
 
-pub use edits::{Edit, FrameRange, Journal, Labels, Smoothing};
+pub use edits::{Edit, FrameRange, Labels, Smoothing};
+pub use journal::Journal;
 pub use reader::{FrameEntry, ImageRef, Session, TimeSource};
 pub use schema::{ControlMode, FrameRecord, SessionInfo};
 pub use view::EffectiveView;

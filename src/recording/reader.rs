@@ -12,7 +12,7 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
 use super::clock::Civil;
-use super::edits::Journal;
+use super::journal::Journal;
 use super::schema::{FrameRecord, SessionInfo};
 use super::udacity_log::{is_header, parse_line};
 use super::{DRIVING_LOG, FRAMES, IMG, LOCK, RecordingError, SESSION, basename};

@@ -15,8 +15,9 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
-use super::clock::{self, Civil};
-use super::reader::{Session, WriterLock};
+use super::clock::Civil;
+use super::reader::Session;
+use super::repair;
 use super::schema::{ControlMode, FrameRecord, LogRow, SessionInfo, frame_line, frames_header};
 use super::{DRIVING_LOG, FRAMES, IMG, LOCK, RecordingError, SESSION, write_atomic};
 use crate::sim::camera::{CameraId, encode_jpeg};
@@ -133,7 +134,7 @@ impl Recorder {
             message: e.to_string(),
         })?;
         write_atomic(&dir.join(SESSION), toml.as_bytes())?;
-        write_lock(&dir)?;
+        repair::write_lock(&dir)?;
         write_atomic(&dir.join(FRAMES), frames_header().as_bytes())?;
         let files = SessionFiles::open(&dir, info.started_unix_ms, 0, 0.0)?;
         Self::spawn(dir, files, sink)
@@ -156,11 +157,11 @@ impl Recorder {
         {
             return Err(RecordingError::Busy { path: dir, pid: lock.pid });
         }
-        let rows = cut_to_whole_frames(&dir)?;
+        let rows = repair::cut_to_whole_frames(&dir)?;
         let period = 1.0 / info.frame_rate_hz.max(1e-3);
         let last = rows.checked_sub(1).and_then(|i| session.frames.get(i));
         let last_t = last.map_or(-period, |f| f.t);
-        write_lock(&dir)?;
+        repair::write_lock(&dir)?;
         let mut files =
             SessionFiles::open(&dir, info.started_unix_ms, rows as u64, last_t + period)?;
         // The resumed drive starts a lap of its own; lap numbers carry on from the last one.
@@ -220,41 +221,6 @@ impl Drop for Recorder {
         // Dropped without finish (an early return, a panic unwinding): still close cleanly.
         let _ = self.close();
     }
-}
-
-fn write_lock(dir: &Path) -> Result<(), RecordingError> {
-    let lock = WriterLock { pid: std::process::id(), started_at: clock::now_rfc3339() };
-    let text = toml::to_string(&lock).unwrap_or_default();
-    write_atomic(&dir.join(LOCK), text.as_bytes())
-}
-
-/// Truncates `driving_log.csv` and `frames.csv` to the frames both hold whole; returns how many.
-fn cut_to_whole_frames(dir: &Path) -> Result<usize, RecordingError> {
-    let log_path = dir.join(DRIVING_LOG);
-    let side_path = dir.join(FRAMES);
-    let log = std::fs::read(&log_path).map_err(RecordingError::io(&log_path))?;
-    let side = std::fs::read(&side_path).map_err(RecordingError::io(&side_path))?;
-    let log_ends: Vec<usize> = newline_ends(&log);
-    // The sidecar's first line is its header.
-    let side_ends: Vec<usize> = newline_ends(&side);
-    let rows = log_ends.len().min(side_ends.len().saturating_sub(1));
-    let cut = |path: &Path, len: usize| -> Result<(), RecordingError> {
-        let f =
-            std::fs::OpenOptions::new().write(true).open(path).map_err(RecordingError::io(path))?;
-        f.set_len(len as u64).and_then(|()| f.sync_all()).map_err(RecordingError::io(path))
-    };
-    cut(&log_path, if rows == 0 { 0 } else { log_ends[rows - 1] })?;
-    if side_ends.is_empty() {
-        write_atomic(&side_path, frames_header().as_bytes())?;
-    } else {
-        cut(&side_path, side_ends[rows])?;
-    }
-    Ok(rows)
-}
-
-/// Byte offsets just past each `\n`.
-fn newline_ends(bytes: &[u8]) -> Vec<usize> {
-    bytes.iter().enumerate().filter(|(_, b)| **b == b'\n').map(|(i, _)| i + 1).collect()
 }
 
 /// The open files of a session and the writer's position in it.

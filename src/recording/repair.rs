@@ -1,0 +1,44 @@
+//! Keeping a session folder resumable: the writer's lock file, and cutting a torn tail left by
+//! a killed writer back to the frames that `driving_log.csv` and `frames.csv` both hold whole.
+
+use std::path::Path;
+
+use super::reader::WriterLock;
+use super::schema::frames_header;
+use super::{DRIVING_LOG, FRAMES, LOCK, RecordingError, clock, write_atomic};
+
+/// Writes the lock that marks the session as being written by this process.
+pub(super) fn write_lock(dir: &Path) -> Result<(), RecordingError> {
+    let lock = WriterLock { pid: std::process::id(), started_at: clock::now_rfc3339() };
+    let text = toml::to_string(&lock).unwrap_or_default();
+    write_atomic(&dir.join(LOCK), text.as_bytes())
+}
+
+/// Truncates `driving_log.csv` and `frames.csv` to the frames both hold whole; returns how many.
+pub(super) fn cut_to_whole_frames(dir: &Path) -> Result<usize, RecordingError> {
+    let log_path = dir.join(DRIVING_LOG);
+    let side_path = dir.join(FRAMES);
+    let log = std::fs::read(&log_path).map_err(RecordingError::io(&log_path))?;
+    let side = std::fs::read(&side_path).map_err(RecordingError::io(&side_path))?;
+    let log_ends: Vec<usize> = newline_ends(&log);
+    // The sidecar's first line is its header.
+    let side_ends: Vec<usize> = newline_ends(&side);
+    let rows = log_ends.len().min(side_ends.len().saturating_sub(1));
+    let cut = |path: &Path, len: usize| -> Result<(), RecordingError> {
+        let f =
+            std::fs::OpenOptions::new().write(true).open(path).map_err(RecordingError::io(path))?;
+        f.set_len(len as u64).and_then(|()| f.sync_all()).map_err(RecordingError::io(path))
+    };
+    cut(&log_path, if rows == 0 { 0 } else { log_ends[rows - 1] })?;
+    if side_ends.is_empty() {
+        write_atomic(&side_path, frames_header().as_bytes())?;
+    } else {
+        cut(&side_path, side_ends[rows])?;
+    }
+    Ok(rows)
+}
+
+/// Byte offsets just past each `\n`.
+fn newline_ends(bytes: &[u8]) -> Vec<usize> {
+    bytes.iter().enumerate().filter(|(_, b)| **b == b'\n').map(|(i, _)| i + 1).collect()
+}
