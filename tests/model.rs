@@ -181,7 +181,7 @@ fn the_pilot_thread_answers_frames_and_hot_reloads_without_stopping() {
     let steering = |e: PilotEvent, want: u64| match e {
         PilotEvent::Decision { seq, decision, latency_s } => {
             assert_eq!(seq, want);
-            assert!(latency_s >= 0.0);
+            assert!(latency_s > 0.0 && latency_s < 5.0, "measured from submission: {latency_s}");
             decision.prediction.steering
         }
         other => panic!("expected a decision, got {other:?}"),

@@ -164,8 +164,6 @@ impl Policy {
 pub struct ModelDriver {
     policy: Policy,
     held: Controls,
-    /// Each decision made, in frame order.
-    pub decisions: Vec<Decision>,
     /// Errors, in frame order.
     pub errors: Vec<String>,
 }
@@ -173,7 +171,7 @@ pub struct ModelDriver {
 impl ModelDriver {
     /// A driver for `policy`.
     pub fn new(policy: Policy) -> Self {
-        Self { policy, held: Controls::default(), decisions: Vec::new(), errors: Vec::new() }
+        Self { policy, held: Controls::default(), errors: Vec::new() }
     }
 }
 
@@ -193,10 +191,7 @@ impl Driver for ModelDriver {
             None => Err(PolicyError::NoImage(frame.seq)),
         };
         self.held = match decided {
-            Ok(d) => {
-                self.decisions.push(d);
-                d.controls
-            }
+            Ok(d) => d.controls,
             Err(e) => {
                 self.errors.push(e.to_string());
                 Controls { steering: 0.0, throttle: 0.0, brake: 1.0 }
