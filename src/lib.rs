@@ -6,8 +6,10 @@
 pub mod bench;
 pub mod cli;
 pub mod files;
+pub mod input;
 pub mod link;
 pub mod model;
 pub mod recording;
 pub mod sim;
 pub mod train;
+pub mod tui;

@@ -3,6 +3,7 @@
 //! Headless commands print a short human summary, or with `--json` one JSON document on stdout,
 //! and fail with a one-line reason and a non-zero exit status.
 
+mod drive_cmd;
 mod link_cmd;
 mod model_cmd;
 mod record_cmd;
@@ -14,18 +15,22 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
+pub use drive_cmd::DriveArgs;
+
 /// pitwall: train end-to-end driving networks with an expert in the loop.
 #[derive(Debug, Parser)]
-#[command(name = "pitwall", version, about, arg_required_else_help = true)]
+#[command(name = "pitwall", version, about)]
 pub struct Cli {
-    /// What to do.
+    /// What to do; without one, the drive screen on the built-in simulator.
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
 }
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// The drive screen (the default): drive by keyboard or gamepad, toggle the model, record.
+    Drive(DriveArgs),
     /// List the built-in tracks with their lengths and turn counts.
     Tracks {
         /// Print JSON instead of a table.
@@ -384,7 +389,8 @@ pub fn one_line(e: &anyhow::Error) -> String {
 
 /// Runs a parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
+    match cli.command.unwrap_or_else(|| Command::Drive(DriveArgs::default())) {
+        Command::Drive(args) => drive_cmd::drive(&args),
         Command::Tracks { json } => sim_cmd::tracks(json),
         Command::Sim(SimCommand::Render(args)) => sim_cmd::render(&args),
         Command::Sim(SimCommand::Run(args)) => sim_cmd::run(&args),

@@ -1,4 +1,129 @@
-//! Simulator links: how pitwall talks to simulators over a network. [`udacity`] speaks the
-//! Unity simulator's Socket.IO protocol, in both roles.
+//! Simulator links: every simulator, built-in or external, looks the same to the rest of the
+//! program through [`SimLink`]: commands go in, [`LinkEvent`]s come out through a sink.
+//!
+//! - [`embedded`]: the built-in simulator on its own thread, paced to real time.
+//! - [`unity`]: the Unity simulator, which connects to pitwall's Socket.IO server
+//!   ([`udacity::server`]); center camera only and no ground truth.
+//! - [`udacity`]: the wire protocol, in both roles (server for the Unity sim, client for
+//!   drive.py-style servers).
+//!
+//! The autonomous control path stays inside the link: the link hands each frame to the pilot
+//! and applies its decision itself, so a slow redraw never delays the car. The TUI sees a copy.
 
+pub mod embedded;
 pub mod udacity;
+pub mod unity;
+
+use std::path::PathBuf;
+
+use crate::model::pilot::Decision;
+use crate::sim::race::LapRecord;
+use crate::sim::{Controls, Frame};
+
+/// Who the link takes its commands from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Driver {
+    /// The expert's input (keyboard, gamepad) sent with [`LinkCommand::Expert`].
+    #[default]
+    Expert,
+    /// The loaded model, decided inside the link.
+    Pilot,
+}
+
+/// What the program asks of a simulator.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LinkCommand {
+    /// The expert's current command; `input_t` is when the input behind it arrived (seconds on
+    /// the link's clock), to measure input-to-simulator latency.
+    Expert {
+        /// The command.
+        controls: Controls,
+        /// When the key or stick event that produced it was read.
+        input_t: Option<f64>,
+    },
+    /// Switch who drives.
+    DriveBy(Driver),
+    /// Load (or replace) the model; it runs on every frame so its prediction can be shown
+    /// even while the expert drives.
+    LoadModel(PathBuf),
+    /// The model's set speed (steering-only models use cruise control).
+    SetSpeed(f64),
+    /// The car's speed cap.
+    SpeedCap(f64),
+    /// Freeze or resume the simulation.
+    Pause(bool),
+    /// Put the car back on the centerline at rest.
+    ResetCar,
+    /// Render and encode all three cameras (recording) or the center only.
+    AllCameras(bool),
+}
+
+/// What a link says about itself.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LinkInfo {
+    /// "built-in speedway", "Unity (127.0.0.1:4567)".
+    pub name: String,
+    /// Whether frames carry ground truth (pose, laps, edge and collision checks).
+    pub truth: bool,
+    /// Whether the link can pause and reset the car.
+    pub controls_sim: bool,
+    /// Cameras it can deliver, for display.
+    pub cameras: &'static str,
+}
+
+/// One frame as the link delivers it.
+#[derive(Debug, Clone)]
+pub struct LinkFrame {
+    /// The simulator's frame.
+    pub frame: Frame,
+    /// The command in effect when the frame was taken.
+    pub executed: Controls,
+    /// Who drove.
+    pub by: Driver,
+    /// Laps completed since the previous frame.
+    pub laps: Vec<LapRecord>,
+    /// The lap in progress, when the simulator knows it.
+    pub current_lap: Option<LapRecord>,
+    /// Key-to-simulator latency of the latest expert command, seconds.
+    pub input_latency_s: Option<f64>,
+}
+
+/// What a link reports.
+#[derive(Debug, Clone)]
+pub enum LinkEvent {
+    /// The link is up and says what it is.
+    Ready(LinkInfo),
+    /// A simulator connected (external simulators).
+    Connected(String),
+    /// The simulator went away; the link keeps trying.
+    Disconnected(String),
+    /// A frame.
+    Frame(Box<LinkFrame>),
+    /// The model decided on a frame (a copy of what the link applied, when it drives).
+    Decision {
+        /// The frame.
+        seq: u64,
+        /// The decision.
+        decision: Decision,
+        /// Frame to decision, seconds.
+        latency_s: f64,
+    },
+    /// A model was loaded; `heads` says whether it has a throttle head.
+    ModelLoaded {
+        /// The file.
+        path: PathBuf,
+        /// "steering" or "steering+throttle".
+        heads: String,
+    },
+    /// Something failed; the link keeps going.
+    Error(String),
+}
+
+/// Where a link reports to.
+pub type LinkSink = Box<dyn FnMut(LinkEvent) + Send>;
+
+/// A simulator, as the drive screen uses it.
+pub trait SimLink: Send {
+    /// Sends a command; links never block the caller.
+    fn send(&mut self, command: LinkCommand);
+}

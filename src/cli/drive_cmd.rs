@@ -1,0 +1,77 @@
+//! `pitwall drive` (and `pitwall` with no arguments): the drive screen.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use anyhow::bail;
+use clap::Args;
+
+use crate::tui::widgets::camera::Graphics;
+use crate::tui::{DriveOptions, SimChoice};
+
+/// `pitwall drive`
+#[derive(Debug, Clone, Args)]
+pub struct DriveArgs {
+    /// Which simulator: the built-in one, or the Unity sim (which connects to --listen).
+    #[arg(long, value_enum, default_value_t = SimChoice::Builtin)]
+    pub sim: SimChoice,
+    /// Track of the built-in simulator: a name from `pitwall tracks` or a track file.
+    #[arg(long, default_value = "speedway")]
+    pub track: String,
+    /// Where the Unity simulator connects (its autonomous mode dials 127.0.0.1:4567).
+    #[arg(long, default_value = "127.0.0.1:4567")]
+    pub listen: SocketAddr,
+    /// A model to load: it drives in autonomous mode, and shows its prediction meanwhile.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Speed cap, mph.
+    #[arg(long, default_value_t = 30.0)]
+    pub max_speed: f64,
+    /// The model's set speed (cruise control for steering-only models), mph.
+    #[arg(long, default_value_t = 25.0)]
+    pub set_speed: f64,
+    /// Where recordings go: one folder per session.
+    #[arg(long, default_value = "recordings")]
+    pub workspace: PathBuf,
+    /// A keymap preset (default, wasd, xbox, playstation) or a keymap file to overlay.
+    #[arg(long)]
+    pub keymap: Option<String>,
+    /// How the camera image is drawn.
+    #[arg(long, value_enum, default_value_t = Graphics::Auto)]
+    pub graphics: Graphics,
+}
+
+impl Default for DriveArgs {
+    fn default() -> Self {
+        Self {
+            sim: SimChoice::Builtin,
+            track: "speedway".into(),
+            listen: SocketAddr::from(([127, 0, 0, 1], 4567)),
+            model: None,
+            max_speed: 30.0,
+            set_speed: 25.0,
+            workspace: PathBuf::from("recordings"),
+            keymap: None,
+            graphics: Graphics::Auto,
+        }
+    }
+}
+
+pub(super) fn drive(args: &DriveArgs) -> anyhow::Result<()> {
+    for (name, mph) in [("--max-speed", args.max_speed), ("--set-speed", args.set_speed)] {
+        if !(mph > 0.0 && mph <= 150.0) {
+            bail!("{name} {mph} is out of range (0 to 150 mph)");
+        }
+    }
+    crate::tui::run(&DriveOptions {
+        sim: args.sim,
+        track: args.track.clone(),
+        listen: args.listen,
+        model: args.model.clone(),
+        max_speed_mph: args.max_speed,
+        set_speed_mph: args.set_speed,
+        workspace: args.workspace.clone(),
+        keymap: args.keymap.clone(),
+        graphics: args.graphics,
+    })
+}

@@ -1,0 +1,95 @@
+//! Every binding of every keymap maps to one [`Action`]: the vocabulary of the drive screen.
+//!
+//! Names are the snake_case strings used in the keymap files; [`Action::describe`] is the text
+//! of the help overlay, which is generated from the keymap so it can never disagree with it.
+
+use std::fmt;
+use std::str::FromStr;
+
+macro_rules! actions {
+    ($($variant:ident = $name:literal, $help:literal;)*) => {
+        /// What a key or a gamepad button does.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum Action {
+            $(#[doc = $help] $variant,)*
+        }
+
+        impl Action {
+            /// Every action, in the order of the help overlay.
+            pub const ALL: &'static [Action] = &[$(Action::$variant,)*];
+
+            /// The keymap name.
+            pub fn name(self) -> &'static str {
+                match self { $(Action::$variant => $name,)* }
+            }
+
+            /// One line for the help overlay.
+            pub fn describe(self) -> &'static str {
+                match self { $(Action::$variant => $help,)* }
+            }
+        }
+    };
+}
+
+actions! {
+    Throttle = "throttle", "Accelerate while held (ramps up; releases ramp down).";
+    Brake = "brake", "Brake while held.";
+    SteerLeft = "steer_left", "Steer left while held (ramps toward full lock, returns to center).";
+    SteerRight = "steer_right", "Steer right while held.";
+    ToggleAutonomous = "toggle_autonomous", "Switch between manual and autonomous (needs a model).";
+    HandBack = "hand_back", "End an intervention now: give control back to the model.";
+    ToggleRecording = "toggle_recording", "Start or stop recording a session.";
+    DiscardLast10s = "discard_last_10s", "Mark the last 10 seconds of the recording as deleted.";
+    Bookmark = "bookmark", "Bookmark this moment in the recording.";
+    Pause = "pause", "Pause or resume the simulator.";
+    ResetCar = "reset_car", "Put the car back on the centerline, at rest.";
+    SpeedCapUp = "speed_cap_up", "Raise the speed cap by 5 mph.";
+    SpeedCapDown = "speed_cap_down", "Lower the speed cap by 5 mph.";
+    SetSpeedUp = "set_speed_up", "Raise the model's set speed by 5 mph.";
+    SetSpeedDown = "set_speed_down", "Lower the model's set speed by 5 mph.";
+    Calibration = "calibration", "Show or hide the gamepad calibration view.";
+    Help = "help", "Show or hide this help.";
+    Quit = "quit", "Quit (stops recording cleanly).";
+}
+
+impl Action {
+    /// Whether the action lasts while its key is held (driving) rather than firing once.
+    pub fn is_held(self) -> bool {
+        matches!(self, Self::Throttle | Self::Brake | Self::SteerLeft | Self::SteerRight)
+    }
+}
+
+impl fmt::Display for Action {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An action name that does not exist.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown action `{0}`")]
+pub struct UnknownAction(pub String);
+
+impl FromStr for Action {
+    type Err = UnknownAction;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL.iter().copied().find(|a| a.name() == s).ok_or_else(|| UnknownAction(s.into()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_are_unique() {
+        let mut seen = std::collections::HashSet::new();
+        for &a in Action::ALL {
+            assert_eq!(a.name().parse::<Action>(), Ok(a));
+            assert!(seen.insert(a.name()), "duplicate name {a}");
+            assert!(!a.describe().is_empty());
+        }
+        assert_eq!("fly".parse::<Action>(), Err(UnknownAction("fly".into())));
+    }
+}

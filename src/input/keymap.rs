@@ -1,0 +1,374 @@
+//! Keymaps: TOML files that bind keys and pad buttons to [`Action`]s, pick the pad's axes, and
+//! set the shaping of every analog input.
+//!
+//! Layers stack: `keymaps/default.toml` (compiled in), then a preset by name (`wasd`, `xbox`,
+//! `playstation`, also compiled in), then the user's config file, then `--keymap FILE`. Each
+//! layer rebinds only what it names; `key = "none"` removes a binding. Every layer is checked on
+//! its own, so an error names the file and line it came from.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use super::action::Action;
+use super::gamepad::{AxisShaping, PadAxis, PadButton};
+use super::keys::KeyChord;
+
+/// The presets shipped in `keymaps/`, by name.
+pub const PRESETS: &[(&str, &str)] = &[
+    ("default", include_str!("../../keymaps/default.toml")),
+    ("wasd", include_str!("../../keymaps/wasd.toml")),
+    ("xbox", include_str!("../../keymaps/xbox.toml")),
+    ("playstation", include_str!("../../keymaps/playstation.toml")),
+];
+
+/// A keymap that cannot be used; the message names the file and line.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{origin}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+pub struct KeymapError {
+    /// The file (or `preset NAME`).
+    pub origin: String,
+    /// 1-based line, when known.
+    pub line: Option<usize>,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// Keyboard ramps and the takeover rules.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DrivingConfig {
+    /// Steering change per second while a steer key is held (full lock = 1).
+    pub steer_rate: f64,
+    /// Steering change per second back toward center when no steer key is held.
+    pub steer_return_rate: f64,
+    /// Throttle rise per second while held.
+    pub throttle_rate: f64,
+    /// Throttle fall per second once released.
+    pub throttle_release_rate: f64,
+    /// Brake rise per second while held.
+    pub brake_rate: f64,
+    /// Brake fall per second once released.
+    pub brake_release_rate: f64,
+    /// Without release events: how long one press counts as held (covers the repeat delay).
+    pub first_hold_s: f64,
+    /// Without release events: how long each auto-repeat extends the hold.
+    pub repeat_hold_s: f64,
+    /// Expert input magnitude that takes over from the model.
+    pub takeover_threshold: f64,
+    /// Quiet seconds after which an intervention hands back (0: only by key).
+    pub hand_back_quiet_s: f64,
+}
+
+impl Default for DrivingConfig {
+    fn default() -> Self {
+        Self {
+            steer_rate: 2.5,
+            steer_return_rate: 4.0,
+            throttle_rate: 1.5,
+            throttle_release_rate: 3.0,
+            brake_rate: 5.0,
+            brake_release_rate: 6.0,
+            first_hold_s: 0.55,
+            repeat_hold_s: 0.12,
+            takeover_threshold: 0.15,
+            hand_back_quiet_s: 2.0,
+        }
+    }
+}
+
+/// Which pad axes drive, and how each is shaped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PadAxes {
+    /// The steering axis.
+    pub steering: PadAxis,
+    /// The throttle axis.
+    pub throttle: PadAxis,
+    /// The brake axis.
+    pub brake: PadAxis,
+    /// Shaping of steering.
+    pub steering_shaping: AxisShaping,
+    /// Shaping of throttle.
+    pub throttle_shaping: AxisShaping,
+    /// Shaping of brake.
+    pub brake_shaping: AxisShaping,
+}
+
+/// A resolved keymap.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Keymap {
+    /// The layers it was built from, for the help overlay.
+    pub sources: Vec<String>,
+    /// Keyboard bindings.
+    pub keys: BTreeMap<KeyChord, Action>,
+    /// Pad button bindings.
+    pub buttons: BTreeMap<PadButton, Action>,
+    /// Pad axes.
+    pub axes: PadAxes,
+    /// Ramps and takeover.
+    pub driving: DrivingConfig,
+}
+
+/// Where the layers come from.
+#[derive(Debug, Clone, Default)]
+pub struct KeymapChoice {
+    /// `--keymap`: a preset name or a file.
+    pub keymap: Option<String>,
+    /// The user's config file, if it exists (see [`user_config_file`]).
+    pub user_file: Option<PathBuf>,
+}
+
+/// `$XDG_CONFIG_HOME/pitwall/keymap.toml`, else `~/.config/pitwall/keymap.toml`.
+pub fn user_config_file() -> Option<PathBuf> {
+    let base = std::env::var_os("XDG_CONFIG_HOME")
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")))?;
+    Some(base.join("pitwall").join("keymap.toml"))
+}
+
+impl Keymap {
+    /// The compiled-in default keymap.
+    pub fn default_keymap() -> Self {
+        Self::resolve(&KeymapChoice::default()).expect("the shipped default keymap is valid")
+    }
+
+    /// Stacks default, preset, user file and `--keymap` file.
+    pub fn resolve(choice: &KeymapChoice) -> Result<Self, KeymapError> {
+        let mut layers = vec![preset("default")?];
+        let mut files = Vec::new();
+        if let Some(path) = &choice.user_file {
+            files.push(read_layer(path)?);
+        }
+        match choice.keymap.as_deref() {
+            Some(name) if PRESETS.iter().any(|(n, _)| *n == name) => {
+                if name != "default" {
+                    layers.push(preset(name)?);
+                }
+            }
+            Some(file) => files.push(read_layer(Path::new(file))?),
+            None => {}
+        }
+        for file in files {
+            if let Some((name, line)) = file.preset.clone() {
+                if !PRESETS.iter().any(|(n, _)| *n == name) {
+                    return Err(file.error(Some(line), format!("unknown preset `{name}`")));
+                }
+                if name != "default" && !layers.iter().any(|l| l.origin == format!("preset {name}")) {
+                    layers.push(preset(&name)?);
+                }
+            }
+            layers.push(file);
+        }
+        let mut map = Self {
+            sources: Vec::new(),
+            keys: BTreeMap::new(),
+            buttons: BTreeMap::new(),
+            axes: PadAxes {
+                steering: PadAxis::LeftStickX,
+                throttle: PadAxis::RightTrigger,
+                brake: PadAxis::LeftTrigger,
+                steering_shaping: AxisShaping::default(),
+                throttle_shaping: AxisShaping::default(),
+                brake_shaping: AxisShaping::default(),
+            },
+            driving: DrivingConfig::default(),
+        };
+        for layer in layers {
+            layer.apply(&mut map)?;
+        }
+        Ok(map)
+    }
+
+    /// The keys and buttons bound to `action`, as the help overlay lists them.
+    pub fn bindings_of(&self, action: Action) -> (Vec<String>, Vec<String>) {
+        let keys = self.keys.iter().filter(|(_, a)| **a == action).map(|(k, _)| k.to_string());
+        let buttons =
+            self.buttons.iter().filter(|(_, a)| **a == action).map(|(b, _)| format!("{b:?}"));
+        (keys.collect(), buttons.collect())
+    }
+}
+
+fn preset(name: &str) -> Result<Layer, KeymapError> {
+    let text = PRESETS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t).unwrap_or_default();
+    Layer::parse(text, format!("preset {name}"))
+}
+
+fn read_layer(path: &Path) -> Result<Layer, KeymapError> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| KeymapError { origin: origin.clone(), line: None, message: e.to_string() })?;
+    Layer::parse(&text, origin)
+}
+
+/// One file, checked, not yet merged.
+struct Layer {
+    origin: String,
+    text: String,
+    preset: Option<(String, usize)>,
+    table: toml::Table,
+}
+
+impl Layer {
+    fn parse(text: &str, origin: String) -> Result<Self, KeymapError> {
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| KeymapError {
+            origin: origin.clone(),
+            line: e.span().map(|s| line_at(text, s.start)),
+            message: e.message().to_owned(),
+        })?;
+        let mut layer = Self { origin, text: text.to_owned(), preset: None, table };
+        for key in layer.table.keys() {
+            if !matches!(key.as_str(), "preset" | "keyboard" | "gamepad" | "driving") {
+                return Err(layer.error(layer.find("", key), format!("unknown section `{key}`")));
+            }
+        }
+        if let Some(p) = layer.table.get("preset") {
+            let line = layer.find("", "preset").unwrap_or(1);
+            let name = p.as_str().ok_or_else(|| layer.error(Some(line), "preset must be a string".into()))?;
+            layer.preset = Some((name.to_owned(), line));
+        }
+        Ok(layer)
+    }
+
+    fn error(&self, line: Option<usize>, message: String) -> KeymapError {
+        KeymapError { origin: self.origin.clone(), line, message }
+    }
+
+    /// The line of `key` in section `[section]` (`""` for the top level).
+    fn find(&self, section: &str, key: &str) -> Option<usize> {
+        let mut current = String::new();
+        for (i, raw) in self.text.lines().enumerate() {
+            let line = raw.trim();
+            if line.starts_with('[') {
+                current = line.trim_matches(|c| c == '[' || c == ']').trim().to_owned();
+            } else if current == section
+                && let Some((k, _)) = line.split_once('=')
+                && k.trim().trim_matches('"').trim_matches('\'') == key
+            {
+                return Some(i + 1);
+            }
+        }
+        None
+    }
+
+    fn table<'a>(&'a self, value: &'a toml::Value, section: &str) -> Result<&'a toml::Table, KeymapError> {
+        value.as_table().ok_or_else(|| self.error(self.find("", section), format!("`{section}` must be a table")))
+    }
+
+    fn action(&self, section: &str, key: &str, value: &toml::Value) -> Result<Option<Action>, KeymapError> {
+        let line = self.find(section, key);
+        let name = value
+            .as_str()
+            .ok_or_else(|| self.error(line, format!("`{key}` must name an action in quotes")))?;
+        if name == "none" {
+            return Ok(None);
+        }
+        name.parse().map(Some).map_err(|e| self.error(line, format!("`{key}`: {e}")))
+    }
+
+    fn apply(self, map: &mut Keymap) -> Result<(), KeymapError> {
+        map.sources.push(self.origin.clone());
+        if let Some(keyboard) = self.table.get("keyboard") {
+            let mut seen: BTreeMap<KeyChord, (String, usize)> = BTreeMap::new();
+            for (key, value) in self.table(keyboard, "keyboard")? {
+                let line = self.find("keyboard", key);
+                let chord = KeyChord::parse(key).map_err(|m| self.error(line, m))?;
+                if let Some((other, other_line)) = seen.get(&chord) {
+                    return Err(self.error(
+                        line,
+                        format!("`{key}` is the same key as `{other}` (line {other_line}), bound twice"),
+                    ));
+                }
+                seen.insert(chord, (key.clone(), line.unwrap_or(0)));
+                match self.action("keyboard", key, value)? {
+                    Some(a) => map.keys.insert(chord, a),
+                    None => map.keys.remove(&chord),
+                };
+            }
+        }
+        if let Some(gamepad) = self.table.get("gamepad") {
+            self.apply_gamepad(self.table(gamepad, "gamepad")?, map)?;
+        }
+        if let Some(driving) = self.table.get("driving") {
+            map.driving = self.overlay("driving", driving, map.driving)?;
+        }
+        Ok(())
+    }
+
+    fn apply_gamepad(&self, pad: &toml::Table, map: &mut Keymap) -> Result<(), KeymapError> {
+        for (key, value) in pad {
+            let line = self.find("gamepad", key);
+            match key.as_str() {
+                "steering" | "throttle" | "brake" => {
+                    let axis = value
+                        .as_str()
+                        .and_then(PadAxis::parse)
+                        .ok_or_else(|| self.error(line, format!("`{key}`: unknown axis {value}")))?;
+                    match key.as_str() {
+                        "steering" => map.axes.steering = axis,
+                        "throttle" => map.axes.throttle = axis,
+                        _ => map.axes.brake = axis,
+                    }
+                }
+                "buttons" => {
+                    let mut seen = BTreeMap::new();
+                    for (name, action) in self.table(value, "gamepad.buttons")? {
+                        let line = self.find("gamepad.buttons", name);
+                        let button = PadButton::parse(name)
+                            .ok_or_else(|| self.error(line, format!("unknown button `{name}`")))?;
+                        if let Some(other) = seen.insert(button, name.clone()) {
+                            return Err(self.error(line, format!("`{name}` is the same button as `{other}`, bound twice")));
+                        }
+                        match self.action("gamepad.buttons", name, action)? {
+                            Some(a) => map.buttons.insert(button, a),
+                            None => map.buttons.remove(&button),
+                        };
+                    }
+                }
+                "shaping" => {
+                    for (axis, shaping) in self.table(value, "gamepad.shaping")? {
+                        let section = format!("gamepad.shaping.{axis}");
+                        let slot = match axis.as_str() {
+                            "steering" => &mut map.axes.steering_shaping,
+                            "throttle" => &mut map.axes.throttle_shaping,
+                            "brake" => &mut map.axes.brake_shaping,
+                            _ => return Err(self.error(self.find("gamepad.shaping", axis).or(line), format!("unknown shaping `{axis}` (steering, throttle or brake)"))),
+                        };
+                        let shaped: AxisShaping = self.overlay(&section, shaping, *slot)?;
+                        shaped.validate().map_err(|m| self.error(self.find_header(&section).or(line), format!("[{section}] {m}")))?;
+                        *slot = shaped;
+                    }
+                }
+                _ => return Err(self.error(line, format!("unknown gamepad field `{key}`"))),
+            }
+        }
+        Ok(())
+    }
+
+    /// Overlays the fields of `value` on `base` (a serde struct with defaults).
+    fn overlay<T>(&self, section: &str, value: &toml::Value, base: T) -> Result<T, KeymapError>
+    where
+        T: serde::de::DeserializeOwned + serde::Serialize + Copy,
+    {
+        let mut merged = match toml::Value::try_from(base) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => toml::Table::new(),
+        };
+        for (k, v) in self.table(value, section)? {
+            merged.insert(k.clone(), v.clone());
+        }
+        toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| {
+            let field = value.as_table().and_then(|t| t.keys().find(|k| e.message().contains(k.as_str())).cloned());
+            let line = field.and_then(|f| self.find(section, &f)).or_else(|| self.find_header(section));
+            self.error(line, format!("[{section}] {}", e.message()))
+        })
+    }
+
+    fn find_header(&self, section: &str) -> Option<usize> {
+        let header = format!("[{section}]");
+        self.text.lines().position(|l| l.trim() == header).map(|i| i + 1)
+    }
+}
+
+fn line_at(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+}

@@ -1,0 +1,302 @@
+//! The drive screen's state and its one pure transition, [`App::update`]: an event and its time
+//! in, commands out. No I/O, no clocks; the loop in [`super::run`] executes the commands.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use crossterm::event::{KeyEvent, KeyEventKind};
+
+use super::control::{Control, Mode};
+use super::event::Event;
+use super::laps::LapPanel;
+use crate::input::gamepad::PadEvent;
+use crate::input::keyboard::KeyReporting;
+use crate::input::keys::KeyChord;
+use crate::input::Keymap;
+use crate::link::{LinkCommand, LinkFrame, LinkInfo};
+use crate::model::pilot::Decision;
+use crate::recording::RecordedFrame;
+use crate::recording::edits::Edit;
+
+/// What the loop does for the app.
+#[derive(Debug, Clone)]
+pub enum Command {
+    /// Send to the simulator link.
+    Link(LinkCommand),
+    /// Start a new session in the workspace.
+    StartRecording,
+    /// Hand a frame to the recorder.
+    Record(Box<RecordedFrame>),
+    /// Close the session cleanly.
+    StopRecording,
+    /// Append an edit to the session being recorded (discard, bookmark).
+    Edit(Edit),
+    /// Turn on key release reporting (kitty keyboard protocol).
+    EnableKeyboardEnhancement,
+    /// Leave.
+    Quit,
+}
+
+/// The camera image on screen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraView {
+    /// Frame number.
+    pub seq: u64,
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// RGB8.
+    pub rgb: Arc<[u8]>,
+}
+
+/// The recording, as the indicator shows it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Recording {
+    /// Not recording.
+    Off,
+    /// Asked the loop to start one.
+    Starting,
+    /// Recording into `dir`.
+    On {
+        /// The session folder.
+        dir: PathBuf,
+        /// Frames handed to the recorder.
+        submitted: u64,
+        /// Frames on disk.
+        written: u64,
+        /// Bytes written.
+        bytes: u64,
+        /// Simulation time of the first frame.
+        start_t: Option<f64>,
+    },
+}
+
+/// Frame timing and latencies for the status bar.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Timing {
+    /// Arrival times of recent frames.
+    pub frames: VecDeque<f64>,
+    /// Key (or stick) to simulator, seconds.
+    pub input_latency_s: Option<f64>,
+    /// Frame to model decision, seconds.
+    pub model_latency_s: Option<f64>,
+    /// The last redraw, seconds.
+    pub redraw_s: Option<f64>,
+}
+
+impl Timing {
+    /// Frames per second over the last two seconds.
+    pub fn fps(&self) -> Option<f64> {
+        let (first, last) = (self.frames.front()?, self.frames.back()?);
+        (self.frames.len() >= 2 && last > first).then(|| (self.frames.len() - 1) as f64 / (last - first))
+    }
+}
+
+/// The loaded model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelState {
+    /// Its file name.
+    pub name: String,
+    /// "steering" or "steering+throttle".
+    pub heads: String,
+    /// Its latest decision.
+    pub decision: Option<Decision>,
+}
+
+/// Everything the drive screen shows.
+#[derive(Debug, Clone)]
+pub struct App {
+    /// Bindings.
+    pub keymap: Keymap,
+    /// Who drives and the expert's input.
+    pub control: Control,
+    /// The link, once it said what it is.
+    pub link: Option<LinkInfo>,
+    /// Link status line ("connected", "waiting for the Unity sim").
+    pub link_status: String,
+    /// Whether frames are arriving.
+    pub connected: bool,
+    /// The latest camera image.
+    pub camera: Option<CameraView>,
+    /// The latest frame's telemetry (speed, executed command, by whom).
+    pub last_frame: Option<LinkFrame>,
+    /// Laps.
+    pub laps: LapPanel,
+    /// The model, when one is loaded.
+    pub model: Option<ModelState>,
+    /// Speed cap, mph.
+    pub speed_cap_mph: f64,
+    /// The model's set speed, mph.
+    pub set_speed_mph: f64,
+    /// Simulation paused.
+    pub paused: bool,
+    /// The recording.
+    pub recording: Recording,
+    /// Sim times of recently recorded frames (for "discard the last 10 s").
+    pub(super) recorded_times: VecDeque<f64>,
+    /// Gamepads connected, by id.
+    pub pads: Vec<(usize, String)>,
+    /// Why gamepads are unavailable, if they are.
+    pub pad_error: Option<String>,
+    /// Timing.
+    pub timing: Timing,
+    /// Recent messages, newest last.
+    pub log: VecDeque<(f64, String)>,
+    /// Help overlay shown.
+    pub show_help: bool,
+    /// Calibration view shown.
+    pub show_calibration: bool,
+    /// Time of the latest event.
+    pub now: f64,
+    /// Set when the app should exit.
+    pub quitting: bool,
+}
+
+const LOG_LINES: usize = 50;
+/// The most recent seconds that "discard" removes.
+pub const DISCARD_S: f64 = 10.0;
+
+impl App {
+    /// A fresh drive screen.
+    pub fn new(keymap: Keymap, speed_cap_mph: f64, set_speed_mph: f64) -> Self {
+        Self {
+            control: Control::new(&keymap),
+            keymap,
+            link: None,
+            link_status: "starting".into(),
+            connected: false,
+            camera: None,
+            last_frame: None,
+            laps: LapPanel::default(),
+            model: None,
+            speed_cap_mph,
+            set_speed_mph,
+            paused: false,
+            recording: Recording::Off,
+            recorded_times: VecDeque::new(),
+            pads: Vec::new(),
+            pad_error: None,
+            timing: Timing::default(),
+            log: VecDeque::new(),
+            show_help: false,
+            show_calibration: false,
+            now: 0.0,
+            quitting: false,
+        }
+    }
+
+    /// Adds a line to the event log.
+    pub fn say(&mut self, message: impl Into<String>) {
+        if self.log.len() == LOG_LINES {
+            self.log.pop_front();
+        }
+        self.log.push_back((self.now, message.into()));
+    }
+
+    /// Applies one event that happened at `t`; returns what the loop must do.
+    pub fn update(&mut self, t: f64, event: Event) -> Vec<Command> {
+        self.now = self.now.max(t);
+        let mut out = Vec::new();
+        match event {
+            Event::Key(key) => self.key(t, &key, &mut out),
+            Event::Tick => self.refresh(t, false, &mut out),
+            Event::FocusLost => {
+                self.control.keyboard.release_all(t);
+                self.refresh(t, false, &mut out);
+            }
+            Event::KeyboardEnhancement(true) => {
+                self.control.keyboard.set_reporting(KeyReporting::PressRelease);
+                self.say("keyboard: press and release events (kitty protocol)");
+                out.push(Command::EnableKeyboardEnhancement);
+            }
+            Event::KeyboardEnhancement(false) => {
+                self.say("keyboard: no release events from this terminal; holds inferred from repeats");
+            }
+            Event::Pad(pad) => self.pad(t, pad, &mut out),
+            Event::Link(link) => self.link_event(t, link, &mut out),
+            Event::Recorder(r) => self.recorder_event(r),
+            Event::RecordingStarted(dir) => {
+                self.say(format!("recording into {}", dir.display()));
+                self.recording = Recording::On { dir, submitted: 0, written: 0, bytes: 0, start_t: None };
+                self.recorded_times.clear();
+            }
+            Event::RecordingError(message) => {
+                if self.recording == Recording::Starting {
+                    self.recording = Recording::Off;
+                }
+                self.say(message);
+            }
+            Event::Resize(..) => {}
+            Event::Redrawn(s) => self.timing.redraw_s = Some(s),
+        }
+        out
+    }
+
+    fn refresh(&mut self, t: f64, key_pressed: bool, out: &mut Vec<Command>) {
+        let executed = self.last_frame.as_ref().map(|f| f.executed).unwrap_or_default();
+        let before = self.control.mode;
+        let commands = self.control.refresh(&self.keymap, t, key_pressed, executed);
+        match (before, self.control.mode) {
+            (Mode::Autonomous, Mode::Intervening) => self.say("expert took over"),
+            (Mode::Intervening, Mode::Autonomous) => self.say("handed back to the model"),
+            _ => {}
+        }
+        out.extend(commands.into_iter().map(Command::Link));
+    }
+
+    fn key(&mut self, t: f64, key: &KeyEvent, out: &mut Vec<Command>) {
+        let Some(action) = KeyChord::from_event(key).and_then(|c| self.keymap.keys.get(&c).copied()) else {
+            return;
+        };
+        match key.kind {
+            KeyEventKind::Release => {
+                self.control.keyboard.release(action, t);
+                self.refresh(t, false, out);
+            }
+            // With release events a repeat changes nothing; without them repeats arrive as presses.
+            KeyEventKind::Repeat if self.control.keyboard.reporting() == KeyReporting::PressRelease => {}
+            KeyEventKind::Press | KeyEventKind::Repeat => {
+                if action.is_held() {
+                    self.control.last_input_t = Some(t);
+                    self.control.keyboard.press(action, t);
+                    self.refresh(t, true, out);
+                } else if key.kind == KeyEventKind::Press {
+                    self.action(t, action, out);
+                }
+            }
+        }
+    }
+
+    fn pad(&mut self, t: f64, event: PadEvent, out: &mut Vec<Command>) {
+        match event {
+            PadEvent::Connected { id, name } => {
+                self.say(format!("gamepad connected: {name}"));
+                self.pads.retain(|(i, _)| *i != id);
+                self.pads.push((id, name));
+            }
+            PadEvent::Disconnected { id } => {
+                self.pads.retain(|(i, _)| *i != id);
+                // A pad pulled out mid-corner must not leave its last stick value applied.
+                self.control.pad_raw.clear();
+                self.say("gamepad disconnected");
+                self.refresh(t, false, out);
+            }
+            PadEvent::Axis { axis, value, .. } => {
+                self.control.pad_raw.insert(axis, value);
+                self.control.last_input_t = Some(t);
+                self.refresh(t, false, out);
+            }
+            PadEvent::Button { button, pressed, .. } => {
+                if let (true, Some(&action)) = (pressed, self.keymap.buttons.get(&button)) {
+                    self.action(t, action, out);
+                }
+            }
+            PadEvent::Unavailable(why) => {
+                self.say(why.clone());
+                self.pad_error = Some(why);
+            }
+        }
+    }
+}

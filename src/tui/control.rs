@@ -1,0 +1,162 @@
+//! Who drives, and with what: the expert's command from keyboard and gamepad, the
+//! manual / autonomous / intervening modes, and the HG-DAgger style takeover and hand-back.
+//!
+//! Pure state: every method takes the time as an argument and returns the link commands the
+//! change needs.
+
+use std::collections::BTreeMap;
+
+use crate::input::gamepad::PadAxis;
+use crate::input::keyboard::KeyboardDriver;
+use crate::input::keymap::Keymap;
+use crate::link::{Driver, LinkCommand};
+use crate::recording::ControlMode;
+use crate::sim::Controls;
+
+/// Who is in control, as the big indicator shows it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// The expert drives.
+    Manual,
+    /// The model drives.
+    Autonomous,
+    /// The model was driving and the expert took over.
+    Intervening,
+}
+
+impl Mode {
+    /// What the recording's `control` column says.
+    pub fn control_mode(self) -> ControlMode {
+        match self {
+            Self::Manual => ControlMode::Manual,
+            Self::Autonomous => ControlMode::Autonomous,
+            Self::Intervening => ControlMode::Intervention,
+        }
+    }
+}
+
+/// The expert's input devices and the mode.
+#[derive(Debug, Clone)]
+pub struct Control {
+    /// Who drives.
+    pub mode: Mode,
+    /// Keyboard ramps.
+    pub keyboard: KeyboardDriver,
+    /// Raw pad axis values, for shaping and the calibration view.
+    pub pad_raw: BTreeMap<PadAxis, f64>,
+    /// The expert's command now (keyboard and pad combined).
+    pub expert: Controls,
+    /// When the last expert input event arrived.
+    pub last_input_t: Option<f64>,
+    /// When the expert last gave input past the takeover threshold.
+    pub last_active_t: f64,
+    /// When the current intervention began.
+    pub intervention_t: Option<f64>,
+    /// Interventions so far.
+    pub interventions: u32,
+    sent: Option<Controls>,
+}
+
+impl Control {
+    /// Manual, at rest.
+    pub fn new(keymap: &Keymap) -> Self {
+        Self {
+            mode: Mode::Manual,
+            keyboard: KeyboardDriver::new(keymap.driving),
+            pad_raw: BTreeMap::new(),
+            expert: Controls::default(),
+            last_input_t: None,
+            last_active_t: 0.0,
+            intervention_t: None,
+            interventions: 0,
+            sent: None,
+        }
+    }
+
+    /// The shaped pad command.
+    pub fn pad_controls(&self, keymap: &Keymap) -> Controls {
+        let raw = |axis| self.pad_raw.get(&axis).copied().unwrap_or(0.0);
+        let a = &keymap.axes;
+        Controls {
+            steering: a.steering_shaping.shape(raw(a.steering)),
+            throttle: a.throttle_shaping.shape(raw(a.throttle)).max(0.0),
+            brake: a.brake_shaping.shape(raw(a.brake)).max(0.0),
+        }
+    }
+
+    /// Recomputes the expert command at `now`; returns the commands to send (the command
+    /// itself when it changed, and a takeover or hand-back when one happens).
+    /// `executed` is the command in effect, which a takeover starts the keyboard ramps from.
+    pub fn refresh(
+        &mut self,
+        keymap: &Keymap,
+        now: f64,
+        key_pressed: bool,
+        executed: Controls,
+    ) -> Vec<LinkCommand> {
+        let pad = self.pad_controls(keymap);
+        let threshold = keymap.driving.takeover_threshold;
+        if self.mode == Mode::Autonomous && (key_pressed || self.keyboard.any_held(now)) {
+            // Take over from where the model was, so the car does not lurch or coast.
+            self.keyboard.seed(executed);
+        }
+        let keys = self.keyboard.advance(now);
+        // The stick wins where it is off center; triggers and keys add up to the larger.
+        self.expert = Controls {
+            steering: if pad.steering != 0.0 { pad.steering } else { keys.steering },
+            throttle: keys.throttle.max(pad.throttle),
+            brake: keys.brake.max(pad.brake),
+        };
+        let e = self.expert;
+        let active = key_pressed
+            || self.keyboard.any_held(now)
+            || e.steering.abs().max(pad.throttle).max(pad.brake) > threshold;
+        if active {
+            self.last_active_t = now;
+        }
+        let mut out = Vec::new();
+        match self.mode {
+            Mode::Autonomous if active => {
+                self.mode = Mode::Intervening;
+                self.intervention_t = Some(now);
+                self.interventions += 1;
+                out.push(LinkCommand::DriveBy(Driver::Expert));
+            }
+            Mode::Intervening
+                if keymap.driving.hand_back_quiet_s > 0.0
+                    && now - self.last_active_t >= keymap.driving.hand_back_quiet_s =>
+            {
+                out.extend(self.hand_back(now));
+            }
+            _ => {}
+        }
+        if self.sent != Some(e) || !out.is_empty() {
+            self.sent = Some(e);
+            out.insert(0, LinkCommand::Expert { controls: e, input_t: self.last_input_t });
+        }
+        out
+    }
+
+    /// Starts autonomous driving, seeding nothing: the model's first decision takes over.
+    pub fn engage(&mut self, now: f64) -> Vec<LinkCommand> {
+        self.keyboard.release_all(now);
+        self.mode = Mode::Autonomous;
+        self.intervention_t = None;
+        vec![LinkCommand::DriveBy(Driver::Pilot)]
+    }
+
+    /// Back to manual.
+    pub fn disengage(&mut self) -> Vec<LinkCommand> {
+        self.mode = Mode::Manual;
+        self.intervention_t = None;
+        vec![LinkCommand::DriveBy(Driver::Expert)]
+    }
+
+    /// Ends an intervention: the model drives again.
+    pub fn hand_back(&mut self, now: f64) -> Vec<LinkCommand> {
+        if self.mode != Mode::Intervening {
+            return Vec::new();
+        }
+        self.engage(now)
+    }
+}

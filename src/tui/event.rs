@@ -1,0 +1,127 @@
+//! The one event channel into the TUI loop, and the named threads that feed it: terminal input
+//! ("terminal-input"), the tick ("tick"); the gamepad, simulator link and recorder threads send
+//! into the same channel through their sinks.
+//!
+//! Every event is stamped with the time it happened, in seconds on the loop's clock, when it
+//! is created, so `App::update` never reads a clock and the latency from a key press to the
+//! simulator can be measured from the stamp.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Sender;
+use std::time::{Duration, Instant};
+
+use crossterm::event::KeyEvent;
+
+use crate::input::gamepad::PadEvent;
+use crate::link::LinkEvent;
+use crate::recording::RecorderEvent;
+
+/// Something the app reacts to.
+#[derive(Debug, Clone)]
+pub enum Event {
+    /// A key press, repeat or release.
+    Key(KeyEvent),
+    /// The terminal was resized.
+    Resize(u16, u16),
+    /// The terminal lost focus (held keys are let go: no release will come).
+    FocusLost,
+    /// Whether the terminal reports key releases (kitty keyboard protocol).
+    KeyboardEnhancement(bool),
+    /// A gamepad event.
+    Pad(PadEvent),
+    /// From the simulator link.
+    Link(LinkEvent),
+    /// From the recorder.
+    Recorder(RecorderEvent),
+    /// A recording started in this folder.
+    RecordingStarted(std::path::PathBuf),
+    /// A recording could not start or an edit could not be saved.
+    RecordingError(String),
+    /// Periodic: ramps advance, hand-backs time out.
+    Tick,
+    /// The last redraw took this long, seconds (shown in the status bar).
+    Redrawn(f64),
+}
+
+/// An event and when it happened.
+#[derive(Debug, Clone)]
+pub struct Stamped {
+    /// Seconds on the loop's clock.
+    pub t: f64,
+    /// The event.
+    pub event: Event,
+}
+
+/// Sends stamped events; cloneable into every worker's sink.
+#[derive(Debug, Clone)]
+pub struct EventSender {
+    tx: Sender<Stamped>,
+    origin: Instant,
+}
+
+impl EventSender {
+    /// A sender on `tx` whose stamps count from `origin`.
+    pub fn new(tx: Sender<Stamped>, origin: Instant) -> Self {
+        Self { tx, origin }
+    }
+
+    /// Stamps and sends; returns false once the loop has gone.
+    pub fn send(&self, event: Event) -> bool {
+        let t = self.origin.elapsed().as_secs_f64();
+        self.tx.send(Stamped { t, event }).is_ok()
+    }
+
+    /// The clock's origin.
+    pub fn origin(&self) -> Instant {
+        self.origin
+    }
+}
+
+/// Ticks per second: the keyboard ramps advance and commands go out at this rate.
+pub const TICK_HZ: u32 = 100;
+
+/// Starts the "tick" thread.
+pub fn spawn_tick(events: EventSender, stop: Arc<AtomicBool>) -> std::io::Result<()> {
+    std::thread::Builder::new().name("tick".into()).spawn(move || {
+        let period = Duration::from_secs_f64(1.0 / f64::from(TICK_HZ));
+        let mut next = Instant::now();
+        while !stop.load(Ordering::Relaxed) {
+            next += period;
+            std::thread::sleep(next.saturating_duration_since(Instant::now()));
+            if !events.send(Event::Tick) {
+                return;
+            }
+        }
+    })?;
+    Ok(())
+}
+
+/// Starts the "terminal-input" thread. It first asks whether the terminal supports keyboard
+/// enhancement (up to 2 s on a terminal that never answers, so it runs here, after the first
+/// frame is on screen, and it is the only reader of stdin), then reads events until `stop`.
+pub fn spawn_terminal_input(events: EventSender, stop: Arc<AtomicBool>) -> std::io::Result<()> {
+    use crossterm::event::{self as ct, Event as CtEvent};
+    std::thread::Builder::new().name("terminal-input".into()).spawn(move || {
+        let enhanced = crossterm::terminal::supports_keyboard_enhancement().unwrap_or(false);
+        events.send(Event::KeyboardEnhancement(enhanced));
+        while !stop.load(Ordering::Relaxed) {
+            match ct::poll(Duration::from_millis(100)) {
+                Ok(false) => continue,
+                Ok(true) => {}
+                Err(_) => return,
+            }
+            let event = match ct::read() {
+                Ok(CtEvent::Key(k)) => Event::Key(k),
+                Ok(CtEvent::Resize(w, h)) => Event::Resize(w, h),
+                Ok(CtEvent::FocusLost) => Event::FocusLost,
+                Ok(_) => continue,
+                Err(_) => return,
+            };
+            if !events.send(event) {
+                return;
+            }
+        }
+    })?;
+    Ok(())
+}

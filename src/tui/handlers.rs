@@ -1,0 +1,192 @@
+//! The rest of [`App::update`]: one-shot actions, simulator frames and model decisions, and the
+//! recorder's reports.
+
+use super::app::{App, CameraView, Command, DISCARD_S, ModelState, Recording};
+use super::control::Mode;
+use crate::input::Action;
+use crate::link::{LinkCommand, LinkEvent, LinkFrame};
+use crate::recording::edits::{Edit, FrameRange};
+use crate::recording::{RecordedFrame, RecorderEvent};
+use crate::sim::Controls;
+
+const SPEED_STEP_MPH: f64 = 5.0;
+const MAX_SPEED_MPH: f64 = 150.0;
+
+impl App {
+    pub(super) fn action(&mut self, t: f64, action: Action, out: &mut Vec<Command>) {
+        match action {
+            Action::Throttle | Action::Brake | Action::SteerLeft | Action::SteerRight => {}
+            Action::ToggleAutonomous => match self.control.mode {
+                Mode::Manual if self.model.is_none() => self.say("no model loaded: staying manual (pitwall drive --model FILE)"),
+                Mode::Manual => {
+                    out.extend(self.control.engage(t).into_iter().map(Command::Link));
+                    self.say("autonomous: the model drives; any input takes over");
+                }
+                Mode::Autonomous | Mode::Intervening => {
+                    out.extend(self.control.disengage().into_iter().map(Command::Link));
+                    self.say("manual");
+                }
+            },
+            Action::HandBack => {
+                let commands = self.control.hand_back(t);
+                if !commands.is_empty() {
+                    self.say("handed back to the model");
+                }
+                out.extend(commands.into_iter().map(Command::Link));
+            }
+            Action::ToggleRecording => match self.recording {
+                Recording::Off => {
+                    self.recording = Recording::Starting;
+                    out.push(Command::Link(LinkCommand::AllCameras(true)));
+                    out.push(Command::StartRecording);
+                }
+                Recording::Starting => {}
+                Recording::On { .. } => {
+                    self.recording = Recording::Off;
+                    out.push(Command::StopRecording);
+                    out.push(Command::Link(LinkCommand::AllCameras(false)));
+                }
+            },
+            Action::DiscardLast10s => self.discard(out),
+            Action::Bookmark => match &self.recording {
+                Recording::On { submitted, .. } if *submitted > 0 => {
+                    let at = *submitted as usize - 1;
+                    out.push(Command::Edit(Edit::Tag { range: FrameRange::new(at, at + 1), tag: "bookmark".into() }));
+                    self.say(format!("bookmarked frame {at}"));
+                }
+                _ => self.say("bookmarks mark recorded frames: start recording first"),
+            },
+            Action::Pause => {
+                self.paused = !self.paused;
+                out.push(Command::Link(LinkCommand::Pause(self.paused)));
+            }
+            Action::ResetCar => out.push(Command::Link(LinkCommand::ResetCar)),
+            Action::SpeedCapUp | Action::SpeedCapDown => {
+                let step = if action == Action::SpeedCapUp { SPEED_STEP_MPH } else { -SPEED_STEP_MPH };
+                self.speed_cap_mph = (self.speed_cap_mph + step).clamp(SPEED_STEP_MPH, MAX_SPEED_MPH);
+                out.push(Command::Link(LinkCommand::SpeedCap(self.speed_cap_mph)));
+            }
+            Action::SetSpeedUp | Action::SetSpeedDown => {
+                let step = if action == Action::SetSpeedUp { SPEED_STEP_MPH } else { -SPEED_STEP_MPH };
+                self.set_speed_mph = (self.set_speed_mph + step).clamp(SPEED_STEP_MPH, MAX_SPEED_MPH);
+                out.push(Command::Link(LinkCommand::SetSpeed(self.set_speed_mph)));
+            }
+            Action::Calibration => self.show_calibration = !self.show_calibration,
+            Action::Help => self.show_help = !self.show_help,
+            Action::Quit => {
+                self.quitting = true;
+                if matches!(self.recording, Recording::On { .. }) {
+                    out.push(Command::StopRecording);
+                }
+                out.push(Command::Quit);
+            }
+        }
+    }
+
+    /// Deletes the frames of the last [`DISCARD_S`] seconds (an edit: the files stay).
+    fn discard(&mut self, out: &mut Vec<Command>) {
+        let Recording::On { submitted, .. } = self.recording else {
+            self.say("nothing to discard: not recording");
+            return;
+        };
+        let Some(&last) = self.recorded_times.back() else { return };
+        let kept = self.recorded_times.iter().filter(|&&t| t <= last - DISCARD_S).count();
+        let dropped = self.recorded_times.len() - kept;
+        let end = submitted as usize;
+        let start = end - dropped;
+        out.push(Command::Edit(Edit::Delete { range: FrameRange::new(start, end) }));
+        self.recorded_times.clear();
+        self.say(format!("discarded frames {start}..{end} (last {DISCARD_S:.0} s; undo in review)"));
+    }
+
+    pub(super) fn link_event(&mut self, t: f64, event: LinkEvent, out: &mut Vec<Command>) {
+        match event {
+            LinkEvent::Ready(info) => {
+                self.link_status = format!("{} ({})", info.name, info.cameras);
+                self.say(format!("simulator: {}", info.name));
+                self.link = Some(info);
+                out.push(Command::Link(LinkCommand::SpeedCap(self.speed_cap_mph)));
+                out.push(Command::Link(LinkCommand::SetSpeed(self.set_speed_mph)));
+            }
+            LinkEvent::Connected(who) => {
+                self.connected = true;
+                self.say(format!("connected: {who}"));
+            }
+            LinkEvent::Disconnected(why) => {
+                self.connected = false;
+                self.camera = None;
+                self.say(format!("disconnected: {why}"));
+                if self.control.mode != Mode::Manual {
+                    out.extend(self.control.disengage().into_iter().map(Command::Link));
+                }
+            }
+            LinkEvent::Frame(frame) => self.frame(t, *frame, out),
+            LinkEvent::Decision { decision, latency_s, .. } => {
+                self.timing.model_latency_s = Some(latency_s);
+                if let Some(m) = &mut self.model {
+                    m.decision = Some(decision);
+                }
+            }
+            LinkEvent::ModelLoaded { path, heads } => {
+                let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+                self.say(format!("model loaded: {name} ({heads})"));
+                self.model = Some(ModelState { name, heads, decision: None });
+            }
+            LinkEvent::Error(message) => self.say(message),
+        }
+    }
+
+    fn frame(&mut self, t: f64, frame: LinkFrame, out: &mut Vec<Command>) {
+        self.connected = true;
+        self.timing.frames.push_back(t);
+        while self.timing.frames.front().is_some_and(|&f| t - f > 2.0) {
+            self.timing.frames.pop_front();
+        }
+        if frame.input_latency_s.is_some() {
+            self.timing.input_latency_s = frame.input_latency_s;
+        }
+        if let Some(c) = &frame.frame.cameras.center {
+            self.camera = Some(CameraView { seq: frame.frame.seq, width: c.width, height: c.height, rgb: c.rgb.clone() });
+        }
+        for lap in &frame.laps {
+            self.say(format!("lap {} in {:.2} s{}", self.laps.completed.len() + 1, lap.time_s, if lap.is_clean() { "" } else { " (not clean)" }));
+        }
+        self.laps.update(&frame);
+        if let Recording::On { submitted, start_t, .. } = &mut self.recording {
+            let start = *start_t.get_or_insert(frame.frame.t);
+            let mut record = RecordedFrame::from_sim(&frame.frame, self.control.mode.control_mode(), frame.executed);
+            record.t = frame.frame.t - start;
+            record.expert = (self.control.mode != Mode::Autonomous).then_some(self.control.expert);
+            record.model = self.model.as_ref().and_then(|m| m.decision).map(|d| Controls {
+                steering: d.prediction.steering,
+                throttle: d.prediction.throttle.unwrap_or(d.controls.throttle),
+                brake: d.controls.brake,
+            });
+            *submitted += 1;
+            self.recorded_times.push_back(record.t);
+            while self.recorded_times.front().is_some_and(|&f| record.t - f > DISCARD_S + 1.0) {
+                self.recorded_times.pop_front();
+            }
+            out.push(Command::Record(Box::new(record)));
+        }
+        self.last_frame = Some(frame);
+    }
+
+    pub(super) fn recorder_event(&mut self, event: RecorderEvent) {
+        match event {
+            RecorderEvent::Progress(status) => {
+                if let Recording::On { written, bytes, .. } = &mut self.recording {
+                    *written = status.frames;
+                    *bytes = status.bytes;
+                }
+            }
+            RecorderEvent::Failed(message) => {
+                self.recording = Recording::Off;
+                self.say(message);
+            }
+            RecorderEvent::Finished(status) => {
+                self.say(format!("recording closed: {} frames, {:.1} MB", status.frames, status.bytes as f64 / 1e6));
+            }
+        }
+    }
+}

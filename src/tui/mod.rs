@@ -1,0 +1,21 @@
+//! The terminal UI: the drive screen today; review, train and laps screens join it.
+//!
+//! Data flow (ARCHITECTURE.md): named threads (terminal input, tick, gamepad, simulator link,
+//! recorder) send stamped [`Event`](event::Event)s into one channel; the loop in [`session`]
+//! blocks on it, drains what is pending, applies each event with the pure
+//! [`App::update`](app::App::update), executes the returned commands at once (so the control
+//! path never waits for a redraw), and draws at most 30 times a second from `&App`.
+
+pub mod app;
+pub mod control;
+pub mod event;
+mod handlers;
+pub mod laps;
+pub mod screens;
+pub mod session;
+pub mod terminal;
+pub mod theme;
+pub mod widgets;
+
+pub use app::{App, Command};
+pub use session::{DriveOptions, SimChoice, run};

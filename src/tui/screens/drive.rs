@@ -1,0 +1,222 @@
+//! The drive screen.
+//!
+//! ```text
+//! ┌ title: pitwall · simulator · mode · recording · fps ─────────────────────────┐
+//! │ ┌ center camera ───────────────────┐ ████ MANUAL ████                        │
+//! │ │                                  │ ┌ drive ─────────────────────────────┐ │
+//! │ │        (camera image)            │ │ speed, cap, set speed              │ │
+//! │ │                                  │ │ steer / throttle / brake gauges    │ │
+//! │ └──────────────────────────────────┘ └────────────────────────────────────┘ │
+//! │                                      ┌ laps ──────────────────────────────┐ │
+//! │                                      │ current, last, best, avg 5, clean  │ │
+//! │                                      └────────────────────────────────────┘ │
+//! │ ┌ events ──────────────────────────────────────────────────────────────────┐│
+//! └ status: link · input→sim · model · redraw · keyboard mode · ? help ─────────┘
+//! ```
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Paragraph, Widget};
+
+use crate::input::keyboard::KeyReporting;
+use crate::link::Driver;
+use crate::tui::app::{App, Recording};
+use crate::tui::control::Mode;
+use crate::tui::theme;
+use crate::tui::widgets::camera::CameraPane;
+use crate::tui::widgets::gauge::DualGauge;
+
+/// Draws the whole drive screen.
+pub fn render(app: &App, camera: &mut CameraPane, area: Rect, buf: &mut Buffer) {
+    let [title, body, log, status] = Layout::vertical([
+        Constraint::Length(1),
+        Constraint::Min(8),
+        Constraint::Length(4),
+        Constraint::Length(1),
+    ])
+    .areas(area);
+    render_title(app, title, buf);
+    let side_width = if area.width >= 100 { 40 } else { 32 };
+    let [cam, side] = Layout::horizontal([Constraint::Min(20), Constraint::Length(side_width)]).areas(body);
+    render_camera(app, camera, cam, buf);
+    render_side(app, side, buf);
+    render_log(app, log, buf);
+    render_status(app, status, buf);
+    if app.show_help {
+        super::overlays::help(app, area, buf);
+    } else if app.show_calibration {
+        super::overlays::calibration(app, area, buf);
+    }
+}
+
+fn mode_label(app: &App) -> &'static str {
+    match app.control.mode {
+        Mode::Manual => "MANUAL",
+        Mode::Autonomous => "AUTONOMOUS",
+        Mode::Intervening => "INTERVENING",
+    }
+}
+
+fn render_title(app: &App, area: Rect, buf: &mut Buffer) {
+    let link = app.link.as_ref().map_or("connecting", |l| l.name.as_str());
+    let mut spans = vec![
+        Span::styled(" pitwall ", theme::TITLE),
+        Span::styled(format!("│ {link} │ "), theme::LABEL),
+        Span::styled(format!(" {} ", mode_label(app)), theme::mode(app.control.mode)),
+        Span::raw(" "),
+    ];
+    match &app.recording {
+        Recording::On { written, bytes, .. } => spans.push(Span::styled(
+            format!(" ● REC {written} frames {:.1} MB ", *bytes as f64 / 1e6),
+            theme::REC,
+        )),
+        Recording::Starting => spans.push(Span::styled(" ● starting recording ", theme::WARN)),
+        Recording::Off => spans.push(Span::styled("○ not recording", theme::LABEL)),
+    }
+    if app.paused {
+        spans.push(Span::styled("  PAUSED", theme::WARN));
+    }
+    Paragraph::new(Line::from(spans)).render(area, buf);
+}
+
+fn render_camera(app: &App, camera: &mut CameraPane, area: Rect, buf: &mut Buffer) {
+    let block = Block::bordered().border_style(theme::BORDER).title(Span::styled(" center camera ", theme::TITLE));
+    let inner = block.inner(area);
+    block.render(area, buf);
+    match (&app.camera, app.connected) {
+        (Some(view), true) => camera.render(view, inner, buf),
+        _ => {
+            let text = vec![Line::raw(""), Line::styled("no signal", theme::WARN), Line::styled(app.link_status.clone(), theme::LABEL)];
+            Paragraph::new(text).centered().render(inner, buf);
+        }
+    }
+}
+
+fn render_side(app: &App, area: Rect, buf: &mut Buffer) {
+    let [mode, drive, laps, model] = Layout::vertical([
+        Constraint::Length(3),
+        Constraint::Length(6),
+        Constraint::Length(6),
+        Constraint::Min(0),
+    ])
+    .areas(area);
+    let style = theme::mode(app.control.mode);
+    let big = vec![Line::raw(""), Line::styled(mode_label(app), style), Line::raw("")];
+    Paragraph::new(big).style(style).centered().render(mode, buf);
+    render_drive(app, drive, buf);
+    render_laps(app, laps, buf);
+    render_model(app, model, buf);
+}
+
+fn panel(title: &str) -> Block<'_> {
+    Block::bordered().border_style(theme::BORDER).title(Span::styled(format!(" {title} "), theme::TITLE))
+}
+
+fn render_drive(app: &App, area: Rect, buf: &mut Buffer) {
+    let block = panel("drive");
+    let inner = block.inner(area);
+    block.render(area, buf);
+    let frame = app.last_frame.as_ref();
+    let speed = frame.map_or(0.0, |f| f.frame.speed_mph);
+    let executed = frame.map(|f| f.executed).unwrap_or_default();
+    let expert = (app.control.mode != Mode::Autonomous).then_some(app.control.expert);
+    let rows = Layout::vertical([Constraint::Length(1); 4]).split(inner);
+    Paragraph::new(Line::from(vec![
+        Span::styled(format!("{speed:5.1}"), theme::VALUE),
+        Span::styled(" mph ", theme::LABEL),
+        Span::styled(format!("cap {:.0} set {:.0}", app.speed_cap_mph, app.set_speed_mph), theme::LABEL),
+    ]))
+    .render(rows[0], buf);
+    let gauges = [
+        ("steer", -1.0, executed.steering, expert.map(|e| e.steering)),
+        ("thr  ", 0.0, executed.throttle, expert.map(|e| e.throttle)),
+        ("brake", 0.0, executed.brake, expert.map(|e| e.brake)),
+    ];
+    for (row, (label, lo, value, hand)) in rows[1..].iter().zip(gauges) {
+        let [l, g, v] = Layout::horizontal([Constraint::Length(6), Constraint::Min(3), Constraint::Length(6)]).areas(*row);
+        Span::styled(label, theme::LABEL).render(l, buf);
+        DualGauge { lo, hi: 1.0, executed: value, expert: hand }.render(g, buf);
+        Span::styled(format!("{value:+5.2}"), theme::VALUE).render(v, buf);
+    }
+}
+
+fn fmt_s(v: Option<f64>) -> String {
+    v.map_or_else(|| "  -  ".into(), |s| format!("{s:5.1}"))
+}
+
+fn render_laps(app: &App, area: Rect, buf: &mut Buffer) {
+    let block = panel("laps");
+    let inner = block.inner(area);
+    block.render(area, buf);
+    let l = &app.laps;
+    if !l.timed && app.last_frame.is_some() {
+        Paragraph::new(vec![Line::styled("no lap timing:", theme::WARN), Line::styled("this simulator sends no truth", theme::LABEL)]).render(inner, buf);
+        return;
+    }
+    let kv = |k: &str, v: String| [Span::styled(format!("{k} "), theme::LABEL), Span::styled(v, theme::VALUE)];
+    let lines = vec![
+        Line::from([kv("lap", format!("{:<3}", l.completed.len() + 1)), kv(" now", fmt_s(l.lap_time_s))].concat()),
+        Line::from([kv("last", fmt_s(l.last())), kv(" best", fmt_s(l.best()))].concat()),
+        Line::from([kv("avg5", fmt_s(l.average_last_five())), kv(" clean", format!("{}/{}", l.clean(), l.completed.len()))].concat()),
+        Line::from([kv("edge", format!("{:<3}", l.excursions())), kv(" collisions", l.collisions().to_string())].concat()),
+    ];
+    Paragraph::new(lines).render(inner, buf);
+}
+
+fn render_model(app: &App, area: Rect, buf: &mut Buffer) {
+    let line = match &app.model {
+        None => Line::styled(" model: none loaded", theme::LABEL),
+        Some(m) => {
+            let says = m.decision.map_or_else(String::new, |d| format!(" says {:+.2}", d.prediction.steering));
+            Line::from(vec![Span::styled(" model: ", theme::LABEL), Span::styled(format!("{} ({}){says}", m.name, m.heads), theme::VALUE)])
+        }
+    };
+    let by = app.last_frame.as_ref().map(|f| f.by);
+    let driving = match by {
+        Some(Driver::Pilot) => " the model is driving",
+        Some(Driver::Expert) => " the expert is driving",
+        None => "",
+    };
+    let interventions = format!(" interventions {}", app.control.interventions);
+    Paragraph::new(vec![line, Line::styled(driving, theme::LABEL), Line::styled(interventions, theme::LABEL)]).render(area, buf);
+}
+
+fn render_log(app: &App, area: Rect, buf: &mut Buffer) {
+    let block = panel("events");
+    let inner = block.inner(area);
+    block.render(area, buf);
+    let n = usize::from(inner.height);
+    let lines: Vec<Line> = app
+        .log
+        .iter()
+        .skip(app.log.len().saturating_sub(n))
+        .map(|(t, m)| Line::from(vec![Span::styled(format!("{t:7.1} "), theme::LABEL), Span::raw(m.clone())]))
+        .collect();
+    Paragraph::new(lines).render(inner, buf);
+}
+
+fn ms(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".into(), |s| format!("{:.1} ms", s * 1e3))
+}
+
+fn render_status(app: &App, area: Rect, buf: &mut Buffer) {
+    let t = &app.timing;
+    let link = if app.connected { t.fps().map_or_else(|| "link up".into(), |f| format!("{f:.1} fps")) } else { "no link".into() };
+    let keys = match app.control.keyboard.reporting() {
+        KeyReporting::PressRelease => "keys: press/release",
+        KeyReporting::RepeatFallback => "keys: repeat fallback",
+    };
+    let pad = match (app.pads.first(), &app.pad_error) {
+        (Some((_, name)), _) => format!("pad: {name}"),
+        (None, Some(_)) => "pad: unavailable".into(),
+        (None, None) => "pad: none".into(),
+    };
+    let text = format!(
+        " {link} │ input→sim {} │ model {} │ draw {} │ {keys} │ {pad} │ ? help",
+        ms(t.input_latency_s),
+        ms(t.model_latency_s),
+        ms(t.redraw_s)
+    );
+    Paragraph::new(Span::styled(text, theme::LABEL)).render(area, buf);
+}

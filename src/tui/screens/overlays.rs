@@ -1,0 +1,79 @@
+//! Pop-ups over the drive screen: the help generated from the keymap, and the gamepad
+//! calibration view (raw against shaped values, live).
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Clear, Paragraph, Widget, Wrap};
+
+use crate::input::Action;
+use crate::input::gamepad::PadAxis;
+use crate::tui::app::App;
+use crate::tui::theme;
+use crate::tui::widgets::gauge::DualGauge;
+
+fn popup(area: Rect, width: u16, height: u16, title: &str, buf: &mut Buffer) -> Rect {
+    let w = width.min(area.width);
+    let h = height.min(area.height);
+    let r = Rect::new(area.x + (area.width - w) / 2, area.y + (area.height - h) / 2, w, h);
+    Clear.render(r, buf);
+    let block = Block::bordered().border_style(theme::TITLE).title(Span::styled(format!(" {title} "), theme::TITLE));
+    let inner = block.inner(r);
+    block.render(r, buf);
+    inner
+}
+
+/// Every action with its keys and buttons, from the keymap itself.
+pub fn help(app: &App, area: Rect, buf: &mut Buffer) {
+    let inner = popup(area, 78, Action::ALL.len() as u16 + 4, "help: keys and buttons", buf);
+    let mut lines = Vec::new();
+    for &action in Action::ALL {
+        let (keys, buttons) = app.keymap.bindings_of(action);
+        let mut bound = keys.join(" ");
+        if !buttons.is_empty() {
+            bound = format!("{bound}  pad {}", buttons.join(" ").to_lowercase());
+        }
+        lines.push(Line::from(vec![
+            Span::styled(format!("{bound:<22.22} "), theme::VALUE),
+            Span::styled(action.describe(), theme::LABEL),
+        ]));
+    }
+    lines.push(Line::styled(format!("keymap: {}", app.keymap.sources.join(" + ")), theme::LABEL));
+    Paragraph::new(lines).render(inner, buf);
+}
+
+/// Raw and shaped values of the pad axes that drive.
+pub fn calibration(app: &App, area: Rect, buf: &mut Buffer) {
+    let inner = popup(area, 70, 12, "gamepad calibration", buf);
+    let [head, rows, foot] = Layout::vertical([Constraint::Length(2), Constraint::Length(6), Constraint::Min(0)]).areas(inner);
+    let pads = if app.pads.is_empty() {
+        app.pad_error.clone().unwrap_or_else(|| "no gamepad connected (plug one in: it is picked up at once)".into())
+    } else {
+        app.pads.iter().map(|(_, n)| n.as_str()).collect::<Vec<_>>().join(", ")
+    };
+    Paragraph::new(vec![Line::styled(pads, theme::VALUE), Line::styled("axis            raw      shaped", theme::LABEL)])
+        .render(head, buf);
+    let a = &app.keymap.axes;
+    let axes = [("steering", a.steering, a.steering_shaping), ("throttle", a.throttle, a.throttle_shaping), ("brake", a.brake, a.brake_shaping)];
+    let split = Layout::vertical([Constraint::Length(2); 3]).split(rows);
+    for (row, (name, axis, shaping)) in split.iter().zip(axes) {
+        let raw = app.control.pad_raw.get(&axis).copied().unwrap_or(0.0);
+        let shaped = shaping.shape(raw);
+        let [label, gauge] = Layout::horizontal([Constraint::Length(32), Constraint::Min(4)]).areas(*row);
+        Paragraph::new(Line::from(vec![
+            Span::styled(format!("{name:<8} {:<13}", axis.name()), theme::LABEL),
+            Span::styled(format!("{raw:+.2} → {shaped:+.2}"), theme::VALUE),
+        ]))
+        .render(label, buf);
+        let lo = if matches!(axis, PadAxis::LeftTrigger | PadAxis::RightTrigger) { 0.0 } else { -1.0 };
+        DualGauge { lo, hi: 1.0, executed: shaped, expert: Some(raw) }.render(gauge, buf);
+    }
+    let s = a.steering_shaping;
+    Paragraph::new(format!(
+        "steering: deadzone {:.2} saturation {:.2} expo {:.2}{}; edit [gamepad.shaping] in your keymap",
+        s.deadzone, s.saturation, s.expo, if s.invert { " inverted" } else { "" }
+    ))
+    .style(theme::LABEL)
+    .wrap(Wrap { trim: true })
+    .render(foot, buf);
+}
