@@ -1,6 +1,6 @@
 //! Every binding of every keymap maps to one [`Action`]: the vocabulary of the drive screen.
 //!
-//! Names are the snake_case strings used in the keymap files; [`Action::describe`] is the text
+//! Names are the `snake_case` strings used in the keymap files; [`Action::describe`] is the text
 //! of the help overlay, which is generated from the keymap so it can never disagree with it.
 
 use std::fmt;

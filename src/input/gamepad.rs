@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-/// A gamepad button, by position (south = A on Xbox, cross on PlayStation).
+/// A gamepad button, by position (south = A on Xbox, cross on `PlayStation`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum PadButton {
     /// A / cross.
@@ -49,7 +49,7 @@ pub enum PadButton {
 }
 
 impl PadButton {
-    /// Keymap spellings: position names, Xbox labels and PlayStation labels.
+    /// Keymap spellings: position names, Xbox labels and `PlayStation` labels.
     pub fn parse(name: &str) -> Option<Self> {
         use PadButton as B;
         Some(match name.to_ascii_lowercase().as_str() {
@@ -142,7 +142,13 @@ impl Default for AxisShaping {
 impl AxisShaping {
     /// The control value for a raw reading (sign kept, magnitude shaped, result in `-1..1`).
     pub fn shape(&self, raw: f64) -> f64 {
-        let raw = if raw.is_nan() { 0.0 } else if self.invert { -raw } else { raw };
+        let raw = if raw.is_nan() {
+            0.0
+        } else if self.invert {
+            -raw
+        } else {
+            raw
+        };
         let magnitude = raw.abs();
         if magnitude <= self.deadzone {
             return 0.0;

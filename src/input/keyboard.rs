@@ -41,6 +41,8 @@ pub struct KeyboardDriver {
 
 /// Integration step of the ramps, seconds.
 const STEP_S: f64 = 0.005;
+/// The immediate effect of a press: one tick (10 ms) of its ramp.
+const KICK_S: f64 = 0.01;
 
 fn slot(action: Action) -> Option<usize> {
     match action {
@@ -84,14 +86,32 @@ impl KeyboardDriver {
     pub fn press(&mut self, action: Action, now: f64) {
         self.advance(now);
         let Some(i) = slot(action) else { return };
+        let was_held = self.held(i, now);
         let hold = &mut self.holds[i];
         match self.reporting {
             KeyReporting::PressRelease => hold.down = true,
             KeyReporting::RepeatFallback => {
-                let repeating = now < hold.until;
-                let extra = if repeating { self.config.repeat_hold_s } else { self.config.first_hold_s };
+                let extra =
+                    if was_held { self.config.repeat_hold_s } else { self.config.first_hold_s };
                 hold.until = hold.until.max(now + extra);
             }
+        }
+        if !was_held {
+            // The press acts at once: one step of its ramp goes out with the very next command
+            // instead of waiting for the next tick.
+            self.kick(i);
+        }
+    }
+
+    fn kick(&mut self, i: usize) {
+        let c = self.config;
+        let dt = KICK_S;
+        let v = &mut self.controls;
+        match i {
+            0 => v.throttle = approach(v.throttle, 1.0, c.throttle_rate, dt),
+            1 => v.brake = approach(v.brake, 1.0, c.brake_rate, dt),
+            2 => v.steering = approach(v.steering, -1.0, c.steer_rate.max(c.steer_return_rate), dt),
+            _ => v.steering = approach(v.steering, 1.0, c.steer_rate.max(c.steer_return_rate), dt),
         }
     }
 
@@ -125,7 +145,8 @@ impl KeyboardDriver {
         while self.at < now {
             let dt = STEP_S.min(now - self.at);
             let t = self.at;
-            let steer_target = f64::from(u8::from(self.held(3, t))) - f64::from(u8::from(self.held(2, t)));
+            let steer_target =
+                f64::from(u8::from(self.held(3, t))) - f64::from(u8::from(self.held(2, t)));
             let s = self.controls.steering;
             // Moving toward center (releasing, or reversing) uses the faster of the two rates.
             let rate = if steer_target == 0.0 || steer_target * s < 0.0 {
@@ -175,8 +196,12 @@ mod tests {
     fn press_release_ramps_up_while_held_and_returns_to_center() {
         let mut d = driver(KeyReporting::PressRelease);
         d.press(Action::SteerRight, 1.0);
+        assert!(
+            (d.controls().steering - 0.04).abs() < 1e-9,
+            "the press acts at once (10 ms at 4/s)"
+        );
         let c = d.advance(1.2);
-        assert!((c.steering - 0.5).abs() < 1e-9, "2.5/s for 0.2 s: {}", c.steering);
+        assert!((c.steering - 0.54).abs() < 1e-9, "then 2.5/s for 0.2 s: {}", c.steering);
         assert_eq!(d.advance(2.0).steering, 1.0, "saturates at full lock");
         d.release(Action::SteerRight, 2.0);
         assert!((d.advance(2.1).steering - 0.6).abs() < 1e-9, "returns at 4/s");

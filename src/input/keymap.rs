@@ -128,6 +128,9 @@ pub fn user_config_file() -> Option<PathBuf> {
 
 impl Keymap {
     /// The compiled-in default keymap.
+    ///
+    /// # Panics
+    /// Never: a test parses the shipped file.
     pub fn default_keymap() -> Self {
         Self::resolve(&KeymapChoice::default()).expect("the shipped default keymap is valid")
     }
@@ -140,20 +143,19 @@ impl Keymap {
             files.push(read_layer(path)?);
         }
         match choice.keymap.as_deref() {
-            Some(name) if PRESETS.iter().any(|(n, _)| *n == name) => {
-                if name != "default" {
-                    layers.push(preset(name)?);
-                }
+            Some(name) if PRESETS.iter().any(|(n, _)| *n == name) && name != "default" => {
+                layers.push(preset(name)?);
             }
+            Some("default") | None => {}
             Some(file) => files.push(read_layer(Path::new(file))?),
-            None => {}
         }
         for file in files {
             if let Some((name, line)) = file.preset.clone() {
                 if !PRESETS.iter().any(|(n, _)| *n == name) {
                     return Err(file.error(Some(line), format!("unknown preset `{name}`")));
                 }
-                if name != "default" && !layers.iter().any(|l| l.origin == format!("preset {name}")) {
+                if name != "default" && !layers.iter().any(|l| l.origin == format!("preset {name}"))
+                {
                     layers.push(preset(&name)?);
                 }
             }
@@ -195,8 +197,11 @@ fn preset(name: &str) -> Result<Layer, KeymapError> {
 
 fn read_layer(path: &Path) -> Result<Layer, KeymapError> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| KeymapError { origin: origin.clone(), line: None, message: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| KeymapError {
+        origin: origin.clone(),
+        line: None,
+        message: e.to_string(),
+    })?;
     Layer::parse(&text, origin)
 }
 
@@ -223,7 +228,9 @@ impl Layer {
         }
         if let Some(p) = layer.table.get("preset") {
             let line = layer.find("", "preset").unwrap_or(1);
-            let name = p.as_str().ok_or_else(|| layer.error(Some(line), "preset must be a string".into()))?;
+            let name = p
+                .as_str()
+                .ok_or_else(|| layer.error(Some(line), "preset must be a string".into()))?;
             layer.preset = Some((name.to_owned(), line));
         }
         Ok(layer)
@@ -239,7 +246,7 @@ impl Layer {
         for (i, raw) in self.text.lines().enumerate() {
             let line = raw.trim();
             if line.starts_with('[') {
-                current = line.trim_matches(|c| c == '[' || c == ']').trim().to_owned();
+                line.trim_matches(|c| c == '[' || c == ']').trim().clone_into(&mut current);
             } else if current == section
                 && let Some((k, _)) = line.split_once('=')
                 && k.trim().trim_matches('"').trim_matches('\'') == key
@@ -250,11 +257,22 @@ impl Layer {
         None
     }
 
-    fn table<'a>(&'a self, value: &'a toml::Value, section: &str) -> Result<&'a toml::Table, KeymapError> {
-        value.as_table().ok_or_else(|| self.error(self.find("", section), format!("`{section}` must be a table")))
+    fn table<'a>(
+        &'a self,
+        value: &'a toml::Value,
+        section: &str,
+    ) -> Result<&'a toml::Table, KeymapError> {
+        value.as_table().ok_or_else(|| {
+            self.error(self.find("", section), format!("`{section}` must be a table"))
+        })
     }
 
-    fn action(&self, section: &str, key: &str, value: &toml::Value) -> Result<Option<Action>, KeymapError> {
+    fn action(
+        &self,
+        section: &str,
+        key: &str,
+        value: &toml::Value,
+    ) -> Result<Option<Action>, KeymapError> {
         let line = self.find(section, key);
         let name = value
             .as_str()
@@ -275,7 +293,9 @@ impl Layer {
                 if let Some((other, other_line)) = seen.get(&chord) {
                     return Err(self.error(
                         line,
-                        format!("`{key}` is the same key as `{other}` (line {other_line}), bound twice"),
+                        format!(
+                            "`{key}` is the same key as `{other}` (line {other_line}), bound twice"
+                        ),
                     ));
                 }
                 seen.insert(chord, (key.clone(), line.unwrap_or(0)));
@@ -299,10 +319,9 @@ impl Layer {
             let line = self.find("gamepad", key);
             match key.as_str() {
                 "steering" | "throttle" | "brake" => {
-                    let axis = value
-                        .as_str()
-                        .and_then(PadAxis::parse)
-                        .ok_or_else(|| self.error(line, format!("`{key}`: unknown axis {value}")))?;
+                    let axis = value.as_str().and_then(PadAxis::parse).ok_or_else(|| {
+                        self.error(line, format!("`{key}`: unknown axis {value}"))
+                    })?;
                     match key.as_str() {
                         "steering" => map.axes.steering = axis,
                         "throttle" => map.axes.throttle = axis,
@@ -316,7 +335,10 @@ impl Layer {
                         let button = PadButton::parse(name)
                             .ok_or_else(|| self.error(line, format!("unknown button `{name}`")))?;
                         if let Some(other) = seen.insert(button, name.clone()) {
-                            return Err(self.error(line, format!("`{name}` is the same button as `{other}`, bound twice")));
+                            return Err(self.error(
+                                line,
+                                format!("`{name}` is the same button as `{other}`, bound twice"),
+                            ));
                         }
                         match self.action("gamepad.buttons", name, action)? {
                             Some(a) => map.buttons.insert(button, a),
@@ -331,10 +353,22 @@ impl Layer {
                             "steering" => &mut map.axes.steering_shaping,
                             "throttle" => &mut map.axes.throttle_shaping,
                             "brake" => &mut map.axes.brake_shaping,
-                            _ => return Err(self.error(self.find("gamepad.shaping", axis).or(line), format!("unknown shaping `{axis}` (steering, throttle or brake)"))),
+                            _ => {
+                                return Err(self.error(
+                                    self.find("gamepad.shaping", axis).or(line),
+                                    format!(
+                                        "unknown shaping `{axis}` (steering, throttle or brake)"
+                                    ),
+                                ));
+                            }
                         };
                         let shaped: AxisShaping = self.overlay(&section, shaping, *slot)?;
-                        shaped.validate().map_err(|m| self.error(self.find_header(&section).or(line), format!("[{section}] {m}")))?;
+                        shaped.validate().map_err(|m| {
+                            self.error(
+                                self.find_header(&section).or(line),
+                                format!("[{section}] {m}"),
+                            )
+                        })?;
                         *slot = shaped;
                     }
                 }
@@ -357,8 +391,11 @@ impl Layer {
             merged.insert(k.clone(), v.clone());
         }
         toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| {
-            let field = value.as_table().and_then(|t| t.keys().find(|k| e.message().contains(k.as_str())).cloned());
-            let line = field.and_then(|f| self.find(section, &f)).or_else(|| self.find_header(section));
+            let field = value
+                .as_table()
+                .and_then(|t| t.keys().find(|k| e.message().contains(k.as_str())).cloned());
+            let line =
+                field.and_then(|f| self.find(section, &f)).or_else(|| self.find_header(section));
             self.error(line, format!("[{section}] {}", e.message()))
         })
     }

@@ -111,9 +111,13 @@ impl KeyChord {
         let lower = rest.to_ascii_lowercase();
         let mut chars = rest.chars();
         let key = match (chars.next(), chars.next()) {
-            (Some(c), None) if !c.is_control() => Key::Char(if ctrl { c.to_ascii_lowercase() } else { c }),
+            (Some(c), None) if !c.is_control() => {
+                Key::Char(if ctrl { c.to_ascii_lowercase() } else { c })
+            }
             _ if lower == "space" => Key::Char(' '),
-            _ if lower.starts_with('f') && lower[1..].parse::<u8>().is_ok_and(|n| (1..=24).contains(&n)) => {
+            _ if lower.starts_with('f')
+                && lower[1..].parse::<u8>().is_ok_and(|n| (1..=24).contains(&n)) =>
+            {
                 Key::F(lower[1..].parse().unwrap_or(1))
             }
             _ => Key::Named(
@@ -164,7 +168,10 @@ mod tests {
     fn events_normalise_to_the_parsed_chord() {
         let ev = |code, m| KeyChord::from_event(&KeyEvent::new(code, m)).unwrap();
         assert_eq!(ev(KeyCode::Char('?'), KeyModifiers::SHIFT), KeyChord::parse("?").unwrap());
-        assert_eq!(ev(KeyCode::Char('C'), KeyModifiers::CONTROL | KeyModifiers::SHIFT), KeyChord::parse("ctrl-c").unwrap());
+        assert_eq!(
+            ev(KeyCode::Char('C'), KeyModifiers::CONTROL | KeyModifiers::SHIFT),
+            KeyChord::parse("ctrl-c").unwrap()
+        );
         assert_eq!(ev(KeyCode::Up, KeyModifiers::NONE), KeyChord::parse("up").unwrap());
         assert_eq!(ev(KeyCode::Char(' '), KeyModifiers::NONE), KeyChord::parse("space").unwrap());
     }

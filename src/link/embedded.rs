@@ -171,7 +171,12 @@ impl SimThread {
         if let (Some(pilot), Some(jpeg)) =
             (&self.pilot, frame.cameras.center.as_ref().and_then(|c| c.jpeg.clone()))
         {
-            pilot.submit(PilotFrame { seq: frame.seq, t: frame.t, jpeg, speed_mph: frame.speed_mph });
+            pilot.submit(PilotFrame {
+                seq: frame.seq,
+                t: frame.t,
+                jpeg,
+                speed_mph: frame.speed_mph,
+            });
         }
         let current_lap = Some(*self.sim.race().current_lap());
         (self.sink)(LinkEvent::Frame(Box::new(LinkFrame {

@@ -69,12 +69,22 @@ impl UnityLink {
         let events_state = state.clone();
         let on_event = move |e: udacity::LinkEvent| {
             let event = match e {
-                udacity::LinkEvent::Listening(a) => LinkEvent::Disconnected(format!("waiting for the Unity sim on {a}")),
-                udacity::LinkEvent::Connected(a) => LinkEvent::Connected(format!("Unity sim at {a}")),
+                udacity::LinkEvent::Listening(a) => {
+                    LinkEvent::Disconnected(format!("waiting for the Unity sim on {a}"))
+                }
+                udacity::LinkEvent::Connected(a) => {
+                    LinkEvent::Connected(format!("Unity sim at {a}"))
+                }
                 udacity::LinkEvent::Disconnected(why) => LinkEvent::Disconnected(why),
-                udacity::LinkEvent::Watchdog => LinkEvent::Error("telemetry stopped; asked the sim to resume".into()),
-                udacity::LinkEvent::Manual => LinkEvent::Error("the Unity sim is in manual mode (driven in its own window)".into()),
-                udacity::LinkEvent::Garbage(why) => LinkEvent::Error(format!("unreadable message skipped: {why}")),
+                udacity::LinkEvent::Watchdog => {
+                    LinkEvent::Error("telemetry stopped; asked the sim to resume".into())
+                }
+                udacity::LinkEvent::Manual => LinkEvent::Error(
+                    "the Unity sim is in manual mode (driven in its own window)".into(),
+                ),
+                udacity::LinkEvent::Garbage(why) => {
+                    LinkEvent::Error(format!("unreadable message skipped: {why}"))
+                }
                 udacity::LinkEvent::Telemetry { .. } => return,
             };
             (lock(&events_state).sink)(event);
@@ -98,7 +108,11 @@ fn respond(state: &Mutex<State>, origin: Instant, telemetry: &Telemetry) -> Cont
         (Driver::Pilot, Some(policy)) => {
             match policy.decide_jpeg(seq, t, &telemetry.jpeg, telemetry.speed_mph) {
                 Ok(decision) => {
-                    (s.sink)(LinkEvent::Decision { seq, decision, latency_s: origin.elapsed().as_secs_f64() - t });
+                    (s.sink)(LinkEvent::Decision {
+                        seq,
+                        decision,
+                        latency_s: origin.elapsed().as_secs_f64() - t,
+                    });
                     decision.controls
                 }
                 Err(e) => {
@@ -171,7 +185,9 @@ impl SimLink for UnityLink {
             }
             LinkCommand::SpeedCap(mph) => s.speed_cap_mph = mph,
             LinkCommand::Pause(_) | LinkCommand::ResetCar => {
-                (s.sink)(LinkEvent::Error("the Unity sim cannot be paused or reset from pitwall".into()));
+                (s.sink)(LinkEvent::Error(
+                    "the Unity sim cannot be paused or reset from pitwall".into(),
+                ));
             }
             // The Unity sim only ever sends the center camera.
             LinkCommand::AllCameras(_) => {}

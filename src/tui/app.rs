@@ -10,10 +10,10 @@ use crossterm::event::{KeyEvent, KeyEventKind};
 use super::control::{Control, Mode};
 use super::event::Event;
 use super::laps::LapPanel;
+use crate::input::Keymap;
 use crate::input::gamepad::PadEvent;
 use crate::input::keyboard::KeyReporting;
 use crate::input::keys::KeyChord;
-use crate::input::Keymap;
 use crate::link::{LinkCommand, LinkFrame, LinkInfo};
 use crate::model::pilot::Decision;
 use crate::recording::RecordedFrame;
@@ -90,7 +90,8 @@ impl Timing {
     /// Frames per second over the last two seconds.
     pub fn fps(&self) -> Option<f64> {
         let (first, last) = (self.frames.front()?, self.frames.back()?);
-        (self.frames.len() >= 2 && last > first).then(|| (self.frames.len() - 1) as f64 / (last - first))
+        (self.frames.len() >= 2 && last > first)
+            .then(|| (self.frames.len() - 1) as f64 / (last - first))
     }
 }
 
@@ -107,6 +108,7 @@ pub struct ModelState {
 
 /// Everything the drive screen shows.
 #[derive(Debug, Clone)]
+#[expect(clippy::struct_excessive_bools, reason = "independent screen flags, not a state machine")]
 pub struct App {
     /// Bindings.
     pub keymap: Keymap,
@@ -212,14 +214,17 @@ impl App {
                 out.push(Command::EnableKeyboardEnhancement);
             }
             Event::KeyboardEnhancement(false) => {
-                self.say("keyboard: no release events from this terminal; holds inferred from repeats");
+                self.say(
+                    "keyboard: no release events from this terminal; holds inferred from repeats",
+                );
             }
             Event::Pad(pad) => self.pad(t, pad, &mut out),
             Event::Link(link) => self.link_event(t, link, &mut out),
             Event::Recorder(r) => self.recorder_event(r),
             Event::RecordingStarted(dir) => {
                 self.say(format!("recording into {}", dir.display()));
-                self.recording = Recording::On { dir, submitted: 0, written: 0, bytes: 0, start_t: None };
+                self.recording =
+                    Recording::On { dir, submitted: 0, written: 0, bytes: 0, start_t: None };
                 self.recorded_times.clear();
             }
             Event::RecordingError(message) => {
@@ -247,7 +252,9 @@ impl App {
     }
 
     fn key(&mut self, t: f64, key: &KeyEvent, out: &mut Vec<Command>) {
-        let Some(action) = KeyChord::from_event(key).and_then(|c| self.keymap.keys.get(&c).copied()) else {
+        let Some(action) =
+            KeyChord::from_event(key).and_then(|c| self.keymap.keys.get(&c).copied())
+        else {
             return;
         };
         match key.kind {
@@ -256,10 +263,11 @@ impl App {
                 self.refresh(t, false, out);
             }
             // With release events a repeat changes nothing; without them repeats arrive as presses.
-            KeyEventKind::Repeat if self.control.keyboard.reporting() == KeyReporting::PressRelease => {}
+            KeyEventKind::Repeat
+                if self.control.keyboard.reporting() == KeyReporting::PressRelease => {}
             KeyEventKind::Press | KeyEventKind::Repeat => {
                 if action.is_held() {
-                    self.control.last_input_t = Some(t);
+                    self.control.pending_input_t = Some(t);
                     self.control.keyboard.press(action, t);
                     self.refresh(t, true, out);
                 } else if key.kind == KeyEventKind::Press {
@@ -285,7 +293,7 @@ impl App {
             }
             PadEvent::Axis { axis, value, .. } => {
                 self.control.pad_raw.insert(axis, value);
-                self.control.last_input_t = Some(t);
+                self.control.pending_input_t = Some(t);
                 self.refresh(t, false, out);
             }
             PadEvent::Button { button, pressed, .. } => {

@@ -46,8 +46,8 @@ pub struct Control {
     pub pad_raw: BTreeMap<PadAxis, f64>,
     /// The expert's command now (keyboard and pad combined).
     pub expert: Controls,
-    /// When the last expert input event arrived.
-    pub last_input_t: Option<f64>,
+    /// When the latest expert input event arrived, until a command carrying it goes out.
+    pub pending_input_t: Option<f64>,
     /// When the expert last gave input past the takeover threshold.
     pub last_active_t: f64,
     /// When the current intervention began.
@@ -65,7 +65,7 @@ impl Control {
             keyboard: KeyboardDriver::new(keymap.driving),
             pad_raw: BTreeMap::new(),
             expert: Controls::default(),
-            last_input_t: None,
+            pending_input_t: None,
             last_active_t: 0.0,
             intervention_t: None,
             interventions: 0,
@@ -103,7 +103,7 @@ impl Control {
         let keys = self.keyboard.advance(now);
         // The stick wins where it is off center; triggers and keys add up to the larger.
         self.expert = Controls {
-            steering: if pad.steering != 0.0 { pad.steering } else { keys.steering },
+            steering: if pad.steering == 0.0 { keys.steering } else { pad.steering },
             throttle: keys.throttle.max(pad.throttle),
             brake: keys.brake.max(pad.brake),
         };
@@ -130,9 +130,14 @@ impl Control {
             }
             _ => {}
         }
-        if self.sent != Some(e) || !out.is_empty() {
+        if self.sent != Some(e) || !out.is_empty() || self.pending_input_t.is_some() {
             self.sent = Some(e);
-            out.insert(0, LinkCommand::Expert { controls: e, input_t: self.last_input_t });
+            // Only the first command after an input carries its time: the latency it measures
+            // is input event to simulator, not the length of a ramp.
+            out.insert(
+                0,
+                LinkCommand::Expert { controls: e, input_t: self.pending_input_t.take() },
+            );
         }
         out
     }

@@ -17,7 +17,9 @@ impl App {
         match action {
             Action::Throttle | Action::Brake | Action::SteerLeft | Action::SteerRight => {}
             Action::ToggleAutonomous => match self.control.mode {
-                Mode::Manual if self.model.is_none() => self.say("no model loaded: staying manual (pitwall drive --model FILE)"),
+                Mode::Manual if self.model.is_none() => {
+                    self.say("no model loaded: staying manual (pitwall drive --model FILE)");
+                }
                 Mode::Manual => {
                     out.extend(self.control.engage(t).into_iter().map(Command::Link));
                     self.say("autonomous: the model drives; any input takes over");
@@ -51,7 +53,10 @@ impl App {
             Action::Bookmark => match &self.recording {
                 Recording::On { submitted, .. } if *submitted > 0 => {
                     let at = *submitted as usize - 1;
-                    out.push(Command::Edit(Edit::Tag { range: FrameRange::new(at, at + 1), tag: "bookmark".into() }));
+                    out.push(Command::Edit(Edit::Tag {
+                        range: FrameRange::new(at, at + 1),
+                        tag: "bookmark".into(),
+                    }));
                     self.say(format!("bookmarked frame {at}"));
                 }
                 _ => self.say("bookmarks mark recorded frames: start recording first"),
@@ -62,13 +67,17 @@ impl App {
             }
             Action::ResetCar => out.push(Command::Link(LinkCommand::ResetCar)),
             Action::SpeedCapUp | Action::SpeedCapDown => {
-                let step = if action == Action::SpeedCapUp { SPEED_STEP_MPH } else { -SPEED_STEP_MPH };
-                self.speed_cap_mph = (self.speed_cap_mph + step).clamp(SPEED_STEP_MPH, MAX_SPEED_MPH);
+                let step =
+                    if action == Action::SpeedCapUp { SPEED_STEP_MPH } else { -SPEED_STEP_MPH };
+                self.speed_cap_mph =
+                    (self.speed_cap_mph + step).clamp(SPEED_STEP_MPH, MAX_SPEED_MPH);
                 out.push(Command::Link(LinkCommand::SpeedCap(self.speed_cap_mph)));
             }
             Action::SetSpeedUp | Action::SetSpeedDown => {
-                let step = if action == Action::SetSpeedUp { SPEED_STEP_MPH } else { -SPEED_STEP_MPH };
-                self.set_speed_mph = (self.set_speed_mph + step).clamp(SPEED_STEP_MPH, MAX_SPEED_MPH);
+                let step =
+                    if action == Action::SetSpeedUp { SPEED_STEP_MPH } else { -SPEED_STEP_MPH };
+                self.set_speed_mph =
+                    (self.set_speed_mph + step).clamp(SPEED_STEP_MPH, MAX_SPEED_MPH);
                 out.push(Command::Link(LinkCommand::SetSpeed(self.set_speed_mph)));
             }
             Action::Calibration => self.show_calibration = !self.show_calibration,
@@ -96,7 +105,9 @@ impl App {
         let start = end - dropped;
         out.push(Command::Edit(Edit::Delete { range: FrameRange::new(start, end) }));
         self.recorded_times.clear();
-        self.say(format!("discarded frames {start}..{end} (last {DISCARD_S:.0} s; undo in review)"));
+        self.say(format!(
+            "discarded frames {start}..{end} (last {DISCARD_S:.0} s; undo in review)"
+        ));
     }
 
     pub(super) fn link_event(&mut self, t: f64, event: LinkEvent, out: &mut Vec<Command>) {
@@ -128,7 +139,10 @@ impl App {
                 }
             }
             LinkEvent::ModelLoaded { path, heads } => {
-                let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+                let name = path.file_name().map_or_else(
+                    || path.display().to_string(),
+                    |n| n.to_string_lossy().into_owned(),
+                );
                 self.say(format!("model loaded: {name} ({heads})"));
                 self.model = Some(ModelState { name, heads, decision: None });
             }
@@ -146,17 +160,33 @@ impl App {
             self.timing.input_latency_s = frame.input_latency_s;
         }
         if let Some(c) = &frame.frame.cameras.center {
-            self.camera = Some(CameraView { seq: frame.frame.seq, width: c.width, height: c.height, rgb: c.rgb.clone() });
+            self.camera = Some(CameraView {
+                seq: frame.frame.seq,
+                width: c.width,
+                height: c.height,
+                rgb: c.rgb.clone(),
+            });
         }
         for lap in &frame.laps {
-            self.say(format!("lap {} in {:.2} s{}", self.laps.completed.len() + 1, lap.time_s, if lap.is_clean() { "" } else { " (not clean)" }));
+            self.say(format!(
+                "lap {} in {:.2} s{}",
+                self.laps.completed.len() + 1,
+                lap.time_s,
+                if lap.is_clean() { "" } else { " (not clean)" }
+            ));
         }
         self.laps.update(&frame);
         if let Recording::On { submitted, start_t, .. } = &mut self.recording {
             let start = *start_t.get_or_insert(frame.frame.t);
-            let mut record = RecordedFrame::from_sim(&frame.frame, self.control.mode.control_mode(), frame.executed);
+            let mut record = RecordedFrame::from_sim(
+                &frame.frame,
+                self.control.mode.control_mode(),
+                frame.executed,
+            );
             record.t = frame.frame.t - start;
-            record.expert = (self.control.mode != Mode::Autonomous).then_some(self.control.expert);
+            // While the expert drives, the command the sim executed is the expert's; the
+            // app's own value may already be a tick newer.
+            record.expert = (frame.by == crate::link::Driver::Expert).then_some(frame.executed);
             record.model = self.model.as_ref().and_then(|m| m.decision).map(|d| Controls {
                 steering: d.prediction.steering,
                 throttle: d.prediction.throttle.unwrap_or(d.controls.throttle),
@@ -185,7 +215,11 @@ impl App {
                 self.say(message);
             }
             RecorderEvent::Finished(status) => {
-                self.say(format!("recording closed: {} frames, {:.1} MB", status.frames, status.bytes as f64 / 1e6));
+                self.say(format!(
+                    "recording closed: {} frames, {:.1} MB",
+                    status.frames,
+                    status.bytes as f64 / 1e6
+                ));
             }
         }
     }

@@ -39,7 +39,8 @@ impl LapPanel {
     /// The average of the last five completed laps (of fewer when fewer are done).
     pub fn average_last_five(&self) -> Option<f64> {
         let recent = &self.completed[self.completed.len().saturating_sub(5)..];
-        (!recent.is_empty()).then(|| recent.iter().map(|l| l.time_s).sum::<f64>() / recent.len() as f64)
+        (!recent.is_empty())
+            .then(|| recent.iter().map(|l| l.time_s).sum::<f64>() / recent.len() as f64)
     }
 
     /// Laps without a collision (the method's criterion 1; excursions are counted, not failed).

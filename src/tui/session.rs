@@ -64,7 +64,9 @@ const MAX_FPS: f64 = 30.0;
 /// Runs the drive screen until the user quits.
 pub fn run(options: &DriveOptions) -> anyhow::Result<()> {
     if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
-        bail!("the drive screen needs a terminal; headless work has `pitwall record`, `serve` and `train`");
+        bail!(
+            "the drive screen needs a terminal; headless work has `pitwall record`, `serve` and `train`"
+        );
     }
     // Everything that can fail on bad input fails here, before the screen changes.
     let user_file = user_config_file().filter(|p| p.exists());
@@ -72,7 +74,7 @@ pub fn run(options: &DriveOptions) -> anyhow::Result<()> {
     let track = Track::resolve(&options.track)?;
     let camera = camera_pane(options.graphics);
     let mut terminal = super::terminal::enter().context("cannot set up the terminal")?;
-    let result = drive(&mut terminal, options, keymap, track, camera);
+    let result = drive(&mut terminal, options, keymap, &track, camera);
     super::terminal::restore();
     result
 }
@@ -94,7 +96,7 @@ fn drive<B: Backend>(
     terminal: &mut Terminal<B>,
     options: &DriveOptions,
     keymap: Keymap,
-    track: Arc<Track>,
+    track: &Arc<Track>,
     camera: CameraPane,
 ) -> anyhow::Result<()>
 where
@@ -105,13 +107,18 @@ where
     let events = EventSender::new(tx, origin);
     let stop = Arc::new(AtomicBool::new(false));
     let mut app = App::new(keymap, options.max_speed_mph, options.set_speed_mph);
-    let mut loop_state = Loop::new(options, &track, events.clone(), camera)?;
+    let mut loop_state = Loop::new(options, track, events.clone(), camera)?;
     // The first frame goes out before anything that may wait on the terminal.
     loop_state.draw(terminal, &app)?;
     event::spawn_terminal_input(events.clone(), stop.clone())?;
     event::spawn_tick(events.clone(), stop.clone())?;
     let pad_events = events.clone();
-    crate::input::gamepad::spawn(move |e| { pad_events.send(Event::Pad(e)); }, stop.clone())?;
+    crate::input::gamepad::spawn(
+        move |e| {
+            pad_events.send(Event::Pad(e));
+        },
+        stop.clone(),
+    )?;
     if let Some(model) = &options.model {
         loop_state.link.send(LinkCommand::LoadModel(model.clone()));
     }
@@ -135,18 +142,39 @@ struct Loop {
 }
 
 impl Loop {
-    fn new(options: &DriveOptions, track: &Arc<Track>, events: EventSender, camera: CameraPane) -> anyhow::Result<Self> {
+    fn new(
+        options: &DriveOptions,
+        track: &Arc<Track>,
+        events: EventSender,
+        camera: CameraPane,
+    ) -> anyhow::Result<Self> {
         let link_events = events.clone();
-        let sink = Box::new(move |e| { link_events.send(Event::Link(e)); });
-        let (link, simulator, track_name): (Box<dyn SimLink>, &str, Option<String>) = match options.sim {
+        let sink = Box::new(move |e| {
+            link_events.send(Event::Link(e));
+        });
+        let (link, simulator, track_name): (Box<dyn SimLink>, &str, Option<String>) = match options
+            .sim
+        {
             SimChoice::Builtin => {
-                let sim = SimConfig { speed_cap_mph: options.max_speed_mph, ..SimConfig::default() };
-                let config = EmbeddedConfig { track: track.clone(), sim, set_speed_mph: options.set_speed_mph, origin: events.origin() };
+                let sim =
+                    SimConfig { speed_cap_mph: options.max_speed_mph, ..SimConfig::default() };
+                let config = EmbeddedConfig {
+                    track: track.clone(),
+                    sim,
+                    set_speed_mph: options.set_speed_mph,
+                    origin: events.origin(),
+                };
                 (Box::new(EmbeddedLink::spawn(config, sink)?), "builtin", Some(track.name.clone()))
             }
             SimChoice::Udacity => {
-                let link = UnityLink::spawn(options.listen, options.max_speed_mph, options.set_speed_mph, events.origin(), sink)
-                    .with_context(|| format!("cannot listen on {}", options.listen))?;
+                let link = UnityLink::spawn(
+                    options.listen,
+                    options.max_speed_mph,
+                    options.set_speed_mph,
+                    events.origin(),
+                    sink,
+                )
+                .with_context(|| format!("cannot listen on {}", options.listen))?;
                 (Box::new(link), "udacity", None)
             }
         };
@@ -181,7 +209,12 @@ impl Loop {
         })
     }
 
-    fn run<B: Backend>(&mut self, terminal: &mut Terminal<B>, app: &mut App, rx: &Receiver<Stamped>) -> anyhow::Result<()>
+    fn run<B: Backend>(
+        &mut self,
+        terminal: &mut Terminal<B>,
+        app: &mut App,
+        rx: &Receiver<Stamped>,
+    ) -> anyhow::Result<()>
     where
         B::Error: Send + Sync + 'static,
     {
@@ -245,7 +278,9 @@ impl Loop {
                     match r.try_submit(*frame) {
                         Ok(true) => self.submitted += 1,
                         Ok(false) => {
-                            self.events.send(Event::RecordingError("the recorder is behind: a frame was not recorded".into()));
+                            self.events.send(Event::RecordingError(
+                                "the recorder is behind: a frame was not recorded".into(),
+                            ));
                         }
                         Err(_) => {}
                     }
@@ -259,7 +294,8 @@ impl Loop {
             }
             Command::EnableKeyboardEnhancement => {
                 if let Err(e) = super::terminal::enable_key_releases() {
-                    self.events.send(Event::RecordingError(format!("cannot enable key releases: {e}")));
+                    self.events
+                        .send(Event::RecordingError(format!("cannot enable key releases: {e}")));
                 }
             }
             Command::Quit => {}
@@ -274,9 +310,19 @@ impl Loop {
             None => format!("{}_{}", civil.stamp(), self.session_info.simulator),
         };
         let dir = self.workspace.join(name);
-        let info = SessionInfo { started_at: civil.rfc3339(), started_unix_ms: now, ..self.session_info.clone() };
+        let info = SessionInfo {
+            started_at: civil.rfc3339(),
+            started_unix_ms: now,
+            ..self.session_info.clone()
+        };
         let sink_events = self.events.clone();
-        match Recorder::create(&dir, &info, Box::new(move |e| { sink_events.send(Event::Recorder(e)); })) {
+        match Recorder::create(
+            &dir,
+            &info,
+            Box::new(move |e| {
+                sink_events.send(Event::Recorder(e));
+            }),
+        ) {
             Ok(recorder) => {
                 self.recorder = Some(recorder);
                 self.recording_dir = Some(dir.clone());

@@ -8,7 +8,9 @@ use crossterm::event::{
     DisableFocusChange, EnableFocusChange, KeyboardEnhancementFlags, PopKeyboardEnhancementFlags,
     PushKeyboardEnhancementFlags,
 };
-use crossterm::terminal::{EnterAlternateScreen, LeaveAlternateScreen, disable_raw_mode, enable_raw_mode};
+use crossterm::terminal::{
+    EnterAlternateScreen, LeaveAlternateScreen, disable_raw_mode, enable_raw_mode,
+};
 use crossterm::{cursor, execute};
 use ratatui::Terminal;
 use ratatui::backend::CrosstermBackend;
@@ -36,7 +38,8 @@ pub fn enter() -> std::io::Result<Tty> {
 
 /// Asks for press, repeat and release events (the kitty keyboard protocol).
 pub fn enable_key_releases() -> std::io::Result<()> {
-    let flags = KeyboardEnhancementFlags::DISAMBIGUATE_ESCAPE_CODES | KeyboardEnhancementFlags::REPORT_EVENT_TYPES;
+    let flags = KeyboardEnhancementFlags::DISAMBIGUATE_ESCAPE_CODES
+        | KeyboardEnhancementFlags::REPORT_EVENT_TYPES;
     execute!(stdout(), PushKeyboardEnhancementFlags(flags))?;
     ENHANCED.store(true, Ordering::SeqCst);
     Ok(())

@@ -38,7 +38,8 @@ pub fn render(app: &App, camera: &mut CameraPane, area: Rect, buf: &mut Buffer) 
     .areas(area);
     render_title(app, title, buf);
     let side_width = if area.width >= 100 { 40 } else { 32 };
-    let [cam, side] = Layout::horizontal([Constraint::Min(20), Constraint::Length(side_width)]).areas(body);
+    let [cam, side] =
+        Layout::horizontal([Constraint::Min(20), Constraint::Length(side_width)]).areas(body);
     render_camera(app, camera, cam, buf);
     render_side(app, side, buf);
     render_log(app, log, buf);
@@ -81,13 +82,20 @@ fn render_title(app: &App, area: Rect, buf: &mut Buffer) {
 }
 
 fn render_camera(app: &App, camera: &mut CameraPane, area: Rect, buf: &mut Buffer) {
-    let block = Block::bordered().border_style(theme::BORDER).title(Span::styled(" center camera ", theme::TITLE));
+    let block = Block::bordered()
+        .border_style(theme::BORDER)
+        .title(Span::styled(" center camera ", theme::TITLE));
     let inner = block.inner(area);
     block.render(area, buf);
-    match (&app.camera, app.connected) {
-        (Some(view), true) => camera.render(view, inner, buf),
-        _ => {
-            let text = vec![Line::raw(""), Line::styled("no signal", theme::WARN), Line::styled(app.link_status.clone(), theme::LABEL)];
+    if let (Some(view), true) = (&app.camera, app.connected) {
+        camera.render(view, inner, buf);
+    } else {
+        {
+            let text = vec![
+                Line::raw(""),
+                Line::styled("no signal", theme::WARN),
+                Line::styled(app.link_status.clone(), theme::LABEL),
+            ];
             Paragraph::new(text).centered().render(inner, buf);
         }
     }
@@ -110,7 +118,9 @@ fn render_side(app: &App, area: Rect, buf: &mut Buffer) {
 }
 
 fn panel(title: &str) -> Block<'_> {
-    Block::bordered().border_style(theme::BORDER).title(Span::styled(format!(" {title} "), theme::TITLE))
+    Block::bordered()
+        .border_style(theme::BORDER)
+        .title(Span::styled(format!(" {title} "), theme::TITLE))
 }
 
 fn render_drive(app: &App, area: Rect, buf: &mut Buffer) {
@@ -125,7 +135,10 @@ fn render_drive(app: &App, area: Rect, buf: &mut Buffer) {
     Paragraph::new(Line::from(vec![
         Span::styled(format!("{speed:5.1}"), theme::VALUE),
         Span::styled(" mph ", theme::LABEL),
-        Span::styled(format!("cap {:.0} set {:.0}", app.speed_cap_mph, app.set_speed_mph), theme::LABEL),
+        Span::styled(
+            format!("cap {:.0} set {:.0}", app.speed_cap_mph, app.set_speed_mph),
+            theme::LABEL,
+        ),
     ]))
     .render(rows[0], buf);
     let gauges = [
@@ -134,7 +147,9 @@ fn render_drive(app: &App, area: Rect, buf: &mut Buffer) {
         ("brake", 0.0, executed.brake, expert.map(|e| e.brake)),
     ];
     for (row, (label, lo, value, hand)) in rows[1..].iter().zip(gauges) {
-        let [l, g, v] = Layout::horizontal([Constraint::Length(6), Constraint::Min(3), Constraint::Length(6)]).areas(*row);
+        let [l, g, v] =
+            Layout::horizontal([Constraint::Length(6), Constraint::Min(3), Constraint::Length(6)])
+                .areas(*row);
         Span::styled(label, theme::LABEL).render(l, buf);
         DualGauge { lo, hi: 1.0, executed: value, expert: hand }.render(g, buf);
         Span::styled(format!("{value:+5.2}"), theme::VALUE).render(v, buf);
@@ -151,15 +166,36 @@ fn render_laps(app: &App, area: Rect, buf: &mut Buffer) {
     block.render(area, buf);
     let l = &app.laps;
     if !l.timed && app.last_frame.is_some() {
-        Paragraph::new(vec![Line::styled("no lap timing:", theme::WARN), Line::styled("this simulator sends no truth", theme::LABEL)]).render(inner, buf);
+        Paragraph::new(vec![
+            Line::styled("no lap timing:", theme::WARN),
+            Line::styled("this simulator sends no truth", theme::LABEL),
+        ])
+        .render(inner, buf);
         return;
     }
-    let kv = |k: &str, v: String| [Span::styled(format!("{k} "), theme::LABEL), Span::styled(v, theme::VALUE)];
+    let kv = |k: &str, v: String| {
+        [Span::styled(format!("{k} "), theme::LABEL), Span::styled(v, theme::VALUE)]
+    };
     let lines = vec![
-        Line::from([kv("lap", format!("{:<3}", l.completed.len() + 1)), kv(" now", fmt_s(l.lap_time_s))].concat()),
+        Line::from(
+            [kv("lap", format!("{:<3}", l.completed.len() + 1)), kv(" now", fmt_s(l.lap_time_s))]
+                .concat(),
+        ),
         Line::from([kv("last", fmt_s(l.last())), kv(" best", fmt_s(l.best()))].concat()),
-        Line::from([kv("avg5", fmt_s(l.average_last_five())), kv(" clean", format!("{}/{}", l.clean(), l.completed.len()))].concat()),
-        Line::from([kv("edge", format!("{:<3}", l.excursions())), kv(" collisions", l.collisions().to_string())].concat()),
+        Line::from(
+            [
+                kv("avg5", fmt_s(l.average_last_five())),
+                kv(" clean", format!("{}/{}", l.clean(), l.completed.len())),
+            ]
+            .concat(),
+        ),
+        Line::from(
+            [
+                kv("edge", format!("{:<3}", l.excursions())),
+                kv(" collisions", l.collisions().to_string()),
+            ]
+            .concat(),
+        ),
     ];
     Paragraph::new(lines).render(inner, buf);
 }
@@ -168,8 +204,13 @@ fn render_model(app: &App, area: Rect, buf: &mut Buffer) {
     let line = match &app.model {
         None => Line::styled(" model: none loaded", theme::LABEL),
         Some(m) => {
-            let says = m.decision.map_or_else(String::new, |d| format!(" says {:+.2}", d.prediction.steering));
-            Line::from(vec![Span::styled(" model: ", theme::LABEL), Span::styled(format!("{} ({}){says}", m.name, m.heads), theme::VALUE)])
+            let says = m
+                .decision
+                .map_or_else(String::new, |d| format!(" says {:+.2}", d.prediction.steering));
+            Line::from(vec![
+                Span::styled(" model: ", theme::LABEL),
+                Span::styled(format!("{} ({}){says}", m.name, m.heads), theme::VALUE),
+            ])
         }
     };
     let by = app.last_frame.as_ref().map(|f| f.by);
@@ -179,7 +220,12 @@ fn render_model(app: &App, area: Rect, buf: &mut Buffer) {
         None => "",
     };
     let interventions = format!(" interventions {}", app.control.interventions);
-    Paragraph::new(vec![line, Line::styled(driving, theme::LABEL), Line::styled(interventions, theme::LABEL)]).render(area, buf);
+    Paragraph::new(vec![
+        line,
+        Line::styled(driving, theme::LABEL),
+        Line::styled(interventions, theme::LABEL),
+    ])
+    .render(area, buf);
 }
 
 fn render_log(app: &App, area: Rect, buf: &mut Buffer) {
@@ -191,21 +237,27 @@ fn render_log(app: &App, area: Rect, buf: &mut Buffer) {
         .log
         .iter()
         .skip(app.log.len().saturating_sub(n))
-        .map(|(t, m)| Line::from(vec![Span::styled(format!("{t:7.1} "), theme::LABEL), Span::raw(m.clone())]))
+        .map(|(t, m)| {
+            Line::from(vec![Span::styled(format!("{t:7.1} "), theme::LABEL), Span::raw(m.clone())])
+        })
         .collect();
     Paragraph::new(lines).render(inner, buf);
 }
 
 fn ms(v: Option<f64>) -> String {
-    v.map_or_else(|| "-".into(), |s| format!("{:.1} ms", s * 1e3))
+    v.map_or_else(|| "-".into(), |s| format!("{:.1}ms", s * 1e3))
 }
 
 fn render_status(app: &App, area: Rect, buf: &mut Buffer) {
     let t = &app.timing;
-    let link = if app.connected { t.fps().map_or_else(|| "link up".into(), |f| format!("{f:.1} fps")) } else { "no link".into() };
+    let link = if app.connected {
+        t.fps().map_or_else(|| "link up".into(), |f| format!("{f:.1} fps"))
+    } else {
+        "no link".into()
+    };
     let keys = match app.control.keyboard.reporting() {
-        KeyReporting::PressRelease => "keys: press/release",
-        KeyReporting::RepeatFallback => "keys: repeat fallback",
+        KeyReporting::PressRelease => "keys: release events",
+        KeyReporting::RepeatFallback => "keys: repeat",
     };
     let pad = match (app.pads.first(), &app.pad_error) {
         (Some((_, name)), _) => format!("pad: {name}"),
@@ -213,7 +265,7 @@ fn render_status(app: &App, area: Rect, buf: &mut Buffer) {
         (None, None) => "pad: none".into(),
     };
     let text = format!(
-        " {link} │ input→sim {} │ model {} │ draw {} │ {keys} │ {pad} │ ? help",
+        " {link} │ key→sim {} │ model {} │ draw {} │ {keys} │ {pad} │ ? help",
         ms(t.input_latency_s),
         ms(t.model_latency_s),
         ms(t.redraw_s)

@@ -17,7 +17,9 @@ fn popup(area: Rect, width: u16, height: u16, title: &str, buf: &mut Buffer) -> 
     let h = height.min(area.height);
     let r = Rect::new(area.x + (area.width - w) / 2, area.y + (area.height - h) / 2, w, h);
     Clear.render(r, buf);
-    let block = Block::bordered().border_style(theme::TITLE).title(Span::styled(format!(" {title} "), theme::TITLE));
+    let block = Block::bordered()
+        .border_style(theme::TITLE)
+        .title(Span::styled(format!(" {title} "), theme::TITLE));
     let inner = block.inner(r);
     block.render(r, buf);
     inner
@@ -45,27 +47,40 @@ pub fn help(app: &App, area: Rect, buf: &mut Buffer) {
 /// Raw and shaped values of the pad axes that drive.
 pub fn calibration(app: &App, area: Rect, buf: &mut Buffer) {
     let inner = popup(area, 70, 12, "gamepad calibration", buf);
-    let [head, rows, foot] = Layout::vertical([Constraint::Length(2), Constraint::Length(6), Constraint::Min(0)]).areas(inner);
+    let [head, rows, foot] =
+        Layout::vertical([Constraint::Length(2), Constraint::Length(6), Constraint::Min(0)])
+            .areas(inner);
     let pads = if app.pads.is_empty() {
-        app.pad_error.clone().unwrap_or_else(|| "no gamepad connected (plug one in: it is picked up at once)".into())
+        app.pad_error
+            .clone()
+            .unwrap_or_else(|| "no gamepad connected (plug one in: it is picked up at once)".into())
     } else {
         app.pads.iter().map(|(_, n)| n.as_str()).collect::<Vec<_>>().join(", ")
     };
-    Paragraph::new(vec![Line::styled(pads, theme::VALUE), Line::styled("axis            raw      shaped", theme::LABEL)])
-        .render(head, buf);
+    Paragraph::new(vec![
+        Line::styled(pads, theme::VALUE),
+        Line::styled("axis            raw      shaped", theme::LABEL),
+    ])
+    .render(head, buf);
     let a = &app.keymap.axes;
-    let axes = [("steering", a.steering, a.steering_shaping), ("throttle", a.throttle, a.throttle_shaping), ("brake", a.brake, a.brake_shaping)];
+    let axes = [
+        ("steering", a.steering, a.steering_shaping),
+        ("throttle", a.throttle, a.throttle_shaping),
+        ("brake", a.brake, a.brake_shaping),
+    ];
     let split = Layout::vertical([Constraint::Length(2); 3]).split(rows);
     for (row, (name, axis, shaping)) in split.iter().zip(axes) {
         let raw = app.control.pad_raw.get(&axis).copied().unwrap_or(0.0);
         let shaped = shaping.shape(raw);
-        let [label, gauge] = Layout::horizontal([Constraint::Length(32), Constraint::Min(4)]).areas(*row);
+        let [label, gauge] =
+            Layout::horizontal([Constraint::Length(32), Constraint::Min(4)]).areas(*row);
         Paragraph::new(Line::from(vec![
             Span::styled(format!("{name:<8} {:<13}", axis.name()), theme::LABEL),
             Span::styled(format!("{raw:+.2} → {shaped:+.2}"), theme::VALUE),
         ]))
         .render(label, buf);
-        let lo = if matches!(axis, PadAxis::LeftTrigger | PadAxis::RightTrigger) { 0.0 } else { -1.0 };
+        let lo =
+            if matches!(axis, PadAxis::LeftTrigger | PadAxis::RightTrigger) { 0.0 } else { -1.0 };
         DualGauge { lo, hi: 1.0, executed: shaped, expert: Some(raw) }.render(gauge, buf);
     }
     let s = a.steering_shaping;

@@ -43,7 +43,10 @@ impl Graphics {
                 let program = env("TERM_PROGRAM").unwrap_or_default();
                 if env("TMUX").is_some() || term.starts_with("screen") || term.starts_with("tmux") {
                     ProtocolType::Halfblocks
-                } else if env("KITTY_WINDOW_ID").is_some() || term == "xterm-kitty" || program == "ghostty" {
+                } else if env("KITTY_WINDOW_ID").is_some()
+                    || term == "xterm-kitty"
+                    || program == "ghostty"
+                {
                     ProtocolType::Kitty
                 } else if program == "iTerm.app" || program == "WezTerm" {
                     ProtocolType::Iterm2
@@ -64,7 +67,9 @@ pub struct CameraPane {
 
 impl std::fmt::Debug for CameraPane {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("CameraPane").field("protocol", &self.picker.protocol_type()).finish_non_exhaustive()
+        f.debug_struct("CameraPane")
+            .field("protocol", &self.picker.protocol_type())
+            .finish_non_exhaustive()
     }
 }
 
@@ -76,7 +81,10 @@ impl CameraPane {
 
     /// A graphics protocol with the terminal's font size in pixels.
     pub fn with_protocol(protocol: ProtocolType, font: (u16, u16)) -> Self {
-        #[expect(deprecated, reason = "querying the terminal would race the input thread for stdin")]
+        #[expect(
+            deprecated,
+            reason = "querying the terminal would race the input thread for stdin"
+        )]
         let mut picker = Picker::from_fontsize(font.into());
         picker.set_protocol_type(protocol);
         Self { picker, key: None, encoded: None }
@@ -104,17 +112,27 @@ impl CameraPane {
     fn encode(&self, view: &CameraView, area: Rect) -> Option<(Protocol, Rect)> {
         let font = self.picker.font_size();
         // Rows that keep the aspect ratio at full width; if too tall, fit the height instead.
-        let per_col = f64::from(font.width) * f64::from(view.height) / (f64::from(view.width) * f64::from(font.height));
+        let per_col = f64::from(font.width) * f64::from(view.height)
+            / (f64::from(view.width) * f64::from(font.height));
         let (mut cols, mut rows) = (area.width, (f64::from(area.width) * per_col).round() as u16);
         if rows > area.height {
             rows = area.height;
             cols = ((f64::from(rows) / per_col).round() as u16).min(area.width);
         }
-        let at = Rect::new(area.x + (area.width - cols) / 2, area.y + (area.height - rows) / 2, cols, rows);
+        let at = Rect::new(
+            area.x + (area.width - cols) / 2,
+            area.y + (area.height - rows) / 2,
+            cols,
+            rows,
+        );
         let rgb = RgbImage::from_raw(view.width, view.height, view.rgb.to_vec())?;
         let protocol = self
             .picker
-            .new_protocol(DynamicImage::ImageRgb8(rgb), Size::new(cols, rows), Resize::Scale(Some(FilterType::Triangle)))
+            .new_protocol(
+                DynamicImage::ImageRgb8(rgb),
+                Size::new(cols, rows),
+                Resize::Scale(Some(FilterType::Triangle)),
+            )
             .ok()?;
         Some((protocol, at))
     }

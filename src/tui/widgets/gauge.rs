@@ -39,8 +39,15 @@ impl Widget for DualGauge {
         let at = self.column(self.executed, w);
         let (from, to) = if at < zero { (at, zero) } else { (zero, at) };
         for x in 0..w {
-            let symbol = if (from..=to).contains(&x) && at != zero { "█" } else if x == zero { "┊" } else { "·" };
-            let style = if symbol == "█" { Style::new().fg(theme::EXECUTED) } else { theme::BORDER };
+            let symbol = if (from..=to).contains(&x) && at != zero {
+                "█"
+            } else if x == zero {
+                "┊"
+            } else {
+                "·"
+            };
+            let style =
+                if symbol == "█" { Style::new().fg(theme::EXECUTED) } else { theme::BORDER };
             buf[(area.x + x, y)].set_symbol(symbol).set_style(style);
         }
         if let Some(e) = self.expert {
