@@ -172,7 +172,8 @@ impl KeyboardDriver {
     }
 
     /// Starts the ramps from `controls` (a takeover continues from what the model was doing).
-    pub fn seed(&mut self, controls: Controls) {
+    pub fn seed(&mut self, controls: Controls, now: f64) {
+        self.advance(now);
         self.controls = controls.clamped();
     }
 

@@ -223,7 +223,10 @@ impl Layer {
         let mut layer = Self { origin, text: text.to_owned(), preset: None, table };
         for key in layer.table.keys() {
             if !matches!(key.as_str(), "preset" | "keyboard" | "gamepad" | "driving") {
-                return Err(layer.error(layer.find("", key), format!("unknown section `{key}`")));
+                return Err(layer.error(
+                    layer.find_header(key).or_else(|| layer.find("", key)),
+                    format!("unknown section `{key}`"),
+                ));
             }
         }
         if let Some(p) = layer.table.get("preset") {
@@ -287,7 +290,7 @@ impl Layer {
         map.sources.push(self.origin.clone());
         if let Some(keyboard) = self.table.get("keyboard") {
             let mut seen: BTreeMap<KeyChord, (String, usize)> = BTreeMap::new();
-            for (key, value) in self.table(keyboard, "keyboard")? {
+            for (key, value) in self.in_file_order("keyboard", self.table(keyboard, "keyboard")?) {
                 let line = self.find("keyboard", key);
                 let chord = KeyChord::parse(key).map_err(|m| self.error(line, m))?;
                 if let Some((other, other_line)) = seen.get(&chord) {
@@ -330,7 +333,9 @@ impl Layer {
                 }
                 "buttons" => {
                     let mut seen = BTreeMap::new();
-                    for (name, action) in self.table(value, "gamepad.buttons")? {
+                    for (name, action) in
+                        self.in_file_order("gamepad.buttons", self.table(value, "gamepad.buttons")?)
+                    {
                         let line = self.find("gamepad.buttons", name);
                         let button = PadButton::parse(name)
                             .ok_or_else(|| self.error(line, format!("unknown button `{name}`")))?;
@@ -391,13 +396,29 @@ impl Layer {
             merged.insert(k.clone(), v.clone());
         }
         toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| {
-            let field = value
-                .as_table()
-                .and_then(|t| t.keys().find(|k| e.message().contains(k.as_str())).cloned());
+            let named =
+                e.message().split("unknown field `").nth(1).and_then(|r| r.split('`').next());
+            let field = named.map(str::to_owned).or_else(|| {
+                value
+                    .as_table()
+                    .and_then(|t| t.keys().find(|k| e.message().contains(k.as_str())).cloned())
+            });
             let line =
                 field.and_then(|f| self.find(section, &f)).or_else(|| self.find_header(section));
             self.error(line, format!("[{section}] {}", e.message()))
         })
+    }
+
+    /// A table's entries in the order the file has them (toml tables iterate sorted), so a
+    /// duplicate is reported at its second line.
+    fn in_file_order<'a>(
+        &self,
+        section: &str,
+        table: &'a toml::Table,
+    ) -> Vec<(&'a String, &'a toml::Value)> {
+        let mut entries: Vec<_> = table.iter().collect();
+        entries.sort_by_key(|(k, _)| self.find(section, k));
+        entries
     }
 
     fn find_header(&self, section: &str) -> Option<usize> {

@@ -214,9 +214,7 @@ impl App {
                 out.push(Command::EnableKeyboardEnhancement);
             }
             Event::KeyboardEnhancement(false) => {
-                self.say(
-                    "keyboard: no release events from this terminal; holds inferred from repeats",
-                );
+                self.say("keyboard: no key releases from this terminal (repeat fallback)");
             }
             Event::Pad(pad) => self.pad(t, pad, &mut out),
             Event::Link(link) => self.link_event(t, link, &mut out),
@@ -267,6 +265,13 @@ impl App {
                 if self.control.keyboard.reporting() == KeyReporting::PressRelease => {}
             KeyEventKind::Press | KeyEventKind::Repeat => {
                 if action.is_held() {
+                    if self.control.mode == Mode::Autonomous {
+                        // Take over from where the model was, so the car neither lurches nor
+                        // coasts; the press then acts on top of that.
+                        let executed =
+                            self.last_frame.as_ref().map(|f| f.executed).unwrap_or_default();
+                        self.control.keyboard.seed(executed, t);
+                    }
                     self.control.pending_input_t = Some(t);
                     self.control.keyboard.press(action, t);
                     self.refresh(t, true, out);

@@ -96,9 +96,9 @@ impl Control {
     ) -> Vec<LinkCommand> {
         let pad = self.pad_controls(keymap);
         let threshold = keymap.driving.takeover_threshold;
-        if self.mode == Mode::Autonomous && (key_pressed || self.keyboard.any_held(now)) {
-            // Take over from where the model was, so the car does not lurch or coast.
-            self.keyboard.seed(executed);
+        if self.mode == Mode::Autonomous && self.keyboard.any_held(now) && !key_pressed {
+            // Held keys left over from before engaging: they take over from the model's command.
+            self.keyboard.seed(executed, now);
         }
         let keys = self.keyboard.advance(now);
         // The stick wins where it is off center; triggers and keys add up to the larger.
@@ -110,7 +110,7 @@ impl Control {
         let e = self.expert;
         let active = key_pressed
             || self.keyboard.any_held(now)
-            || e.steering.abs().max(pad.throttle).max(pad.brake) > threshold;
+            || pad.steering.abs().max(pad.throttle).max(pad.brake) > threshold;
         if active {
             self.last_active_t = now;
         }

@@ -201,28 +201,27 @@ fn render_laps(app: &App, area: Rect, buf: &mut Buffer) {
 }
 
 fn render_model(app: &App, area: Rect, buf: &mut Buffer) {
-    let line = match &app.model {
+    let name = match &app.model {
         None => Line::styled(" model: none loaded", theme::LABEL),
-        Some(m) => {
-            let says = m
-                .decision
-                .map_or_else(String::new, |d| format!(" says {:+.2}", d.prediction.steering));
-            Line::from(vec![
-                Span::styled(" model: ", theme::LABEL),
-                Span::styled(format!("{} ({}){says}", m.name, m.heads), theme::VALUE),
-            ])
-        }
+        Some(m) => Line::from(vec![
+            Span::styled(" model: ", theme::LABEL),
+            Span::styled(format!("{} ({})", m.name, m.heads), theme::VALUE),
+        ]),
     };
-    let by = app.last_frame.as_ref().map(|f| f.by);
-    let driving = match by {
-        Some(Driver::Pilot) => " the model is driving",
-        Some(Driver::Expert) => " the expert is driving",
+    let prediction = app
+        .model
+        .as_ref()
+        .and_then(|m| m.decision)
+        .map_or_else(String::new, |d| format!(" predicts {:+.2} ·", d.prediction.steering));
+    let driving = match app.last_frame.as_ref().map(|f| f.by) {
+        Some(Driver::Pilot) => " the model drives",
+        Some(Driver::Expert) => " the expert drives",
         None => "",
     };
     let interventions = format!(" interventions {}", app.control.interventions);
     Paragraph::new(vec![
-        line,
-        Line::styled(driving, theme::LABEL),
+        name,
+        Line::styled(format!("{prediction}{driving}"), theme::LABEL),
         Line::styled(interventions, theme::LABEL),
     ])
     .render(area, buf);
@@ -264,10 +263,14 @@ fn render_status(app: &App, area: Rect, buf: &mut Buffer) {
         (None, Some(_)) => "pad: unavailable".into(),
         (None, None) => "pad: none".into(),
     };
+    let model = if app.model.is_some() {
+        format!(" │ model {}", ms(t.model_latency_s))
+    } else {
+        String::new()
+    };
     let text = format!(
-        " {link} │ key→sim {} │ model {} │ draw {} │ {keys} │ {pad} │ ? help",
+        " {link} │ key→sim {}{model} │ draw {} │ {keys} │ {pad} │ ? help",
         ms(t.input_latency_s),
-        ms(t.model_latency_s),
         ms(t.redraw_s)
     );
     Paragraph::new(Span::styled(text, theme::LABEL)).render(area, buf);
