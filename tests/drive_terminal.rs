@@ -1,0 +1,157 @@
+//! The drive screen in a real terminal: tmux runs `pitwall` with no arguments, keys are sent as
+//! a user types them (tmux passes presses and auto-repeat only, so this exercises the keyboard
+//! fallback), the pane is captured and read, and the recorded session is checked on disk.
+//! Waits poll the pane for what should appear, with a deadline; nothing sleeps a fixed time
+//! to let the program "get there".
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+struct Tmux {
+    name: String,
+}
+
+impl Tmux {
+    fn start(dir: &Path, command: &str) -> Self {
+        let name = format!("pitwall-e2e-{}", std::process::id());
+        let status = Command::new("tmux")
+            .args(["new-session", "-d", "-s", &name, "-x", "80", "-y", "24", "-c"])
+            .arg(dir)
+            .arg(command)
+            .env_remove("TMUX")
+            .status()
+            .expect("tmux must be installed (.ci/run installs it)");
+        assert!(status.success(), "tmux new-session failed");
+        Self { name }
+    }
+
+    fn keys(&self, keys: &[&str]) {
+        let status =
+            Command::new("tmux").args(["send-keys", "-t", &self.name]).args(keys).status().unwrap();
+        assert!(status.success());
+    }
+
+    fn pane(&self) -> String {
+        let out =
+            Command::new("tmux").args(["capture-pane", "-p", "-t", &self.name]).output().unwrap();
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+
+    fn display(&self, format: &str) -> String {
+        let out = Command::new("tmux")
+            .args(["display-message", "-p", "-t", &self.name, format])
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&out.stdout).trim().to_owned()
+    }
+
+    /// Polls the pane until `ready` holds; panics with the pane after `limit`.
+    fn wait_for(&self, what: &str, limit: Duration, ready: impl Fn(&str) -> bool) -> String {
+        let deadline = Instant::now() + limit;
+        loop {
+            let pane = self.pane();
+            if ready(&pane) {
+                return pane;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "timed out waiting for {what}; the pane shows:\n{pane}"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    /// Holds a key the way a terminal does: a press, then auto-repeats every 30 ms.
+    fn hold(&self, key: &str, presses: u32) {
+        for _ in 0..presses {
+            self.keys(&[key]);
+            std::thread::sleep(Duration::from_millis(30));
+        }
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = Command::new("tmux").args(["kill-session", "-t", &self.name]).status();
+    }
+}
+
+fn speed(pane: &str) -> f64 {
+    pane.lines()
+        .find_map(|l| l.split('│').find(|c| c.contains(" mph ")).map(str::to_owned))
+        .and_then(|cell| cell.split_whitespace().next().and_then(|v| v.parse().ok()))
+        .unwrap_or(0.0)
+}
+
+fn recorded_frames(pane: &str) -> u64 {
+    pane.split("REC ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0)
+}
+
+#[test]
+fn drive_record_and_quit_in_a_real_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_pitwall");
+    // `pitwall` with no arguments is the drive screen; the workspace defaults to ./recordings.
+    let script = format!(
+        "'{bin}'; echo \"exit=$?\"; stty -a | tr ' ' '\\n' | grep -x -e icanon -e -icanon -e echo -e -echo; sleep 60"
+    );
+    let tmux = Tmux::start(dir.path(), &script);
+    let wait = Duration::from_secs(30);
+    let pane = tmux.wait_for("the drive screen", wait, |p| {
+        p.contains("built-in speedway") && p.contains("fps")
+    });
+    assert!(pane.contains("MANUAL") && pane.contains("not recording"), "{pane}");
+    tmux.wait_for("the keyboard mode", wait, |p| p.contains("keys: repeat"));
+    assert_eq!(tmux.display("#{alternate_on}"), "1", "the drive screen uses the alternate screen");
+
+    tmux.hold("Up", 40);
+    let pane = tmux.wait_for("the car to move", wait, |p| speed(p) > 5.0);
+    assert!(pane.contains("key→sim") && !pane.contains("key→sim -"), "latency shown: {pane}");
+
+    tmux.keys(&["r"]);
+    tmux.wait_for("recording to start", wait, |p| p.contains("● REC"));
+    tmux.hold("Up", 20);
+    tmux.hold("Left", 15);
+    tmux.wait_for("30 frames on disk", wait, |p| recorded_frames(p) >= 30);
+    tmux.keys(&["?"]);
+    tmux.wait_for("the help overlay", wait, |p| {
+        p.contains("help: keys and buttons") && p.contains("Start or stop recording")
+    });
+    tmux.keys(&["?"]);
+    tmux.keys(&["q"]);
+    let pane = tmux.wait_for("pitwall to exit", wait, |p| p.contains("exit="));
+    assert!(pane.contains("exit=0"), "{pane}");
+    assert!(!pane.contains("built-in speedway"), "the drive screen is gone after quit: {pane}");
+    let pane = tmux.wait_for("stty", wait, |p| p.contains("icanon") && p.contains("echo"));
+    assert!(!pane.contains("-icanon") && !pane.contains("-echo"), "raw mode left on: {pane}");
+    assert_eq!(tmux.display("#{alternate_on}"), "0", "left the alternate screen");
+    assert_eq!(tmux.display("#{cursor_flag}"), "1", "cursor shown again");
+
+    let sessions: Vec<_> = std::fs::read_dir(dir.path().join("recordings"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(sessions.len(), 1, "{sessions:?}");
+    let session = pitwall::recording::Session::open(&sessions[0]).unwrap();
+    assert!(session.frames.len() >= 30, "{} frames", session.frames.len());
+    assert!(
+        session.frames.iter().all(pitwall::recording::FrameEntry::complete),
+        "every frame has its images"
+    );
+    assert!(session.frames.iter().all(|f| f.images.iter().all(Option::is_some)), "three cameras");
+    assert!(session.frames.iter().any(|f| f.throttle > 0.5), "throttle was recorded");
+    assert!(session.frames.iter().any(|f| f.steering < -0.2), "the left turn was recorded");
+    let info = session.info.as_ref().unwrap();
+    assert_eq!(info.track.as_deref(), Some("speedway"));
+    assert_eq!(info.simulator, "builtin");
+    let sidecar = std::fs::read_to_string(sessions[0].join("frames.csv")).unwrap();
+    assert!(
+        sidecar.lines().skip(1).all(|l| l.split(',').nth(3) == Some("manual")),
+        "who drove is recorded"
+    );
+}
