@@ -1,6 +1,7 @@
 //! `pitwall bench`: throughput of this machine, measured in this process, under the keys that
 //! ARCHITECTURE.md fixes (each capability adds its own as it lands).
 
+mod drive;
 mod link;
 mod model;
 mod recording;
@@ -50,6 +51,18 @@ pub struct BenchReport {
     pub link_roundtrip_ms_p99: f64,
     /// Telemetry messages per second one request chain sustains.
     pub link_messages_per_s: f64,
+    /// Drive screen: key event to the simulator thread receiving the command, median.
+    pub drive_key_to_sim_ms_p50: f64,
+    /// The same, 99th percentile.
+    pub drive_key_to_sim_ms_p99: f64,
+    /// Drive screen: one full redraw at 80x24 (into a test buffer, no terminal write), median.
+    pub drive_redraw_ms_p50: f64,
+    /// The same, 99th percentile.
+    pub drive_redraw_ms_p99: f64,
+    /// Percent of one core the whole process uses while driving at 10 Hz with recording on.
+    pub drive_cpu_pct_10hz_recording: f64,
+    /// Frames per second the drive screen received meanwhile (the target is 10).
+    pub drive_frames_per_s: f64,
 }
 
 impl BenchReport {
@@ -72,6 +85,12 @@ impl BenchReport {
             ("link_roundtrip_ms_p50", self.link_roundtrip_ms_p50, "ms"),
             ("link_roundtrip_ms_p99", self.link_roundtrip_ms_p99, "ms"),
             ("link_messages_per_s", self.link_messages_per_s, "messages/s"),
+            ("drive_key_to_sim_ms_p50", self.drive_key_to_sim_ms_p50, "ms"),
+            ("drive_key_to_sim_ms_p99", self.drive_key_to_sim_ms_p99, "ms"),
+            ("drive_redraw_ms_p50", self.drive_redraw_ms_p50, "ms"),
+            ("drive_redraw_ms_p99", self.drive_redraw_ms_p99, "ms"),
+            ("drive_cpu_pct_10hz_recording", self.drive_cpu_pct_10hz_recording, "% of a core"),
+            ("drive_frames_per_s", self.drive_frames_per_s, "frames/s"),
         ];
         for (k, v, unit) in rows {
             let _ = writeln!(out, "{k:<28} {v:>10.2} {unit}");
@@ -80,7 +99,7 @@ impl BenchReport {
     }
 }
 
-/// Runs every benchmark (about 45 seconds).
+/// Runs every benchmark (about a minute).
 ///
 /// # Panics
 /// If a built-in track fails to parse (a build defect the tests catch).
@@ -143,6 +162,7 @@ pub fn run() -> BenchReport {
     renderer.render_into(&options.track, poses[0], &specs[0], &mut rgb);
     let (link_p50, link_p99, link_rate) = link::run(encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32))
         .unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+    let drive = drive::measure(10.0);
     let lap = run_expert(&options, |f, _| {
         std::hint::black_box(f);
         ControlFlow::Continue(())
@@ -164,6 +184,12 @@ pub fn run() -> BenchReport {
         link_roundtrip_ms_p50: link_p50,
         link_roundtrip_ms_p99: link_p99,
         link_messages_per_s: link_rate,
+        drive_key_to_sim_ms_p50: drive.map_or(f64::NAN, |d| d.key_to_sim_ms_p50),
+        drive_key_to_sim_ms_p99: drive.map_or(f64::NAN, |d| d.key_to_sim_ms_p99),
+        drive_redraw_ms_p50: drive.map_or(f64::NAN, |d| d.redraw_ms_p50),
+        drive_redraw_ms_p99: drive.map_or(f64::NAN, |d| d.redraw_ms_p99),
+        drive_cpu_pct_10hz_recording: drive.map_or(f64::NAN, |d| d.cpu_pct),
+        drive_frames_per_s: drive.map_or(f64::NAN, |d| d.frames_per_s),
     }
 }
 

@@ -185,7 +185,7 @@ impl SimThread {
             by: self.by,
             laps: std::mem::take(&mut self.pending_laps),
             current_lap,
-            input_latency_s: self.input_latency_s,
+            input_latency_s: self.input_latency_s.take(),
         })));
     }
 

@@ -84,7 +84,8 @@ pub struct LinkFrame {
     pub laps: Vec<LapRecord>,
     /// The lap in progress, when the simulator knows it.
     pub current_lap: Option<LapRecord>,
-    /// Key-to-simulator latency of the latest expert command, seconds.
+    /// Key-to-simulator latency of the expert command that arrived since the previous frame,
+    /// seconds (each measurement is reported once).
     pub input_latency_s: Option<f64>,
 }
 

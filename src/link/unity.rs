@@ -142,7 +142,7 @@ fn respond(state: &Mutex<State>, origin: Instant, telemetry: &Telemetry) -> Cont
         by: s.by,
         laps: Vec::new(),
         current_lap: None,
-        input_latency_s: s.input_latency_s,
+        input_latency_s: s.input_latency_s.take(),
     };
     (s.sink)(LinkEvent::Frame(Box::new(link_frame)));
     controls

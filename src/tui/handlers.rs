@@ -156,8 +156,10 @@ impl App {
         while self.timing.frames.front().is_some_and(|&f| t - f > 2.0) {
             self.timing.frames.pop_front();
         }
-        if frame.input_latency_s.is_some() {
-            self.timing.input_latency_s = frame.input_latency_s;
+        self.timing.frames_received += 1;
+        if let Some(latency) = frame.input_latency_s {
+            self.timing.input_latency_s = Some(latency);
+            super::app::push_sample(&mut self.timing.input_latency_samples, latency);
         }
         if let Some(c) = &frame.frame.cameras.center {
             self.camera = Some(CameraView {

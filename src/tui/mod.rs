@@ -18,4 +18,4 @@ pub mod theme;
 pub mod widgets;
 
 pub use app::{App, Command};
-pub use session::{DriveOptions, SimChoice, run};
+pub use session::{DriveOptions, Inputs, SimChoice, drive, run};

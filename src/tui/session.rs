@@ -74,7 +74,7 @@ pub fn run(options: &DriveOptions) -> anyhow::Result<()> {
     let track = Track::resolve(&options.track)?;
     let camera = camera_pane(options.graphics);
     let mut terminal = super::terminal::enter().context("cannot set up the terminal")?;
-    let result = drive(&mut terminal, options, keymap, &track, camera);
+    let result = drive(&mut terminal, options, keymap, &track, camera, Inputs::Devices).map(drop);
     super::terminal::restore();
     result
 }
@@ -92,13 +92,24 @@ fn camera_pane(graphics: Graphics) -> CameraPane {
     }
 }
 
-fn drive<B: Backend>(
+/// Where the expert's input comes from.
+pub enum Inputs {
+    /// The terminal and any gamepads (the drive screen proper).
+    Devices,
+    /// A script on its own thread, sending events as a user would (benchmarks).
+    Scripted(Box<dyn FnOnce(EventSender) + Send>),
+}
+
+/// Runs the drive loop on `terminal` until the user (or the script) quits; returns the final
+/// state, whose timing samples the benchmark reads.
+pub fn drive<B: Backend>(
     terminal: &mut Terminal<B>,
     options: &DriveOptions,
     keymap: Keymap,
     track: &Arc<Track>,
     camera: CameraPane,
-) -> anyhow::Result<()>
+    inputs: Inputs,
+) -> anyhow::Result<App>
 where
     B::Error: Send + Sync + 'static,
 {
@@ -110,22 +121,32 @@ where
     let mut loop_state = Loop::new(options, track, events.clone(), camera)?;
     // The first frame goes out before anything that may wait on the terminal.
     loop_state.draw(terminal, &app)?;
-    event::spawn_terminal_input(events.clone(), stop.clone())?;
     event::spawn_tick(events.clone(), stop.clone())?;
-    let pad_events = events.clone();
-    crate::input::gamepad::spawn(
-        move |e| {
-            pad_events.send(Event::Pad(e));
-        },
-        stop.clone(),
-    )?;
+    match inputs {
+        Inputs::Devices => {
+            event::spawn_terminal_input(events.clone(), stop.clone())?;
+            let pad_events = events.clone();
+            crate::input::gamepad::spawn(
+                move |e| {
+                    pad_events.send(Event::Pad(e));
+                },
+                stop.clone(),
+            )?;
+        }
+        Inputs::Scripted(script) => {
+            let script_events = events.clone();
+            std::thread::Builder::new()
+                .name("scripted-input".into())
+                .spawn(move || script(script_events))?;
+        }
+    }
     if let Some(model) = &options.model {
         loop_state.link.send(LinkCommand::LoadModel(model.clone()));
     }
     let result = loop_state.run(terminal, &mut app, &rx);
     stop.store(true, Ordering::Relaxed);
     loop_state.finish_recording(&mut app);
-    result
+    result.map(|()| app)
 }
 
 /// The loop's own state: the link, the recorder, the camera cache, draw pacing.

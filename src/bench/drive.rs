@@ -1,0 +1,108 @@
+//! The drive screen under load: the real loop (built-in sim, recorder with three cameras,
+//! 30 fps redraws of the full screen into a `TestBackend`) driven by a scripted "expert" who
+//! presses a driving key every 125 ms, for a fixed time with recording on.
+//!
+//! Measured: key event (stamped when sent, as the terminal-input thread stamps a real key) to
+//! the simulator thread receiving the command; the cost of one redraw (layout, widgets, the
+//! camera's half-block encoding, the buffer diff; a real terminal adds its write); the
+//! process's CPU use (all threads: sim, renderer, recorder, UI) while driving at 10 Hz.
+
+use std::time::{Duration, Instant};
+
+use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+use ratatui::Terminal;
+use ratatui::backend::TestBackend;
+
+use crate::input::Keymap;
+use crate::sim::track::Track;
+use crate::tui::event::Event;
+use crate::tui::widgets::camera::{CameraPane, Graphics};
+use crate::tui::{DriveOptions, Inputs, SimChoice, drive};
+
+/// What [`measure`] found.
+#[derive(Debug, Clone, Copy)]
+pub struct DriveBench {
+    /// Key to simulator, median, ms.
+    pub key_to_sim_ms_p50: f64,
+    /// Key to simulator, 99th percentile, ms.
+    pub key_to_sim_ms_p99: f64,
+    /// One redraw at 80x24, median, ms.
+    pub redraw_ms_p50: f64,
+    /// One redraw, 99th percentile, ms.
+    pub redraw_ms_p99: f64,
+    /// Percent of one core the whole process used.
+    pub cpu_pct: f64,
+    /// Frames the UI received per second.
+    pub frames_per_s: f64,
+}
+
+fn percentile(samples: &[f64], q: f64) -> f64 {
+    let mut v = samples.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.get(((v.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN)
+}
+
+/// User plus system CPU seconds of this process (Linux), from /proc/self/stat.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+/// Drives for `seconds` with recording on; `None` if the loop failed.
+pub fn measure(seconds: f64) -> Option<DriveBench> {
+    let workspace =
+        std::env::temp_dir().join(format!("pitwall-bench-drive-{}", std::process::id()));
+    let options = DriveOptions {
+        sim: SimChoice::Builtin,
+        track: "speedway".into(),
+        listen: ([127, 0, 0, 1], 0).into(),
+        model: None,
+        max_speed_mph: 30.0,
+        set_speed_mph: 25.0,
+        workspace: workspace.clone(),
+        keymap: None,
+        graphics: Graphics::Halfblocks,
+    };
+    let track = Track::builtin("speedway").ok()?;
+    let mut terminal = Terminal::new(TestBackend::new(80, 24)).ok()?;
+    let script = Box::new(move |events: crate::tui::event::EventSender| {
+        let key = |c| Event::Key(KeyEvent::new(c, KeyModifiers::NONE));
+        events.send(key(KeyCode::Char('r')));
+        let end = Instant::now() + Duration::from_secs_f64(seconds);
+        let keys = [KeyCode::Up, KeyCode::Up, KeyCode::Left, KeyCode::Up, KeyCode::Right];
+        let mut i = 0;
+        while Instant::now() < end {
+            events.send(key(keys[i % keys.len()]));
+            i += 1;
+            std::thread::sleep(Duration::from_millis(125));
+        }
+        events.send(key(KeyCode::Char('q')));
+    });
+    let cpu_before = cpu_seconds();
+    let started = Instant::now();
+    let app = drive(
+        &mut terminal,
+        &options,
+        Keymap::default_keymap(),
+        &track,
+        CameraPane::halfblocks(),
+        Inputs::Scripted(script),
+    );
+    let wall = started.elapsed().as_secs_f64();
+    let cpu = cpu_seconds().zip(cpu_before).map_or(f64::NAN, |(a, b)| 100.0 * (a - b) / wall);
+    let _ = std::fs::remove_dir_all(&workspace);
+    let app = app.ok()?;
+    let t = &app.timing;
+    let latency: Vec<f64> = t.input_latency_samples.iter().map(|s| s * 1e3).collect();
+    let redraw: Vec<f64> = t.redraw_samples.iter().map(|s| s * 1e3).collect();
+    Some(DriveBench {
+        key_to_sim_ms_p50: percentile(&latency, 0.5),
+        key_to_sim_ms_p99: percentile(&latency, 0.99),
+        redraw_ms_p50: percentile(&redraw, 0.5),
+        redraw_ms_p99: percentile(&redraw, 0.99),
+        cpu_pct: cpu,
+        frames_per_s: t.frames_received as f64 / wall,
+    })
+}
