@@ -188,3 +188,60 @@ fn hostile_clients_do_not_stop_the_server() {
         run_client(&client_config(addr, 20, false), &AtomicBool::new(false), |_| {}).unwrap();
     assert!(report.steers >= 15, "{report:?}");
 }
+
+/// The drive screen's Unity link: the built-in sim plays the Unity sim, connects, and is
+/// steered by the expert's command; frames come back center-only, without ground truth, and
+/// the speed cap cuts throttle.
+#[test]
+fn the_drive_screens_unity_link_answers_with_the_experts_command() {
+    use pitwall::link::unity::UnityLink;
+    use pitwall::link::{LinkCommand, LinkEvent as DriveEvent, SimLink};
+
+    let (tx, frames) = channel();
+    let origin = std::time::Instant::now();
+    let mut link = UnityLink::spawn(
+        SocketAddr::from(([127, 0, 0, 1], 0)),
+        8.0,
+        25.0,
+        origin,
+        Box::new(move |e| drop(tx.send(e))),
+    )
+    .unwrap();
+    let expert = Controls { steering: -0.3, throttle: 0.8, brake: 0.0 };
+    link.send(LinkCommand::Expert { controls: expert, input_t: Some(0.0) });
+    let config = client_config(link.local_addr(), 60, false);
+    let mut steers = Vec::new();
+    run_client(&config, &AtomicBool::new(false), |e| {
+        if let ClientEvent::Steer(c) = e {
+            steers.push(c);
+        }
+    })
+    .unwrap();
+    assert!(steers.len() >= 50, "{} steers", steers.len());
+    assert!(
+        steers.iter().all(|c| (c.steering - expert.steering).abs() < 1e-6),
+        "the expert steers"
+    );
+    let link_frames: Vec<_> = frames
+        .try_iter()
+        .filter_map(|e| match e {
+            DriveEvent::Frame(f) => Some(f),
+            _ => None,
+        })
+        .collect();
+    assert!(link_frames.len() >= 50);
+    for f in &link_frames {
+        assert!(f.frame.truth.is_none(), "the Unity sim sends no truth");
+        let center = f.frame.cameras.center.as_ref().expect("center camera decoded");
+        assert_eq!((center.width, center.height), (320, 160));
+        assert!(f.frame.cameras.left.is_none() && f.frame.cameras.right.is_none());
+    }
+    assert!(
+        link_frames.iter().any(|f| f.input_latency_s.is_some()),
+        "the command's latency is reported"
+    );
+    let fast = link_frames.iter().filter(|f| f.frame.speed_mph > 8.0).collect::<Vec<_>>();
+    assert!(!fast.is_empty(), "the car got past the cap");
+    assert!(fast.iter().all(|f| f.executed.throttle == 0.0), "no throttle above the speed cap");
+    assert!(link_frames.iter().any(|f| f.executed.throttle == 0.8), "full command below the cap");
+}

@@ -30,7 +30,7 @@ struct State {
 pub struct UnityLink {
     state: Arc<Mutex<State>>,
     origin: Instant,
-    _server: UdacityServer,
+    server: UdacityServer,
 }
 
 impl std::fmt::Debug for UnityLink {
@@ -91,7 +91,12 @@ impl UnityLink {
         };
         let config = ServerConfig { listen, ..ServerConfig::default() };
         let server = UdacityServer::spawn(config, Box::new(responder), Box::new(on_event))?;
-        Ok(Self { state, origin, _server: server })
+        Ok(Self { state, origin, server })
+    }
+
+    /// The bound address (useful with port 0).
+    pub fn local_addr(&self) -> SocketAddr {
+        self.server.local_addr()
     }
 }
 

@@ -10,7 +10,7 @@ use ratatui::layout::{Rect, Size};
 use ratatui::widgets::Widget;
 use ratatui_image::picker::{Picker, ProtocolType};
 use ratatui_image::protocol::Protocol;
-use ratatui_image::{FilterType, Image, Resize};
+use ratatui_image::{Image, Resize};
 
 use crate::tui::app::CameraView;
 
@@ -74,9 +74,12 @@ impl std::fmt::Debug for CameraPane {
 }
 
 impl CameraPane {
-    /// Half blocks (the picker's assumed 10x20 font makes cells 1 x 2 image pixels).
+    /// Half blocks: each cell shows two pixels, one above the other.
     pub fn halfblocks() -> Self {
-        Self { picker: Picker::halfblocks(), key: None, encoded: None }
+        // A 1x2 "font" makes the image ratatui-image wants exactly one pixel per half block,
+        // so the resize below is the only one (its own filter would upscale to 10x20 a cell
+        // first and cost milliseconds per frame).
+        Self::with_protocol(ProtocolType::Halfblocks, (1, 2))
     }
 
     /// A graphics protocol with the terminal's font size in pixels.
@@ -125,15 +128,25 @@ impl CameraPane {
             cols,
             rows,
         );
-        let rgb = RgbImage::from_raw(view.width, view.height, view.rgb.to_vec())?;
+        let (w, h) =
+            (u32::from(cols) * u32::from(font.width), u32::from(rows) * u32::from(font.height));
+        let rgb = RgbImage::from_raw(w, h, resize(view, w, h)?)?;
         let protocol = self
             .picker
-            .new_protocol(
-                DynamicImage::ImageRgb8(rgb),
-                Size::new(cols, rows),
-                Resize::Scale(Some(FilterType::Triangle)),
-            )
+            .new_protocol(DynamicImage::ImageRgb8(rgb), Size::new(cols, rows), Resize::Fit(None))
             .ok()?;
         Some((protocol, at))
     }
+}
+
+/// Bilinear resize of the camera image to exactly `w` x `h` (fast_image_resize, SIMD).
+fn resize(view: &CameraView, w: u32, h: u32) -> Option<Vec<u8>> {
+    use fast_image_resize::images::{Image as FrImage, ImageRef};
+    use fast_image_resize::{FilterType, PixelType, ResizeAlg, ResizeOptions, Resizer};
+    let src = ImageRef::new(view.width, view.height, &view.rgb, PixelType::U8x3).ok()?;
+    let mut out = vec![0u8; (w * h * 3) as usize];
+    let mut dst = FrImage::from_slice_u8(w, h, &mut out, PixelType::U8x3).ok()?;
+    let options = ResizeOptions::new().resize_alg(ResizeAlg::Interpolation(FilterType::Bilinear));
+    Resizer::new().resize(&src, &mut dst, &options).ok()?;
+    Some(out)
 }
