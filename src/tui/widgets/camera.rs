@@ -139,7 +139,7 @@ impl CameraPane {
     }
 }
 
-/// Bilinear resize of the camera image to exactly `w` x `h` (fast_image_resize, SIMD).
+/// Bilinear resize of the camera image to exactly `w` x `h` (`fast_image_resize`, SIMD).
 fn resize(view: &CameraView, w: u32, h: u32) -> Option<Vec<u8>> {
     use fast_image_resize::images::{Image as FrImage, ImageRef};
     use fast_image_resize::{FilterType, PixelType, ResizeAlg, ResizeOptions, Resizer};
