@@ -31,8 +31,14 @@ fn every_shipped_preset_parses_and_binds_every_action_somewhere() {
         let map = resolve(name).unwrap_or_else(|e| panic!("preset {name}: {e}"));
         for &action in Action::ALL {
             let (keys, _) = map.bindings_of(action);
-            assert!(!keys.is_empty(), "preset {name}: no key for {action}");
+            let review = map.review_bindings_of(action);
+            assert!(!keys.is_empty() || !review.is_empty(), "preset {name}: no key for {action}");
         }
+        let review = map.review_bindings_of(Action::Quit);
+        assert!(
+            !review.is_empty() && !map.bindings_of(Action::Quit).0.is_empty(),
+            "both screens quit"
+        );
     }
     let default = Keymap::default_keymap();
     assert_eq!(default.keys[&key("up")], Action::Throttle);

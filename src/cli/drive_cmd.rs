@@ -1,4 +1,4 @@
-//! `pitwall drive` (and `pitwall` with no arguments): the drive screen.
+//! The terminal screens: `pitwall drive` (and `pitwall` with no arguments) and `pitwall review`.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -73,5 +73,26 @@ pub(super) fn drive(args: &DriveArgs) -> anyhow::Result<()> {
         workspace: args.workspace.clone(),
         keymap: args.keymap.clone(),
         graphics: args.graphics,
+    })
+}
+
+/// `pitwall review`
+#[derive(Debug, Clone, Args)]
+pub struct ReviewArgs {
+    /// The session folder (a pitwall session or any Udacity recording).
+    pub session: PathBuf,
+    /// A model whose steering predictions to plot beside the labels.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// A keymap preset or file (its `[review]` section).
+    #[arg(long)]
+    pub keymap: Option<String>,
+}
+
+pub(super) fn review(args: &ReviewArgs) -> anyhow::Result<()> {
+    crate::tui::review::run(&crate::tui::review::ReviewOptions {
+        session: args.session.clone(),
+        model: args.model.clone(),
+        keymap: args.keymap.clone(),
     })
 }

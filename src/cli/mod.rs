@@ -15,7 +15,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
-pub use drive_cmd::DriveArgs;
+pub use drive_cmd::{DriveArgs, ReviewArgs};
 
 /// pitwall: train end-to-end driving networks with an expert in the loop.
 #[derive(Debug, Parser)]
@@ -31,6 +31,9 @@ pub struct Cli {
 pub enum Command {
     /// The drive screen (the default): drive by keyboard or gamepad, toggle the model, record.
     Drive(DriveArgs),
+    /// Scrub through a session: trim, delete, relabel and overdub frames, undo; the recording
+    /// itself is never rewritten (edits go to its journal).
+    Review(ReviewArgs),
     /// List the built-in tracks with their lengths and turn counts.
     Tracks {
         /// Print JSON instead of a table.
@@ -391,6 +394,7 @@ pub fn one_line(e: &anyhow::Error) -> String {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command.unwrap_or_else(|| Command::Drive(DriveArgs::default())) {
         Command::Drive(args) => drive_cmd::drive(&args),
+        Command::Review(args) => drive_cmd::review(&args),
         Command::Tracks { json } => sim_cmd::tracks(json),
         Command::Sim(SimCommand::Render(args)) => sim_cmd::render(&args),
         Command::Sim(SimCommand::Run(args)) => sim_cmd::run(&args),

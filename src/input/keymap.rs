@@ -98,8 +98,10 @@ pub struct PadAxes {
 pub struct Keymap {
     /// The layers it was built from, for the help overlay.
     pub sources: Vec<String>,
-    /// Keyboard bindings.
+    /// Keyboard bindings of the drive screen.
     pub keys: BTreeMap<KeyChord, Action>,
+    /// Keyboard bindings of the review screen.
+    pub review_keys: BTreeMap<KeyChord, Action>,
     /// Pad button bindings.
     pub buttons: BTreeMap<PadButton, Action>,
     /// Pad axes.
@@ -164,6 +166,7 @@ impl Keymap {
         let mut map = Self {
             sources: Vec::new(),
             keys: BTreeMap::new(),
+            review_keys: BTreeMap::new(),
             buttons: BTreeMap::new(),
             axes: PadAxes {
                 steering: PadAxis::LeftStickX,
@@ -181,9 +184,22 @@ impl Keymap {
         Ok(map)
     }
 
-    /// The keys and buttons bound to `action`, as the help overlay lists them.
+    /// The drive screen's keys and the pad buttons bound to `action`, for the help overlay.
     pub fn bindings_of(&self, action: Action) -> (Vec<String>, Vec<String>) {
-        let keys = self.keys.iter().filter(|(_, a)| **a == action).map(|(k, _)| k.to_string());
+        self.bindings_in(&self.keys, action)
+    }
+
+    /// The review screen's keys bound to `action`.
+    pub fn review_bindings_of(&self, action: Action) -> Vec<String> {
+        self.review_keys.iter().filter(|(_, a)| **a == action).map(|(k, _)| k.to_string()).collect()
+    }
+
+    fn bindings_in(
+        &self,
+        keys: &BTreeMap<KeyChord, Action>,
+        action: Action,
+    ) -> (Vec<String>, Vec<String>) {
+        let keys = keys.iter().filter(|(_, a)| **a == action).map(|(k, _)| k.to_string());
         let buttons =
             self.buttons.iter().filter(|(_, a)| **a == action).map(|(b, _)| format!("{b:?}"));
         (keys.collect(), buttons.collect())
@@ -222,7 +238,7 @@ impl Layer {
         })?;
         let mut layer = Self { origin, text: text.to_owned(), preset: None, table };
         for key in layer.table.keys() {
-            if !matches!(key.as_str(), "preset" | "keyboard" | "gamepad" | "driving") {
+            if !matches!(key.as_str(), "preset" | "keyboard" | "review" | "gamepad" | "driving") {
                 return Err(layer.error(
                     layer.find_header(key).or_else(|| layer.find("", key)),
                     format!("unknown section `{key}`"),
@@ -288,24 +304,10 @@ impl Layer {
 
     fn apply(self, map: &mut Keymap) -> Result<(), KeymapError> {
         map.sources.push(self.origin.clone());
-        if let Some(keyboard) = self.table.get("keyboard") {
-            let mut seen: BTreeMap<KeyChord, (String, usize)> = BTreeMap::new();
-            for (key, value) in self.in_file_order("keyboard", self.table(keyboard, "keyboard")?) {
-                let line = self.find("keyboard", key);
-                let chord = KeyChord::parse(key).map_err(|m| self.error(line, m))?;
-                if let Some((other, other_line)) = seen.get(&chord) {
-                    return Err(self.error(
-                        line,
-                        format!(
-                            "`{key}` is the same key as `{other}` (line {other_line}), bound twice"
-                        ),
-                    ));
-                }
-                seen.insert(chord, (key.clone(), line.unwrap_or(0)));
-                match self.action("keyboard", key, value)? {
-                    Some(a) => map.keys.insert(chord, a),
-                    None => map.keys.remove(&chord),
-                };
+        for section in ["keyboard", "review"] {
+            if let Some(table) = self.table.get(section) {
+                let keys = if section == "keyboard" { &mut map.keys } else { &mut map.review_keys };
+                self.apply_keys(section, self.table(table, section)?, keys)?;
             }
         }
         if let Some(gamepad) = self.table.get("gamepad") {
@@ -313,6 +315,33 @@ impl Layer {
         }
         if let Some(driving) = self.table.get("driving") {
             map.driving = self.overlay("driving", driving, map.driving)?;
+        }
+        Ok(())
+    }
+
+    fn apply_keys(
+        &self,
+        section: &str,
+        table: &toml::Table,
+        keys: &mut BTreeMap<KeyChord, Action>,
+    ) -> Result<(), KeymapError> {
+        let mut seen: BTreeMap<KeyChord, (String, usize)> = BTreeMap::new();
+        for (key, value) in self.in_file_order(section, table) {
+            let line = self.find(section, key);
+            let chord = KeyChord::parse(key).map_err(|m| self.error(line, m))?;
+            if let Some((other, other_line)) = seen.get(&chord) {
+                return Err(self.error(
+                    line,
+                    format!(
+                        "`{key}` is the same key as `{other}` (line {other_line}), bound twice"
+                    ),
+                ));
+            }
+            seen.insert(chord, (key.clone(), line.unwrap_or(0)));
+            match self.action(section, key, value)? {
+                Some(a) => keys.insert(chord, a),
+                None => keys.remove(&chord),
+            };
         }
         Ok(())
     }

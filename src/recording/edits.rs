@@ -168,6 +168,18 @@ pub enum Edit {
         /// The tag.
         tag: String,
     },
+    /// New labels recorded live over the range (review's overdub: the expert re-drives a
+    /// corner); one value per frame for each label given.
+    Overdub {
+        /// Frames.
+        range: FrameRange,
+        /// New steering labels, one per frame of the range.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        steering: Option<Vec<f64>>,
+        /// New throttle labels, one per frame of the range.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        throttle: Option<Vec<f64>>,
+    },
 }
 
 impl Edit {
@@ -183,7 +195,8 @@ impl Edit {
             | Self::Interpolate { range, .. }
             | Self::Shift { range, .. }
             | Self::Tag { range, .. }
-            | Self::Untag { range, .. } => *range,
+            | Self::Untag { range, .. }
+            | Self::Overdub { range, .. } => *range,
         }
     }
 
@@ -220,6 +233,26 @@ impl Edit {
             }
             Self::Tag { tag, .. } | Self::Untag { tag, .. } if tag.trim().is_empty() => {
                 bad("a tag needs a name".into())
+            }
+            Self::Overdub { steering, throttle, .. } => {
+                if steering.is_none() && throttle.is_none() {
+                    return bad("an overdub needs steering or throttle values".into());
+                }
+                for (name, values) in [("steering", steering), ("throttle", throttle)] {
+                    if let Some(v) = values {
+                        if v.len() != r.len() {
+                            return bad(format!(
+                                "{} {name} values for {} frames",
+                                v.len(),
+                                r.len()
+                            ));
+                        }
+                        if let Some(bad_value) = v.iter().find(|x| !x.is_finite()) {
+                            return bad(format!("{name} value {bad_value} is not a finite number"));
+                        }
+                    }
+                }
+                Ok(())
             }
             _ => Ok(()),
         }

@@ -34,8 +34,14 @@ pub struct EffectiveView {
 impl EffectiveView {
     /// The session's labels with every edit in effect applied.
     pub fn of(session: &Session) -> Self {
+        Self::with_journal(session, &session.journal)
+    }
+
+    /// The session's labels with the edits of `journal` applied (review keeps its own journal
+    /// while the session index stays shared).
+    pub fn with_journal(session: &Session, journal: &super::journal::Journal) -> Self {
         let mut view = Self {
-            revision: session.journal.revision(),
+            revision: journal.revision(),
             frames: session
                 .frames
                 .iter()
@@ -50,7 +56,7 @@ impl EffectiveView {
                 })
                 .collect(),
         };
-        for edit in session.journal.applied() {
+        for edit in journal.applied() {
             view.apply(edit);
         }
         view
@@ -103,6 +109,18 @@ impl EffectiveView {
             }
             Edit::Untag { tag, .. } => {
                 self.frames[range.iter()].iter_mut().for_each(|f| f.tags.retain(|t| t != tag));
+            }
+            Edit::Overdub { steering, throttle, .. } => {
+                for (k, frame) in self.frames[range.iter()].iter_mut().enumerate() {
+                    if let Some(v) = steering.as_ref().and_then(|v| v.get(k)) {
+                        frame.steering = clamp_steering(*v);
+                        frame.relabelled = true;
+                    }
+                    if let Some(v) = throttle.as_ref().and_then(|v| v.get(k)) {
+                        frame.throttle = clamp_throttle(*v);
+                        frame.relabelled = true;
+                    }
+                }
             }
         }
     }

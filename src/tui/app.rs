@@ -247,7 +247,11 @@ impl App {
                 }
                 self.say(message);
             }
-            Event::Resize(..) => {}
+            // Review's events; the drive screen has none of them.
+            Event::Resize(..)
+            | Event::FrameImages(_)
+            | Event::Journal(_)
+            | Event::Predictions { .. } => {}
             Event::Redrawn(s) => {
                 self.timing.redraw_s = Some(s);
                 push_sample(&mut self.timing.redraw_samples, s);

@@ -42,6 +42,17 @@ pub enum Event {
     Tick,
     /// The last redraw took this long, seconds (shown in the status bar).
     Redrawn(f64),
+    /// Review: a frame's images were decoded.
+    FrameImages(Box<crate::tui::review::loader::LoadedFrame>),
+    /// Review: the journal changed (an edit, undo or redo was written).
+    Journal(Box<crate::tui::review::app::JournalUpdate>),
+    /// Review: the model's steering for frames `start..`.
+    Predictions {
+        /// First frame.
+        start: usize,
+        /// One prediction per frame.
+        steering: Vec<f64>,
+    },
 }
 
 /// An event and when it happened.

@@ -15,7 +15,6 @@ const MAX_SPEED_MPH: f64 = 150.0;
 impl App {
     pub(super) fn action(&mut self, t: f64, action: Action, out: &mut Vec<Command>) {
         match action {
-            Action::Throttle | Action::Brake | Action::SteerLeft | Action::SteerRight => {}
             Action::ToggleAutonomous => match self.control.mode {
                 Mode::Manual if self.model.is_none() => {
                     self.say("no model loaded: staying manual (pitwall drive --model FILE)");
@@ -89,6 +88,8 @@ impl App {
                 }
                 out.push(Command::Quit);
             }
+            // Driving keys act through the keyboard ramps; review's actions mean nothing here.
+            _ => {}
         }
     }
 

@@ -27,9 +27,17 @@ fn popup(area: Rect, width: u16, height: u16, title: &str, buf: &mut Buffer) -> 
 
 /// Every action with its keys and buttons, from the keymap itself.
 pub fn help(app: &App, area: Rect, buf: &mut Buffer) {
-    let inner = popup(area, 78, Action::ALL.len() as u16 + 4, "help: keys and buttons", buf);
+    let bound: Vec<Action> = Action::ALL
+        .iter()
+        .copied()
+        .filter(|&a| {
+            let (keys, buttons) = app.keymap.bindings_of(a);
+            !keys.is_empty() || !buttons.is_empty()
+        })
+        .collect();
+    let inner = popup(area, 78, bound.len() as u16 + 4, "help: keys and buttons", buf);
     let mut lines = Vec::new();
-    for &action in Action::ALL {
+    for action in bound {
         let (keys, buttons) = app.keymap.bindings_of(action);
         let mut bound = keys.join(" ");
         if !buttons.is_empty() {

@@ -1,0 +1,233 @@
+//! `pitwall review SESSION`: opens the session, starts the workers, runs the loop, and executes
+//! the app's commands: decodes through the frame loader, edits, undo and redo through the
+//! journal (validated first, one synced line each).
+
+use std::io::IsTerminal as _;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{RecvTimeoutError, channel};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context as _, bail};
+use ratatui::Terminal;
+use ratatui::backend::Backend;
+
+use super::app::{JournalUpdate, ReviewApp, ReviewCommand};
+use super::loader::FrameLoader;
+use super::render::{ReviewPanes, render};
+use crate::input::keymap::{Keymap, KeymapChoice, user_config_file};
+use crate::recording::edits::Edit;
+use crate::recording::journal::Journal;
+use crate::recording::reader::Session;
+use crate::recording::view::EffectiveView;
+use crate::tui::Inputs;
+use crate::tui::event::{self, Event, EventSender};
+
+/// What `pitwall review` was asked for.
+#[derive(Debug, Clone)]
+pub struct ReviewOptions {
+    /// The session folder.
+    pub session: PathBuf,
+    /// A model whose predictions to plot.
+    pub model: Option<PathBuf>,
+    /// `--keymap`.
+    pub keymap: Option<String>,
+}
+
+/// One line for an edit: "delete 100..120", "set steering 0.1 on 5..9".
+pub fn describe(edit: &Edit) -> String {
+    let r = edit.range();
+    let span = format!("{}..{}", r.start, r.end);
+    match edit {
+        Edit::Delete { .. } => format!("delete {span}"),
+        Edit::Restore { .. } => format!("restore {span}"),
+        Edit::Set { value, .. } => format!("set {value} on {span}"),
+        Edit::Scale { factor, .. } => format!("scale x{factor} on {span}"),
+        Edit::Offset { delta, .. } => format!("offset {delta:+} on {span}"),
+        Edit::Smooth { .. } => format!("smooth {span}"),
+        Edit::Interpolate { .. } => format!("interpolate {span}"),
+        Edit::Shift { frames, .. } => format!("shift {frames:+} on {span}"),
+        Edit::Tag { tag, .. } => format!("tag {tag} on {span}"),
+        Edit::Untag { tag, .. } => format!("untag {tag} on {span}"),
+        Edit::Overdub { .. } => format!("overdub {span}"),
+    }
+}
+
+/// Runs the review screen until the user quits.
+pub fn run(options: &ReviewOptions) -> anyhow::Result<()> {
+    if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
+        bail!(
+            "the review screen needs a terminal; `pitwall info` and `pitwall export` work headless"
+        );
+    }
+    let user_file = user_config_file().filter(|p| p.exists());
+    let keymap = Keymap::resolve(&KeymapChoice { keymap: options.keymap.clone(), user_file })?;
+    let session = Session::open(&options.session)?;
+    if session.frames.is_empty() {
+        bail!("{}: the session has no frames", options.session.display());
+    }
+    let mut terminal = crate::tui::terminal::enter().context("cannot set up the terminal")?;
+    let result =
+        review(&mut terminal, session, keymap, options.model.clone(), Inputs::Devices).map(drop);
+    crate::tui::terminal::restore();
+    result
+}
+
+/// The loop's own state.
+struct Executor {
+    session: Arc<Session>,
+    journal: Journal,
+    loader: FrameLoader,
+    events: EventSender,
+}
+
+impl Executor {
+    fn execute(&mut self, command: ReviewCommand) {
+        match command {
+            ReviewCommand::Load(requests) => self.loader.request(requests),
+            ReviewCommand::Edit(edit) => {
+                let result = edit
+                    .validate(self.session.frames.len())
+                    .and_then(|()| self.journal.push(edit.clone()));
+                match result {
+                    Ok(rev) => self.publish(format!("rev {rev}: {}", describe(&edit))),
+                    Err(e) => {
+                        self.events.send(Event::RecordingError(format!("edit not saved: {e}")));
+                    }
+                }
+            }
+            ReviewCommand::Undo | ReviewCommand::Redo => {
+                let undo = command == ReviewCommand::Undo;
+                let what = if undo { self.journal.undoable() } else { self.journal.redoable() }
+                    .map(describe);
+                let result = if undo { self.journal.undo() } else { self.journal.redo() };
+                match (result, what) {
+                    (Ok(Some(_)), Some(what)) => {
+                        self.publish(format!("{} {what}", if undo { "undid" } else { "redid" }));
+                    }
+                    (Ok(_), _) => {
+                        self.events.send(Event::RecordingError(format!(
+                            "nothing to {}",
+                            if undo { "undo" } else { "redo" }
+                        )));
+                    }
+                    (Err(e), _) => {
+                        self.events
+                            .send(Event::RecordingError(format!("journal not written: {e}")));
+                    }
+                }
+            }
+            ReviewCommand::EnableKeyboardEnhancement => {
+                if let Err(e) = crate::tui::terminal::enable_key_releases() {
+                    self.events
+                        .send(Event::RecordingError(format!("cannot enable key releases: {e}")));
+                }
+            }
+            ReviewCommand::Quit => {}
+        }
+    }
+
+    fn publish(&self, message: String) {
+        let update = JournalUpdate {
+            view: EffectiveView::with_journal(&self.session, &self.journal),
+            undo: self.journal.undoable().map(describe),
+            redo: self.journal.redoable().map(describe),
+            message,
+        };
+        self.events.send(Event::Journal(Box::new(update)));
+    }
+}
+
+/// Runs the review loop on `terminal` until the user (or the script of `inputs`) quits;
+/// returns the final state.
+pub fn review<B: Backend>(
+    terminal: &mut Terminal<B>,
+    session: Session,
+    keymap: Keymap,
+    model: Option<PathBuf>,
+    inputs: Inputs,
+) -> anyhow::Result<ReviewApp>
+where
+    B::Error: Send + Sync + 'static,
+{
+    let (tx, rx) = channel();
+    let events = EventSender::new(tx, Instant::now());
+    let stop = Arc::new(AtomicBool::new(false));
+    let journal = session.journal.clone();
+    let session = Arc::new(session);
+    let mut app = ReviewApp::new(
+        keymap,
+        session.clone(),
+        journal.undoable().map(describe),
+        journal.redoable().map(describe),
+    );
+    let mut exec = Executor {
+        session: session.clone(),
+        journal,
+        loader: FrameLoader::spawn(events.clone())?,
+        events: events.clone(),
+    };
+    let mut panes = ReviewPanes::default();
+    let mut first = Vec::new();
+    app.seek(0, &mut first);
+    for c in first {
+        exec.execute(c);
+    }
+    terminal.draw(|f| render(&app, &mut panes, f.area(), f.buffer_mut()))?;
+    event::spawn_tick(events.clone(), stop.clone())?;
+    match inputs {
+        Inputs::Devices => {
+            event::spawn_terminal_input(events.clone(), stop.clone())?;
+            let pad = events.clone();
+            crate::input::gamepad::spawn(
+                move |e| {
+                    pad.send(Event::Pad(e));
+                },
+                stop.clone(),
+            )?;
+        }
+        Inputs::Scripted(script) => {
+            let script_events = events.clone();
+            std::thread::Builder::new()
+                .name("scripted-input".into())
+                .spawn(move || script(script_events))?;
+        }
+    }
+    if let Some(model) = model {
+        super::predictor::spawn(model, session.clone(), events.clone(), stop.clone())?;
+    }
+    let frame_gap = Duration::from_secs_f64(1.0 / 30.0);
+    let mut last_draw = Instant::now();
+    let mut dirty = false;
+    while !app.quitting {
+        let wait = if dirty {
+            frame_gap.saturating_sub(last_draw.elapsed())
+        } else {
+            Duration::from_millis(100)
+        };
+        let mut pending = Vec::new();
+        match rx.recv_timeout(wait) {
+            Ok(e) => pending.push(e),
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => break,
+        }
+        pending.extend(rx.try_iter());
+        for stamped in pending {
+            let tick = matches!(stamped.event, Event::Tick);
+            let cursor = app.cursor;
+            let commands = app.update(stamped.t, stamped.event);
+            dirty |= !tick || cursor != app.cursor || !commands.is_empty();
+            for c in commands {
+                exec.execute(c);
+            }
+        }
+        if dirty && last_draw.elapsed() >= frame_gap {
+            terminal.draw(|f| render(&app, &mut panes, f.area(), f.buffer_mut()))?;
+            last_draw = Instant::now();
+            dirty = false;
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    Ok(app)
+}
