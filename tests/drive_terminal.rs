@@ -1,4 +1,4 @@
-//! The drive screen in a real terminal: tmux runs `pitwall` with no arguments, keys are sent as
+//! The drive and review screens in a real terminal: tmux runs `pitwall` with no arguments, keys are sent as
 //! a user types them (tmux passes presses and auto-repeat only, so this exercises the keyboard
 //! fallback), the pane is captured and read, and the recorded session is checked on disk.
 //! Waits poll the pane for what should appear, with a deadline; nothing sleeps a fixed time
@@ -13,8 +13,8 @@ struct Tmux {
 }
 
 impl Tmux {
-    fn start(dir: &Path, command: &str) -> Self {
-        let name = format!("pitwall-e2e-{}", std::process::id());
+    fn start(dir: &Path, command: &str, tag: &str) -> Self {
+        let name = format!("pitwall-e2e-{tag}-{}", std::process::id());
         let status = Command::new("tmux")
             .args(["new-session", "-d", "-s", &name, "-x", "80", "-y", "24", "-c"])
             .arg(dir)
@@ -100,7 +100,7 @@ fn drive_record_and_quit_in_a_real_terminal() {
     let script = format!(
         "'{bin}'; echo \"exit=$?\"; stty -a | tr ' ' '\\n' | grep -x -e icanon -e -icanon -e echo -e -echo; sleep 60"
     );
-    let tmux = Tmux::start(dir.path(), &script);
+    let tmux = Tmux::start(dir.path(), &script, "drive");
     let wait = Duration::from_secs(30);
     let pane = tmux.wait_for("the drive screen", wait, |p| {
         p.contains("built-in speedway") && p.contains("fps")
@@ -153,5 +153,82 @@ fn drive_record_and_quit_in_a_real_terminal() {
     assert!(
         sidecar.lines().skip(1).all(|l| l.split(',').nth(3) == Some("manual")),
         "who drove is recorded"
+    );
+}
+
+/// Review in tmux: open a recorded session, select a stretch and delete it, relabel another,
+/// quit; reopen and find the edits; `pitwall export` applies them; the recording is untouched.
+#[test]
+fn review_delete_relabel_quit_and_reopen_in_a_real_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_pitwall");
+    let session = dir.path().join("s1");
+    let status = Command::new(bin)
+        .args([
+            "record",
+            "--expert",
+            "--track",
+            "speedway",
+            "--laps",
+            "1",
+            "--speed",
+            "30",
+            "--cameras",
+            "all",
+            "--out",
+        ])
+        .arg(&session)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let originals =
+        ["driving_log.csv", "frames.csv"].map(|f| std::fs::read(session.join(f)).unwrap());
+    let script = format!("'{bin}' review s1; echo \"exit=$?\"; sleep 60");
+    let tmux = Tmux::start(dir.path(), &script, "review");
+    let wait = Duration::from_secs(30);
+    tmux.wait_for("the review screen", wait, |p| {
+        p.contains("pitwall review │ s1") && p.contains("frame 0/")
+    });
+    // Frames 10..=20 deleted: one second in, mark, one second more, mark, delete.
+    tmux.keys(&["Up", "i", "Up", "o", "x"]);
+    tmux.wait_for("the delete", wait, |p| p.contains("undo: delete 10..21"));
+    // Frames 50..=52 relabelled to steering 0.5.
+    tmux.keys(&["g"]);
+    tmux.keys(&["-l", "50"]);
+    tmux.keys(&["Enter", "i", "Right", "Right", "o", "s"]);
+    tmux.keys(&["-l", "0.5"]);
+    tmux.keys(&["Enter"]);
+    let pane = tmux.wait_for("the relabel", wait, |p| p.contains("undo: set 0.5 on 50..53"));
+    assert!(pane.contains("rev 2"), "{pane}");
+    tmux.keys(&["q"]);
+    tmux.wait_for("review to exit", wait, |p| p.contains("exit=0"));
+    drop(tmux);
+
+    // Reopen: the journal is there, and undo would undo the relabel.
+    let script = format!("'{bin}' review s1; echo \"exit=$?\"; sleep 60");
+    let tmux = Tmux::start(dir.path(), &script, "review2");
+    let pane =
+        tmux.wait_for("the review screen again", wait, |p| p.contains("pitwall review │ s1"));
+    assert!(pane.contains("rev 2") && pane.contains("undo: set 0.5 on 50..53"), "{pane}");
+    tmux.keys(&["q"]);
+    tmux.wait_for("review to exit", wait, |p| p.contains("exit=0"));
+
+    let out = dir.path().join("exported");
+    let status =
+        Command::new(bin).args(["export"]).arg(&session).arg("--out").arg(&out).status().unwrap();
+    assert!(status.success());
+    let exported = pitwall::recording::Session::open(&out).unwrap();
+    let original = pitwall::recording::Session::open(&session).unwrap();
+    assert_eq!(
+        exported.frames.len(),
+        original.frames.len() - 11,
+        "the deleted frames are left out"
+    );
+    // Frame 50 of the session is row 39 of the export (11 rows before it were deleted).
+    assert_eq!(exported.frames[39].steering, 0.5);
+    assert_eq!(exported.frames[41].steering, 0.5);
+    assert_eq!(
+        ["driving_log.csv", "frames.csv"].map(|f| std::fs::read(session.join(f)).unwrap()),
+        originals
     );
 }

@@ -229,5 +229,11 @@ where
         }
     }
     stop.store(true, Ordering::Relaxed);
+    // Edits made just before quitting are on disk; let the state returned say so too.
+    for stamped in rx.try_iter() {
+        if matches!(stamped.event, Event::Journal(_) | Event::RecordingError(_)) {
+            app.update(stamped.t, stamped.event);
+        }
+    }
     Ok(app)
 }
