@@ -326,7 +326,8 @@ fn run_script(dir: &Path, script: Vec<Event>) -> ReviewApp {
         }
         events.send(ch('q'));
     });
-    review(&mut terminal, session, Keymap::default_keymap(), None, Inputs::Scripted(send)).unwrap()
+    review(&mut terminal, session, Keymap::default_keymap(), None, Inputs::Scripted(send), None)
+        .unwrap()
 }
 
 #[test]

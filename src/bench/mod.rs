@@ -5,6 +5,7 @@ mod drive;
 mod link;
 mod model;
 mod recording;
+mod review;
 
 use std::fmt::Write as _;
 use std::ops::ControlFlow;
@@ -63,6 +64,16 @@ pub struct BenchReport {
     pub drive_cpu_pct_10hz_recording: f64,
     /// Frames per second the drive screen received meanwhile (the target is 10).
     pub drive_frames_per_s: f64,
+    /// Review: open a 50,000-frame three-camera session (index, effective view, marks).
+    pub review_open_50k_ms: f64,
+    /// Review: one frame step, key to the new frame's image drawn, median.
+    pub review_step_ms_p50: f64,
+    /// The same, 99th percentile.
+    pub review_step_ms_p99: f64,
+    /// Review: frames drawn with their image per second at 4x (every frame is 40).
+    pub review_play_4x_fps: f64,
+    /// Review: frames the 4x playhead passed without drawing them with their image.
+    pub review_play_4x_dropped: f64,
 }
 
 impl BenchReport {
@@ -91,6 +102,11 @@ impl BenchReport {
             ("drive_redraw_ms_p99", self.drive_redraw_ms_p99, "ms"),
             ("drive_cpu_pct_10hz_recording", self.drive_cpu_pct_10hz_recording, "% of a core"),
             ("drive_frames_per_s", self.drive_frames_per_s, "frames/s"),
+            ("review_open_50k_ms", self.review_open_50k_ms, "ms"),
+            ("review_step_ms_p50", self.review_step_ms_p50, "ms"),
+            ("review_step_ms_p99", self.review_step_ms_p99, "ms"),
+            ("review_play_4x_fps", self.review_play_4x_fps, "frames/s"),
+            ("review_play_4x_dropped", self.review_play_4x_dropped, "frames"),
         ];
         for (k, v, unit) in rows {
             let _ = writeln!(out, "{k:<28} {v:>10.2} {unit}");
@@ -99,7 +115,7 @@ impl BenchReport {
     }
 }
 
-/// Runs every benchmark (about a minute).
+/// Runs every benchmark (about a minute and a half).
 ///
 /// # Panics
 /// If a built-in track fails to parse (a build defect the tests catch).
@@ -163,6 +179,7 @@ pub fn run() -> BenchReport {
     let (link_p50, link_p99, link_rate) = link::run(encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32))
         .unwrap_or((f64::NAN, f64::NAN, f64::NAN));
     let drive = drive::measure(10.0);
+    let review = review::measure(&options.track);
     let lap = run_expert(&options, |f, _| {
         std::hint::black_box(f);
         ControlFlow::Continue(())
@@ -190,6 +207,11 @@ pub fn run() -> BenchReport {
         drive_redraw_ms_p99: drive.map_or(f64::NAN, |d| d.redraw_ms_p99),
         drive_cpu_pct_10hz_recording: drive.map_or(f64::NAN, |d| d.cpu_pct),
         drive_frames_per_s: drive.map_or(f64::NAN, |d| d.frames_per_s),
+        review_open_50k_ms: review.map_or(f64::NAN, |r| r.open_ms),
+        review_step_ms_p50: review.map_or(f64::NAN, |r| r.step_ms_p50),
+        review_step_ms_p99: review.map_or(f64::NAN, |r| r.step_ms_p99),
+        review_play_4x_fps: review.map_or(f64::NAN, |r| r.play_4x_fps),
+        review_play_4x_dropped: review.map_or(f64::NAN, |r| r.play_4x_dropped),
     }
 }
 

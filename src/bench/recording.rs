@@ -18,10 +18,10 @@ pub const OPEN_FRAMES: u64 = 50_000;
 const WRITER_FRAMES: u64 = 300;
 
 /// A scratch folder removed on drop.
-struct Scratch(PathBuf);
+pub(super) struct Scratch(pub(super) PathBuf);
 
 impl Scratch {
-    fn new(what: &str) -> Self {
+    pub(super) fn new(what: &str) -> Self {
         let dir = std::env::temp_dir().join(format!("pitwall-bench-{what}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         Self(dir)
@@ -70,7 +70,7 @@ fn frame(i: u64, jpeg: [Arc<[u8]>; 3]) -> RecordedFrame {
     }
 }
 
-fn record(dir: &Path, frames: u64, images: &[[Arc<[u8]>; 3]]) -> Option<f64> {
+pub(super) fn record(dir: &Path, frames: u64, images: &[[Arc<[u8]>; 3]]) -> Option<f64> {
     let recorder = Recorder::create(dir, &info(), Box::new(drop)).ok()?;
     for i in 0..frames {
         recorder.submit(frame(i, images[i as usize % images.len()].clone())).ok()?;

@@ -19,4 +19,4 @@ pub mod session;
 pub mod timeline;
 
 pub use app::{ReviewApp, ReviewCommand};
-pub use session::{ReviewOptions, describe, review, run};
+pub use session::{Drawn, ReviewOptions, Trace, describe, review, run};

@@ -69,7 +69,8 @@ pub fn run(options: &ReviewOptions) -> anyhow::Result<()> {
     }
     let mut terminal = crate::tui::terminal::enter().context("cannot set up the terminal")?;
     let result =
-        review(&mut terminal, session, keymap, options.model.clone(), Inputs::Devices).map(drop);
+        review(&mut terminal, session, keymap, options.model.clone(), Inputs::Devices, None)
+            .map(drop);
     crate::tui::terminal::restore();
     result
 }
@@ -139,14 +140,38 @@ impl Executor {
     }
 }
 
+/// What the loop did, for benchmarks: when keys arrived, and what each draw showed.
+#[derive(Debug, Clone, Default)]
+pub struct Trace {
+    /// Stamps of key events, seconds.
+    pub keys: Vec<f64>,
+    /// One entry per draw.
+    pub draws: Vec<Drawn>,
+}
+
+/// One draw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Drawn {
+    /// When the draw finished, seconds on the events' clock.
+    pub t: f64,
+    /// The frame on screen.
+    pub cursor: usize,
+    /// Whether its center image was decoded (not "loading…").
+    pub image: bool,
+}
+
+/// Draws per second at most: 4x playback of a 10 Hz session shows 40 frames a second.
+const MAX_FPS: f64 = 60.0;
+
 /// Runs the review loop on `terminal` until the user (or the script of `inputs`) quits;
-/// returns the final state.
+/// returns the final state. `trace`, when given, records keys and draws.
 pub fn review<B: Backend>(
     terminal: &mut Terminal<B>,
     session: Session,
     keymap: Keymap,
     model: Option<PathBuf>,
     inputs: Inputs,
+    trace: Option<&mut Trace>,
 ) -> anyhow::Result<ReviewApp>
 where
     B::Error: Send + Sync + 'static,
@@ -197,7 +222,31 @@ where
     if let Some(model) = model {
         super::predictor::spawn(model, session.clone(), events.clone(), stop.clone())?;
     }
-    let frame_gap = Duration::from_secs_f64(1.0 / 30.0);
+    let mut no_trace = Trace::default();
+    let trace = trace.unwrap_or(&mut no_trace);
+    let result = run_loop(terminal, &mut app, &mut exec, &mut panes, &rx, trace);
+    stop.store(true, Ordering::Relaxed);
+    // Edits made just before quitting are on disk; let the state returned say so too.
+    for stamped in rx.try_iter() {
+        if matches!(stamped.event, Event::Journal(_) | Event::RecordingError(_)) {
+            app.update(stamped.t, stamped.event);
+        }
+    }
+    result.map(|()| app)
+}
+
+fn run_loop<B: Backend>(
+    terminal: &mut Terminal<B>,
+    app: &mut ReviewApp,
+    exec: &mut Executor,
+    panes: &mut ReviewPanes,
+    rx: &std::sync::mpsc::Receiver<crate::tui::event::Stamped>,
+    trace: &mut Trace,
+) -> anyhow::Result<()>
+where
+    B::Error: Send + Sync + 'static,
+{
+    let frame_gap = Duration::from_secs_f64(1.0 / MAX_FPS);
     let mut last_draw = Instant::now();
     let mut dirty = false;
     while !app.quitting {
@@ -210,10 +259,13 @@ where
         match rx.recv_timeout(wait) {
             Ok(e) => pending.push(e),
             Err(RecvTimeoutError::Timeout) => {}
-            Err(RecvTimeoutError::Disconnected) => break,
+            Err(RecvTimeoutError::Disconnected) => return Ok(()),
         }
         pending.extend(rx.try_iter());
         for stamped in pending {
+            if matches!(stamped.event, Event::Key(_)) {
+                trace.keys.push(stamped.t);
+            }
             let tick = matches!(stamped.event, Event::Tick);
             let cursor = app.cursor;
             let commands = app.update(stamped.t, stamped.event);
@@ -223,17 +275,16 @@ where
             }
         }
         if dirty && last_draw.elapsed() >= frame_gap {
-            terminal.draw(|f| render(&app, &mut panes, f.area(), f.buffer_mut()))?;
+            terminal.draw(|f| render(app, panes, f.area(), f.buffer_mut()))?;
             last_draw = Instant::now();
             dirty = false;
+            let image = matches!(
+                app.images.get(&app.cursor),
+                Some([super::loader::ImageSlot::Loaded(_), ..])
+            );
+            let t = exec.events.origin().elapsed().as_secs_f64();
+            trace.draws.push(Drawn { t, cursor: app.cursor, image });
         }
     }
-    stop.store(true, Ordering::Relaxed);
-    // Edits made just before quitting are on disk; let the state returned say so too.
-    for stamped in rx.try_iter() {
-        if matches!(stamped.event, Event::Journal(_) | Event::RecordingError(_)) {
-            app.update(stamped.t, stamped.event);
-        }
-    }
-    Ok(app)
+    Ok(())
 }
