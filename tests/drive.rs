@@ -396,3 +396,34 @@ fn snapshot_help_and_calibration_overlays() {
     app.update(1.5, char_key('c'));
     insta::assert_snapshot!("calibration_80x24", screen(&app, 80, 24));
 }
+
+#[test]
+fn tab_picks_a_workspace_session_and_opens_it_in_review() {
+    use pitwall::tui::workspace::SessionSummary;
+    let mut app = app();
+    assert!(matches!(app.update(1.0, press(KeyCode::Tab)).as_slice(), [Command::ListSessions]));
+    app.update(1.1, Event::Sessions(Vec::new()));
+    assert!(app.picker.is_none() && app.log.back().unwrap().1.contains("no sessions"));
+    app.update(1.2, press(KeyCode::Tab));
+    let session = |name: &str| SessionSummary {
+        path: PathBuf::from("recordings").join(name),
+        name: name.into(),
+        frames: 100,
+        revision: 0,
+    };
+    app.update(1.3, Event::Sessions(vec![session("b"), session("a")]));
+    insta::assert_snapshot!("picker_80x24", screen(&app, 80, 24));
+    assert!(
+        app.update(1.4, press(KeyCode::Left)).is_empty(),
+        "the picker holds the keys: no steering"
+    );
+    app.update(1.5, press(KeyCode::Down));
+    let out = app.update(1.6, press(KeyCode::Enter));
+    assert!(matches!(out.as_slice(), [Command::Review(p)] if p.ends_with("a")), "{out:?}");
+    assert!(app.picker.is_none());
+    // Not while recording: the recording would go on without a driver.
+    app.update(2.0, char_key('r'));
+    app.update(2.1, Event::RecordingStarted(PathBuf::from("recordings/c")));
+    assert!(app.update(2.2, press(KeyCode::Tab)).is_empty());
+    assert!(app.log.back().unwrap().1.contains("stop recording first"));
+}

@@ -32,6 +32,10 @@ pub enum Command {
     StopRecording,
     /// Append an edit to the session being recorded (discard, bookmark).
     Edit(Edit),
+    /// List the workspace's sessions (answered with [`Event::Sessions`]).
+    ListSessions,
+    /// Pause driving and open this session in the review screen.
+    Review(PathBuf),
     /// Turn on key release reporting (kitty keyboard protocol).
     EnableKeyboardEnhancement,
     /// Leave.
@@ -166,6 +170,8 @@ pub struct App {
     pub show_help: bool,
     /// Calibration view shown.
     pub show_calibration: bool,
+    /// The session picker, when open: the sessions and the highlighted one.
+    pub picker: Option<(Vec<crate::tui::workspace::SessionSummary>, usize)>,
     /// Time of the latest event.
     pub now: f64,
     /// Set when the app should exit.
@@ -200,6 +206,7 @@ impl App {
             log: VecDeque::new(),
             show_help: false,
             show_calibration: false,
+            picker: None,
             now: 0.0,
             quitting: false,
         }
@@ -248,6 +255,10 @@ impl App {
                 self.say(message);
             }
             // Review's events; the drive screen has none of them.
+            Event::Sessions(sessions) if sessions.is_empty() => {
+                self.say("no sessions in the workspace yet: record one with r");
+            }
+            Event::Sessions(sessions) => self.picker = Some((sessions, 0)),
             Event::Resize(..)
             | Event::FrameImages(_)
             | Event::Journal(_)
@@ -273,6 +284,12 @@ impl App {
     }
 
     fn key(&mut self, t: f64, key: &KeyEvent, out: &mut Vec<Command>) {
+        if self.picker.is_some() {
+            if key.kind != KeyEventKind::Release {
+                self.picker_key(key, out);
+            }
+            return;
+        }
         let Some(action) =
             KeyChord::from_event(key).and_then(|c| self.keymap.keys.get(&c).copied())
         else {
@@ -302,6 +319,23 @@ impl App {
                     self.action(t, action, out);
                 }
             }
+        }
+    }
+
+    /// The picker takes the arrows, enter and esc (and q) while it is open.
+    fn picker_key(&mut self, key: &KeyEvent, out: &mut Vec<Command>) {
+        use crossterm::event::KeyCode;
+        let Some((sessions, selected)) = self.picker.as_mut() else { return };
+        match key.code {
+            KeyCode::Up => *selected = selected.saturating_sub(1),
+            KeyCode::Down => *selected = (*selected + 1).min(sessions.len() - 1),
+            KeyCode::Enter => {
+                let path = sessions[*selected].path.clone();
+                self.picker = None;
+                out.push(Command::Review(path));
+            }
+            KeyCode::Esc | KeyCode::Char('q') => self.picker = None,
+            _ => {}
         }
     }
 

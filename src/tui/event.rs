@@ -46,6 +46,8 @@ pub enum Event {
     FrameImages(Box<crate::tui::review::loader::LoadedFrame>),
     /// Review: the journal changed (an edit, undo or redo was written).
     Journal(Box<crate::tui::review::app::JournalUpdate>),
+    /// The sessions of the workspace, for the review picker.
+    Sessions(Vec<crate::tui::workspace::SessionSummary>),
     /// Review: the model's steering for frames `start..`.
     Predictions {
         /// First frame.
@@ -111,7 +113,10 @@ pub fn spawn_tick(events: EventSender, stop: Arc<AtomicBool>) -> std::io::Result
 /// Starts the "terminal-input" thread. It first asks whether the terminal supports keyboard
 /// enhancement (up to 2 s on a terminal that never answers, so it runs here, after the first
 /// frame is on screen, and it is the only reader of stdin), then reads events until `stop`.
-pub fn spawn_terminal_input(events: EventSender, stop: Arc<AtomicBool>) -> std::io::Result<()> {
+pub fn spawn_terminal_input(
+    events: EventSender,
+    stop: Arc<AtomicBool>,
+) -> std::io::Result<std::thread::JoinHandle<()>> {
     use crossterm::event::{self as ct, Event as CtEvent};
     std::thread::Builder::new().name("terminal-input".into()).spawn(move || {
         let enhanced = crossterm::terminal::supports_keyboard_enhancement().unwrap_or(false);
@@ -133,6 +138,5 @@ pub fn spawn_terminal_input(events: EventSender, stop: Arc<AtomicBool>) -> std::
                 return;
             }
         }
-    })?;
-    Ok(())
+    })
 }

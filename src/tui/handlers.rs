@@ -80,6 +80,13 @@ impl App {
                 out.push(Command::Link(LinkCommand::SetSpeed(self.set_speed_mph)));
             }
             Action::Calibration => self.show_calibration = !self.show_calibration,
+            Action::OpenReview => {
+                if matches!(self.recording, Recording::Off) {
+                    out.push(Command::ListSessions);
+                } else {
+                    self.say("stop recording first (r), then review");
+                }
+            }
             Action::Help => self.show_help = !self.show_help,
             Action::Quit => {
                 self.quitting = true;

@@ -17,6 +17,7 @@ pub mod session;
 pub mod terminal;
 pub mod theme;
 pub mod widgets;
+pub mod workspace;
 
 pub use app::{App, Command};
 pub use session::{DriveOptions, Inputs, SimChoice, drive, run};

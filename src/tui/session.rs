@@ -124,7 +124,7 @@ where
     event::spawn_tick(events.clone(), stop.clone())?;
     match inputs {
         Inputs::Devices => {
-            event::spawn_terminal_input(events.clone(), stop.clone())?;
+            loop_state.start_input()?;
             let pad_events = events.clone();
             crate::input::gamepad::spawn(
                 move |e| {
@@ -145,6 +145,7 @@ where
     }
     let result = loop_state.run(terminal, &mut app, &rx);
     stop.store(true, Ordering::Relaxed);
+    loop_state.stop_input();
     loop_state.finish_recording(&mut app);
     result.map(|()| app)
 }
@@ -160,6 +161,11 @@ struct Loop {
     events: EventSender,
     camera: CameraPane,
     last_draw: Option<Instant>,
+    /// The terminal-input thread and its own stop flag (review takes stdin over for a while).
+    input: Option<(std::thread::JoinHandle<()>, Arc<AtomicBool>)>,
+    /// A session to open in review once the current events are handled.
+    pending_review: Option<PathBuf>,
+    model: Option<PathBuf>,
 }
 
 impl Loop {
@@ -227,6 +233,9 @@ impl Loop {
             events,
             camera,
             last_draw: None,
+            input: None,
+            pending_review: None,
+            model: options.model.clone(),
         })
     }
 
@@ -256,6 +265,10 @@ impl Loop {
             }
             if app.quitting {
                 return Ok(());
+            }
+            if let Some(path) = self.pending_review.take() {
+                self.review(terminal, app, &path);
+                dirty = true;
             }
             if dirty && self.last_draw.is_none_or(|at| at.elapsed() >= frame_gap) {
                 let seconds = self.draw(terminal, app)?;
@@ -319,8 +332,68 @@ impl Loop {
                         .send(Event::RecordingError(format!("cannot enable key releases: {e}")));
                 }
             }
+            Command::ListSessions => {
+                self.events.send(Event::Sessions(super::workspace::list(&self.workspace)));
+            }
+            Command::Review(path) => self.pending_review = Some(path),
             Command::Quit => {}
         }
+    }
+
+    fn start_input(&mut self) -> std::io::Result<()> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let handle = event::spawn_terminal_input(self.events.clone(), stop.clone())?;
+        self.input = Some((handle, stop));
+        Ok(())
+    }
+
+    /// Stops the terminal-input thread and waits for it (it polls every 100 ms).
+    fn stop_input(&mut self) {
+        if let Some((handle, stop)) = self.input.take() {
+            stop.store(true, Ordering::Relaxed);
+            let _ = handle.join();
+        }
+    }
+
+    /// Pauses the simulator, runs the review screen on `path` with the terminal and stdin
+    /// handed over, then resumes driving where it was.
+    fn review<B: Backend>(
+        &mut self,
+        terminal: &mut Terminal<B>,
+        app: &mut App,
+        path: &std::path::Path,
+    ) where
+        B::Error: Send + Sync + 'static,
+    {
+        self.link.send(LinkCommand::Pause(true));
+        self.stop_input();
+        let outcome = crate::recording::Session::open(path).map_err(anyhow::Error::from).and_then(
+            |session| {
+                crate::tui::review::review(
+                    terminal,
+                    session,
+                    app.keymap.clone(),
+                    self.model.clone(),
+                    Inputs::Devices,
+                    None,
+                )
+            },
+        );
+        match outcome {
+            Ok(review) => app.say(format!(
+                "back from review of {} (rev {})",
+                path.display(),
+                review.view.revision
+            )),
+            Err(e) => {
+                app.say(format!("cannot review {}: {}", path.display(), crate::cli::one_line(&e)))
+            }
+        }
+        let _ = terminal.clear();
+        if let Err(e) = self.start_input() {
+            app.say(format!("keyboard lost: {e}"));
+        }
+        self.link.send(LinkCommand::Pause(app.paused));
     }
 
     fn start_recording(&mut self) {

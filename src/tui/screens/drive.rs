@@ -44,7 +44,9 @@ pub fn render(app: &App, camera: &mut CameraPane, area: Rect, buf: &mut Buffer) 
     render_side(app, side, buf);
     render_log(app, log, buf);
     render_status(app, status, buf);
-    if app.show_help {
+    if app.picker.is_some() {
+        super::overlays::picker(app, area, buf);
+    } else if app.show_help {
         super::overlays::help(app, area, buf);
     } else if app.show_calibration {
         super::overlays::calibration(app, area, buf);

@@ -100,3 +100,28 @@ pub fn calibration(app: &App, area: Rect, buf: &mut Buffer) {
     .wrap(Wrap { trim: true })
     .render(foot, buf);
 }
+
+/// The workspace's sessions, to open one in review.
+pub fn picker(app: &App, area: Rect, buf: &mut Buffer) {
+    let Some((sessions, selected)) = &app.picker else { return };
+    let height = (sessions.len() as u16 + 3).min(area.height.saturating_sub(2)).max(4);
+    let inner = popup(area, 70, height, "review a session: up/down, enter; esc closes", buf);
+    let rows = usize::from(inner.height);
+    let first = selected.saturating_sub(rows.saturating_sub(1));
+    let lines: Vec<Line> = sessions
+        .iter()
+        .enumerate()
+        .skip(first)
+        .take(rows)
+        .map(|(i, s)| {
+            let text = format!("{:<44.44} {:>7} frames  rev {}", s.name, s.frames, s.revision);
+            let style = if i == *selected {
+                theme::mode(crate::tui::control::Mode::Autonomous)
+            } else {
+                theme::LABEL
+            };
+            Line::styled(text, style)
+        })
+        .collect();
+    Paragraph::new(lines).render(inner, buf);
+}
