@@ -7,6 +7,7 @@ pub mod action;
 pub mod gamepad;
 pub mod keyboard;
 pub mod keymap;
+mod keymap_file;
 pub mod keys;
 
 pub use action::Action;

@@ -20,8 +20,6 @@ use crate::input::keymap::{Keymap, KeymapChoice, user_config_file};
 use crate::link::embedded::{EmbeddedConfig, EmbeddedLink};
 use crate::link::unity::UnityLink;
 use crate::link::{LinkCommand, SimLink};
-use crate::recording::clock::{self, Civil};
-use crate::recording::journal::Journal;
 use crate::recording::{Recorder, SessionInfo};
 use crate::sim::simulator::SimConfig;
 use crate::sim::track::Track;
@@ -57,6 +55,8 @@ pub struct DriveOptions {
     /// How camera images are drawn.
     pub graphics: Graphics,
 }
+
+mod recording;
 
 /// Frames drawn per second at most.
 const MAX_FPS: f64 = 30.0;
@@ -386,7 +386,7 @@ impl Loop {
                 review.view.revision
             )),
             Err(e) => {
-                app.say(format!("cannot review {}: {}", path.display(), crate::cli::one_line(&e)))
+                app.say(format!("cannot review {}: {}", path.display(), crate::cli::one_line(&e)));
             }
         }
         let _ = terminal.clear();
@@ -394,55 +394,5 @@ impl Loop {
             app.say(format!("keyboard lost: {e}"));
         }
         self.link.send(LinkCommand::Pause(app.paused));
-    }
-
-    fn start_recording(&mut self) {
-        let now = clock::now_unix_ms();
-        let civil = Civil::from_unix_ms(now);
-        let name = match &self.session_info.track {
-            Some(track) => format!("{}_{track}", civil.stamp()),
-            None => format!("{}_{}", civil.stamp(), self.session_info.simulator),
-        };
-        let dir = self.workspace.join(name);
-        let info = SessionInfo {
-            started_at: civil.rfc3339(),
-            started_unix_ms: now,
-            ..self.session_info.clone()
-        };
-        let sink_events = self.events.clone();
-        match Recorder::create(
-            &dir,
-            &info,
-            Box::new(move |e| {
-                sink_events.send(Event::Recorder(e));
-            }),
-        ) {
-            Ok(recorder) => {
-                self.recorder = Some(recorder);
-                self.recording_dir = Some(dir.clone());
-                self.submitted = 0;
-                self.events.send(Event::RecordingStarted(dir));
-            }
-            Err(e) => {
-                self.events.send(Event::RecordingError(format!("cannot start recording: {e}")));
-            }
-        }
-    }
-
-    fn finish_recording(&mut self, app: &mut App) {
-        if let Some(recorder) = self.recorder.take()
-            && let Err(e) = recorder.finish()
-        {
-            app.say(format!("recording ended with an error: {e}"));
-        }
-    }
-
-    fn save_edit(&self, edit: crate::recording::edits::Edit) -> anyhow::Result<()> {
-        let dir = self.recording_dir.as_ref().context("no recording")?;
-        edit.validate(self.submitted)?;
-        let mut warnings = Vec::new();
-        let mut journal = Journal::load(dir, &mut warnings)?;
-        journal.push(edit)?;
-        Ok(())
     }
 }

@@ -19,7 +19,7 @@ pub struct SessionSummary {
 }
 
 fn lines(path: &Path) -> usize {
-    std::fs::read(path).map_or(0, |b| b.iter().filter(|&&c| c == b'\n').count())
+    std::fs::read(path).map_or(0, |b| b.split(|&c| c == b'\n').count().saturating_sub(1))
 }
 
 /// Sessions directly under `workspace`, newest name first; an unreadable folder lists nothing.

@@ -2,7 +2,7 @@
 //! journal commands (delete, restore, tag, set, scale, offset, smooth, interpolate, shift,
 //! overdub, undo, redo).
 
-use super::app::{Overdub, PromptKind, ReviewApp, ReviewCommand, is_navigation};
+use super::app::{Overdub, PromptKind, ReviewApp, ReviewCommand};
 use super::marks;
 use crate::input::Action;
 use crate::recording::edits::{Edit, Labels, Smoothing};
@@ -283,4 +283,17 @@ pub fn labels_name(labels: Labels) -> &'static str {
         Labels::Throttle => "throttle",
         Labels::Both => "steering+throttle",
     }
+}
+
+/// Whether an action moves the cursor (and stops playback).
+fn is_navigation(action: Action) -> bool {
+    matches!(
+        action,
+        Action::StepBack
+            | Action::StepForward
+            | Action::Back1s
+            | Action::Forward1s
+            | Action::Back10s
+            | Action::Forward10s
+    )
 }

@@ -10,9 +10,9 @@ use crossterm::event::{KeyCode, KeyEvent, KeyEventKind};
 use super::diagnostics::Diagnostics;
 use super::loader::{ImageSlot, LoadRequest, LoadedFrame};
 use super::marks::EventKind;
+use crate::input::Keymap;
 use crate::input::keyboard::KeyReporting;
 use crate::input::keys::KeyChord;
-use crate::input::{Action, Keymap};
 use crate::recording::edits::{Edit, FrameRange, Labels};
 use crate::recording::reader::Session;
 use crate::recording::view::EffectiveView;
@@ -187,7 +187,7 @@ impl ReviewApp {
             now: 0.0,
             quitting: false,
         };
-        app.frame_marks = marks_of(&app.session, &app.view);
+        app.frame_marks = super::timeline::marks_of(&app.session, &app.view);
         for w in app.session.warnings.clone().into_iter().take(3) {
             app.say(w);
         }
@@ -230,7 +230,7 @@ impl ReviewApp {
                 let update = *update;
                 self.diagnostics = super::diagnostics::Diagnostics::of(&self.session, &update.view);
                 self.view = update.view;
-                self.frame_marks = marks_of(&self.session, &self.view);
+                self.frame_marks = super::timeline::marks_of(&self.session, &self.view);
                 self.undo = update.undo;
                 self.redo = update.redo;
                 self.say(update.message);
@@ -382,23 +382,4 @@ impl ReviewApp {
         self.rate = rate;
         self.playback = Some(Playback { rate, clock: self.time_of(self.cursor), last_t: t });
     }
-}
-
-fn marks_of(session: &Session, view: &EffectiveView) -> Vec<char> {
-    (0..session.frames.len().min(view.frames.len()))
-        .map(|i| super::timeline::frame_mark(session, view, i))
-        .collect()
-}
-
-/// Keeps the `action` import used by the edit module's match in one place.
-pub(super) fn is_navigation(action: Action) -> bool {
-    matches!(
-        action,
-        Action::StepBack
-            | Action::StepForward
-            | Action::Back1s
-            | Action::Forward1s
-            | Action::Back10s
-            | Action::Forward10s
-    )
 }

@@ -151,3 +151,13 @@ pub fn overview(app: &ReviewApp, area: Rect, buf: &mut Buffer) {
         buf[(area.x + col as u16, area.y + 1)].set_char(s).set_style(Style::new().fg(Color::Cyan));
     }
 }
+
+/// Every frame's mark at the view's revision.
+pub fn marks_of(
+    session: &crate::recording::reader::Session,
+    view: &crate::recording::view::EffectiveView,
+) -> Vec<char> {
+    (0..session.frames.len().min(view.frames.len()))
+        .map(|i| super::timeline::frame_mark(session, view, i))
+        .collect()
+}
