@@ -289,6 +289,29 @@ fn a_fitted_model_drives_the_built_in_simulator() {
         (report.max_speed_mph - MPH).abs() < 2.5,
         "the cruise control holds the speed: {report:?}"
     );
+
+    // The same model through the evaluation protocol, headless, recorded in the history.
+    let bin = env!("CARGO_BIN_EXE_pitwall");
+    let ws = dir.path().join("ws");
+    let out = std::process::Command::new(bin)
+        .args(["eval", "--laps", "1", "--set-speed", &MPH.to_string(), "--json", "--model"])
+        .arg(&path)
+        .arg("--workspace")
+        .arg(&ws)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let eval: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(eval["verdict"]["pass"], true, "{eval}");
+    assert_eq!(eval["laps"].as_array().unwrap().len(), 1);
+    assert!(eval["alt_s"].as_f64().unwrap() > 10.0);
+    let out = std::process::Command::new(bin)
+        .args(["history", "--json", "--workspace"])
+        .arg(&ws)
+        .output()
+        .unwrap();
+    let history: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(history["iterations"][0]["max_stable_speed_mph"], MPH, "{history}");
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {

@@ -4,6 +4,7 @@
 //! and fail with a one-line reason and a non-zero exit status.
 
 mod drive_cmd;
+mod eval_cmd;
 mod link_cmd;
 mod model_cmd;
 mod record_cmd;
@@ -52,6 +53,11 @@ pub enum Command {
     /// Drive the Unity simulator autonomously with a model: a drive.py drop-in that listens for
     /// the sim (it connects to 127.0.0.1:4567 in autonomous mode).
     Serve(ServeArgs),
+    /// The 5-lap evaluation protocol on the built-in simulator (or a max-stable-speed sweep),
+    /// recorded in the workspace history.
+    Eval(eval_cmd::EvalArgs),
+    /// The workspace history: evaluations per model, max stable speed, ALT, edge check.
+    History(eval_cmd::HistoryArgs),
     /// Train a model on sessions: steering first, then a throttle head on the frozen backbone.
     Train(TrainArgs),
     /// Model files: inspect one, or write a new untrained one.
@@ -395,6 +401,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command.unwrap_or_else(|| Command::Drive(DriveArgs::default())) {
         Command::Drive(args) => drive_cmd::drive(&args),
         Command::Review(args) => drive_cmd::review(&args),
+        Command::Eval(args) => eval_cmd::eval(&args),
+        Command::History(args) => eval_cmd::show_history(&args),
         Command::Tracks { json } => sim_cmd::tracks(json),
         Command::Sim(SimCommand::Render(args)) => sim_cmd::render(&args),
         Command::Sim(SimCommand::Run(args)) => sim_cmd::run(&args),

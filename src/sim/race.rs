@@ -9,7 +9,7 @@
 use super::track::{SideSign, Track, TrackPoint};
 
 /// The result of one completed lap.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LapRecord {
     /// Lap time.
     pub time_s: f64,

@@ -1,0 +1,105 @@
+//! The evaluation protocol's logic on scripted runs, the sweep's answer, and the workspace
+//! history's round trip (including a torn last line).
+
+use pitwall::eval::history::{self, Entry, iterations, record_eval};
+use pitwall::eval::{EvalReport, judge, max_stable_speed};
+use pitwall::sim::race::LapRecord;
+
+fn lap(time_s: f64, edges: u32, collisions: u32) -> LapRecord {
+    LapRecord {
+        time_s,
+        edge_excursions: edges,
+        edge_time_s: f64::from(edges) * 0.4,
+        collisions,
+        max_speed_mph: 30.5,
+    }
+}
+
+#[test]
+fn a_collision_in_lap_4_fails_criterion_1() {
+    let laps =
+        [lap(90.0, 0, 0), lap(91.0, 0, 0), lap(90.5, 0, 0), lap(92.0, 0, 1), lap(90.0, 0, 0)];
+    let v = judge(5, &laps, None);
+    assert!(!v.pass);
+    assert_eq!(v.reason, "collision in lap 4");
+    // A run stopped by its collision mid-lap 4 has three laps and fails the same way.
+    let v = judge(5, &laps[..3], Some(4));
+    assert!(!v.pass && v.reason == "collision in lap 4", "{v:?}");
+}
+
+#[test]
+fn edge_excursions_are_counted_not_failed_and_short_runs_fail() {
+    let laps =
+        [lap(90.0, 2, 0), lap(91.0, 0, 0), lap(90.5, 1, 0), lap(92.0, 0, 0), lap(90.0, 0, 0)];
+    let v = judge(5, &laps, None);
+    assert!(v.pass, "{v:?}");
+    assert!(!v.edge_check, "the edge check reports the excursions");
+    assert!(judge(5, &laps[..4], None).reason.contains("completed 4 of 5"));
+    assert!(!judge(5, &laps[..4], None).pass);
+    let clean = judge(5, &[lap(90.0, 0, 0); 5], None);
+    assert!(clean.pass && clean.edge_check);
+}
+
+#[test]
+fn the_max_stable_speed_is_the_highest_passing_speed() {
+    let rows = [(30.0, true), (40.0, true), (50.0, false), (60.0, true), (70.0, false)];
+    assert_eq!(max_stable_speed(rows), Some(60.0));
+    assert_eq!(max_stable_speed([(30.0, false)]), None);
+}
+
+fn report(model: &str, mph: f64, pass: bool, alt: f64) -> EvalReport {
+    let laps = vec![lap(alt, u32::from(!pass), 0); 5];
+    EvalReport {
+        model: model.into(),
+        track: "speedway".into(),
+        laps_requested: 5,
+        set_speed_mph: Some(mph),
+        speed_cap_mph: mph,
+        verdict: judge(5, if pass { &laps } else { &laps[..2] }, None),
+        alt_s: Some(alt),
+        edge_excursions: 0,
+        edge_excursions_per_lap: 0.0,
+        edge_time_s: 0.0,
+        mean_abs_offset_m: 0.4,
+        max_speed_mph: mph + 0.5,
+        sim_s: 500.0,
+        wall_s: 20.0,
+        laps,
+    }
+}
+
+#[test]
+fn history_round_trips_and_tabulates_iterations() {
+    let dir = tempfile::tempdir().unwrap();
+    let ws = dir.path().join("ws");
+    for r in [
+        report("models/lap10.safetensors", 30.0, true, 195.8),
+        report("models/lap10.safetensors", 40.0, false, 150.0),
+        report("models/lap20.safetensors", 40.0, true, 150.2),
+        report("models/lap20.safetensors", 50.0, true, 116.5),
+    ] {
+        record_eval(&ws, &r).unwrap();
+    }
+    // A kill mid-append leaves a torn line: it is skipped, with a warning naming it.
+    std::fs::OpenOptions::new()
+        .append(true)
+        .open(ws.join(history::HISTORY))
+        .and_then(|mut f| std::io::Write::write_all(&mut f, b"{\"kind\":\"eval\",\"at\":"))
+        .unwrap();
+    let (entries, warnings) = history::read(&ws);
+    assert_eq!(entries.len(), 4);
+    assert_eq!(warnings.len(), 1);
+    assert!(warnings[0].contains("history.jsonl:5"), "{warnings:?}");
+    let Entry::Eval { result, .. } = &entries[1];
+    assert_eq!(**result, report("models/lap10.safetensors", 40.0, false, 150.0));
+    let table = iterations(&entries);
+    assert_eq!(table.len(), 2);
+    assert_eq!(
+        (table[0].iteration, table[0].max_stable_speed_mph, table[0].alt_s),
+        (1, Some(30.0), Some(195.8))
+    );
+    assert_eq!(
+        (table[1].max_stable_speed_mph, table[1].alt_s, table[1].evaluations),
+        (Some(50.0), Some(116.5), 2)
+    );
+}
