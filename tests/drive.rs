@@ -427,3 +427,66 @@ fn tab_picks_a_workspace_session_and_opens_it_in_review() {
     assert!(app.update(2.2, press(KeyCode::Tab)).is_empty());
     assert!(app.log.back().unwrap().1.contains("stop recording first"));
 }
+
+fn lap_record(time_s: f64, edges: u32) -> pitwall::sim::race::LapRecord {
+    pitwall::sim::race::LapRecord {
+        time_s,
+        edge_excursions: edges,
+        edge_time_s: 0.3 * f64::from(edges),
+        collisions: 0,
+        max_speed_mph: 25.4,
+    }
+}
+
+#[test]
+fn evaluate_runs_the_protocol_live_from_the_next_crossing() {
+    let mut app = app();
+    assert!(app.update(0.2, char_key('e')).is_empty());
+    assert!(app.log.back().unwrap().1.contains("no model loaded"));
+    load_model(&mut app, 0.5);
+    let out = link_commands(&app.update(1.0, char_key('e')));
+    assert_eq!(out, [LinkCommand::DriveBy(Driver::Pilot)]);
+    assert_eq!(app.control.mode, Mode::Autonomous);
+    let model = Controls { steering: 0.0, throttle: 0.5, brake: 0.0 };
+    let mut t = 1.0;
+    let mut feed = |app: &mut App, laps: Vec<pitwall::sim::race::LapRecord>| {
+        t += 0.1;
+        let mut f = sim_frame(0.0, Driver::Pilot, model);
+        f.laps = laps;
+        app.update(t, Event::Link(LinkEvent::Frame(Box::new(f))))
+    };
+    // The lap in progress is a warm-up: timing starts at the crossing.
+    feed(&mut app, vec![lap_record(130.0, 3)]);
+    let mut all = Vec::new();
+    for i in 0..5 {
+        feed(&mut app, Vec::new());
+        all.extend(feed(&mut app, vec![lap_record(90.0 + f64::from(i), u32::from(i == 2))]));
+    }
+    let report = all.iter().find_map(|c| match c {
+        Command::RecordEval(r) => Some(r.clone()),
+        _ => None,
+    });
+    let report = report.expect("the verdict is recorded");
+    assert!(report.verdict.pass && !report.verdict.edge_check, "{:?}", report.verdict);
+    assert_eq!(report.laps.len(), 5);
+    assert_eq!(report.alt_s, Some(92.0), "the warm-up lap is not timed");
+    assert_eq!(report.edge_excursions, 1);
+    assert_eq!(report.set_speed_mph, Some(25.0));
+    assert!(app.evaluation.is_none() && app.control.mode == Mode::Manual);
+    assert!(app.log.iter().any(|(_, m)| m.starts_with("evaluation PASS")), "{:?}", app.log);
+
+    // A collision in the second timed lap fails it at once.
+    app.update(20.0, char_key('e'));
+    feed(&mut app, vec![lap_record(91.0, 0)]);
+    feed(&mut app, vec![lap_record(91.0, 0)]);
+    let mut crash = sim_frame(0.0, Driver::Pilot, model);
+    if let Some(truth) = crash.frame.truth.as_mut() {
+        truth.collision = true;
+    }
+    let out = app.update(30.0, Event::Link(LinkEvent::Frame(Box::new(crash))));
+    let report = out.iter().find_map(|c| match c {
+        Command::RecordEval(r) => Some(r.clone()),
+        _ => None,
+    });
+    assert_eq!(report.unwrap().verdict.reason, "collision in lap 2");
+}

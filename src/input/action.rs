@@ -48,6 +48,7 @@ actions! {
     SetSpeedUp = "set_speed_up", "Raise the model's set speed by 5 mph.";
     SetSpeedDown = "set_speed_down", "Lower the model's set speed by 5 mph.";
     Calibration = "calibration", "Show or hide the gamepad calibration view.";
+    Evaluate = "evaluate", "Evaluate the model: 5 laps from the next crossing (again: abort).";
     OpenReview = "open_review", "Pick a session of the workspace and review it (the sim pauses).";
     StepBack = "step_back", "Review: previous frame.";
     StepForward = "step_forward", "Review: next frame.";

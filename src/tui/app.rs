@@ -36,6 +36,8 @@ pub enum Command {
     ListSessions,
     /// Pause driving and open this session in the review screen.
     Review(PathBuf),
+    /// Append an evaluation to the workspace history.
+    RecordEval(Box<crate::eval::EvalReport>),
     /// Turn on key release reporting (kitty keyboard protocol).
     EnableKeyboardEnhancement,
     /// Leave.
@@ -120,6 +122,8 @@ impl Timing {
 pub struct ModelState {
     /// Its file name.
     pub name: String,
+    /// Its path, as loaded.
+    pub path: String,
     /// "steering" or "steering+throttle".
     pub heads: String,
     /// Its latest decision.
@@ -170,6 +174,8 @@ pub struct App {
     pub show_help: bool,
     /// Calibration view shown.
     pub show_calibration: bool,
+    /// A live evaluation in progress.
+    pub evaluation: Option<super::live_eval::LiveEval>,
     /// The session picker, when open: the sessions and the highlighted one.
     pub picker: Option<(Vec<crate::tui::workspace::SessionSummary>, usize)>,
     /// Time of the latest event.
@@ -207,6 +213,7 @@ impl App {
             show_help: false,
             show_calibration: false,
             picker: None,
+            evaluation: None,
             now: 0.0,
             quitting: false,
         }

@@ -80,6 +80,7 @@ impl App {
                 out.push(Command::Link(LinkCommand::SetSpeed(self.set_speed_mph)));
             }
             Action::Calibration => self.show_calibration = !self.show_calibration,
+            Action::Evaluate => self.toggle_evaluation(t, out),
             Action::OpenReview => {
                 if matches!(self.recording, Recording::Off) {
                     out.push(Command::ListSessions);
@@ -152,7 +153,12 @@ impl App {
                     |n| n.to_string_lossy().into_owned(),
                 );
                 self.say(format!("model loaded: {name} ({heads})"));
-                self.model = Some(ModelState { name, heads, decision: None });
+                self.model = Some(ModelState {
+                    name,
+                    path: path.display().to_string(),
+                    heads,
+                    decision: None,
+                });
             }
             LinkEvent::Error(message) => self.say(message),
         }
@@ -186,6 +192,7 @@ impl App {
             ));
         }
         self.laps.update(&frame);
+        self.evaluation_frame(t, &frame, out);
         if let Recording::On { submitted, start_t, .. } = &mut self.recording {
             let start = *start_t.get_or_insert(frame.frame.t);
             let mut record = RecordedFrame::from_sim(

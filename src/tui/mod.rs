@@ -11,6 +11,7 @@ pub mod control;
 pub mod event;
 mod handlers;
 pub mod laps;
+pub mod live_eval;
 pub mod review;
 pub mod screens;
 pub mod session;

@@ -336,6 +336,13 @@ impl Loop {
                 self.events.send(Event::Sessions(super::workspace::list(&self.workspace)));
             }
             Command::Review(path) => self.pending_review = Some(path),
+            Command::RecordEval(report) => {
+                if let Err(e) = crate::eval::history::record_eval(&self.workspace, &report) {
+                    self.events.send(Event::RecordingError(format!(
+                        "evaluation not recorded in the history: {e}"
+                    )));
+                }
+            }
             Command::Quit => {}
         }
     }

@@ -1,0 +1,121 @@
+//! The drive screen's "evaluate" action: the same protocol as `pitwall eval`, live. The model
+//! takes the car; timing starts at the next start/finish crossing; after N laps, or at the first
+//! collision, the verdict goes to the event log and the workspace history. The expert may drive
+//! along and take over; interventions are counted per lap. Pressing the key again aborts.
+
+use super::app::{App, Command};
+use super::control::Mode;
+use crate::eval::{EvalReport, judge};
+use crate::link::LinkFrame;
+
+/// Laps the live evaluation drives (the method's protocol).
+pub const LAPS: u32 = 5;
+
+/// A live evaluation in progress.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LiveEval {
+    /// Completed laps (of the lap panel) before timing started; `None` until the first crossing.
+    pub first_lap: Option<usize>,
+    /// The lap a collision happened in, if one did.
+    pub collision_lap: Option<u32>,
+    /// Interventions when timing started.
+    pub interventions_at_start: u32,
+    /// Sum of |lateral offset| and frames, for the mean distance from the centerline.
+    pub offset_sum: f64,
+    /// Frames timed.
+    pub frames: u64,
+    /// Wall time it started.
+    pub started_t: f64,
+}
+
+impl App {
+    /// Starts or aborts an evaluation.
+    pub(super) fn toggle_evaluation(&mut self, t: f64, out: &mut Vec<Command>) {
+        if self.evaluation.take().is_some() {
+            self.say("evaluation aborted");
+            out.extend(self.control.disengage().into_iter().map(Command::Link));
+            return;
+        }
+        if self.model.is_none() {
+            self.say("no model loaded: nothing to evaluate (pitwall drive --model FILE)");
+            return;
+        }
+        if self.control.mode == Mode::Manual {
+            out.extend(self.control.engage(t).into_iter().map(Command::Link));
+        }
+        self.evaluation = Some(LiveEval {
+            first_lap: None,
+            collision_lap: None,
+            interventions_at_start: self.control.interventions,
+            offset_sum: 0.0,
+            frames: 0,
+            started_t: t,
+        });
+        self.say(format!(
+            "evaluating: {LAPS} laps from the next start/finish crossing; press again to abort"
+        ));
+    }
+
+    /// Follows the evaluation through one frame.
+    pub(super) fn evaluation_frame(&mut self, t: f64, frame: &LinkFrame, out: &mut Vec<Command>) {
+        let completed = self.laps.completed.len();
+        let Some(e) = self.evaluation.as_mut() else { return };
+        let Some(truth) = frame.frame.truth else {
+            self.evaluation = None;
+            self.say("this simulator reports no laps: the evaluation needs the built-in one");
+            return;
+        };
+        let Some(first) = e.first_lap else {
+            if !frame.laps.is_empty() {
+                e.first_lap = Some(completed);
+                e.interventions_at_start = self.control.interventions;
+            }
+            return;
+        };
+        e.offset_sum += truth.lateral_offset_m.abs();
+        e.frames += 1;
+        if truth.collision {
+            e.collision_lap = Some((completed - first) as u32 + 1);
+        }
+        if e.collision_lap.is_some() || completed - first >= LAPS as usize {
+            self.finish_evaluation(t, first, out);
+        }
+    }
+
+    fn finish_evaluation(&mut self, t: f64, first: usize, out: &mut Vec<Command>) {
+        let Some(e) = self.evaluation.take() else { return };
+        let laps: Vec<_> =
+            self.laps.completed[first..].iter().copied().take(LAPS as usize).collect();
+        let verdict = judge(LAPS, &laps, e.collision_lap);
+        let n = laps.len();
+        let alt = (n > 0).then(|| laps.iter().map(|l| l.time_s).sum::<f64>() / n as f64);
+        let edges: u32 = laps.iter().map(|l| l.edge_excursions).sum();
+        let interventions = self.control.interventions - e.interventions_at_start;
+        self.say(format!(
+            "evaluation {}: {}; ALT {}; {edges} edge excursions; {interventions} interventions",
+            if verdict.pass { "PASS" } else { "FAIL" },
+            verdict.reason,
+            alt.map_or_else(|| "-".into(), |a| format!("{a:.2} s"))
+        ));
+        let steering_only = self.model.as_ref().is_some_and(|m| m.heads == "steering");
+        let report = EvalReport {
+            model: self.model.as_ref().map(|m| m.path.clone()).unwrap_or_default(),
+            track: self.link.as_ref().map(|l| l.name.clone()).unwrap_or_default(),
+            laps_requested: LAPS,
+            set_speed_mph: steering_only.then_some(self.set_speed_mph),
+            speed_cap_mph: self.speed_cap_mph,
+            alt_s: alt,
+            edge_excursions: edges,
+            edge_excursions_per_lap: if n > 0 { f64::from(edges) / n as f64 } else { 0.0 },
+            edge_time_s: laps.iter().fold(0.0, |a, l| a + l.edge_time_s),
+            mean_abs_offset_m: if e.frames > 0 { e.offset_sum / e.frames as f64 } else { 0.0 },
+            max_speed_mph: laps.iter().map(|l| l.max_speed_mph).fold(0.0, f64::max),
+            sim_s: laps.iter().map(|l| l.time_s).sum(),
+            wall_s: t - e.started_t,
+            laps,
+            verdict,
+        };
+        out.push(Command::RecordEval(Box::new(report)));
+        out.extend(self.control.disengage().into_iter().map(Command::Link));
+    }
+}
