@@ -140,3 +140,23 @@ pub fn spawn_terminal_input(
         }
     })
 }
+
+/// Starts the "gamepad" thread, its events into the channel.
+pub fn spawn_gamepad(events: EventSender, stop: Arc<AtomicBool>) -> std::io::Result<()> {
+    crate::input::gamepad::spawn(
+        move |e| {
+            events.send(Event::Pad(e));
+        },
+        stop,
+    )?;
+    Ok(())
+}
+
+/// Starts a "scripted-input" thread that plays a user's part (benchmarks, tests).
+pub fn spawn_script(
+    script: Box<dyn FnOnce(EventSender) + Send>,
+    events: EventSender,
+) -> std::io::Result<()> {
+    std::thread::Builder::new().name("scripted-input".into()).spawn(move || script(events))?;
+    Ok(())
+}

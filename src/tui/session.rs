@@ -125,20 +125,9 @@ where
     match inputs {
         Inputs::Devices => {
             loop_state.start_input()?;
-            let pad_events = events.clone();
-            crate::input::gamepad::spawn(
-                move |e| {
-                    pad_events.send(Event::Pad(e));
-                },
-                stop.clone(),
-            )?;
+            event::spawn_gamepad(events.clone(), stop.clone())?;
         }
-        Inputs::Scripted(script) => {
-            let script_events = events.clone();
-            std::thread::Builder::new()
-                .name("scripted-input".into())
-                .spawn(move || script(script_events))?;
-        }
+        Inputs::Scripted(script) => event::spawn_script(script, events.clone())?,
     }
     if let Some(model) = &options.model {
         loop_state.link.send(LinkCommand::LoadModel(model.clone()));

@@ -3,24 +3,17 @@
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Block, Clear, Paragraph, Widget};
+use ratatui::widgets::{Paragraph, Widget};
 
 use super::app::ReviewApp;
 use crate::recording::stats::NEAR_ZERO_STEERING;
+use crate::tui::screens::overlays::popup;
 use crate::tui::theme;
 
 /// Draws the panel over `area`.
 pub fn render(app: &ReviewApp, area: Rect, buf: &mut Buffer) {
     let d = &app.diagnostics;
-    let w = 70.min(area.width);
-    let h = 18.min(area.height);
-    let r = Rect::new(area.x + (area.width - w) / 2, area.y + (area.height - h) / 2, w, h);
-    Clear.render(r, buf);
-    let block = Block::bordered()
-        .border_style(theme::TITLE)
-        .title(Span::styled(" dataset diagnostics ", theme::TITLE));
-    let inner = block.inner(r);
-    block.render(r, buf);
+    let inner = popup(area, 70, 18, "dataset diagnostics", buf);
     let mut lines = vec![Line::styled("steering histogram (kept frames), -1 .. +1:", theme::LABEL)];
     let max = d.histogram.iter().copied().max().unwrap_or(0).max(1);
     let bars = "▁▂▃▄▅▆▇█";

@@ -16,13 +16,14 @@
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Block, Clear, Paragraph, Widget};
+use ratatui::widgets::{Block, Paragraph, Widget};
 
 use super::actions::{labels_name, rate_name};
 use super::app::{PromptKind, ReviewApp};
 use super::loader::ImageSlot;
 use super::timeline;
 use crate::input::Action;
+use crate::tui::screens::overlays::popup;
 use crate::tui::theme;
 use crate::tui::widgets::camera::CameraPane;
 
@@ -245,15 +246,7 @@ fn help(app: &ReviewApp, area: Rect, buf: &mut Buffer) {
         .copied()
         .filter(|a| !app.keymap.review_bindings_of(*a).is_empty())
         .collect();
-    let h = (actions.len() as u16 + 2).min(area.height);
-    let w = 78.min(area.width);
-    let r = Rect::new(area.x + (area.width - w) / 2, area.y + (area.height - h) / 2, w, h);
-    Clear.render(r, buf);
-    let block = Block::bordered()
-        .border_style(theme::TITLE)
-        .title(Span::styled(" review keys ", theme::TITLE));
-    let inner = block.inner(r);
-    block.render(r, buf);
+    let inner = popup(area, 78, actions.len() as u16 + 2, "review keys", buf);
     let lines: Vec<Line> = actions
         .into_iter()
         .map(|a| {

@@ -204,20 +204,9 @@ where
     match inputs {
         Inputs::Devices => {
             event::spawn_terminal_input(events.clone(), stop.clone())?;
-            let pad = events.clone();
-            crate::input::gamepad::spawn(
-                move |e| {
-                    pad.send(Event::Pad(e));
-                },
-                stop.clone(),
-            )?;
+            event::spawn_gamepad(events.clone(), stop.clone())?;
         }
-        Inputs::Scripted(script) => {
-            let script_events = events.clone();
-            std::thread::Builder::new()
-                .name("scripted-input".into())
-                .spawn(move || script(script_events))?;
-        }
+        Inputs::Scripted(script) => event::spawn_script(script, events.clone())?,
     }
     if let Some(model) = model {
         super::predictor::spawn(model, session.clone(), events.clone(), stop.clone())?;

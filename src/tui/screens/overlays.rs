@@ -12,7 +12,8 @@ use crate::tui::app::App;
 use crate::tui::theme;
 use crate::tui::widgets::gauge::DualGauge;
 
-fn popup(area: Rect, width: u16, height: u16, title: &str, buf: &mut Buffer) -> Rect {
+/// Clears a centered `width` x `height` box, frames it with `title`, and returns its inside.
+pub fn popup(area: Rect, width: u16, height: u16, title: &str, buf: &mut Buffer) -> Rect {
     let w = width.min(area.width);
     let h = height.min(area.height);
     let r = Rect::new(area.x + (area.width - w) / 2, area.y + (area.height - h) / 2, w, h);
