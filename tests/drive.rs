@@ -490,3 +490,72 @@ fn evaluate_runs_the_protocol_live_from_the_next_crossing() {
     });
     assert_eq!(report.unwrap().verdict.reason, "collision in lap 2");
 }
+
+#[test]
+fn interventions_are_recorded_with_both_commands_and_tagged_with_the_seconds_before() {
+    let mut app = app();
+    load_model(&mut app, 0.1);
+    app.update(0.2, char_key('r'));
+    app.update(0.3, Event::RecordingStarted(PathBuf::from("recordings/s")));
+    app.update(0.4, char_key(' '));
+    let decision = Decision {
+        prediction: Prediction { steering: 0.2, throttle: None },
+        controls: Controls { steering: 0.2, throttle: 0.5, brake: 0.0 },
+    };
+    let mut records = Vec::new();
+    let mut tags = Vec::new();
+    let mut t = 1.0;
+    for i in 0..80 {
+        t += 0.1;
+        if i == 50 {
+            tags.extend(edits_of(&app.update(t, press(KeyCode::Left))));
+        }
+        let by = if app.control.mode == Mode::Intervening { Driver::Expert } else { Driver::Pilot };
+        let executed = if by == Driver::Pilot { decision.controls } else { app.control.expert };
+        let mut f = sim_frame(0.0, by, executed);
+        f.frame.t = t;
+        for c in app.update(t, Event::Link(LinkEvent::Frame(Box::new(f)))) {
+            match c {
+                Command::Record(r) => records.push(*r),
+                Command::Edit(e) => tags.push(e),
+                _ => {}
+            }
+        }
+        app.update(
+            t + 0.01,
+            Event::Link(LinkEvent::Decision { seq: i, decision, latency_s: 0.005 }),
+        );
+        for k in 1..10 {
+            tags.extend(edits_of(&app.update(t + f64::from(k) * 0.01, Event::Tick)));
+        }
+    }
+    let intervening: Vec<_> =
+        records.iter().filter(|r| r.control == ControlMode::Intervention).collect();
+    assert!(!intervening.is_empty());
+    for r in &intervening {
+        assert!(r.expert.is_some(), "the expert's command is the label");
+        assert_eq!(r.model.map(|m| m.steering), Some(0.2), "the policy's prediction beside it");
+    }
+    assert!(
+        records[..50].iter().all(|r| r.control == ControlMode::Autonomous && r.expert.is_none())
+    );
+    let [Edit::Tag { range: before, tag: t1 }, Edit::Tag { range: during, tag: t2 }] =
+        tags.as_slice()
+    else {
+        panic!("{tags:?}")
+    };
+    assert_eq!((t1.as_str(), t2.as_str()), ("before-intervention-1", "intervention-1"));
+    assert_eq!(*before, FrameRange::new(20, 50), "the 3 s before the takeover");
+    assert_eq!(during.start, 50);
+    assert_eq!(during.len(), intervening.len(), "the tag covers exactly the intervention's frames");
+}
+
+fn edits_of(commands: &[Command]) -> Vec<Edit> {
+    commands
+        .iter()
+        .filter_map(|c| match c {
+            Command::Edit(e) => Some(e.clone()),
+            _ => None,
+        })
+        .collect()
+}
