@@ -17,7 +17,7 @@ use crate::input::keys::KeyChord;
 use crate::link::{LinkCommand, LinkFrame, LinkInfo};
 use crate::model::pilot::Decision;
 use crate::recording::RecordedFrame;
-use crate::recording::edits::{Edit, FrameRange};
+use crate::recording::edits::Edit;
 
 /// What the loop does for the app.
 #[derive(Debug, Clone)]
@@ -175,7 +175,7 @@ pub struct App {
     /// Calibration view shown.
     pub show_calibration: bool,
     /// The intervention in progress while recording: its number and its first frame.
-    intervention_from: Option<(u32, usize)>,
+    pub(super) intervention_from: Option<(u32, usize)>,
     /// A live evaluation in progress.
     pub evaluation: Option<super::live_eval::LiveEval>,
     /// The session picker, when open: the sessions and the highlighted one.
@@ -295,42 +295,6 @@ impl App {
             _ => {}
         }
         out.extend(commands.into_iter().map(Command::Link));
-    }
-
-    /// While recording, tags the frames of each intervention (`intervention-N`) and the
-    /// [`PRE_INTERVENTION_S`] before it (`before-intervention-N`: the states that led to the
-    /// mistake), so review and training can find them.
-    fn mark_intervention(&mut self, before: Mode, out: &mut Vec<Command>) {
-        let now = self.control.mode;
-        let Recording::On { submitted, .. } = self.recording else {
-            self.intervention_from = None;
-            return;
-        };
-        let n = submitted as usize;
-        if before != Mode::Intervening && now == Mode::Intervening {
-            let id = self.control.interventions;
-            let last = self.recorded_times.back().copied().unwrap_or(0.0);
-            let k = self
-                .recorded_times
-                .iter()
-                .filter(|&&t| t > last - PRE_INTERVENTION_S + 1e-6)
-                .count();
-            if k > 0 {
-                let range = FrameRange::new(n - k, n);
-                out.push(Command::Edit(Edit::Tag {
-                    range,
-                    tag: format!("before-intervention-{id}"),
-                }));
-            }
-            self.intervention_from = Some((id, n));
-        } else if before == Mode::Intervening && now != Mode::Intervening {
-            if let Some((id, from)) = self.intervention_from.take()
-                && n > from
-            {
-                let range = FrameRange::new(from, n);
-                out.push(Command::Edit(Edit::Tag { range, tag: format!("intervention-{id}") }));
-            }
-        }
     }
 
     fn key(&mut self, t: f64, key: &KeyEvent, out: &mut Vec<Command>) {

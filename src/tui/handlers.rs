@@ -1,7 +1,7 @@
 //! The rest of [`App::update`]: one-shot actions, simulator frames and model decisions, and the
 //! recorder's reports.
 
-use super::app::{App, CameraView, Command, DISCARD_S, ModelState, Recording};
+use super::app::{App, CameraView, Command, DISCARD_S, ModelState, PRE_INTERVENTION_S, Recording};
 use super::control::Mode;
 use crate::input::Action;
 use crate::link::{LinkCommand, LinkEvent, LinkFrame};
@@ -238,6 +238,42 @@ impl App {
                     status.bytes as f64 / 1e6
                 ));
             }
+        }
+    }
+
+    /// While recording, tags the frames of each intervention (`intervention-N`) and the
+    /// [`PRE_INTERVENTION_S`] before it (`before-intervention-N`: the states that led to the
+    /// mistake), so review and training can find them.
+    pub(super) fn mark_intervention(&mut self, before: Mode, out: &mut Vec<Command>) {
+        let now = self.control.mode;
+        let Recording::On { submitted, .. } = self.recording else {
+            self.intervention_from = None;
+            return;
+        };
+        let n = submitted as usize;
+        if before != Mode::Intervening && now == Mode::Intervening {
+            let id = self.control.interventions;
+            let last = self.recorded_times.back().copied().unwrap_or(0.0);
+            let k = self
+                .recorded_times
+                .iter()
+                .filter(|&&t| t > last - PRE_INTERVENTION_S + 1e-6)
+                .count();
+            if k > 0 {
+                let range = FrameRange::new(n - k, n);
+                out.push(Command::Edit(Edit::Tag {
+                    range,
+                    tag: format!("before-intervention-{id}"),
+                }));
+            }
+            self.intervention_from = Some((id, n));
+        } else if before == Mode::Intervening
+            && now != Mode::Intervening
+            && let Some((id, from)) = self.intervention_from.take()
+            && n > from
+        {
+            let range = FrameRange::new(from, n);
+            out.push(Command::Edit(Edit::Tag { range, tag: format!("intervention-{id}") }));
         }
     }
 }
