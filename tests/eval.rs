@@ -103,3 +103,32 @@ fn history_round_trips_and_tabulates_iterations() {
         (Some(50.0), Some(116.5), 2)
     );
 }
+
+#[test]
+fn the_history_plot_draws_one_point_per_passing_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let ws = dir.path().join("ws");
+    record_eval(&ws, &report("a.safetensors", 30.0, true, 195.8)).unwrap();
+    record_eval(&ws, &report("b.safetensors", 50.0, true, 116.5)).unwrap();
+    record_eval(&ws, &report("c.safetensors", 40.0, false, 150.0)).unwrap();
+    let svg = dir.path().join("plot.svg");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pitwall"))
+        .args(["history", "--workspace"])
+        .arg(&ws)
+        .arg("--plot")
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.trim_end().ends_with("</svg>"));
+    assert_eq!(text.matches("<circle").count(), 4, "two passing models, two panels");
+    assert!(text.contains("50.0 mph") && text.contains("116.5 s"), "{text}");
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_pitwall"))
+        .args(["history", "--plot", "plot.png", "--workspace"])
+        .arg(&ws)
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--plot writes SVG"));
+}

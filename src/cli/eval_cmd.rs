@@ -54,6 +54,9 @@ pub struct HistoryArgs {
     /// Print JSON: the iterations table and every entry.
     #[arg(long)]
     pub json: bool,
+    /// Also draw max stable speed and ALT against training data into this SVG file.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
 }
 
 fn check_speed(name: &str, mph: f64) -> anyhow::Result<()> {
@@ -156,6 +159,13 @@ pub(super) fn show_history(args: &HistoryArgs) -> anyhow::Result<()> {
         eprintln!("pitwall: {w}");
     }
     let table = history::iterations(&entries);
+    if let Some(path) = &args.plot {
+        if path.extension().is_none_or(|e| !e.eq_ignore_ascii_case("svg")) {
+            bail!("{}: --plot writes SVG; give a file ending in .svg", path.display());
+        }
+        crate::files::write_atomic(path, crate::eval::plot::svg(&table).as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
     if args.json {
         println!("{}", serde_json::json!({ "iterations": table, "entries": entries }));
         return Ok(());

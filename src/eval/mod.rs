@@ -2,6 +2,7 @@
 //! and the workspace history that ties training data to models to results ([`history`]).
 
 pub mod history;
+pub mod plot;
 pub mod protocol;
 pub mod sweep;
 
