@@ -6,5 +6,5 @@ pub mod plot;
 pub mod protocol;
 pub mod sweep;
 
-pub use protocol::{EvalConfig, EvalReport, Verdict, evaluate, judge};
+pub use protocol::{EvalConfig, EvalReport, LapSummary, Verdict, evaluate, judge};
 pub use sweep::{SweepReport, max_stable_speed, sweep};

@@ -57,6 +57,41 @@ pub fn judge(requested: u32, laps: &[LapRecord], collision_in_lap: Option<u32>) 
     Verdict { pass, edge_check, reason }
 }
 
+/// Criterion 2 and the edge figures of a run's completed laps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LapSummary {
+    /// Average lap time.
+    pub alt_s: Option<f64>,
+    /// Edge excursions.
+    pub edge_excursions: u32,
+    /// Edge excursions per lap.
+    pub edge_excursions_per_lap: f64,
+    /// Seconds beyond an edge line.
+    pub edge_time_s: f64,
+    /// Top speed over the laps.
+    pub max_speed_mph: f64,
+}
+
+impl LapSummary {
+    /// Summarises `laps`.
+    pub fn of(laps: &[LapRecord]) -> Self {
+        let n = laps.len();
+        let edge_excursions = laps.iter().map(|l| l.edge_excursions).sum();
+        Self {
+            alt_s: (n > 0).then(|| laps.iter().map(|l| l.time_s).sum::<f64>() / n as f64),
+            edge_excursions,
+            edge_excursions_per_lap: if n > 0 {
+                f64::from(edge_excursions) / n as f64
+            } else {
+                0.0
+            },
+            // A fold, not `sum`: an empty f64 sum is -0.0, which prints as "-0.0".
+            edge_time_s: laps.iter().fold(0.0, |a, l| a + l.edge_time_s),
+            max_speed_mph: laps.iter().map(|l| l.max_speed_mph).fold(0.0, f64::max),
+        }
+    }
+}
+
 /// What an evaluation found.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EvalReport {
@@ -128,18 +163,17 @@ pub fn evaluate(path: &Path, config: &EvalConfig) -> anyhow::Result<EvalReport> 
         anyhow::bail!("{} frames could not be driven (first: {first})", driver.errors.len());
     }
     let verdict = judge(config.laps, &report.laps, collision_in_lap);
-    let n = report.laps.len();
-    let edge_excursions = report.laps.iter().map(|l| l.edge_excursions).sum();
+    let summary = LapSummary::of(&report.laps);
     Ok(EvalReport {
         model: path.display().to_string(),
         track: config.track.name.clone(),
         laps_requested: config.laps,
         set_speed_mph: (config.set_speed_mph.is_some() || !two_heads).then_some(set_speed),
         speed_cap_mph: config.speed_cap_mph,
-        alt_s: (n > 0).then(|| report.laps.iter().map(|l| l.time_s).sum::<f64>() / n as f64),
-        edge_excursions,
-        edge_excursions_per_lap: if n > 0 { f64::from(edge_excursions) / n as f64 } else { 0.0 },
-        edge_time_s: report.laps.iter().fold(0.0, |a, l| a + l.edge_time_s),
+        alt_s: summary.alt_s,
+        edge_excursions: summary.edge_excursions,
+        edge_excursions_per_lap: summary.edge_excursions_per_lap,
+        edge_time_s: summary.edge_time_s,
         mean_abs_offset_m: if frames > 0 { offsets / frames as f64 } else { 0.0 },
         max_speed_mph: report.max_speed_mph,
         sim_s: report.sim_s,

@@ -138,6 +138,13 @@ impl Keymap {
         Self::resolve(&KeymapChoice::default()).expect("the shipped default keymap is valid")
     }
 
+    /// The keymap a screen uses: `--keymap` (a preset or a file) over the user's config file
+    /// when it exists.
+    pub fn for_user(keymap: Option<String>) -> Result<Self, KeymapError> {
+        let user_file = user_config_file().filter(|p| p.exists());
+        Self::resolve(&KeymapChoice { keymap, user_file })
+    }
+
     /// Stacks default, preset, user file and `--keymap` file.
     pub fn resolve(choice: &KeymapChoice) -> Result<Self, KeymapError> {
         let mut layers = vec![preset("default")?];

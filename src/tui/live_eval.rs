@@ -5,7 +5,7 @@
 
 use super::app::{App, Command};
 use super::control::Mode;
-use crate::eval::{EvalReport, judge};
+use crate::eval::{EvalReport, LapSummary, judge};
 use crate::link::LinkFrame;
 
 /// Laps the live evaluation drives (the method's protocol).
@@ -87,15 +87,14 @@ impl App {
         let laps: Vec<_> =
             self.laps.completed[first..].iter().copied().take(LAPS as usize).collect();
         let verdict = judge(LAPS, &laps, e.collision_lap);
-        let n = laps.len();
-        let alt = (n > 0).then(|| laps.iter().map(|l| l.time_s).sum::<f64>() / n as f64);
-        let edges: u32 = laps.iter().map(|l| l.edge_excursions).sum();
+        let summary = LapSummary::of(&laps);
         let interventions = self.control.interventions - e.interventions_at_start;
         self.say(format!(
-            "evaluation {}: {}; ALT {}; {edges} edge excursions; {interventions} interventions",
+            "evaluation {}: {}; ALT {}; {} edge excursions; {interventions} interventions",
             if verdict.pass { "PASS" } else { "FAIL" },
             verdict.reason,
-            alt.map_or_else(|| "-".into(), |a| format!("{a:.2} s"))
+            summary.alt_s.map_or_else(|| "-".into(), |a| format!("{a:.2} s")),
+            summary.edge_excursions
         ));
         let steering_only = self.model.as_ref().is_some_and(|m| m.heads == "steering");
         let report = EvalReport {
@@ -104,12 +103,12 @@ impl App {
             laps_requested: LAPS,
             set_speed_mph: steering_only.then_some(self.set_speed_mph),
             speed_cap_mph: self.speed_cap_mph,
-            alt_s: alt,
-            edge_excursions: edges,
-            edge_excursions_per_lap: if n > 0 { f64::from(edges) / n as f64 } else { 0.0 },
-            edge_time_s: laps.iter().fold(0.0, |a, l| a + l.edge_time_s),
+            alt_s: summary.alt_s,
+            edge_excursions: summary.edge_excursions,
+            edge_excursions_per_lap: summary.edge_excursions_per_lap,
+            edge_time_s: summary.edge_time_s,
             mean_abs_offset_m: if e.frames > 0 { e.offset_sum / e.frames as f64 } else { 0.0 },
-            max_speed_mph: laps.iter().map(|l| l.max_speed_mph).fold(0.0, f64::max),
+            max_speed_mph: summary.max_speed_mph,
             sim_s: laps.iter().map(|l| l.time_s).sum(),
             wall_s: t - e.started_t,
             laps,

@@ -16,7 +16,7 @@ use ratatui::backend::Backend;
 use super::app::{App, Command};
 use super::event::{self, Event, EventSender, Stamped};
 use super::widgets::camera::{CameraPane, Graphics};
-use crate::input::keymap::{Keymap, KeymapChoice, user_config_file};
+use crate::input::keymap::Keymap;
 use crate::link::embedded::{EmbeddedConfig, EmbeddedLink};
 use crate::link::unity::UnityLink;
 use crate::link::{LinkCommand, SimLink};
@@ -69,8 +69,7 @@ pub fn run(options: &DriveOptions) -> anyhow::Result<()> {
         );
     }
     // Everything that can fail on bad input fails here, before the screen changes.
-    let user_file = user_config_file().filter(|p| p.exists());
-    let keymap = Keymap::resolve(&KeymapChoice { keymap: options.keymap.clone(), user_file })?;
+    let keymap = Keymap::for_user(options.keymap.clone())?;
     let track = Track::resolve(&options.track)?;
     let camera = camera_pane(options.graphics);
     let mut terminal = super::terminal::enter().context("cannot set up the terminal")?;

@@ -16,7 +16,7 @@ use ratatui::backend::Backend;
 use super::app::{JournalUpdate, ReviewApp, ReviewCommand};
 use super::loader::FrameLoader;
 use super::render::{ReviewPanes, render};
-use crate::input::keymap::{Keymap, KeymapChoice, user_config_file};
+use crate::input::keymap::Keymap;
 use crate::recording::edits::Edit;
 use crate::recording::journal::Journal;
 use crate::recording::reader::Session;
@@ -61,8 +61,7 @@ pub fn run(options: &ReviewOptions) -> anyhow::Result<()> {
             "the review screen needs a terminal; `pitwall info` and `pitwall export` work headless"
         );
     }
-    let user_file = user_config_file().filter(|p| p.exists());
-    let keymap = Keymap::resolve(&KeymapChoice { keymap: options.keymap.clone(), user_file })?;
+    let keymap = Keymap::for_user(options.keymap.clone())?;
     let session = Session::open(&options.session)?;
     if session.frames.is_empty() {
         bail!("{}: the session has no frames", options.session.display());
