@@ -23,7 +23,15 @@ fn dataset(s: &Session, config: &DatasetConfig) -> Dataset {
 }
 
 fn quick(stage: Stage) -> TrainConfig {
-    TrainConfig { stage, epochs: 2, batch: 16, lr: 1e-3, seed: 4, augment: Augment::default() }
+    TrainConfig {
+        stage,
+        epochs: 2,
+        batch: 16,
+        lr: 1e-3,
+        seed: 4,
+        augment: Augment::default(),
+        ..TrainConfig::default()
+    }
 }
 
 fn tensors(m: &Model, prefix: &str) -> Vec<(String, Vec<f32>)> {
@@ -108,6 +116,71 @@ fn the_same_seed_gives_the_same_losses_and_cancel_stops_at_a_batch() {
     assert!(report.cancelled);
     assert_eq!(batches, 1, "nothing runs after the cancelled batch");
     assert_eq!(report.stages.len(), 1);
+}
+
+/// Head, epoch, training and validation loss of each epoch.
+type Epochs = Vec<(String, u32, f64, Option<f64>)>;
+
+/// The epochs' losses and the final weights of a run.
+fn run_losses(
+    data: &Dataset,
+    config: &TrainConfig,
+    cancel_after_epoch: Option<(pitwall::model::HeadKind, u32)>,
+) -> (Epochs, Model, bool) {
+    let cancel = AtomicBool::new(false);
+    let mut epochs = Vec::new();
+    let (model, report) = train(None, data, config, &cancel, |e| {
+        if let TrainEvent::Epoch(e) = e {
+            epochs.push((e.head.name().to_owned(), e.epoch, e.train_loss, e.val_loss));
+            if cancel_after_epoch == Some((e.head, e.epoch)) {
+                cancel.store(true, Ordering::SeqCst);
+            }
+        }
+    })
+    .unwrap();
+    (epochs, model, report.cancelled)
+}
+
+#[test]
+fn a_cancelled_run_resumes_from_its_checkpoint_and_ends_as_the_uninterrupted_run() {
+    use pitwall::model::HeadKind;
+    let (_dir, s) = session(30);
+    let data = dataset(&s, &DatasetConfig { stretch_frames: 10, ..DatasetConfig::default() });
+    let ckdir = tempfile::tempdir().unwrap();
+    let checkpoint = ckdir.path().join("m.checkpoint.safetensors");
+    let config =
+        TrainConfig { epochs: 3, checkpoint: Some(checkpoint.clone()), ..quick(Stage::Both) };
+    let (straight, straight_model, cancelled) = run_losses(&data, &config, None);
+    assert!(!cancelled);
+    assert_eq!(straight.len(), 6, "3 steering and 3 throttle epochs");
+    assert!(!checkpoint.exists(), "a completed run removes its checkpoint");
+
+    // Stopped after steering epoch 2: the checkpoint holds that epoch's end.
+    let (first, _, cancelled) = run_losses(&data, &config, Some((HeadKind::Steering, 2)));
+    assert!(cancelled);
+    assert_eq!(first, straight[..2]);
+    assert!(checkpoint.exists());
+    let (rest, resumed_model, cancelled) =
+        run_losses(&data, &TrainConfig { resume: true, ..config.clone() }, None);
+    assert!(!cancelled);
+    assert_eq!(rest, straight[2..], "the resumed run's epochs are the uninterrupted run's");
+    for prefix in ["backbone.", "steering.", "throttle."] {
+        assert_eq!(tensors(&resumed_model, prefix), tensors(&straight_model, prefix), "{prefix}");
+    }
+
+    // Stopped between the stages: stage 2 starts fresh from the saved stage 1.
+    let (_, _, _) = run_losses(&data, &config, Some((HeadKind::Steering, 3)));
+    let (rest, resumed_model, _) =
+        run_losses(&data, &TrainConfig { resume: true, ..config.clone() }, None);
+    assert_eq!(rest, straight[3..]);
+    assert_eq!(tensors(&resumed_model, "throttle."), tensors(&straight_model, "throttle."));
+
+    // Another run's checkpoint is refused, naming what differs.
+    let _ = run_losses(&data, &config, Some((HeadKind::Steering, 1)));
+    let other = TrainConfig { batch: 8, resume: true, ..config.clone() };
+    let err = train(None, &data, &other, &AtomicBool::new(false), |_| {}).unwrap_err();
+    let message = err.to_string();
+    assert!(message.contains("m.checkpoint.safetensors") && message.contains("batch"), "{message}");
 }
 
 #[test]
@@ -197,6 +270,7 @@ fn a_short_run_on_expert_laps_learns_well_below_the_mean_baseline() {
         lr: 1e-3,
         seed: 1,
         augment: Augment::default(),
+        ..TrainConfig::default()
     };
     let (_, report) = train(None, &data, &config, &AtomicBool::new(false), |_| {}).unwrap();
     let stage = &report.stages[0];

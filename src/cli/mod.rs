@@ -147,6 +147,14 @@ pub struct TrainArgs {
     /// Turn the horizontal flip off.
     #[arg(long)]
     pub no_flip: bool,
+    /// Where the run keeps its checkpoint, written after every epoch and removed when the run
+    /// completes [default: beside --out, `NAME.checkpoint.safetensors`].
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    /// Go on from the checkpoint of a cancelled or killed run with the same data and settings
+    /// (more --epochs train on).
+    #[arg(long)]
+    pub resume: bool,
     /// Print one JSON document at the end.
     #[arg(long)]
     pub json: bool,

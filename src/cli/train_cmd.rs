@@ -60,6 +60,16 @@ pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
         bail!("no usable frames in {} session(s)", sessions.len());
     }
     let train_config = train_config(args);
+    if let Some(path) = &train_config.checkpoint {
+        if args.resume {
+            eprintln!("pitwall: resuming from {}", path.display());
+        } else if path.exists() {
+            eprintln!(
+                "pitwall: starting over; {} holds an unfinished run (--resume goes on from it)",
+                path.display()
+            );
+        }
+    }
     let started = Instant::now();
     let (model, report) = run(init.as_ref(), &data, &train_config, &AtomicBool::new(false), |e| {
         match e {
@@ -108,6 +118,12 @@ fn train_config(args: &TrainArgs) -> TrainConfig {
         lr: args.lr,
         seed: args.seed,
         augment,
+        checkpoint: Some(
+            args.checkpoint
+                .clone()
+                .unwrap_or_else(|| crate::train::checkpoint::default_path(&args.out)),
+        ),
+        resume: args.resume,
     }
 }
 

@@ -13,6 +13,16 @@ impl SplitMix64 {
         Self { state: seed ^ 0x9E37_79B9_7F4A_7C15 }
     }
 
+    /// The generator's whole state (for a checkpoint).
+    pub fn state(&self) -> u64 {
+        self.state
+    }
+
+    /// A generator that goes on from a saved [`Self::state`].
+    pub fn from_state(state: u64) -> Self {
+        Self { state }
+    }
+
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);

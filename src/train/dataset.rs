@@ -62,7 +62,7 @@ pub struct Sample {
 }
 
 /// Where a session's frames went.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SessionUse {
     /// The folder.
     pub path: PathBuf,
