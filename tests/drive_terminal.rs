@@ -1,8 +1,10 @@
-//! The drive and review screens in a real terminal: tmux runs `pitwall` with no arguments, keys are sent as
+//! The drive, train and review screens in a real terminal: tmux runs `pitwall` with no arguments, keys are sent as
 //! a user types them (tmux passes presses and auto-repeat only, so this exercises the keyboard
 //! fallback), the pane is captured and read, and the recorded session is checked on disk.
 //! Waits poll the pane for what should appear, with a deadline; nothing sleeps a fixed time
 //! to let the program "get there".
+
+mod common;
 
 use std::path::Path;
 use std::process::Command;
@@ -231,4 +233,42 @@ fn review_delete_relabel_quit_and_reopen_in_a_real_terminal() {
         ["driving_log.csv", "frames.csv"].map(|f| std::fs::read(session.join(f)).unwrap()),
         originals
     );
+}
+
+/// The train screen in tmux: from the drive screen, `t`, one epoch on a small real session,
+/// start, wait for the run to finish, `L` loads the model, and the drive screen shows it.
+#[test]
+fn train_from_the_drive_screen_and_load_the_model_in_a_real_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    common::write_session(&dir.path().join("recordings").join("s1"), 40);
+    let bin = env!("CARGO_BIN_EXE_pitwall");
+    let script = format!("'{bin}'; echo \"exit=$?\"; sleep 60");
+    let tmux = Tmux::start(dir.path(), &script, "train");
+    let wait = Duration::from_secs(30);
+    tmux.wait_for("the drive screen", wait, |p| p.contains("built-in speedway"));
+    tmux.keys(&["t"]);
+    let pane = tmux.wait_for("the train screen", wait, |p| p.contains("│ train │"));
+    assert!(pane.contains("[x] s1") && pane.contains("40 frames"), "{pane}");
+    // 10 -> 5 -> 3 -> 2 -> 1 epochs.
+    tmux.keys(&["-", "-", "-", "-"]);
+    tmux.wait_for("one epoch", wait, |p| p.contains("1 per stage"));
+    tmux.keys(&["Enter"]);
+    let pane = tmux.wait_for("the run to finish", Duration::from_mins(5), |p| {
+        p.contains("finished") || p.contains("failed")
+    });
+    assert!(pane.contains("finished") && pane.contains("loss: steering"), "{pane}");
+    tmux.keys(&["L"]);
+    tmux.keys(&["Escape"]);
+    let pane = tmux.wait_for("the model on the drive screen", wait, |p| {
+        p.contains("model loaded: model-") && p.contains("built-in speedway")
+    });
+    assert!(!pane.contains("│ train │"), "{pane}");
+    tmux.keys(&["q"]);
+    tmux.wait_for("pitwall to exit", wait, |p| p.contains("exit=0"));
+    let models: Vec<_> = std::fs::read_dir(dir.path().join("recordings").join("models"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(models.len(), 1, "one model and no checkpoint left: {models:?}");
+    assert!(models[0].starts_with("model-") && models[0].ends_with(".safetensors"));
 }

@@ -72,6 +72,22 @@ pub fn read(workspace: &Path) -> (Vec<Entry>, Vec<String>) {
     (entries, warnings)
 }
 
+/// The latest evaluation of the model at `model` (as the report names it, or the same file by
+/// another spelling of its path).
+pub fn last_eval_of(workspace: &Path, model: &str) -> Option<EvalReport> {
+    let wanted = std::fs::canonicalize(model).ok();
+    let (entries, _) = read(workspace);
+    entries.into_iter().rev().find_map(|entry| match entry {
+        Entry::Eval { result, .. }
+            if result.model == model
+                || (wanted.is_some() && std::fs::canonicalize(&result.model).ok() == wanted) =>
+        {
+            Some(*result)
+        }
+        Entry::Eval { .. } => None,
+    })
+}
+
 /// One model's line of the iterations table.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Iteration {

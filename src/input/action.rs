@@ -50,6 +50,17 @@ actions! {
     Calibration = "calibration", "Show or hide the gamepad calibration view.";
     Evaluate = "evaluate", "Evaluate the model: 5 laps from the next crossing (again: abort).";
     OpenReview = "open_review", "Pick a session of the workspace and review it (the sim pauses).";
+    OpenTrain = "open_train", "Open the train screen (the sim pauses; training goes on after leaving it).";
+    LoadTrained = "load_trained", "Load the model the last training run wrote.";
+    CursorUp = "cursor_up", "Train: highlight the previous session.";
+    CursorDown = "cursor_down", "Train: highlight the next session.";
+    ToggleSession = "toggle_session", "Train: use the highlighted session or not.";
+    CycleStage = "cycle_stage", "Train: steering, steering then throttle, or throttle on the loaded model.";
+    MoreEpochs = "more_epochs", "Train: more epochs per stage.";
+    FewerEpochs = "fewer_epochs", "Train: fewer epochs per stage.";
+    StartTraining = "start_training", "Train: start training on the chosen sessions.";
+    CancelTraining = "cancel_training", "Train: cancel the run (the best weights so far are kept).";
+    Back = "back", "Train: back to the drive screen.";
     StepBack = "step_back", "Review: previous frame.";
     StepForward = "step_forward", "Review: next frame.";
     Back1s = "back_1s", "Review: back one second.";

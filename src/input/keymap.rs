@@ -103,6 +103,8 @@ pub struct Keymap {
     pub keys: BTreeMap<KeyChord, Action>,
     /// Keyboard bindings of the review screen.
     pub review_keys: BTreeMap<KeyChord, Action>,
+    /// Keyboard bindings of the train screen.
+    pub train_keys: BTreeMap<KeyChord, Action>,
     /// Pad button bindings.
     pub buttons: BTreeMap<PadButton, Action>,
     /// Pad axes.
@@ -175,6 +177,7 @@ impl Keymap {
             sources: Vec::new(),
             keys: BTreeMap::new(),
             review_keys: BTreeMap::new(),
+            train_keys: BTreeMap::new(),
             buttons: BTreeMap::new(),
             axes: PadAxes {
                 steering: PadAxis::LeftStickX,
@@ -195,6 +198,11 @@ impl Keymap {
     /// The drive screen's keys and the pad buttons bound to `action`, for the help overlay.
     pub fn bindings_of(&self, action: Action) -> (Vec<String>, Vec<String>) {
         self.bindings_in(&self.keys, action)
+    }
+
+    /// The train screen's keys bound to `action`.
+    pub fn train_bindings_of(&self, action: Action) -> Vec<String> {
+        self.train_keys.iter().filter(|(_, a)| **a == action).map(|(k, _)| k.to_string()).collect()
     }
 
     /// The review screen's keys bound to `action`.

@@ -25,7 +25,10 @@ impl Layer {
         })?;
         let mut layer = Self { origin, text: text.to_owned(), preset: None, table };
         for key in layer.table.keys() {
-            if !matches!(key.as_str(), "preset" | "keyboard" | "review" | "gamepad" | "driving") {
+            if !matches!(
+                key.as_str(),
+                "preset" | "keyboard" | "review" | "train" | "gamepad" | "driving"
+            ) {
                 return Err(layer.error(
                     layer.find_header(key).or_else(|| layer.find("", key)),
                     format!("unknown section `{key}`"),
@@ -91,9 +94,13 @@ impl Layer {
 
     pub(super) fn apply(self, map: &mut Keymap) -> Result<(), KeymapError> {
         map.sources.push(self.origin.clone());
-        for section in ["keyboard", "review"] {
+        for section in ["keyboard", "review", "train"] {
             if let Some(table) = self.table.get(section) {
-                let keys = if section == "keyboard" { &mut map.keys } else { &mut map.review_keys };
+                let keys = match section {
+                    "keyboard" => &mut map.keys,
+                    "review" => &mut map.review_keys,
+                    _ => &mut map.train_keys,
+                };
                 self.apply_keys(section, self.table(table, section)?, keys)?;
             }
         }

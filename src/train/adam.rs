@@ -89,8 +89,10 @@ impl Adam {
             let adjusted = (m_hat / (v_hat.sqrt()? + eps)?)?;
             let theta = (slot.var.as_tensor() - (adjusted * lr)?)?;
             slot.var.set(&theta)?;
-            slot.m = m;
-            slot.v = v;
+            // Detached, or each step's moments would hold the graph of every step before them
+            // (about 150 MB a step at batch 100, until the machine runs out of memory).
+            slot.m = m.detach();
+            slot.v = v.detach();
         }
         Ok(())
     }
@@ -124,5 +126,57 @@ impl Adam {
         }
         self.step = step;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use candle_core::{DType, Device, Tensor, Var};
+
+    use super::*;
+
+    fn quadratic_step(adam: &mut Adam, w: &Var) {
+        let target = Tensor::new(&[1.0f32, -2.0], &Device::Cpu).unwrap();
+        let loss = (w.as_tensor() - &target).unwrap().sqr().unwrap().sum_all().unwrap();
+        adam.backward_step(&loss).unwrap();
+    }
+
+    #[test]
+    fn after_a_step_of_pilotnet_no_moment_holds_the_steps_graph() {
+        use crate::model::pilotnet::{HeadKind, INPUT_HEIGHT, INPUT_WIDTH, PilotNet};
+        let (varmap, net) = PilotNet::seeded(2).unwrap();
+        let vars: Vec<(String, Var)> =
+            varmap.data().lock().unwrap().iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+        let mut adam = Adam::new(vars, AdamParams::with_lr(1e-4)).unwrap();
+        let x = Tensor::rand(0f32, 255.0, (2, 3, INPUT_HEIGHT, INPUT_WIDTH), &Device::Cpu).unwrap();
+        let features = net.features(&x, None).unwrap();
+        let pred = net.head(HeadKind::Steering).forward(&features).unwrap();
+        let loss = pred.sqr().unwrap().mean_all().unwrap();
+        adam.backward_step(&loss).unwrap();
+        // A moment that tracked its ops would keep every earlier step's graph alive: about
+        // 150 MB a step at batch 100, until the machine runs out of memory.
+        for slot in &adam.slots {
+            assert!(!slot.m.track_op() && !slot.v.track_op(), "{} keeps a graph", slot.name);
+        }
+    }
+
+    #[test]
+    fn the_update_matches_the_paper_and_moments_round_trip() {
+        let w = Var::zeros(2, DType::F32, &Device::Cpu).unwrap();
+        let mut adam = Adam::new(vec![("w".into(), w.clone())], AdamParams::with_lr(0.1)).unwrap();
+        quadratic_step(&mut adam, &w);
+        // Step 1: m_hat = g, v_hat = g^2, so each weight moves by lr * sign(g).
+        let after: Vec<f32> = w.as_tensor().to_vec1().unwrap();
+        assert!((after[0] - 0.1).abs() < 1e-6 && (after[1] + 0.1).abs() < 1e-6, "{after:?}");
+        quadratic_step(&mut adam, &w);
+        assert_eq!(adam.step_count(), 2);
+        let saved = adam.moments().unwrap();
+        let mut fresh = Adam::new(vec![("w".into(), w.clone())], AdamParams::with_lr(0.1)).unwrap();
+        fresh.restore(2, &saved).unwrap();
+        assert_eq!(
+            fresh.moments().unwrap()["m.w"].to_vec1::<f32>().unwrap(),
+            saved["m.w"].to_vec1::<f32>().unwrap()
+        );
+        assert!(fresh.restore(2, &HashMap::new()).unwrap_err().contains("`m.w` is missing"));
     }
 }

@@ -6,6 +6,13 @@ use crate::model::pilotnet::HeadKind;
 /// Progress reports.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TrainEvent {
+    /// A stage starts (or resumes).
+    StageStarted {
+        /// Its head.
+        head: HeadKind,
+        /// Validation loss of predicting the training labels' mean: the line to beat.
+        baseline_val_loss: Option<f64>,
+    },
     /// A batch was trained.
     Batch {
         /// The head being trained.

@@ -107,6 +107,7 @@ impl StageRun<'_> {
                 best = Some(restored);
             }
         }
+        progress(TrainEvent::StageStarted { head, baseline_val_loss: report.baseline_val_loss });
         let batch = config.batch.max(1);
         let batches = data.train.len().div_ceil(batch);
         'epochs: for epoch in position.next_epoch..=config.epochs {

@@ -117,7 +117,8 @@ pub fn train(
         let head = heads[position.stage];
         let stage = run.stage(head, &mut position, cancel, &mut progress)?;
         let state = HeadState {
-            trained: true,
+            // A stage cancelled before its first epoch ended trained nothing.
+            trained: !stage.epochs.is_empty(),
             epochs: stage.epochs.len() as u32,
             train_loss: stage.epochs.last().map(|e| e.train_loss),
             val_loss: stage

@@ -36,6 +36,16 @@ pub enum Command {
     ListSessions,
     /// Pause driving and open this session in the review screen.
     Review(PathBuf),
+    /// Open the train screen: list the sessions and find this model's last evaluation
+    /// (answered with [`Event::TrainSetup`]).
+    OpenTrain {
+        /// The loaded model's path.
+        model: Option<String>,
+    },
+    /// Start the training worker.
+    StartTraining(Box<crate::tui::training::TrainRequest>),
+    /// Cancel the training run after its current batch.
+    CancelTraining,
     /// Append an evaluation to the workspace history.
     RecordEval(Box<crate::eval::EvalReport>),
     /// Turn on key release reporting (kitty keyboard protocol).
@@ -178,6 +188,8 @@ pub struct App {
     pub(super) intervention_from: Option<(u32, usize)>,
     /// A live evaluation in progress.
     pub evaluation: Option<super::live_eval::LiveEval>,
+    /// The train screen and the training run.
+    pub train: crate::tui::training::TrainScreen,
     /// The session picker, when open: the sessions and the highlighted one.
     pub picker: Option<(Vec<crate::tui::workspace::SessionSummary>, usize)>,
     /// Time of the latest event.
@@ -217,6 +229,7 @@ impl App {
             show_help: false,
             show_calibration: false,
             picker: None,
+            train: crate::tui::training::TrainScreen::default(),
             evaluation: None,
             intervention_from: None,
             now: 0.0,
@@ -272,6 +285,10 @@ impl App {
                 self.say("no sessions in the workspace yet: record one with r");
             }
             Event::Sessions(sessions) => self.picker = Some((sessions, 0)),
+            Event::TrainSetup { sessions, previous_eval } => {
+                self.train_setup(sessions, previous_eval);
+            }
+            Event::Training(update) => self.train_update(t, update),
             Event::Resize(..)
             | Event::FrameImages(_)
             | Event::Journal(_)
@@ -298,6 +315,10 @@ impl App {
     }
 
     fn key(&mut self, t: f64, key: &KeyEvent, out: &mut Vec<Command>) {
+        if self.train.open {
+            self.train_key(t, key, out);
+            return;
+        }
         if self.picker.is_some() {
             if key.kind != KeyEventKind::Release {
                 self.picker_key(key, out);

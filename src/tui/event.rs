@@ -48,6 +48,15 @@ pub enum Event {
     Journal(Box<crate::tui::review::app::JournalUpdate>),
     /// The sessions of the workspace, for the review picker.
     Sessions(Vec<crate::tui::workspace::SessionSummary>),
+    /// The train screen's sessions and the loaded model's last evaluation.
+    TrainSetup {
+        /// The workspace's sessions.
+        sessions: Vec<crate::tui::workspace::SessionSummary>,
+        /// The last evaluation of the loaded model, from the history.
+        previous_eval: Option<Box<crate::eval::EvalReport>>,
+    },
+    /// From the training worker.
+    Training(crate::tui::training::TrainUpdate),
     /// Review: the model's steering for frames `start..`.
     Predictions {
         /// First frame.

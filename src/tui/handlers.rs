@@ -88,6 +88,8 @@ impl App {
                     self.say("stop recording first (r), then review");
                 }
             }
+            Action::OpenTrain => self.open_train(out),
+            Action::LoadTrained => self.load_trained(out),
             Action::Help => self.show_help = !self.show_help,
             Action::Quit => {
                 self.quitting = true;

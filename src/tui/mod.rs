@@ -1,4 +1,4 @@
-//! The terminal UI: the drive screen today; review, train and laps screens join it.
+//! The terminal UI: the drive screen, the train screen over the same loop, and review.
 //!
 //! Data flow (ARCHITECTURE.md): named threads (terminal input, tick, gamepad, simulator link,
 //! recorder) send stamped [`Event`](event::Event)s into one channel; the loop in [`session`]
@@ -17,6 +17,7 @@ pub mod screens;
 pub mod session;
 pub mod terminal;
 pub mod theme;
+pub mod training;
 pub mod widgets;
 pub mod workspace;
 

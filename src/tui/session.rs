@@ -133,6 +133,10 @@ where
     }
     let result = loop_state.run(terminal, &mut app, &rx);
     stop.store(true, Ordering::Relaxed);
+    if let Some(worker) = loop_state.trainer.take() {
+        // Waits for the batch in progress; the checkpoint of the last epoch stays for --resume.
+        worker.stop();
+    }
     loop_state.stop_input();
     loop_state.finish_recording(&mut app);
     result.map(|()| app)
@@ -154,6 +158,8 @@ struct Loop {
     /// A session to open in review once the current events are handled.
     pending_review: Option<PathBuf>,
     model: Option<PathBuf>,
+    /// The training run's thread, while one runs (or until the next starts).
+    trainer: Option<crate::tui::training::TrainWorker>,
 }
 
 impl Loop {
@@ -224,6 +230,7 @@ impl Loop {
             input: None,
             pending_review: None,
             model: options.model.clone(),
+            trainer: None,
         })
     }
 
@@ -285,7 +292,11 @@ impl Loop {
         let camera = &mut self.camera;
         terminal.draw(|f| {
             let area = f.area();
-            super::screens::drive::render(app, camera, area, f.buffer_mut());
+            if app.train.open {
+                super::screens::train::render(app, area, f.buffer_mut());
+            } else {
+                super::screens::drive::render(app, camera, area, f.buffer_mut());
+            }
         })?;
         self.last_draw = Some(Instant::now());
         Ok(started.elapsed().as_secs_f64())
@@ -293,7 +304,26 @@ impl Loop {
 
     fn execute(&mut self, app: &mut App, command: Command) {
         match command {
-            Command::Link(c) => self.link.send(c),
+            Command::Link(c) => {
+                if let LinkCommand::LoadModel(path) = &c {
+                    // Review's predictions follow the model the drive screen loaded.
+                    self.model = Some(path.clone());
+                }
+                self.link.send(c);
+            }
+            Command::OpenTrain { model } => {
+                let previous_eval = model
+                    .and_then(|m| crate::eval::history::last_eval_of(&self.workspace, &m))
+                    .map(Box::new);
+                let sessions = super::workspace::list(&self.workspace);
+                self.events.send(Event::TrainSetup { sessions, previous_eval });
+            }
+            Command::StartTraining(request) => self.start_training(*request),
+            Command::CancelTraining => {
+                if let Some(worker) = &self.trainer {
+                    worker.cancel();
+                }
+            }
             Command::StartRecording => self.start_recording(),
             Command::Record(frame) => {
                 if let Some(r) = &self.recorder {
@@ -332,6 +362,23 @@ impl Loop {
                 }
             }
             Command::Quit => {}
+        }
+    }
+
+    fn start_training(&mut self, request: crate::tui::training::TrainRequest) {
+        use crate::tui::training::{TrainUpdate, TrainWorker, worker};
+        if self.trainer.as_ref().is_some_and(|w| !w.is_finished()) {
+            let busy = TrainUpdate::Failed("a training run is in progress".into());
+            self.events.send(Event::Training(busy));
+            return;
+        }
+        let out = worker::model_path(&self.workspace);
+        match TrainWorker::spawn(request, out, self.events.clone()) {
+            Ok(worker) => self.trainer = Some(worker),
+            Err(e) => {
+                let failed = TrainUpdate::Failed(format!("cannot start the train thread: {e}"));
+                self.events.send(Event::Training(failed));
+            }
         }
     }
 

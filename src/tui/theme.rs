@@ -14,6 +14,9 @@ pub const VALUE: Style = Style::new().fg(Color::White).add_modifier(Modifier::BO
 pub const WARN: Style = Style::new().fg(Color::Yellow);
 /// Recording.
 pub const REC: Style = Style::new().fg(Color::White).bg(Color::Red).add_modifier(Modifier::BOLD);
+/// The highlighted row of a list.
+pub const SELECTED: Style =
+    Style::new().fg(Color::Black).bg(Color::Blue).add_modifier(Modifier::BOLD);
 /// The expert's input in a gauge.
 pub const EXPERT: Color = Color::Yellow;
 /// The executed command in a gauge.

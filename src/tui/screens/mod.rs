@@ -1,4 +1,6 @@
-//! Screens. The drive screen is the first; review, train and laps arrive with their issues.
+//! Screens of the drive session: the drive screen and, over the same loop, the train screen
+//! (review runs its own loop on the same terminal; see `tui::review`).
 
 pub mod drive;
 pub mod overlays;
+pub mod train;

@@ -116,11 +116,7 @@ pub fn picker(app: &App, area: Rect, buf: &mut Buffer) {
         .take(rows)
         .map(|(i, s)| {
             let text = format!("{:<44.44} {:>7} frames  rev {}", s.name, s.frames, s.revision);
-            let style = if i == *selected {
-                theme::mode(crate::tui::control::Mode::Autonomous)
-            } else {
-                theme::LABEL
-            };
+            let style = if i == *selected { theme::SELECTED } else { theme::LABEL };
             Line::styled(text, style)
         })
         .collect();
