@@ -535,7 +535,14 @@ fn interventions_are_recorded_with_both_commands_and_tagged_with_the_seconds_bef
     for r in &intervening {
         assert!(r.expert.is_some(), "the expert's command is the label");
         assert_eq!(r.model.map(|m| m.steering), Some(0.2), "the policy's prediction beside it");
+        assert_eq!(r.intervention, Some(1), "the intervention's id on every frame of it");
     }
+    assert!(
+        records
+            .iter()
+            .filter(|r| r.control != ControlMode::Intervention)
+            .all(|r| r.intervention.is_none())
+    );
     assert!(
         records[..50].iter().all(|r| r.control == ControlMode::Autonomous && r.expert.is_none())
     );

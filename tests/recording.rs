@@ -42,6 +42,7 @@ fn a_recording_reads_back_exactly() {
         assert_eq!(r.lap, want.lap);
         assert_eq!(r.lateral_offset_m, want.lateral_offset_m);
         assert_eq!(r.off_edge, want.off_edge);
+        assert_eq!(r.intervention, want.intervention);
         for (slot, image) in f.images.iter().enumerate() {
             let image = image.as_ref().unwrap();
             assert!(image.present);
@@ -197,4 +198,40 @@ fn a_new_recording_refuses_a_folder_that_holds_one() {
     write_session(dir.path(), 2);
     let err = Recorder::create(dir.path(), &common::info(0), Box::new(drop)).unwrap_err();
     assert!(matches!(err, RecordingError::Exists { .. }), "{err}");
+}
+
+#[test]
+fn a_sidecar_without_the_intervention_column_reads_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("session");
+    write_session(&path, 50);
+    let fresh = Session::open(&path).unwrap();
+    // A sidecar of the first format, without the intervention column, still reads.
+    let sidecar = std::fs::read_to_string(path.join(FRAMES)).unwrap();
+    let old: String =
+        sidecar.lines().map(|l| l.rsplit_once(',').unwrap().0.to_owned() + "\n").collect();
+    assert!(sidecar.lines().next().unwrap().ends_with(",intervention"));
+    std::fs::write(path.join(FRAMES), old).unwrap();
+    let reread = Session::open(&path).unwrap();
+    assert!(reread.warnings.is_empty(), "{:?}", reread.warnings);
+    assert!(reread.frames.iter().all(|f| f.record.as_ref().unwrap().intervention.is_none()));
+    assert_eq!(
+        reread.frames[7].record.as_ref().unwrap().steering,
+        fresh.frames[7].record.as_ref().unwrap().steering
+    );
+    // Resuming it upgrades the sidecar first, so old and new rows read under one header.
+    let (resumed, _events) = {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let sink = Box::new(move |e| {
+            let _ = tx.send(e);
+        });
+        (Recorder::resume(&path, sink).unwrap(), rx)
+    };
+    resumed.submit(frame(22)).unwrap();
+    resumed.finish().unwrap();
+    let upgraded = Session::open(&path).unwrap();
+    assert!(upgraded.warnings.is_empty(), "{:?}", upgraded.warnings);
+    assert_eq!(upgraded.len(), 51);
+    assert_eq!(upgraded.frames[50].record.as_ref().unwrap().intervention, Some(2));
+    assert_eq!(upgraded.frames[21].record.as_ref().unwrap().intervention, None);
 }

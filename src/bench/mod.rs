@@ -1,6 +1,7 @@
 //! `pitwall bench`: throughput of this machine, measured in this process, under the keys that
 //! ARCHITECTURE.md fixes (each capability adds its own as it lands).
 
+pub mod conv;
 mod drive;
 mod link;
 mod model;

@@ -68,6 +68,10 @@ pub enum Command {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+        /// Only the convolution: each backbone layer, forward and backward, pitwall's op
+        /// against candle's stock conv2d, and the whole network with each.
+        #[arg(long)]
+        conv: bool,
     },
 }
 
@@ -422,7 +426,16 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Info(args) => record_cmd::info(&args),
         Command::Model(ModelCommand::Info { file, json }) => model_cmd::info(&file, json),
         Command::Model(ModelCommand::Init { out, seed }) => model_cmd::init(&out, seed),
-        Command::Bench { json } => {
+        Command::Bench { json, conv: true } => {
+            let report = crate::bench::conv::run()?;
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                print!("{}", report.table());
+            }
+            Ok(())
+        }
+        Command::Bench { json, conv: false } => {
             let report = crate::bench::run();
             if json {
                 println!("{}", serde_json::to_string(&report)?);

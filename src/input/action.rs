@@ -60,6 +60,7 @@ actions! {
     FewerEpochs = "fewer_epochs", "Train: fewer epochs per stage.";
     StartTraining = "start_training", "Train: start training on the chosen sessions.";
     CancelTraining = "cancel_training", "Train: cancel the run (the best weights so far are kept).";
+    EvaluateTrained = "evaluate_trained", "Train: evaluate the new model as the last one was, side by side.";
     Back = "back", "Train: back to the drive screen.";
     StepBack = "step_back", "Review: previous frame.";
     StepForward = "step_forward", "Review: next frame.";

@@ -1,7 +1,8 @@
 //! The model: PilotNet with one convolutional backbone and two heads ([`pilotnet`]), the
 //! preprocessing shared by training and inference ([`preprocess`]), self-describing model files
-//! ([`file`]) and driving with a model ([`pilot`]).
+//! ([`file`]), driving with a model ([`pilot`]) and the backbone's CPU convolution ([`conv`]).
 
+pub mod conv;
 pub mod file;
 pub mod pilot;
 pub mod pilotnet;

@@ -101,12 +101,23 @@ impl Head {
     }
 }
 
+/// Which convolution the backbone runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ConvImpl {
+    /// pitwall's im2col + GEMM op ([`super::conv`]), forward and both gradients.
+    #[default]
+    Fast,
+    /// candle's own `conv2d` (for comparisons and tests).
+    Stock,
+}
+
 /// The network.
 #[derive(Debug, Clone)]
 pub struct PilotNet {
     convs: Vec<Conv2d>,
     steering: Head,
     throttle: Head,
+    conv_impl: ConvImpl,
 }
 
 impl PilotNet {
@@ -125,7 +136,15 @@ impl PilotNet {
             convs,
             steering: Head::new(&vb.pp(HeadKind::Steering.name()))?,
             throttle: Head::new(&vb.pp(HeadKind::Throttle.name()))?,
+            conv_impl: ConvImpl::default(),
         })
+    }
+
+    /// The same network running `conv_impl`.
+    #[must_use]
+    pub fn with_conv(mut self, conv_impl: ConvImpl) -> Self {
+        self.conv_impl = conv_impl;
+        self
     }
 
     /// A new network in a fresh [`VarMap`], initialised from `seed`.
@@ -145,8 +164,15 @@ impl PilotNet {
         dropout_mask: Option<&Tensor>,
     ) -> candle_core::Result<Tensor> {
         let mut x = ((x / 127.5)? - 1.0)?;
-        for conv in &self.convs {
-            x = conv.forward(&x)?.elu(1.0)?;
+        for (i, conv) in self.convs.iter().enumerate() {
+            x = match (self.conv_impl, conv.bias()) {
+                (ConvImpl::Fast, Some(bias)) => {
+                    let stride = conv.config().stride;
+                    // The camera image needs no gradient: skip the first layer's.
+                    super::conv::conv2d(&x, conv.weight(), bias, stride, i > 0, true)?
+                }
+                _ => conv.forward(&x)?.elu(1.0)?,
+            };
         }
         let x = x.flatten_from(1)?;
         match dropout_mask {

@@ -38,6 +38,28 @@ pub(super) fn cut_to_whole_frames(dir: &Path) -> Result<usize, RecordingError> {
     Ok(rows)
 }
 
+/// Brings a sidecar written by an older pitwall up to this one's columns before rows are
+/// appended to it: the new header, and each old row with the new trailing columns empty (their
+/// `None`). Atomic; a sidecar with columns this version does not know is left alone.
+pub(super) fn upgrade_sidecar(dir: &Path) -> Result<(), RecordingError> {
+    let path = dir.join(FRAMES);
+    let text = std::fs::read_to_string(&path).map_err(RecordingError::io(&path))?;
+    let header = frames_header();
+    let Some((old_header, rows)) = text.split_once('\n') else { return Ok(()) };
+    let new_header = header.trim_end();
+    let Some(added) = new_header.strip_prefix(old_header).filter(|a| a.starts_with(',')) else {
+        return Ok(());
+    };
+    let padding = ",".repeat(added.matches(',').count());
+    let mut upgraded = header.clone();
+    for row in rows.lines() {
+        upgraded.push_str(row);
+        upgraded.push_str(&padding);
+        upgraded.push('\n');
+    }
+    write_atomic(&path, upgraded.as_bytes())
+}
+
 /// Byte offsets just past each `\n`.
 fn newline_ends(bytes: &[u8]) -> Vec<usize> {
     bytes.iter().enumerate().filter(|(_, b)| **b == b'\n').map(|(i, _)| i + 1).collect()

@@ -116,6 +116,10 @@ pub struct FrameRecord {
     /// Built-in sim: a collision happened since the previous frame.
     #[serde(default)]
     pub collision: Option<bool>,
+    /// The intervention this frame belongs to (1 for the session's first), while the expert
+    /// had taken over from the model. Added after the first format: older files lack it.
+    #[serde(default)]
+    pub intervention: Option<u32>,
 }
 
 impl FrameRecord {

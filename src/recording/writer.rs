@@ -51,6 +51,8 @@ pub struct RecordedFrame {
     pub off_edge: Option<bool>,
     /// Built-in sim truth: collided since the previous frame.
     pub collision: Option<bool>,
+    /// The intervention the frame belongs to, while the expert has taken over.
+    pub intervention: Option<u32>,
 }
 
 impl RecordedFrame {
@@ -75,6 +77,7 @@ impl RecordedFrame {
             lateral_offset_m: frame.truth.map(|t| t.lateral_offset_m),
             off_edge: frame.truth.map(|t| t.off_edge),
             collision: frame.truth.map(|t| t.collision),
+            intervention: None,
         }
     }
 }
@@ -158,6 +161,7 @@ impl Recorder {
             return Err(RecordingError::Busy { path: dir, pid: lock.pid });
         }
         let rows = repair::cut_to_whole_frames(&dir)?;
+        repair::upgrade_sidecar(&dir)?;
         let period = 1.0 / info.frame_rate_hz.max(1e-3);
         let last = rows.checked_sub(1).and_then(|i| session.frames.get(i));
         let last_t = last.map_or(-period, |f| f.t);
@@ -358,6 +362,7 @@ impl SessionFiles {
             lateral_offset_m: frame.lateral_offset_m,
             off_edge: frame.off_edge,
             collision: frame.collision,
+            intervention: frame.intervention,
         }
     }
 

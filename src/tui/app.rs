@@ -46,6 +46,8 @@ pub enum Command {
     StartTraining(Box<crate::tui::training::TrainRequest>),
     /// Cancel the training run after its current batch.
     CancelTraining,
+    /// Evaluate this model as the previous one was (answered with [`Event::Compared`]).
+    Compare(PathBuf),
     /// Append an evaluation to the workspace history.
     RecordEval(Box<crate::eval::EvalReport>),
     /// Turn on key release reporting (kitty keyboard protocol).
@@ -289,6 +291,7 @@ impl App {
                 self.train_setup(sessions, previous_eval);
             }
             Event::Training(update) => self.train_update(t, update),
+            Event::Compared(result) => self.compared(result, &mut out),
             Event::Resize(..)
             | Event::FrameImages(_)
             | Event::Journal(_)

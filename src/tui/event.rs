@@ -57,6 +57,8 @@ pub enum Event {
     },
     /// From the training worker.
     Training(crate::tui::training::TrainUpdate),
+    /// The new model's evaluation (the train screen's comparison), or why it failed.
+    Compared(Result<Box<crate::eval::EvalReport>, String>),
     /// Review: the model's steering for frames `start..`.
     Predictions {
         /// First frame.

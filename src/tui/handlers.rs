@@ -211,6 +211,8 @@ impl App {
                 throttle: d.prediction.throttle.unwrap_or(d.controls.throttle),
                 brake: d.controls.brake,
             });
+            record.intervention = (self.control.mode == super::control::Mode::Intervening)
+                .then_some(self.control.interventions);
             *submitted += 1;
             self.recorded_times.push_back(record.t);
             while self.recorded_times.front().is_some_and(|&f| record.t - f > DISCARD_S + 1.0) {

@@ -158,6 +158,8 @@ struct Loop {
     /// A session to open in review once the current events are handled.
     pending_review: Option<PathBuf>,
     model: Option<PathBuf>,
+    /// The track's name or file (the train screen's evaluations run on it).
+    track: String,
     /// The training run's thread, while one runs (or until the next starts).
     trainer: Option<crate::tui::training::TrainWorker>,
 }
@@ -231,6 +233,7 @@ impl Loop {
             pending_review: None,
             model: options.model.clone(),
             trainer: None,
+            track: options.track.clone(),
         })
     }
 
@@ -319,6 +322,19 @@ impl Loop {
                 self.events.send(Event::TrainSetup { sessions, previous_eval });
             }
             Command::StartTraining(request) => self.start_training(*request),
+            Command::Compare(model) => {
+                use crate::tui::training::compare::{CompareRequest, spawn};
+                let request = CompareRequest::like(
+                    model,
+                    app.train.previous_eval.as_ref(),
+                    &self.track,
+                    app.set_speed_mph,
+                    app.speed_cap_mph,
+                );
+                if let Err(e) = spawn(request, self.events.clone()) {
+                    self.events.send(Event::Compared(Err(format!("cannot start: {e}"))));
+                }
+            }
             Command::CancelTraining => {
                 if let Some(worker) = &self.trainer {
                     worker.cancel();

@@ -68,6 +68,8 @@ pub fn frame(i: u64) -> RecordedFrame {
         lateral_offset_m: Some(0.5 - i as f64 * 0.01),
         off_edge: Some(i.is_multiple_of(11)),
         collision: Some(false),
+        // Frames 20..25 are the session's second intervention.
+        intervention: (20..25).contains(&i).then_some(2),
     }
 }
 

@@ -3,7 +3,7 @@
 
 use crossterm::event::{KeyEvent, KeyEventKind};
 
-use super::state::{Phase, TrainRequest, TrainRun, TrainUpdate};
+use super::state::{Comparison, Phase, TrainRequest, TrainRun, TrainUpdate};
 use crate::eval::EvalReport;
 use crate::input::Action;
 use crate::input::keys::KeyChord;
@@ -88,6 +88,7 @@ impl App {
             Action::StartTraining => self.start_training(t, out),
             Action::CancelTraining => self.cancel_training(out),
             Action::LoadTrained => self.load_trained(out),
+            Action::EvaluateTrained => self.compare(out),
             Action::Back => self.close_train(out),
             Action::Help => self.show_help = !self.show_help,
             Action::Quit => self.action(t, Action::Quit, out),
@@ -127,6 +128,7 @@ impl App {
             request.sessions.len()
         ));
         self.train.run = Some(TrainRun::new(request.clone(), t));
+        self.train.comparison = None;
         out.push(Command::StartTraining(Box::new(request)));
     }
 
@@ -151,6 +153,49 @@ impl App {
                 self.say("training is still running");
             }
             _ => self.say("no trained model yet: train one on the train screen (t)"),
+        }
+    }
+
+    fn compare(&mut self, out: &mut Vec<Command>) {
+        if self.train.comparison == Some(Comparison::Running) {
+            self.say("the new model is being evaluated");
+            return;
+        }
+        match self.train.run.as_ref().map(|r| r.phase.clone()) {
+            Some(Phase::Finished { path, .. }) => {
+                self.train.comparison = Some(Comparison::Running);
+                let how = self.train.previous_eval.as_ref().map_or_else(
+                    || format!("{} laps", crate::tui::live_eval::LAPS),
+                    |p| format!("as the last one: {} laps on {}", p.laps_requested, p.track),
+                );
+                self.say(format!("evaluating the new model {how}"));
+                out.push(Command::Compare(path));
+            }
+            _ => self.say("no trained model to evaluate yet"),
+        }
+    }
+
+    /// The comparison's result: beside the previous evaluation, and into the history.
+    pub(crate) fn compared(
+        &mut self,
+        result: Result<Box<EvalReport>, String>,
+        out: &mut Vec<Command>,
+    ) {
+        match result {
+            Ok(report) => {
+                let alt = report.alt_s.map_or_else(|| "-".into(), |a| format!("{a:.2} s"));
+                self.say(format!(
+                    "new model: {} ({}), ALT {alt}",
+                    if report.verdict.pass { "PASS" } else { "FAIL" },
+                    report.verdict.reason
+                ));
+                out.push(Command::RecordEval(report.clone()));
+                self.train.comparison = Some(Comparison::Done(report));
+            }
+            Err(message) => {
+                self.say(format!("the new model's evaluation failed: {message}"));
+                self.train.comparison = Some(Comparison::Failed(message));
+            }
         }
     }
 

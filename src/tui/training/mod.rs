@@ -3,6 +3,7 @@
 //! `tui::screens::train`. Training runs on its thread while the user drives or reviews; the
 //! run's state lives in the app, so leaving the screen loses nothing.
 
+pub mod compare;
 pub mod handlers;
 pub mod state;
 pub mod worker;

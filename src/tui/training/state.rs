@@ -198,6 +198,17 @@ impl TrainRun {
     }
 }
 
+/// The new model's evaluation beside the previous one.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Comparison {
+    /// Running.
+    Running,
+    /// Done.
+    Done(Box<EvalReport>),
+    /// Failed with this message.
+    Failed(String),
+}
+
 /// The train screen: choices, the previous model's last evaluation, and the run.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TrainScreen {
@@ -217,6 +228,8 @@ pub struct TrainScreen {
     pub previous_eval: Option<EvalReport>,
     /// The current or last run.
     pub run: Option<TrainRun>,
+    /// The last run's model evaluated as the previous one was.
+    pub comparison: Option<Comparison>,
 }
 
 /// Epochs a run starts with, and the step of more/fewer.

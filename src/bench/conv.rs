@@ -1,0 +1,184 @@
+//! `pitwall bench --conv`: the backbone's convolutions at batch 100 (each with its bias and
+//! ELU), pitwall's fused op against candle's stock `conv2d` + bias + ELU in the same process,
+//! layer by layer (forward, and backward: every gradient of the layer) with the GFLOP/s each reaches, and the whole network
+//! (one frame, batch 100, a training step) with each convolution.
+
+use std::time::Instant;
+
+use candle_core::{Device, Tensor, Var};
+
+use crate::model::conv::conv2d;
+use crate::model::pilotnet::{
+    ConvImpl, HeadKind, INPUT_HEIGHT, INPUT_WIDTH, PilotNet, dropout_mask,
+};
+use crate::sim::rng::SplitMix64;
+use crate::train::adam::{Adam, AdamParams};
+
+/// One layer's numbers, milliseconds at batch 100 (medians).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct LayerBench {
+    /// conv1..conv5.
+    pub layer: String,
+    /// Forward, pitwall's op.
+    pub fwd_ms: f64,
+    /// Backward (input and weight gradients), pitwall's op.
+    pub bwd_ms: f64,
+    /// Forward, candle's conv2d.
+    pub fwd_ms_stock: f64,
+    /// Backward, candle's conv2d.
+    pub bwd_ms_stock: f64,
+    /// Forward GFLOP/s of pitwall's op (2 flops per multiply-add).
+    pub fwd_gflops: f64,
+}
+
+/// The whole network with each convolution.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct NetBench {
+    /// Median one-frame forward, ms.
+    pub infer_1_ms_p50: f64,
+    /// Batch-100 forward images per second.
+    pub infer_100_images_per_s: f64,
+    /// Training samples per second: batch 100, forward, backward and an Adam step.
+    pub train_samples_per_s: f64,
+}
+
+/// `pitwall bench --conv`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ConvBench {
+    /// Threads the machine offers (the op splits the batch over them).
+    pub threads: usize,
+    /// Per layer.
+    pub layers: Vec<LayerBench>,
+    /// The network with pitwall's op.
+    pub fast: NetBench,
+    /// The network with candle's conv2d.
+    pub stock: NetBench,
+}
+
+/// (C, H, W, O, K, stride) of conv1..conv5 at PilotNet's input size.
+const LAYERS: [(usize, usize, usize, usize, usize, usize); 5] = [
+    (3, 80, 160, 24, 5, 2),
+    (24, 38, 78, 36, 5, 2),
+    (36, 17, 37, 48, 5, 2),
+    (48, 7, 17, 64, 3, 1),
+    (64, 5, 15, 64, 3, 1),
+];
+
+fn random(shape: &[usize], seed: u64) -> candle_core::Result<Tensor> {
+    let mut rng = SplitMix64::new(seed);
+    let values: Vec<f32> =
+        (0..shape.iter().product()).map(|_| rng.range(-1.0, 1.0) as f32).collect();
+    Tensor::from_vec(values, shape, &Device::Cpu)
+}
+
+/// Median seconds of `runs` calls of `f` after one warm-up call.
+fn time(runs: usize, mut f: impl FnMut() -> candle_core::Result<()>) -> candle_core::Result<f64> {
+    f()?;
+    let mut times = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        let t = Instant::now();
+        f()?;
+        times.push(t.elapsed().as_secs_f64());
+    }
+    Ok(super::median(&mut times))
+}
+
+fn layer(
+    i: usize,
+    (c, h, w, o, k, s): (usize, usize, usize, usize, usize, usize),
+) -> candle_core::Result<LayerBench> {
+    let n = 100;
+    let x = Var::from_tensor(&random(&[n, c, h, w], 1)?)?;
+    let weight = Var::from_tensor(&random(&[o, c, k, k], 2)?)?;
+    let bias = Var::from_tensor(&random(&[o], 3)?)?;
+    let input_grad = i > 0;
+    let fast = |x: &Tensor| conv2d(x, &weight, &bias, s, input_grad, true);
+    let stock = |x: &Tensor| {
+        x.conv2d(&weight, 0, s, 1, 1)?.broadcast_add(&bias.reshape((1, o, 1, 1))?)?.elu(1.0)
+    };
+    let fwd_ms = time(5, || fast(&x).map(drop))? * 1e3;
+    let fwd_ms_stock = time(3, || stock(&x).map(drop))? * 1e3;
+    let y = fast(&x)?;
+    let r = random(y.dims(), 4)?;
+    let bwd_ms = time(5, || fast(&x)?.mul(&r)?.sum_all()?.backward().map(drop))? * 1e3 - fwd_ms;
+    let bwd_ms_stock =
+        time(3, || stock(&x)?.mul(&r)?.sum_all()?.backward().map(drop))? * 1e3 - fwd_ms_stock;
+    let (oh, ow) = ((h - k) / s + 1, (w - k) / s + 1);
+    let flops = 2.0 * (n * o * c * k * k * oh * ow) as f64;
+    Ok(LayerBench {
+        layer: format!("conv{}", i + 1),
+        fwd_ms,
+        bwd_ms,
+        fwd_ms_stock,
+        bwd_ms_stock,
+        fwd_gflops: flops / (fwd_ms / 1e3) / 1e9,
+    })
+}
+
+fn net(conv: ConvImpl) -> candle_core::Result<NetBench> {
+    let (varmap, net) = PilotNet::seeded(1)?;
+    let net = net.with_conv(conv);
+    let frame = random(&[1, 3, INPUT_HEIGHT, INPUT_WIDTH], 5)?.affine(127.5, 127.5)?;
+    let batch = random(&[100, 3, INPUT_HEIGHT, INPUT_WIDTH], 6)?.affine(127.5, 127.5)?;
+    let infer_1 = time(30, || net.forward(&frame, false).map(drop))?;
+    let infer_100 = time(3, || net.forward(&batch, false).map(drop))?;
+    let mut vars: Vec<(String, Var)> = varmap
+        .data()
+        .lock()
+        .map_err(|_| candle_core::Error::Msg("varmap lock".into()))?
+        .iter()
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    vars.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut adam = Adam::new(vars, AdamParams::with_lr(1e-4))?;
+    let mut rng = SplitMix64::new(7);
+    let target = Tensor::zeros(100, candle_core::DType::F32, &Device::Cpu)?;
+    let step = time(3, || {
+        let mask = dropout_mask(100, &mut rng)?;
+        let features = net.features(&batch, Some(&mask))?;
+        let pred = net.head(HeadKind::Steering).forward(&features)?;
+        adam.backward_step(&candle_nn::loss::mse(&pred, &target)?)
+    })?;
+    Ok(NetBench {
+        infer_1_ms_p50: infer_1 * 1e3,
+        infer_100_images_per_s: 100.0 / infer_100,
+        train_samples_per_s: 100.0 / step,
+    })
+}
+
+/// Runs it (about a minute, most of it in the stock convolution).
+pub fn run() -> candle_core::Result<ConvBench> {
+    let layers = LAYERS.iter().enumerate().map(|(i, l)| layer(i, *l)).collect::<Result<_, _>>()?;
+    Ok(ConvBench {
+        threads: std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
+        layers,
+        fast: net(ConvImpl::Fast)?,
+        stock: net(ConvImpl::Stock)?,
+    })
+}
+
+impl ConvBench {
+    /// A human-readable table.
+    pub fn table(&self) -> String {
+        use std::fmt::Write as _;
+        let mut out = format!(
+            "{:<6} {:>9} {:>9} {:>10} {:>10} {:>8}   (batch 100, ms; {} threads)\n",
+            "layer", "fwd", "bwd", "fwd stock", "bwd stock", "GFLOP/s", self.threads
+        );
+        for l in &self.layers {
+            let _ = writeln!(
+                out,
+                "{:<6} {:>9.2} {:>9.2} {:>10.2} {:>10.2} {:>8.1}",
+                l.layer, l.fwd_ms, l.bwd_ms, l.fwd_ms_stock, l.bwd_ms_stock, l.fwd_gflops
+            );
+        }
+        for (name, n) in [("pitwall", &self.fast), ("stock", &self.stock)] {
+            let _ = writeln!(
+                out,
+                "{name:<8} infer_1 {:.2} ms p50, infer_100 {:.0} images/s, train {:.1} samples/s",
+                n.infer_1_ms_p50, n.infer_100_images_per_s, n.train_samples_per_s
+            );
+        }
+        out
+    }
+}

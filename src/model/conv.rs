@@ -1,0 +1,427 @@
+//! A CPU convolution for PilotNet's layers (any shape, stride, no padding, f32, NCHW) with its
+//! bias and, optionally, the ELU after it fused in, as a candle custom op, so the network, the
+//! trainer and autograd stay as they are.
+//!
+//! All passes are im2col plus one GEMM per sample (the `gemm` crate candle itself uses, with
+//! its runtime SIMD dispatch: AVX-512, AVX2/FMA or scalar):
+//! - forward: `y_n = elu(W · col(x_n) + b)`, `W` as (O, C·K·K), `col(x_n)` as (C·K·K, OH·OW);
+//! - backward: `g = dy ⊙ elu'(y)` from the output alone (`elu'` is 1 above zero, `y + 1`
+//!   below), then `db = Σ g`, `dW = Σ_n g_n · col(x_n)ᵀ` (one partial sum per thread, then
+//!   added) and `dx_n = col⁻¹(Wᵀ · g_n)` (col2im adds the overlapping patches back).
+//!
+//! Fusing the bias and the ELU matters as much as the GEMMs: candle's broadcast add, ELU and
+//! their backward passes each sweep the (100, 24, 38, 78) activation of the first layer several
+//! times, which cost more than the convolution itself.
+//!
+//! Stock candle 0.11 computes the input gradient with a direct `conv_transpose2d` loop and the
+//! weight gradient with a convolution whose "kernel" is the whole gradient image; together
+//! they were about 1.7 s of a 2.6 s training step at batch 100. The batch is split across the
+//! cores, each running single-threaded GEMMs, so the op never oversubscribes; a batch of one
+//! (driving) lets the GEMM use the threads instead. The first layer's input (the camera image)
+//! needs no gradient, and [`Conv2dOp::input_grad`] skips computing it.
+
+use candle_core::{CpuStorage, CustomOp1, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor};
+
+/// A convolution without padding or dilation, with its bias, and ELU (alpha 1) when asked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Conv2dOp {
+    /// Stride, both directions.
+    pub stride: usize,
+    /// Whether the backward pass computes the input's gradient (not for the first layer).
+    pub input_grad: bool,
+    /// Whether ELU follows (fused into the op).
+    pub elu: bool,
+}
+
+/// Sizes of one convolution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Dims {
+    n: usize,
+    c: usize,
+    h: usize,
+    w: usize,
+    o: usize,
+    k: usize,
+    s: usize,
+    oh: usize,
+    ow: usize,
+}
+
+impl Dims {
+    fn of(x: &[usize], weight: &[usize], s: usize) -> Result<Self> {
+        let (&[n, c, h, w], &[o, wc, k, k2]) = (x, weight) else {
+            candle_core::bail!("conv2d: input {x:?} and weight {weight:?} must both be 4-d");
+        };
+        if wc != c || k != k2 || k == 0 || s == 0 || h < k || w < k {
+            candle_core::bail!("conv2d: input {x:?} does not fit weight {weight:?} at stride {s}");
+        }
+        Ok(Self { n, c, h, w, o, k, s, oh: (h - k) / s + 1, ow: (w - k) / s + 1 })
+    }
+
+    /// Rows of a column matrix: C·K·K.
+    fn patch(&self) -> usize {
+        self.c * self.k * self.k
+    }
+
+    /// Columns of a column matrix: OH·OW.
+    fn positions(&self) -> usize {
+        self.oh * self.ow
+    }
+}
+
+/// The contiguous f32 data of a storage and its layout.
+fn slice<'a>(storage: &'a CpuStorage, layout: &Layout) -> Result<&'a [f32]> {
+    let data = storage.as_slice::<f32>()?;
+    match layout.contiguous_offsets() {
+        Some((start, end)) => Ok(&data[start..end]),
+        None => candle_core::bail!("conv2d: the input must be contiguous"),
+    }
+}
+
+/// One sample's patches as a (C·K·K, OH·OW) row-major matrix.
+fn im2col(x: &[f32], d: &Dims, col: &mut [f32]) {
+    let positions = d.positions();
+    for c in 0..d.c {
+        let plane = &x[c * d.h * d.w..(c + 1) * d.h * d.w];
+        for ky in 0..d.k {
+            for kx in 0..d.k {
+                let row = ((c * d.k + ky) * d.k + kx) * positions;
+                let out = &mut col[row..row + positions];
+                for oy in 0..d.oh {
+                    let src = &plane[(oy * d.s + ky) * d.w + kx..];
+                    let dst = &mut out[oy * d.ow..(oy + 1) * d.ow];
+                    if d.s == 1 {
+                        dst.copy_from_slice(&src[..d.ow]);
+                    } else {
+                        for (ox, v) in dst.iter_mut().enumerate() {
+                            *v = src[ox * d.s];
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Adds a (C·K·K, OH·OW) column matrix back into one sample's input gradient.
+fn col2im(col: &[f32], d: &Dims, dx: &mut [f32]) {
+    let positions = d.positions();
+    for c in 0..d.c {
+        let plane = &mut dx[c * d.h * d.w..(c + 1) * d.h * d.w];
+        for ky in 0..d.k {
+            for kx in 0..d.k {
+                let row = ((c * d.k + ky) * d.k + kx) * positions;
+                let src = &col[row..row + positions];
+                for oy in 0..d.oh {
+                    let base = (oy * d.s + ky) * d.w + kx;
+                    for (ox, v) in src[oy * d.ow..(oy + 1) * d.ow].iter().enumerate() {
+                        plane[base + ox * d.s] += *v;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `dst (m x n) = a (m x k) · b (k x n)`, all row-major unless `*_t` says the operand is stored
+/// transposed; `accumulate` adds to `dst` instead of overwriting it.
+#[expect(clippy::too_many_arguments, reason = "a GEMM call's shape, one place")]
+#[expect(unsafe_code, reason = "the gemm crate's entry point takes raw pointers and strides")]
+fn matmul(
+    dst: &mut [f32],
+    a: &[f32],
+    a_t: bool,
+    b: &[f32],
+    b_t: bool,
+    (m, k, n): (usize, usize, usize),
+    accumulate: bool,
+    threads: usize,
+) {
+    debug_assert!(dst.len() >= m * n && a.len() >= m * k && b.len() >= k * n);
+    let (a_rs, a_cs) = if a_t { (1, m as isize) } else { (k as isize, 1) };
+    let (b_rs, b_cs) = if b_t { (1, k as isize) } else { (n as isize, 1) };
+    let parallelism =
+        if threads > 1 { gemm::Parallelism::Rayon(threads) } else { gemm::Parallelism::None };
+    // SAFETY: the slices hold at least the m x k, k x n and m x n elements the strides above
+    // address (checked in debug builds), `dst` is borrowed mutably so nothing aliases it, and
+    // the pointers stay valid for the call.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            1,
+            n as isize,
+            accumulate,
+            a.as_ptr(),
+            a_cs,
+            a_rs,
+            b.as_ptr(),
+            b_cs,
+            b_rs,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            parallelism,
+        );
+    }
+}
+
+/// Threads to split a batch of `n` across.
+fn threads_for(n: usize) -> usize {
+    std::thread::available_parallelism().map_or(1, std::num::NonZero::get).min(n).max(1)
+}
+
+/// Runs `work(first_sample, chunk)` on `out` split into per-thread runs of whole samples of
+/// `per_sample` elements each.
+fn per_sample_chunks(
+    out: &mut [f32],
+    per_sample: usize,
+    n: usize,
+    work: impl Fn(usize, &mut [f32]) + Sync,
+) {
+    let threads = threads_for(n);
+    let samples_per_thread = n.div_ceil(threads);
+    std::thread::scope(|scope| {
+        for (t, chunk) in out.chunks_mut(samples_per_thread * per_sample).enumerate() {
+            let work = &work;
+            scope.spawn(move || work(t * samples_per_thread, chunk));
+        }
+    });
+}
+
+fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Dims) -> Vec<f32> {
+    let (patch, positions) = (d.patch(), d.positions());
+    let mut y = vec![0.0f32; d.n * d.o * positions];
+    let in_sample = d.c * d.h * d.w;
+    let out_sample = d.o * positions;
+    // A single frame (driving) gives the GEMM all the threads instead.
+    let gemm_threads = if d.n == 1 { threads_for(usize::MAX) } else { 1 };
+    per_sample_chunks(&mut y, out_sample, d.n, |first, chunk| {
+        let mut col = vec![0.0f32; patch * positions];
+        for (i, out) in chunk.chunks_mut(out_sample).enumerate() {
+            let n = first + i;
+            im2col(&x[n * in_sample..(n + 1) * in_sample], d, &mut col);
+            matmul(out, weight, false, &col, false, (d.o, patch, positions), false, gemm_threads);
+            for (row, b) in out.chunks_mut(positions).zip(bias) {
+                for v in row {
+                    let z = *v + b;
+                    *v = if elu && z < 0.0 { z.exp_m1() } else { z };
+                }
+            }
+        }
+    });
+    y
+}
+
+fn input_grad(dy: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
+    let (patch, positions) = (d.patch(), d.positions());
+    let in_sample = d.c * d.h * d.w;
+    let out_sample = d.o * positions;
+    let mut dx = vec![0.0f32; d.n * in_sample];
+    per_sample_chunks(&mut dx, in_sample, d.n, |first, chunk| {
+        let mut col = vec![0.0f32; patch * positions];
+        for (i, dx_n) in chunk.chunks_mut(in_sample).enumerate() {
+            let n = first + i;
+            let dy_n = &dy[n * out_sample..(n + 1) * out_sample];
+            // Wᵀ (patch x o) · dy_n (o x positions).
+            matmul(&mut col, weight, true, dy_n, false, (patch, d.o, positions), false, 1);
+            col2im(&col, d, dx_n);
+        }
+    });
+    dx
+}
+
+fn weight_grad(x: &[f32], dy: &[f32], d: &Dims) -> Vec<f32> {
+    let (patch, positions) = (d.patch(), d.positions());
+    let in_sample = d.c * d.h * d.w;
+    let out_sample = d.o * positions;
+    let threads = threads_for(d.n);
+    let per_thread = d.n.div_ceil(threads);
+    let mut partial = vec![0.0f32; threads * d.o * patch];
+    std::thread::scope(|scope| {
+        for (t, dw) in partial.chunks_mut(d.o * patch).enumerate() {
+            scope.spawn(move || {
+                let mut col = vec![0.0f32; patch * positions];
+                for n in t * per_thread..((t + 1) * per_thread).min(d.n) {
+                    im2col(&x[n * in_sample..(n + 1) * in_sample], d, &mut col);
+                    let dy_n = &dy[n * out_sample..(n + 1) * out_sample];
+                    // dy_n (o x positions) · colᵀ (positions x patch), summed over samples.
+                    let first = n == t * per_thread;
+                    matmul(dw, dy_n, false, &col, true, (d.o, positions, patch), !first, 1);
+                }
+            });
+        }
+    });
+    let (first, rest) = partial.split_at_mut(d.o * patch);
+    for other in rest.chunks(d.o * patch) {
+        for (a, b) in first.iter_mut().zip(other) {
+            *a += *b;
+        }
+    }
+    partial.truncate(d.o * patch);
+    partial
+}
+
+impl CustomOp3 for Conv2dOp {
+    fn name(&self) -> &'static str {
+        "pitwall-conv2d"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let d = Dims::of(l1.dims(), l2.dims(), self.stride)?;
+        if l3.dims() != [d.o] {
+            candle_core::bail!("conv2d: bias {:?} for {} output channels", l3.dims(), d.o);
+        }
+        let y = forward(slice(s1, l1)?, slice(s2, l2)?, slice(s3, l3)?, self.elu, &d);
+        Ok((CpuStorage::F32(y), Shape::from((d.n, d.o, d.oh, d.ow))))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        weight: &Tensor,
+        _bias: &Tensor,
+        y: &Tensor,
+        dy: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let dy = dy.contiguous()?;
+        let g = if self.elu { dy.apply_op2_no_bwd(y, &EluGrad)? } else { dy };
+        let dx = if self.input_grad {
+            Some(g.apply_op2_no_bwd(weight, &InputGrad { stride: self.stride, x: x.dims4()? })?)
+        } else {
+            None
+        };
+        let dw =
+            x.apply_op2_no_bwd(&g, &WeightGrad { stride: self.stride, weight: weight.dims4()? })?;
+        let db = g.apply_op1_no_bwd(&BiasGrad)?;
+        Ok((dx, Some(dw), Some(db)))
+    }
+}
+
+/// `(dy, y) -> dy ⊙ elu'(y)`, from the ELU's output: 1 where it is positive, `y + 1` (that is
+/// `eˣ`) where it is not.
+struct EluGrad;
+
+impl CustomOp2 for EluGrad {
+    fn name(&self) -> &'static str {
+        "pitwall-elu-grad"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (dy, y) = (slice(s1, l1)?, slice(s2, l2)?);
+        if dy.len() != y.len() {
+            candle_core::bail!("elu gradient: {:?} against {:?}", l1.dims(), l2.dims());
+        }
+        let g = dy.iter().zip(y).map(|(d, y)| if *y > 0.0 { *d } else { d * (y + 1.0) }).collect();
+        Ok((CpuStorage::F32(g), l1.shape().clone()))
+    }
+}
+
+/// `(N, O, OH, OW) -> (O)`: the sum over everything but the channel.
+struct BiasGrad;
+
+impl CustomOp1 for BiasGrad {
+    fn name(&self) -> &'static str {
+        "pitwall-conv2d-bias-grad"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (n, o, h, w) = layout.shape().dims4()?;
+        let g = slice(storage, layout)?;
+        let mut db = vec![0.0f32; o];
+        for sample in g.chunks(o * h * w).take(n) {
+            for (sum, row) in db.iter_mut().zip(sample.chunks(h * w)) {
+                *sum += row.iter().sum::<f32>();
+            }
+        }
+        Ok((CpuStorage::F32(db), Shape::from(o)))
+    }
+}
+
+/// `(dy, weight) -> dx`.
+struct InputGrad {
+    stride: usize,
+    x: (usize, usize, usize, usize),
+}
+
+impl CustomOp2 for InputGrad {
+    fn name(&self) -> &'static str {
+        "pitwall-conv2d-input-grad"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, c, h, w) = self.x;
+        let d = Dims::of(&[n, c, h, w], l2.dims(), self.stride)?;
+        if l1.dims() != [d.n, d.o, d.oh, d.ow] {
+            candle_core::bail!("conv2d input gradient: dy is {:?}", l1.dims());
+        }
+        let dx = input_grad(slice(s1, l1)?, slice(s2, l2)?, &d);
+        Ok((CpuStorage::F32(dx), Shape::from(self.x)))
+    }
+}
+
+/// `(x, dy) -> dW`.
+struct WeightGrad {
+    stride: usize,
+    weight: (usize, usize, usize, usize),
+}
+
+impl CustomOp2 for WeightGrad {
+    fn name(&self) -> &'static str {
+        "pitwall-conv2d-weight-grad"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (o, c, k, k2) = self.weight;
+        let d = Dims::of(l1.dims(), &[o, c, k, k2], self.stride)?;
+        if l2.dims() != [d.n, d.o, d.oh, d.ow] {
+            candle_core::bail!("conv2d weight gradient: dy is {:?}", l2.dims());
+        }
+        let dw = weight_grad(slice(s1, l1)?, slice(s2, l2)?, &d);
+        Ok((CpuStorage::F32(dw), Shape::from(self.weight)))
+    }
+}
+
+/// `x (N, C, H, W)` convolved with `weight (O, C, K, K)` at `stride`, plus `bias (O)`, then
+/// ELU when `elu`. `input_grad: false` leaves `x` without a gradient (a network's input).
+pub fn conv2d(
+    x: &Tensor,
+    weight: &Tensor,
+    bias: &Tensor,
+    stride: usize,
+    input_grad: bool,
+    elu: bool,
+) -> Result<Tensor> {
+    let op = Conv2dOp { stride, input_grad, elu };
+    x.contiguous()?.apply_op3(&weight.contiguous()?, &bias.contiguous()?, op)
+}
