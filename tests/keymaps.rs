@@ -32,12 +32,18 @@ fn every_shipped_preset_parses_and_binds_every_action_somewhere() {
         for &action in Action::ALL {
             let (keys, _) = map.bindings_of(action);
             let review = map.review_bindings_of(action);
-            assert!(!keys.is_empty() || !review.is_empty(), "preset {name}: no key for {action}");
+            let train = map.train_bindings_of(action);
+            assert!(
+                !keys.is_empty() || !review.is_empty() || !train.is_empty(),
+                "preset {name}: no key for {action}"
+            );
         }
         let review = map.review_bindings_of(Action::Quit);
         assert!(
-            !review.is_empty() && !map.bindings_of(Action::Quit).0.is_empty(),
-            "both screens quit"
+            !review.is_empty()
+                && !map.bindings_of(Action::Quit).0.is_empty()
+                && !map.train_bindings_of(Action::Quit).is_empty(),
+            "every screen quits"
         );
     }
     let default = Keymap::default_keymap();

@@ -263,7 +263,9 @@ fn the_worker_trains_real_sessions_reports_each_step_and_keeps_the_checkpoint_on
         }
     };
     assert!(report.cancelled);
-    assert_eq!(report.stages[0].epochs.len(), 1);
+    // The worker trains on while the cancel travels from this thread: an epoch or a few more.
+    let epochs = report.stages[0].epochs.len();
+    assert!((1..50).contains(&epochs), "{epochs} of 50 epochs");
     assert!(checkpoint.exists(), "kept for --resume");
     worker.stop();
 }

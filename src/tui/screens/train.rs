@@ -396,19 +396,26 @@ fn render_progress(app: &App, area: Rect, buf: &mut Buffer) {
 }
 
 fn render_keys(app: &App, area: Rect, buf: &mut Buffer) {
-    let key = |a: Action| app.keymap.train_bindings_of(a).join("/");
+    // The last binding: the keymap orders named keys (esc) after letters (t).
+    let key = |a: Action| app.keymap.train_bindings_of(a).last().cloned().unwrap_or_default();
+    let more =
+        app.keymap.train_bindings_of(Action::MoreEpochs).first().cloned().unwrap_or_default();
+    let epochs = format!("{more}/{}", key(Action::FewerEpochs));
+    let mut spans = vec![
+        Span::styled(format!(" {} ", key(Action::ToggleSession)), theme::VALUE),
+        Span::styled("choose ", theme::LABEL),
+        Span::styled(format!(" {} ", key(Action::CycleStage)), theme::VALUE),
+        Span::styled("stage ", theme::LABEL),
+        Span::styled(format!(" {epochs} "), theme::VALUE),
+        Span::styled("epochs ", theme::LABEL),
+    ];
     let pairs = [
-        (Action::ToggleSession, "choose"),
-        (Action::CycleStage, "stage"),
-        (Action::MoreEpochs, "epochs+"),
-        (Action::FewerEpochs, "epochs-"),
         (Action::StartTraining, "start"),
         (Action::CancelTraining, "cancel"),
         (Action::LoadTrained, "load"),
         (Action::EvaluateTrained, "evaluate"),
         (Action::Back, "drive"),
     ];
-    let mut spans = Vec::new();
     for (action, what) in pairs {
         spans.push(Span::styled(format!(" {} ", key(action)), theme::VALUE));
         spans.push(Span::styled(format!("{what} "), theme::LABEL));
