@@ -230,9 +230,10 @@ fn a_short_run_on_expert_laps_learns_well_below_the_mean_baseline() {
     // two epochs of stage 1 at lr 1e-3 (18 Adam steps of 100 with augmentation and dropout).
     // Measured on the 2-core dev machine with the same settings through the CLI (`pitwall record
     // --expert --track speedway --laps 1 --speed 60 --cameras center`, then `pitwall train
-    // --epochs 6 --lr 1e-3 --side-correction 0`): validation MSE 0.00143 after epoch 1, 0.00022
-    // after epoch 2 (0.00016 after 6), against 0.00054 for predicting the mean; 28-32 samples/s
-    // in release with stock candle conv2d. This test takes about 2 minutes in the debug profile.
+    // --epochs 3 --lr 1e-3 --side-correction 0`): validation MSE 0.00143 after epoch 1, 0.00022
+    // after epoch 2 (0.00029 after 3), against 0.00054 for predicting the mean; 203-209
+    // samples/s in release with pitwall's convolution, and the same losses to five digits with
+    // `--conv stock` at 32 samples/s. This test takes about 20 seconds in the debug profile.
     use std::ops::ControlFlow;
 
     use pitwall::recording::{ControlMode, RecordedFrame, Recorder};

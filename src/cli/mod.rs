@@ -159,12 +159,25 @@ pub struct TrainArgs {
     /// (more --epochs train on).
     #[arg(long)]
     pub resume: bool,
+    /// The backbone's convolution: pitwall's own, or candle's stock conv2d (about 6x slower;
+    /// for comparisons).
+    #[arg(long, value_enum, default_value_t = ConvArg::Fast)]
+    pub conv: ConvArg,
     /// Print one JSON document at the end.
     #[arg(long)]
     pub json: bool,
     /// Print per-epoch lines even when not on a terminal.
     #[arg(long)]
     pub verbose: bool,
+}
+
+/// `pitwall train --conv`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ConvArg {
+    /// pitwall's im2col + GEMM op with the bias and ELU fused.
+    Fast,
+    /// candle's conv2d.
+    Stock,
 }
 
 /// `pitwall serve`

@@ -124,6 +124,10 @@ fn train_config(args: &TrainArgs) -> TrainConfig {
                 .unwrap_or_else(|| crate::train::checkpoint::default_path(&args.out)),
         ),
         resume: args.resume,
+        conv: match args.conv {
+            super::ConvArg::Fast => crate::model::pilotnet::ConvImpl::Fast,
+            super::ConvArg::Stock => crate::model::pilotnet::ConvImpl::Stock,
+        },
     }
 }
 

@@ -16,9 +16,8 @@
 //! Stock candle 0.11 computes the input gradient with a direct `conv_transpose2d` loop and the
 //! weight gradient with a convolution whose "kernel" is the whole gradient image; together
 //! they were about 1.7 s of a 2.6 s training step at batch 100. The batch is split across the
-//! cores, each running single-threaded GEMMs, so the op never oversubscribes; a batch of one
-//! (driving) lets the GEMM use the threads instead. The first layer's input (the camera image)
-//! needs no gradient, and [`Conv2dOp::input_grad`] skips computing it.
+//! cores, each running single-threaded GEMMs, so the op never oversubscribes. The first
+//! layer's input (the camera image) needs no gradient, and [`Conv2dOp::input_grad`] skips it.
 
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor};
 
@@ -125,7 +124,6 @@ fn col2im(col: &[f32], d: &Dims, dx: &mut [f32]) {
 
 /// `dst (m x n) = a (m x k) · b (k x n)`, all row-major unless `*_t` says the operand is stored
 /// transposed; `accumulate` adds to `dst` instead of overwriting it.
-#[expect(clippy::too_many_arguments, reason = "a GEMM call's shape, one place")]
 #[expect(unsafe_code, reason = "the gemm crate's entry point takes raw pointers and strides")]
 fn matmul(
     dst: &mut [f32],
@@ -135,13 +133,10 @@ fn matmul(
     b_t: bool,
     (m, k, n): (usize, usize, usize),
     accumulate: bool,
-    threads: usize,
 ) {
     debug_assert!(dst.len() >= m * n && a.len() >= m * k && b.len() >= k * n);
     let (a_rs, a_cs) = if a_t { (1, m as isize) } else { (k as isize, 1) };
     let (b_rs, b_cs) = if b_t { (1, k as isize) } else { (n as isize, 1) };
-    let parallelism =
-        if threads > 1 { gemm::Parallelism::Rayon(threads) } else { gemm::Parallelism::None };
     // SAFETY: the slices hold at least the m x k, k x n and m x n elements the strides above
     // address (checked in debug builds), `dst` is borrowed mutably so nothing aliases it, and
     // the pointers stay valid for the call.
@@ -165,7 +160,9 @@ fn matmul(
             false,
             false,
             false,
-            parallelism,
+            // The batch is already split across the cores; a single frame measured faster
+            // (4.5 ms against 5.0 ms for the whole network) without GEMM threads too.
+            gemm::Parallelism::None,
         );
     }
 }
@@ -198,14 +195,12 @@ fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Dims) -> Vec<
     let mut y = vec![0.0f32; d.n * d.o * positions];
     let in_sample = d.c * d.h * d.w;
     let out_sample = d.o * positions;
-    // A single frame (driving) gives the GEMM all the threads instead.
-    let gemm_threads = if d.n == 1 { threads_for(usize::MAX) } else { 1 };
     per_sample_chunks(&mut y, out_sample, d.n, |first, chunk| {
         let mut col = vec![0.0f32; patch * positions];
         for (i, out) in chunk.chunks_mut(out_sample).enumerate() {
             let n = first + i;
             im2col(&x[n * in_sample..(n + 1) * in_sample], d, &mut col);
-            matmul(out, weight, false, &col, false, (d.o, patch, positions), false, gemm_threads);
+            matmul(out, weight, false, &col, false, (d.o, patch, positions), false);
             for (row, b) in out.chunks_mut(positions).zip(bias) {
                 for v in row {
                     let z = *v + b;
@@ -228,7 +223,7 @@ fn input_grad(dy: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
             let n = first + i;
             let dy_n = &dy[n * out_sample..(n + 1) * out_sample];
             // Wᵀ (patch x o) · dy_n (o x positions).
-            matmul(&mut col, weight, true, dy_n, false, (patch, d.o, positions), false, 1);
+            matmul(&mut col, weight, true, dy_n, false, (patch, d.o, positions), false);
             col2im(&col, d, dx_n);
         }
     });
@@ -251,7 +246,7 @@ fn weight_grad(x: &[f32], dy: &[f32], d: &Dims) -> Vec<f32> {
                     let dy_n = &dy[n * out_sample..(n + 1) * out_sample];
                     // dy_n (o x positions) · colᵀ (positions x patch), summed over samples.
                     let first = n == t * per_thread;
-                    matmul(dw, dy_n, false, &col, true, (d.o, positions, patch), !first, 1);
+                    matmul(dw, dy_n, false, &col, true, (d.o, positions, patch), !first);
                 }
             });
         }

@@ -56,6 +56,8 @@ pub struct TrainConfig {
     pub checkpoint: Option<PathBuf>,
     /// Go on from the checkpoint instead of starting over.
     pub resume: bool,
+    /// The backbone's convolution (pitwall's fast op unless comparing with candle's).
+    pub conv: crate::model::pilotnet::ConvImpl,
 }
 
 impl Default for TrainConfig {
@@ -69,6 +71,7 @@ impl Default for TrainConfig {
             augment: Augment::default(),
             checkpoint: None,
             resume: false,
+            conv: crate::model::pilotnet::ConvImpl::default(),
         }
     }
 }
@@ -83,6 +86,7 @@ pub fn train(
     mut progress: impl FnMut(TrainEvent),
 ) -> Result<(Model, TrainReport), ModelError> {
     let (varmap, net) = PilotNet::seeded(config.seed)?;
+    let net = net.with_conv(config.conv);
     let fingerprint = Fingerprint::of(data, config);
     let resumed = match (&config.checkpoint, config.resume) {
         (Some(path), true) => {
