@@ -11,7 +11,6 @@ use super::control::{Control, Mode};
 use super::event::Event;
 use super::laps::LapPanel;
 use crate::input::Keymap;
-use crate::input::gamepad::PadEvent;
 use crate::input::keyboard::KeyReporting;
 use crate::input::keys::KeyChord;
 use crate::link::{LinkCommand, LinkFrame, LinkInfo};
@@ -305,7 +304,7 @@ impl App {
         out
     }
 
-    fn refresh(&mut self, t: f64, key_pressed: bool, out: &mut Vec<Command>) {
+    pub(super) fn refresh(&mut self, t: f64, key_pressed: bool, out: &mut Vec<Command>) {
         let executed = self.last_frame.as_ref().map(|f| f.executed).unwrap_or_default();
         let before = self.control.mode;
         let commands = self.control.refresh(&self.keymap, t, key_pressed, executed);
@@ -374,37 +373,6 @@ impl App {
             }
             KeyCode::Esc | KeyCode::Char('q') => self.picker = None,
             _ => {}
-        }
-    }
-
-    fn pad(&mut self, t: f64, event: PadEvent, out: &mut Vec<Command>) {
-        match event {
-            PadEvent::Connected { id, name } => {
-                self.say(format!("gamepad connected: {name}"));
-                self.pads.retain(|(i, _)| *i != id);
-                self.pads.push((id, name));
-            }
-            PadEvent::Disconnected { id } => {
-                self.pads.retain(|(i, _)| *i != id);
-                // A pad pulled out mid-corner must not leave its last stick value applied.
-                self.control.pad_raw.clear();
-                self.say("gamepad disconnected");
-                self.refresh(t, false, out);
-            }
-            PadEvent::Axis { axis, value, .. } => {
-                self.control.pad_raw.insert(axis, value);
-                self.control.pending_input_t = Some(t);
-                self.refresh(t, false, out);
-            }
-            PadEvent::Button { button, pressed, .. } => {
-                if let (true, Some(&action)) = (pressed, self.keymap.buttons.get(&button)) {
-                    self.action(t, action, out);
-                }
-            }
-            PadEvent::Unavailable(why) => {
-                self.say(why.clone());
-                self.pad_error = Some(why);
-            }
         }
     }
 }

@@ -4,6 +4,7 @@
 use super::app::{App, CameraView, Command, DISCARD_S, ModelState, PRE_INTERVENTION_S, Recording};
 use super::control::Mode;
 use crate::input::Action;
+use crate::input::gamepad::PadEvent;
 use crate::link::{LinkCommand, LinkEvent, LinkFrame};
 use crate::recording::edits::{Edit, FrameRange};
 use crate::recording::{RecordedFrame, RecorderEvent};
@@ -278,6 +279,37 @@ impl App {
         {
             let range = FrameRange::new(from, n);
             out.push(Command::Edit(Edit::Tag { range, tag: format!("intervention-{id}") }));
+        }
+    }
+
+    pub(super) fn pad(&mut self, t: f64, event: PadEvent, out: &mut Vec<Command>) {
+        match event {
+            PadEvent::Connected { id, name } => {
+                self.say(format!("gamepad connected: {name}"));
+                self.pads.retain(|(i, _)| *i != id);
+                self.pads.push((id, name));
+            }
+            PadEvent::Disconnected { id } => {
+                self.pads.retain(|(i, _)| *i != id);
+                // A pad pulled out mid-corner must not leave its last stick value applied.
+                self.control.pad_raw.clear();
+                self.say("gamepad disconnected");
+                self.refresh(t, false, out);
+            }
+            PadEvent::Axis { axis, value, .. } => {
+                self.control.pad_raw.insert(axis, value);
+                self.control.pending_input_t = Some(t);
+                self.refresh(t, false, out);
+            }
+            PadEvent::Button { button, pressed, .. } => {
+                if let (true, Some(&action)) = (pressed, self.keymap.buttons.get(&button)) {
+                    self.action(t, action, out);
+                }
+            }
+            PadEvent::Unavailable(why) => {
+                self.say(why.clone());
+                self.pad_error = Some(why);
+            }
         }
     }
 }

@@ -57,6 +57,8 @@ pub struct DriveOptions {
 }
 
 mod recording;
+mod review;
+mod training;
 
 /// Frames drawn per second at most.
 const MAX_FPS: f64 = 30.0;
@@ -314,27 +316,9 @@ impl Loop {
                 }
                 self.link.send(c);
             }
-            Command::OpenTrain { model } => {
-                let previous_eval = model
-                    .and_then(|m| crate::eval::history::last_eval_of(&self.workspace, &m))
-                    .map(Box::new);
-                let sessions = super::workspace::list(&self.workspace);
-                self.events.send(Event::TrainSetup { sessions, previous_eval });
-            }
+            Command::OpenTrain { model } => self.open_train(model.as_deref()),
             Command::StartTraining(request) => self.start_training(*request),
-            Command::Compare(model) => {
-                use crate::tui::training::compare::{CompareRequest, spawn};
-                let request = CompareRequest::like(
-                    model,
-                    app.train.previous_eval.as_ref(),
-                    &self.track,
-                    app.set_speed_mph,
-                    app.speed_cap_mph,
-                );
-                if let Err(e) = spawn(request, self.events.clone()) {
-                    self.events.send(Event::Compared(Err(format!("cannot start: {e}"))));
-                }
-            }
+            Command::Compare(model) => self.compare(app, model),
             Command::CancelTraining => {
                 if let Some(worker) = &self.trainer {
                     worker.cancel();
@@ -381,23 +365,6 @@ impl Loop {
         }
     }
 
-    fn start_training(&mut self, request: crate::tui::training::TrainRequest) {
-        use crate::tui::training::{TrainUpdate, TrainWorker, worker};
-        if self.trainer.as_ref().is_some_and(|w| !w.is_finished()) {
-            let busy = TrainUpdate::Failed("a training run is in progress".into());
-            self.events.send(Event::Training(busy));
-            return;
-        }
-        let out = worker::model_path(&self.workspace);
-        match TrainWorker::spawn(request, out, self.events.clone()) {
-            Ok(worker) => self.trainer = Some(worker),
-            Err(e) => {
-                let failed = TrainUpdate::Failed(format!("cannot start the train thread: {e}"));
-                self.events.send(Event::Training(failed));
-            }
-        }
-    }
-
     fn start_input(&mut self) -> std::io::Result<()> {
         let stop = Arc::new(AtomicBool::new(false));
         let handle = event::spawn_terminal_input(self.events.clone(), stop.clone())?;
@@ -411,46 +378,5 @@ impl Loop {
             stop.store(true, Ordering::Relaxed);
             let _ = handle.join();
         }
-    }
-
-    /// Pauses the simulator, runs the review screen on `path` with the terminal and stdin
-    /// handed over, then resumes driving where it was.
-    fn review<B: Backend>(
-        &mut self,
-        terminal: &mut Terminal<B>,
-        app: &mut App,
-        path: &std::path::Path,
-    ) where
-        B::Error: Send + Sync + 'static,
-    {
-        self.link.send(LinkCommand::Pause(true));
-        self.stop_input();
-        let outcome = crate::recording::Session::open(path).map_err(anyhow::Error::from).and_then(
-            |session| {
-                crate::tui::review::review(
-                    terminal,
-                    session,
-                    app.keymap.clone(),
-                    self.model.clone(),
-                    Inputs::Devices,
-                    None,
-                )
-            },
-        );
-        match outcome {
-            Ok(review) => app.say(format!(
-                "back from review of {} (rev {})",
-                path.display(),
-                review.view.revision
-            )),
-            Err(e) => {
-                app.say(format!("cannot review {}: {}", path.display(), crate::cli::one_line(&e)));
-            }
-        }
-        let _ = terminal.clear();
-        if let Err(e) = self.start_input() {
-            app.say(format!("keyboard lost: {e}"));
-        }
-        self.link.send(LinkCommand::Pause(app.paused));
     }
 }

@@ -4,3 +4,4 @@
 pub mod drive;
 pub mod overlays;
 pub mod train;
+pub mod train_eval;

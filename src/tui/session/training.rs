@@ -1,0 +1,50 @@
+//! The drive loop's training commands: open the train screen (the workspace's sessions and the
+//! loaded model's last evaluation), start and cancel the "train" worker, and evaluate a new
+//! model as the last one was.
+
+use std::path::PathBuf;
+
+use super::Loop;
+use crate::tui::app::App;
+use crate::tui::event::Event;
+use crate::tui::training::compare::{self, CompareRequest};
+use crate::tui::training::{TrainRequest, TrainUpdate, TrainWorker, worker};
+
+impl Loop {
+    pub(super) fn open_train(&mut self, model: Option<&str>) {
+        let previous_eval = model
+            .and_then(|m| crate::eval::history::last_eval_of(&self.workspace, m))
+            .map(Box::new);
+        let sessions = crate::tui::workspace::list(&self.workspace);
+        self.events.send(Event::TrainSetup { sessions, previous_eval });
+    }
+
+    pub(super) fn start_training(&mut self, request: TrainRequest) {
+        if self.trainer.as_ref().is_some_and(|w| !w.is_finished()) {
+            let busy = TrainUpdate::Failed("a training run is in progress".into());
+            self.events.send(Event::Training(busy));
+            return;
+        }
+        let out = worker::model_path(&self.workspace);
+        match TrainWorker::spawn(request, out, self.events.clone()) {
+            Ok(worker) => self.trainer = Some(worker),
+            Err(e) => {
+                let failed = TrainUpdate::Failed(format!("cannot start the train thread: {e}"));
+                self.events.send(Event::Training(failed));
+            }
+        }
+    }
+
+    pub(super) fn compare(&mut self, app: &App, model: PathBuf) {
+        let request = CompareRequest::like(
+            model,
+            app.train.previous_eval.as_ref(),
+            &self.track,
+            app.set_speed_mph,
+            app.speed_cap_mph,
+        );
+        if let Err(e) = compare::spawn(request, self.events.clone()) {
+            self.events.send(Event::Compared(Err(format!("cannot start the eval thread: {e}"))));
+        }
+    }
+}
