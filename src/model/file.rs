@@ -231,30 +231,17 @@ impl Model {
 
     /// Writes the model to `path` atomically.
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
-        let mut buffers: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
-        for (name, shape) in variables() {
+        let mut tensors = Vec::new();
+        for (name, _) in variables() {
             let t = self.tensors.get(&name).ok_or_else(|| ModelError::Invalid {
                 path: path.to_owned(),
                 problem: format!("the model has no tensor `{name}`"),
             })?;
-            let values: Vec<f32> = t.flatten_all()?.to_vec1()?;
-            buffers.push((name, shape, values.iter().flat_map(|v| v.to_le_bytes()).collect()));
+            tensors.push((name, t));
         }
-        let views = buffers
-            .iter()
-            .map(|(name, shape, bytes)| {
-                safetensors::tensor::TensorView::new(Dtype::F32, shape.clone(), bytes)
-                    .map(|v| (name.clone(), v))
-            })
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| invalid(path, format!("cannot lay out the tensors: {e}")))?;
         let meta = serde_json::to_string(&self.meta)
             .map_err(|e| invalid(path, format!("cannot write the metadata: {e}")))?;
-        let bytes =
-            safetensors::serialize(views, Some(HashMap::from([(METADATA_KEY.to_owned(), meta)])))
-                .map_err(|e| invalid(path, format!("cannot serialise: {e}")))?;
-        crate::files::write_atomic(path, &bytes)
-            .map_err(|source| ModelError::Io { path: path.to_owned(), source })
+        write_safetensors(path, &tensors, METADATA_KEY, meta)
     }
 
     /// Reads and checks a model file.
@@ -305,6 +292,34 @@ impl Model {
         }
         Self::from_tensors(tensors, meta)
     }
+}
+
+/// Writes f32 `tensors` in this order, with `json` under `key` in the header, to `path`
+/// atomically (model files and training checkpoints).
+pub fn write_safetensors(
+    path: &Path,
+    tensors: &[(String, &Tensor)],
+    key: &str,
+    json: String,
+) -> Result<(), ModelError> {
+    let mut buffers: Vec<(&str, Vec<usize>, Vec<u8>)> = Vec::new();
+    for (name, t) in tensors {
+        let values: Vec<f32> = t.flatten_all()?.to_vec1()?;
+        let bytes = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        buffers.push((name, t.dims().to_vec(), bytes));
+    }
+    let views = buffers
+        .iter()
+        .map(|(name, shape, bytes)| {
+            safetensors::tensor::TensorView::new(Dtype::F32, shape.clone(), bytes)
+                .map(|v| ((*name).to_owned(), v))
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| invalid(path, format!("cannot lay out the tensors: {e}")))?;
+    let bytes = safetensors::serialize(views, Some(HashMap::from([(key.to_owned(), json)])))
+        .map_err(|e| invalid(path, format!("cannot serialise: {e}")))?;
+    crate::files::write_atomic(path, &bytes)
+        .map_err(|source| ModelError::Io { path: path.to_owned(), source })
 }
 
 /// Reads just the metadata of a model file (for `model info`).

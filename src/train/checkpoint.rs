@@ -142,26 +142,9 @@ impl Checkpoint {
 
     /// Writes the checkpoint atomically.
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
-        let mut buffers: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
-        let mut names: Vec<&String> = self.tensors.keys().collect();
-        names.sort();
-        for name in names {
-            let t = &self.tensors[name];
-            let values: Vec<f32> = t.flatten_all()?.to_vec1()?;
-            buffers.push((
-                name.clone(),
-                t.dims().to_vec(),
-                values.iter().flat_map(|v| v.to_le_bytes()).collect(),
-            ));
-        }
-        let views = buffers
-            .iter()
-            .map(|(name, shape, bytes)| {
-                safetensors::tensor::TensorView::new(Dtype::F32, shape.clone(), bytes)
-                    .map(|v| (name.clone(), v))
-            })
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| invalid(path, format!("cannot lay out the tensors: {e}")))?;
+        let mut tensors: Vec<(String, &Tensor)> =
+            self.tensors.iter().map(|(k, t)| (k.clone(), t)).collect();
+        tensors.sort_by(|a, b| a.0.cmp(&b.0));
         let header = Header {
             format: FORMAT,
             fingerprint: self.fingerprint.clone(),
@@ -169,11 +152,7 @@ impl Checkpoint {
         };
         let json = serde_json::to_string(&header)
             .map_err(|e| invalid(path, format!("cannot write the header: {e}")))?;
-        let bytes =
-            safetensors::serialize(views, Some(HashMap::from([(CHECKPOINT_KEY.to_owned(), json)])))
-                .map_err(|e| invalid(path, format!("cannot serialise: {e}")))?;
-        crate::files::write_atomic(path, &bytes)
-            .map_err(|source| ModelError::Io { path: path.to_owned(), source })
+        crate::model::file::write_safetensors(path, &tensors, CHECKPOINT_KEY, json)
     }
 
     /// Reads a checkpoint; every problem names the file.

@@ -1,6 +1,13 @@
 //! Colours and styles, in one place.
 
 use ratatui::style::{Color, Modifier, Style};
+use ratatui::text::Span;
+use ratatui::widgets::Block;
+
+/// A bordered panel titled ` title `, as every screen frames its parts.
+pub fn panel(title: &str) -> Block<'_> {
+    Block::bordered().border_style(BORDER).title(Span::styled(format!(" {title} "), TITLE))
+}
 
 /// Panel borders.
 pub const BORDER: Style = Style::new().fg(Color::DarkGray);

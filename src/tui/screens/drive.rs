@@ -119,14 +119,8 @@ fn render_side(app: &App, area: Rect, buf: &mut Buffer) {
     render_model(app, model, buf);
 }
 
-fn panel(title: &str) -> Block<'_> {
-    Block::bordered()
-        .border_style(theme::BORDER)
-        .title(Span::styled(format!(" {title} "), theme::TITLE))
-}
-
 fn render_drive(app: &App, area: Rect, buf: &mut Buffer) {
-    let block = panel("drive");
+    let block = theme::panel("drive");
     let inner = block.inner(area);
     block.render(area, buf);
     let frame = app.last_frame.as_ref();
@@ -163,7 +157,7 @@ fn fmt_s(v: Option<f64>) -> String {
 }
 
 fn render_laps(app: &App, area: Rect, buf: &mut Buffer) {
-    let block = panel("laps");
+    let block = theme::panel("laps");
     let inner = block.inner(area);
     block.render(area, buf);
     let l = &app.laps;
@@ -230,7 +224,7 @@ fn render_model(app: &App, area: Rect, buf: &mut Buffer) {
 }
 
 fn render_log(app: &App, area: Rect, buf: &mut Buffer) {
-    let block = panel("events");
+    let block = theme::panel("events");
     let inner = block.inner(area);
     block.render(area, buf);
     let n = usize::from(inner.height);

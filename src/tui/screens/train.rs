@@ -22,7 +22,7 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Style};
 use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Axis, Block, Chart, Dataset, Gauge, GraphType, Paragraph, Widget};
+use ratatui::widgets::{Axis, Chart, Dataset, Gauge, GraphType, Paragraph, Widget};
 
 use crate::input::Action;
 use crate::tui::app::App;
@@ -54,12 +54,6 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
     render_keys(app, keys, buf);
 }
 
-fn panel(title: &str) -> Block<'_> {
-    Block::bordered()
-        .border_style(theme::BORDER)
-        .title(Span::styled(format!(" {title} "), theme::TITLE))
-}
-
 fn phase_text(run: Option<&TrainRun>) -> (String, Style) {
     match run.map(|r| &r.phase) {
         None => ("not started".into(), theme::LABEL),
@@ -87,7 +81,7 @@ fn render_title(app: &App, area: Rect, buf: &mut Buffer) {
 
 fn render_sessions(app: &App, area: Rect, buf: &mut Buffer) {
     let screen = &app.train;
-    let block = panel("sessions");
+    let block = theme::panel("sessions");
     let inner = block.inner(area);
     block.render(area, buf);
     if screen.sessions.is_empty() {
@@ -121,7 +115,7 @@ fn render_sessions(app: &App, area: Rect, buf: &mut Buffer) {
 
 fn render_settings(app: &App, area: Rect, buf: &mut Buffer) {
     let screen = &app.train;
-    let block = panel("run");
+    let block = theme::panel("run");
     let inner = block.inner(area);
     block.render(area, buf);
     let chosen = screen.chosen.iter().filter(|c| **c).count();
@@ -160,7 +154,7 @@ fn render_settings(app: &App, area: Rect, buf: &mut Buffer) {
 fn render_losses(app: &App, area: Rect, buf: &mut Buffer) {
     let curves = app.train.run.as_ref().map_or(&[][..], |r| r.curves.as_slice());
     if curves.is_empty() {
-        let block = panel("loss");
+        let block = theme::panel("loss");
         let inner = block.inner(area);
         block.render(area, buf);
         let text = match app.train.run.as_ref().map(|r| &r.phase) {
@@ -228,7 +222,7 @@ fn loss_chart(curves: &Curves, epochs: u32, area: Rect, buf: &mut Buffer) {
         .map(|&y| Span::raw(format!("{:.0e}", 10f64.powf(y))))
         .collect();
     Chart::new(datasets)
-        .block(panel(&title))
+        .block(theme::panel(&title))
         .hidden_legend_constraints((Constraint::Ratio(1, 2), Constraint::Ratio(1, 2)))
         .x_axis(
             Axis::default()
@@ -241,7 +235,7 @@ fn loss_chart(curves: &Curves, epochs: u32, area: Rect, buf: &mut Buffer) {
 }
 
 fn render_progress(app: &App, area: Rect, buf: &mut Buffer) {
-    let block = panel("progress");
+    let block = theme::panel("progress");
     let inner = block.inner(area);
     block.render(area, buf);
     let Some(run) = &app.train.run else { return };

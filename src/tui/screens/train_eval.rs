@@ -4,18 +4,12 @@
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Block, Paragraph, Widget};
+use ratatui::widgets::{Paragraph, Widget};
 
 use crate::eval::EvalReport;
 use crate::tui::app::App;
 use crate::tui::theme;
 use crate::tui::training::state::Comparison;
-
-fn panel(title: &str) -> Block<'_> {
-    Block::bordered()
-        .border_style(theme::BORDER)
-        .title(Span::styled(format!(" {title} "), theme::TITLE))
-}
 
 fn model_name(report: &EvalReport) -> String {
     std::path::Path::new(&report.model)
@@ -38,7 +32,7 @@ fn alt(report: &EvalReport) -> String {
 /// The panel beside the loss: the previous model's last evaluation, or both side by side.
 pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
     let title = if app.train.comparison.is_some() { "before · after" } else { "last evaluation" };
-    let block = panel(title);
+    let block = theme::panel(title);
     let inner = block.inner(area);
     block.render(area, buf);
     if let Some(comparison) = &app.train.comparison {
