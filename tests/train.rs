@@ -233,7 +233,7 @@ fn a_short_run_on_expert_laps_learns_well_below_the_mean_baseline() {
     // --epochs 3 --lr 1e-3 --side-correction 0`): validation MSE 0.00143 after epoch 1, 0.00022
     // after epoch 2 (0.00029 after 3), against 0.00054 for predicting the mean; 203-209
     // samples/s in release with pitwall's convolution, and the same losses to five digits with
-    // `--conv stock` at 32 samples/s. This test takes about 20 seconds in the debug profile.
+    // `--conv stock` at 32 samples/s. This test takes about half a minute in the debug profile.
     use std::ops::ControlFlow;
 
     use pitwall::recording::{ControlMode, RecordedFrame, Recorder};
