@@ -145,15 +145,15 @@ fn the_train_screen_starts_a_run_follows_it_and_loads_the_result_into_the_drive_
     app.update(1.4, ch(' '));
     app.update(1.5, ch('s'));
     app.update(1.6, ch('+'));
-    assert_eq!(app.train.stage(), Stage::Both);
-    assert_eq!(app.train.epochs(), 20);
+    assert_eq!(app.train.stage, Stage::Both);
+    assert_eq!(app.train.epochs, 20);
     // Throttle alone needs the loaded model's backbone.
     app.update(1.7, ch('s'));
     assert!(app.update(1.8, key(KeyCode::Enter)).is_empty());
     assert!(app.log.back().unwrap().1.contains("load one first"));
     app.update(1.9, ch('s'));
     app.update(1.95, ch('s'));
-    assert_eq!(app.train.stage(), Stage::Both);
+    assert_eq!(app.train.stage, Stage::Both);
 
     let out = app.update(2.0, key(KeyCode::Enter));
     let [Command::StartTraining(request)] = out.as_slice() else { panic!("{out:?}") };
@@ -206,7 +206,7 @@ fn the_train_screen_starts_a_run_follows_it_and_loads_the_result_into_the_drive_
     );
     app.update(21.1, ch('t'));
     app.update(21.2, ch('s'));
-    assert_eq!(app.train.stage(), Stage::Throttle, "the screen kept its choices");
+    assert_eq!(app.train.stage, Stage::Throttle, "the screen kept its choices");
     let out = app.update(21.4, key(KeyCode::Enter));
     let [Command::StartTraining(request)] = out.as_slice() else { panic!("{out:?}") };
     assert_eq!(request.init.as_deref(), Some(path.as_path()));

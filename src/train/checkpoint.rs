@@ -128,16 +128,16 @@ impl Checkpoint {
 
     /// Refuses a checkpoint of another run, naming the first difference.
     pub fn check(&self, path: &Path, now: &Fingerprint) -> Result<(), ModelError> {
-        match self.fingerprint.difference(now) {
-            None if self.fingerprint == *now => Ok(()),
-            None => Err(invalid(path, "was written for a different run")),
-            Some(d) => Err(invalid(
-                path,
-                format!(
-                    "was written for a different run ({d}); train without --resume to start over"
-                ),
-            )),
+        if self.fingerprint == *now {
+            return Ok(());
         }
+        let what = self.fingerprint.difference(now).unwrap_or_else(|| "its settings".into());
+        Err(invalid(
+            path,
+            format!(
+                "was written for a different run ({what}); train without --resume to start over"
+            ),
+        ))
     }
 
     /// Writes the checkpoint atomically.

@@ -126,7 +126,7 @@ fn render_settings(app: &App, area: Rect, buf: &mut Buffer) {
         .filter(|(_, c)| **c)
         .map(|(s, _)| s.frames)
         .sum();
-    let start = match (&app.model, screen.stage()) {
+    let start = match (&app.model, screen.stage) {
         (Some(m), crate::train::Stage::Throttle) => m.name.clone(),
         (None, crate::train::Stage::Throttle) => "load a model first".into(),
         _ => "fresh weights".into(),
@@ -138,17 +138,23 @@ fn render_settings(app: &App, area: Rect, buf: &mut Buffer) {
         ])
     };
     let mut lines = vec![
-        row("stage", stage_name(screen.stage()).into()),
-        row("epochs", format!("{} per stage", screen.epochs())),
+        row("stage", stage_name(screen.stage).into()),
+        row("epochs", format!("{} per stage", screen.epochs)),
         row("data", format!("{chosen} session(s), {frames} frames")),
         row("start from", start),
-        row("recipe", "batch 100, Adam 1e-4".into()),
+        row("recipe", recipe()),
     ];
     if let Some(Phase::Finished { path, .. }) = app.train.run.as_ref().map(|r| &r.phase) {
         let name = path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
         lines.push(row("model", name));
     }
     Paragraph::new(lines).render(inner, buf);
+}
+
+/// The trainer's defaults, which the screen's runs use.
+fn recipe() -> String {
+    let c = crate::train::TrainConfig::default();
+    format!("batch {}, Adam {:.0e}", c.batch, c.lr)
 }
 
 fn render_losses(app: &App, area: Rect, buf: &mut Buffer) {

@@ -20,11 +20,7 @@ impl Loop {
     }
 
     pub(super) fn start_training(&mut self, request: TrainRequest) {
-        if self.trainer.as_ref().is_some_and(|w| !w.is_finished()) {
-            let busy = TrainUpdate::Failed("a training run is in progress".into());
-            self.events.send(Event::Training(busy));
-            return;
-        }
+        // The app starts one run at a time (it knows the run's phase from the worker's reports).
         let out = worker::model_path(&self.workspace);
         match TrainWorker::spawn(request, out, self.events.clone()) {
             Ok(worker) => self.trainer = Some(worker),

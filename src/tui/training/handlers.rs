@@ -71,14 +71,14 @@ impl App {
                 }
             }
             Action::CycleStage => {
-                screen.stage = Some(match screen.stage() {
+                screen.stage = match screen.stage {
                     Stage::Steering => Stage::Both,
                     Stage::Both => Stage::Throttle,
                     Stage::Throttle => Stage::Steering,
-                });
+                };
             }
             Action::MoreEpochs | Action::FewerEpochs => {
-                let now = screen.epochs();
+                let now = screen.epochs;
                 screen.epochs = if action == Action::MoreEpochs {
                     EPOCH_STEPS.iter().copied().find(|&e| e > now).unwrap_or(now)
                 } else {
@@ -106,7 +106,7 @@ impl App {
             self.say("choose at least one session (space)");
             return;
         }
-        let stage = self.train.stage();
+        let stage = self.train.stage;
         let init = match (stage, &self.model) {
             (Stage::Throttle, Some(m)) if m.heads.contains("steering") => Some(m.path.clone()),
             (Stage::Throttle, _) => {
@@ -115,12 +115,8 @@ impl App {
             }
             _ => None,
         };
-        let request = TrainRequest {
-            sessions,
-            stage,
-            epochs: self.train.epochs(),
-            init: init.map(Into::into),
-        };
+        let request =
+            TrainRequest { sessions, stage, epochs: self.train.epochs, init: init.map(Into::into) };
         self.say(format!(
             "training {} for {} epochs on {} session(s)",
             stage_name(stage),

@@ -86,6 +86,11 @@ pub struct Curves {
     pub best: Option<(u32, f64)>,
 }
 
+/// Epochs done once `batch` of `batches` of `epoch` (from 1) is: the x of the loss charts.
+fn epochs_done(epoch: u32, batch: usize, batches: usize) -> f64 {
+    f64::from(epoch.saturating_sub(1)) + batch as f64 / batches.max(1) as f64
+}
+
 /// A run, in progress or done.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainRun {
@@ -141,7 +146,7 @@ impl TrainRun {
         let total = self.heads().len() as f64 * f64::from(self.request.epochs.max(1));
         let Some((head, epoch, batch, batches)) = self.at else { return 0.0 };
         let stage = self.heads().iter().position(|h| *h == head).unwrap_or(0) as f64;
-        let within = f64::from(epoch - 1) + batch as f64 / batches.max(1) as f64;
+        let within = epochs_done(epoch, batch, batches);
         ((stage * f64::from(self.request.epochs) + within) / total).clamp(0.0, 1.0)
     }
 
@@ -175,7 +180,7 @@ impl TrainRun {
             }
             TrainEvent::Batch { head, epoch, batch, batches, loss } => {
                 self.at = Some((*head, *epoch, *batch, *batches));
-                let x = f64::from(*epoch - 1) + *batch as f64 / (*batches).max(1) as f64;
+                let x = epochs_done(*epoch, *batch, *batches);
                 let curves = self.curves_of(*head);
                 if *batch == 1 {
                     curves.batches.clear();
@@ -210,7 +215,7 @@ pub enum Comparison {
 }
 
 /// The train screen: choices, the previous model's last evaluation, and the run.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TrainScreen {
     /// Shown (otherwise the drive screen is).
     pub open: bool,
@@ -221,7 +226,7 @@ pub struct TrainScreen {
     /// The highlighted one.
     pub cursor: usize,
     /// Stages to run.
-    pub stage: Option<Stage>,
+    pub stage: Stage,
     /// Epochs per stage.
     pub epochs: u32,
     /// The last evaluation of the model loaded when the screen opened.
@@ -235,17 +240,23 @@ pub struct TrainScreen {
 /// Epochs a run starts with, and the step of more/fewer.
 pub const DEFAULT_EPOCHS: u32 = 10;
 
+impl Default for TrainScreen {
+    fn default() -> Self {
+        Self {
+            open: false,
+            sessions: Vec::new(),
+            chosen: Vec::new(),
+            cursor: 0,
+            stage: Stage::Steering,
+            epochs: DEFAULT_EPOCHS,
+            previous_eval: None,
+            run: None,
+            comparison: None,
+        }
+    }
+}
+
 impl TrainScreen {
-    /// Stages to run (steering unless changed).
-    pub fn stage(&self) -> Stage {
-        self.stage.unwrap_or(Stage::Steering)
-    }
-
-    /// Epochs per stage.
-    pub fn epochs(&self) -> u32 {
-        if self.epochs == 0 { DEFAULT_EPOCHS } else { self.epochs }
-    }
-
     /// Lists `sessions`, keeping the choices of those still there; the newest is chosen when
     /// nothing was.
     pub fn set_sessions(&mut self, sessions: Vec<SessionSummary>) {

@@ -52,11 +52,6 @@ impl TrainWorker {
         self.cancel.store(true, std::sync::atomic::Ordering::SeqCst);
     }
 
-    /// Whether the thread has ended.
-    pub fn is_finished(&self) -> bool {
-        self.handle.is_finished()
-    }
-
     /// Cancels and waits for the thread (at most one batch).
     pub fn stop(self) {
         self.cancel();
