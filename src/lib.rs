@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod cli;
+pub mod dagger;
 pub mod eval;
 pub mod files;
 pub mod input;

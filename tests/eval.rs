@@ -64,6 +64,7 @@ fn report(model: &str, mph: f64, pass: bool, alt: f64) -> EvalReport {
         max_speed_mph: mph + 0.5,
         sim_s: 500.0,
         wall_s: 20.0,
+        interventions: None,
         laps,
     }
 }
@@ -90,7 +91,7 @@ fn history_round_trips_and_tabulates_iterations() {
     assert_eq!(entries.len(), 4);
     assert_eq!(warnings.len(), 1);
     assert!(warnings[0].contains("history.jsonl:5"), "{warnings:?}");
-    let Entry::Eval { result, .. } = &entries[1];
+    let Entry::Eval { result, .. } = &entries[1] else { panic!("{:?}", entries[1]) };
     assert_eq!(**result, report("models/lap10.safetensors", 40.0, false, 150.0));
     let table = iterations(&entries);
     assert_eq!(table.len(), 2);

@@ -64,6 +64,7 @@ fn previous_eval() -> EvalReport {
         max_speed_mph: 30.1,
         sim_s: 505.3,
         wall_s: 9.0,
+        interventions: None,
     }
 }
 
@@ -228,7 +229,7 @@ fn the_worker_trains_real_sessions_reports_each_step_and_keeps_the_checkpoint_on
         init: None,
     };
     let out = dir.path().join("models").join("m.safetensors");
-    let _worker = TrainWorker::spawn(request.clone(), out.clone(), events.clone()).unwrap();
+    let _worker = TrainWorker::spawn(request.clone(), out.clone(), Some(dir.path().into()), events.clone()).unwrap();
     let mut seen = Vec::new();
     let finished = loop {
         let e = rx.recv_timeout(Duration::from_mins(10)).expect("the worker reports");
@@ -249,10 +250,17 @@ fn the_worker_trains_real_sessions_reports_each_step_and_keeps_the_checkpoint_on
     assert!(model.meta.heads.steering.trained);
     let checkpoint = pitwall::train::checkpoint::default_path(&out);
     assert!(!checkpoint.exists(), "a finished run leaves no checkpoint");
+    let (history, _) = pitwall::eval::history::read(dir.path());
+    let [pitwall::eval::history::Entry::Train { model, training, report, .. }] = &history[..] else {
+        panic!("one training entry in the history: {history:?}");
+    };
+    assert_eq!(model, &out.display().to_string());
+    assert_eq!(training.sessions.len(), 1);
+    assert_eq!(report.stages[0].epochs.len(), 2);
 
     // Cancelled after the first epoch: the model so far is written, the checkpoint stays.
     let long = TrainRequest { epochs: 50, ..request };
-    let worker = TrainWorker::spawn(long, out.clone(), events).unwrap();
+    let worker = TrainWorker::spawn(long, out.clone(), None, events).unwrap();
     let report = loop {
         let e = rx.recv_timeout(Duration::from_mins(10)).expect("the worker reports");
         match e.event {

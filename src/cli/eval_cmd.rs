@@ -170,9 +170,9 @@ pub(super) fn show_history(args: &HistoryArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::json!({ "iterations": table, "entries": entries }));
         return Ok(());
     }
-    if entries.is_empty() {
+    if table.is_empty() {
         println!(
-            "no evaluations in {} yet (pitwall eval records them)",
+            "no models in {} yet (pitwall train and pitwall eval record them)",
             args.workspace.join(history::HISTORY).display()
         );
         return Ok(());
@@ -180,19 +180,27 @@ pub(super) fn show_history(args: &HistoryArgs) -> anyhow::Result<()> {
     let mut out = String::new();
     writeln!(
         out,
-        "{:>4} {:>8} {:>8} {:>9} {:>8} {:>5} {:>5}  model",
-        "iter", "sessions", "frames", "max mph", "ALT s", "edge", "runs"
+        "{:>4} {:>5} {:>8} {:>8} {:>9} {:>8} {:>5} {:>4} {:>5}  model",
+        "iter", "laps", "sessions", "frames", "max mph", "ALT s", "edge", "pass", "runs"
     )?;
     for i in &table {
         writeln!(
             out,
-            "{:>4} {:>8} {:>8} {:>9} {:>8} {:>5} {:>5}  {}",
+            "{:>4} {:>5} {:>8} {:>8} {:>9} {:>8} {:>5} {:>4} {:>5}  {}",
             i.iteration,
+            i.laps.map_or_else(|| "-".into(), |l| l.to_string()),
             i.sessions,
             i.frames,
             i.max_stable_speed_mph.map_or_else(|| "-".into(), |s| format!("{s:.0}")),
             i.alt_s.map_or_else(|| "-".into(), |a| format!("{a:.2}")),
             i.edge_check.map_or("-", |e| if e { "clean" } else { "over" }),
+            if i.evaluations == 0 {
+                "-"
+            } else if i.pass {
+                "yes"
+            } else {
+                "no"
+            },
             i.evaluations,
             i.model
         )?;

@@ -118,6 +118,13 @@ pub struct TrainArgs {
     /// The model file to write.
     #[arg(long)]
     pub out: PathBuf,
+    /// The workspace whose history.jsonl records the run (default: the folder holding the
+    /// first session).
+    #[arg(long)]
+    pub workspace: Option<PathBuf>,
+    /// Do not record the run in the history.
+    #[arg(long)]
+    pub no_history: bool,
     /// Stages to run.
     #[arg(long, value_enum, default_value_t = StageArg::Steering)]
     pub stage: StageArg,
@@ -350,11 +357,27 @@ pub enum RecordCamerasArg {
 
 /// `pitwall record`
 #[derive(Debug, Args)]
-#[command(group(clap::ArgGroup::new("driver").required(true).args(["expert"])))]
+#[command(group(clap::ArgGroup::new("driver").required(true).args(["expert", "model"])))]
 pub struct RecordArgs {
     /// The drive.
     #[command(flatten)]
     pub drive: ExpertArgs,
+    /// DAgger: this model drives (from the center camera; a steering-only model holds --speed)
+    /// while the scripted expert rides along, labels every frame with its own command, and
+    /// takes over when the car strays from its line.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// With --model: the probability that the expert's command is executed on a frame it has
+    /// not taken over (DAgger's mixing; 0 lets the model drive).
+    #[arg(long, default_value_t = 0.0, requires = "model")]
+    pub beta: f64,
+    /// With --model: the expert takes over when the car is this far from its line, metres,
+    /// or a wheel is beyond an edge line; it hands back once the car is within 0.3 m again.
+    #[arg(long, default_value_t = 1.0, requires = "model")]
+    pub takeover_offset: f64,
+    /// With --model: the expert never takes over (a collision puts the car back on the track).
+    #[arg(long, requires = "model")]
+    pub no_takeover: bool,
     /// The session folder to create (or, with --resume, to continue).
     #[arg(long)]
     pub out: PathBuf,
@@ -365,6 +388,13 @@ pub struct RecordArgs {
     /// starting a new one.
     #[arg(long)]
     pub resume: bool,
+    /// The workspace whose history.jsonl records the session (default: the folder holding
+    /// --out).
+    #[arg(long)]
+    pub workspace: Option<PathBuf>,
+    /// Do not record the session in the history.
+    #[arg(long)]
+    pub no_history: bool,
     /// Print one JSON document.
     #[arg(long)]
     pub json: bool,
@@ -403,6 +433,17 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// The workspace a command records into: the one given, or the folder holding `path`.
+fn workspace_of(given: Option<&std::path::Path>, path: &std::path::Path) -> PathBuf {
+    given.map_or_else(
+        || match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
+            _ => PathBuf::from("."),
+        },
+        std::path::Path::to_owned,
+    )
 }
 
 /// The error and its causes on one line, skipping a cause that its parent's message already

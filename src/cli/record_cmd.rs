@@ -8,13 +8,18 @@ use anyhow::{Context, bail};
 
 use super::sim_cmd::{expert_run, lap_table, require_completed};
 use super::{ExportArgs, InfoArgs, RecordArgs, RecordCamerasArg};
+use crate::dagger::{DaggerConfig, DaggerDriver, NoteCell, Takeover, intervention_tags};
+use crate::model::pilot::load_policy;
+use crate::recording::Journal;
 use crate::recording::clock::{self, Civil};
 use crate::recording::stats::{HISTOGRAM_BINS, NEAR_ZERO_STEERING, SessionStats};
 use crate::recording::writer::EventSink;
 use crate::recording::{
     ControlMode, RecordedFrame, Recorder, RecorderEvent, Session, SessionInfo, export,
 };
-use crate::sim::expert::SpeedMode;
+use crate::sim::car::MPS_PER_MPH;
+use crate::sim::expert::{Expert, SpeedMode};
+use crate::sim::run::RunOptions;
 use crate::sim::simulator::CameraRequest;
 
 pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
@@ -43,11 +48,11 @@ pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
             track: Some(options.track.name.clone()),
             speed_cap_mph: Some(options.sim.speed_cap_mph),
             set_speed_mph: match options.expert.speed {
-                SpeedMode::Cruise { set_mps } => Some(set_mps / crate::sim::car::MPS_PER_MPH),
+                SpeedMode::Cruise { set_mps } => Some(set_mps / MPS_PER_MPH),
                 SpeedMode::Race => None,
             },
             driver: "expert-script".into(),
-            model: None,
+            model: args.model.as_ref().map(|m| m.display().to_string()),
             seed: Some(args.drive.seed),
             started_at: Civil::from_unix_ms(started_unix_ms).rfc3339(),
             started_unix_ms,
@@ -60,22 +65,62 @@ pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
         };
         Recorder::create(&args.out, &info, progress_sink())?
     };
-    let report = crate::sim::run::run_expert(&options, |frame, command| {
-        let frame = RecordedFrame::from_sim(frame, ControlMode::Manual, command);
-        match recorder.submit(frame) {
-            Ok(()) => ControlFlow::Continue(()),
-            Err(_) => ControlFlow::Break(()),
+    let mut tagged: Vec<(f64, Option<u32>)> = Vec::new();
+    let mut interventions = None;
+    let report = match &args.model {
+        None => crate::sim::run::run_expert(&options, |frame, command| {
+            let frame = RecordedFrame::from_sim(frame, ControlMode::Manual, command);
+            match recorder.submit(frame) {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(_) => ControlFlow::Break(()),
+            }
+        }),
+        Some(path) => {
+            let (mut driver, note) = dagger_driver(args, path, &options)?;
+            let report = crate::sim::run::run(&options, &mut driver, |frame, command| {
+                let mut recorded = RecordedFrame::from_sim(frame, ControlMode::Dagger, command);
+                if let Some(n) = note.borrow().filter(|n| n.seq == frame.seq) {
+                    recorded.control = n.control;
+                    recorded.expert = Some(n.expert);
+                    recorded.model = n.model;
+                    recorded.intervention = n.intervention;
+                }
+                tagged.push((recorded.t, recorded.intervention));
+                match recorder.submit(recorded) {
+                    Ok(()) => ControlFlow::Continue(()),
+                    Err(_) => ControlFlow::Break(()),
+                }
+            });
+            if let Some(first) = driver.errors.first() {
+                eprintln!(
+                    "pitwall: the model could not decide on {} frames; the expert drove them \
+                     (first: {first})",
+                    driver.errors.len()
+                );
+            }
+            interventions = Some(driver.interventions());
+            report
         }
-    });
+    };
     let status = recorder.finish()?;
     if std::io::stderr().is_terminal() {
         eprintln!();
+    }
+    if !tagged.is_empty() {
+        tag_interventions(&args.out, &tagged, status.frames)?;
+    }
+    if !args.no_history {
+        let workspace = super::workspace_of(args.workspace.as_deref(), &args.out);
+        crate::eval::history::record_session(&workspace, &args.out).with_context(|| {
+            format!("cannot append to {}", workspace.join(crate::eval::history::HISTORY).display())
+        })?;
     }
     if args.json {
         let doc = serde_json::json!({
             "session": args.out,
             "run": report,
             "recording": status,
+            "interventions": interventions,
         });
         println!("{doc}");
     } else {
@@ -87,8 +132,55 @@ pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
             status.bytes as f64 / 1e6,
             status.busy_s
         );
+        if let Some(n) = interventions {
+            println!("{n} interventions by the expert");
+        }
     }
     require_completed(&report, args.drive.laps)
+}
+
+/// The ride-along driver for `--model` and the cell with its latest frame's note.
+fn dagger_driver(
+    args: &RecordArgs,
+    path: &std::path::Path,
+    options: &RunOptions,
+) -> anyhow::Result<(DaggerDriver, NoteCell)> {
+    if !(0.0..=1.0).contains(&args.beta) {
+        bail!("--beta {} is out of range (0 to 1)", args.beta);
+    }
+    if !(args.takeover_offset.is_finite() && args.takeover_offset > 0.0) {
+        bail!("--takeover-offset {} must be a positive distance in metres", args.takeover_offset);
+    }
+    let set_speed = match options.expert.speed {
+        SpeedMode::Cruise { set_mps } => set_mps / MPS_PER_MPH,
+        SpeedMode::Race => options.sim.speed_cap_mph,
+    };
+    let policy = load_policy(path, set_speed)?;
+    let expert =
+        Expert::new(&options.track, options.expert, options.sim.car, set_speed * MPS_PER_MPH);
+    let config = DaggerConfig {
+        beta: args.beta,
+        takeover: (!args.no_takeover)
+            .then(|| Takeover { offset_m: args.takeover_offset, ..Takeover::default() }),
+        seed: args.drive.seed,
+    };
+    Ok(DaggerDriver::new(policy, expert, config))
+}
+
+/// Tags the interventions of the frames just recorded (the last `tagged.len()` of the
+/// session's `frames`) in the session's edit journal.
+fn tag_interventions(
+    dir: &std::path::Path,
+    tagged: &[(f64, Option<u32>)],
+    frames: u64,
+) -> anyhow::Result<()> {
+    let base = usize::try_from(frames)?.saturating_sub(tagged.len());
+    let mut warnings = Vec::new();
+    let mut journal = Journal::load(dir, &mut warnings)?;
+    for edit in intervention_tags(tagged, base) {
+        journal.push(edit)?;
+    }
+    Ok(())
 }
 
 /// Progress on a terminal's stderr every 50 frames; nothing when piped.
@@ -170,8 +262,8 @@ fn info_text(s: &SessionStats) -> anyhow::Result<String> {
     if let Some(c) = s.control {
         writeln!(
             out,
-            "control    manual {}, autonomous {}, intervention {}",
-            c.manual, c.autonomous, c.intervention
+            "control    manual {}, autonomous {}, intervention {}, dagger {}",
+            c.manual, c.autonomous, c.intervention, c.dagger
         )?;
     }
     writeln!(

@@ -4,7 +4,7 @@ use std::io::IsTerminal as _;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use anyhow::bail;
+use anyhow::{Context as _, bail};
 
 use super::{StageArg, TrainArgs};
 use crate::model::Model;
@@ -97,6 +97,13 @@ pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
         }
     })?;
     model.save(&args.out)?;
+    if !args.no_history {
+        let workspace = super::workspace_of(args.workspace.as_deref(), &args.sessions[0]);
+        let laps = crate::eval::history::laps_of(&sessions);
+        crate::eval::history::record_training(&workspace, &args.out, laps, &report).with_context(
+            || format!("cannot append to {}", workspace.join(crate::eval::history::HISTORY).display()),
+        )?;
+    }
     print_summary(args, &report);
     Ok(())
 }

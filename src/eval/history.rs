@@ -1,6 +1,6 @@
-//! The workspace's history: one append-only JSON-lines log (`history.jsonl`) of every
-//! evaluation with the model's training data (sessions and edit revisions, from the model file),
-//! so which data made which model, and how it drove, is on record. Each entry is one synced
+//! The workspace's history: one append-only JSON-lines log (`history.jsonl`) of every recorded
+//! session, training run and evaluation, so which data made which model (sessions and edit
+//! revisions, with the settings), and how it drove, is on record. Each entry is one synced
 //! append; a torn last line (a kill mid-write) is skipped on reading.
 
 use std::collections::BTreeMap;
@@ -8,8 +8,11 @@ use std::io::Write as _;
 use std::path::Path;
 
 use super::protocol::EvalReport;
-use crate::model::file::{SessionRef, read_meta};
+use crate::model::file::{SessionRef, TrainingInfo, read_meta};
+use crate::recording::Session;
 use crate::recording::clock::{self, Civil};
+use crate::recording::stats::SessionStats;
+use crate::train::TrainReport;
 
 /// The log's file name in the workspace.
 pub const HISTORY: &str = "history.jsonl";
@@ -18,6 +21,38 @@ pub const HISTORY: &str = "history.jsonl";
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Entry {
+    /// A recording finished (or was resumed and finished again).
+    Session {
+        /// When, RFC 3339 UTC.
+        at: String,
+        /// The session folder.
+        session: String,
+        /// Frames in it.
+        frames: usize,
+        /// Laps driven, when the sidecar knows.
+        laps: Option<u32>,
+        /// Who drove: `human` or `expert-script`.
+        driver: String,
+        /// The model that drove (autonomous, DAgger or intervened-on frames).
+        model: Option<String>,
+        /// Frames the expert drove after taking over from the model.
+        intervention_frames: usize,
+        /// Takeovers.
+        interventions: u32,
+    },
+    /// A training run finished (or was cancelled with an epoch done, keeping its best weights).
+    Train {
+        /// When, RFC 3339 UTC.
+        at: String,
+        /// The model file written.
+        model: String,
+        /// Laps of driving in its sessions, where their sidecars know.
+        laps: Option<u32>,
+        /// The data (sessions and edit revisions) and settings, as the model file says.
+        training: TrainingInfo,
+        /// Losses per stage and epoch.
+        report: TrainReport,
+    },
     /// An evaluation.
     Eval {
         /// When, RFC 3339 UTC.
@@ -30,6 +65,21 @@ pub enum Entry {
     },
 }
 
+fn now() -> String {
+    Civil::from_unix_ms(clock::now_unix_ms()).rfc3339()
+}
+
+/// Appends one entry as one synced write.
+pub fn append(workspace: &Path, entry: &Entry) -> std::io::Result<()> {
+    let mut line = serde_json::to_string(entry).map_err(std::io::Error::other)?;
+    line.push('\n');
+    std::fs::create_dir_all(workspace)?;
+    let mut file =
+        std::fs::OpenOptions::new().create(true).append(true).open(workspace.join(HISTORY))?;
+    file.write_all(line.as_bytes())?;
+    file.sync_data()
+}
+
 /// Appends an evaluation of `report.model`.
 pub fn record_eval(workspace: &Path, report: &EvalReport) -> std::io::Result<()> {
     let trained_on = std::fs::read(&report.model)
@@ -38,18 +88,61 @@ pub fn record_eval(workspace: &Path, report: &EvalReport) -> std::io::Result<()>
         .and_then(|m| m.training)
         .map(|t| t.sessions)
         .unwrap_or_default();
-    let entry = Entry::Eval {
-        at: Civil::from_unix_ms(clock::now_unix_ms()).rfc3339(),
-        trained_on,
-        result: Box::new(report.clone()),
-    };
-    let mut line = serde_json::to_string(&entry).map_err(std::io::Error::other)?;
-    line.push('\n');
-    std::fs::create_dir_all(workspace)?;
-    let mut file =
-        std::fs::OpenOptions::new().create(true).append(true).open(workspace.join(HISTORY))?;
-    file.write_all(line.as_bytes())?;
-    file.sync_data()
+    append(workspace, &Entry::Eval { at: now(), trained_on, result: Box::new(report.clone()) })
+}
+
+/// Appends the session in `dir` as it is on disk now.
+pub fn record_session(workspace: &Path, dir: &Path) -> std::io::Result<()> {
+    let session = Session::open(dir).map_err(std::io::Error::other)?;
+    let stats = SessionStats::of(&session);
+    let records = session.frames.iter().filter_map(|f| f.record.as_ref());
+    let (mut intervention_frames, mut ids) = (0, std::collections::BTreeSet::new());
+    for r in records {
+        if let Some(id) = r.intervention {
+            intervention_frames += 1;
+            ids.insert(id);
+        }
+    }
+    let info = session.info.as_ref();
+    append(
+        workspace,
+        &Entry::Session {
+            at: now(),
+            session: dir.display().to_string(),
+            frames: session.frames.len(),
+            laps: stats.laps_driven,
+            driver: info.map_or_else(|| "unknown".into(), |i| i.driver.clone()),
+            model: info.and_then(|i| i.model.clone()),
+            intervention_frames,
+            interventions: ids.len() as u32,
+        },
+    )
+}
+
+/// Laps of driving in `sessions`, where every sidecar knows them.
+pub fn laps_of(sessions: &[Session]) -> Option<u32> {
+    sessions.iter().map(|s| SessionStats::of(s).laps_driven).sum()
+}
+
+/// Appends a training run that wrote `model` (its file names the data and settings).
+pub fn record_training(
+    workspace: &Path,
+    model: &Path,
+    laps: Option<u32>,
+    report: &TrainReport,
+) -> std::io::Result<()> {
+    let bytes = std::fs::read(model)?;
+    let meta = read_meta(model, &bytes).map_err(std::io::Error::other)?;
+    append(
+        workspace,
+        &Entry::Train {
+            at: now(),
+            model: model.display().to_string(),
+            laps,
+            training: meta.training.unwrap_or_default(),
+            report: report.clone(),
+        },
+    )
 }
 
 /// Every readable entry, oldest first, and a warning per unreadable line (naming it).
@@ -72,29 +165,36 @@ pub fn read(workspace: &Path) -> (Vec<Entry>, Vec<String>) {
     (entries, warnings)
 }
 
+/// How a model's path is compared: the file itself where it exists, so that two spellings of
+/// one path (relative, absolute) are one model.
+fn model_key(path: &str) -> String {
+    std::fs::canonicalize(path).map_or_else(|_| path.to_owned(), |p| p.display().to_string())
+}
+
 /// The latest evaluation of the model at `model` (as the report names it, or the same file by
 /// another spelling of its path).
 pub fn last_eval_of(workspace: &Path, model: &str) -> Option<EvalReport> {
-    let wanted = std::fs::canonicalize(model).ok();
+    let wanted = model_key(model);
     let (entries, _) = read(workspace);
     entries.into_iter().rev().find_map(|entry| match entry {
         Entry::Eval { result, .. }
-            if result.model == model
-                || (wanted.is_some() && std::fs::canonicalize(&result.model).ok() == wanted) =>
+            if result.model == model || model_key(&result.model) == wanted =>
         {
             Some(*result)
         }
-        Entry::Eval { .. } => None,
+        _ => None,
     })
 }
 
 /// One model's line of the iterations table.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Iteration {
-    /// 1 for the first model evaluated in the workspace.
+    /// 1 for the first model trained or evaluated in the workspace.
     pub iteration: usize,
     /// The model file.
     pub model: String,
+    /// Laps of driving in its training data, where the sessions' sidecars know.
+    pub laps: Option<u32>,
     /// Training frames, from the model file.
     pub frames: usize,
     /// Training sessions.
@@ -111,37 +211,83 @@ pub struct Iteration {
     pub evaluations: usize,
 }
 
-/// The iterations table: one row per model, in the order first evaluated.
+/// What the log says about one model.
+#[derive(Default)]
+struct ModelRecord<'a> {
+    name: String,
+    trained_on: Option<&'a [SessionRef]>,
+    laps: Option<u32>,
+    evals: Vec<&'a EvalReport>,
+}
+
+/// The record of the model at `name`, added in order on first sight.
+fn record_of<'m, 'a>(
+    order: &mut Vec<String>,
+    models: &'m mut BTreeMap<String, ModelRecord<'a>>,
+    name: &str,
+) -> &'m mut ModelRecord<'a> {
+    let key = model_key(name);
+    if !order.contains(&key) {
+        order.push(key.clone());
+    }
+    models.entry(key).or_insert_with(|| ModelRecord { name: name.to_owned(), ..Default::default() })
+}
+
+/// The iterations table: one row per model, in the order first trained or evaluated.
 pub fn iterations(entries: &[Entry]) -> Vec<Iteration> {
     let mut order: Vec<String> = Vec::new();
-    let mut by_model: BTreeMap<String, Vec<(&EvalReport, &Vec<SessionRef>)>> = BTreeMap::new();
-    for Entry::Eval { result, trained_on, .. } in entries {
-        if !by_model.contains_key(&result.model) {
-            order.push(result.model.clone());
+    let mut models: BTreeMap<String, ModelRecord> = BTreeMap::new();
+    let mut session_laps: BTreeMap<String, Option<u32>> = BTreeMap::new();
+    for entry in entries {
+        match entry {
+            Entry::Session { session, laps, .. } => {
+                session_laps.insert(model_key(session), *laps);
+            }
+            Entry::Train { model: name, laps, training, .. } => {
+                let m = record_of(&mut order, &mut models, name);
+                m.trained_on = Some(&training.sessions);
+                m.laps = *laps;
+            }
+            Entry::Eval { result, trained_on, .. } => {
+                let m = record_of(&mut order, &mut models, &result.model);
+                if m.trained_on.is_none() {
+                    m.trained_on = Some(trained_on);
+                }
+                m.evals.push(result);
+            }
         }
-        by_model.entry(result.model.clone()).or_default().push((result, trained_on));
     }
     order
-        .into_iter()
+        .iter()
         .enumerate()
-        .map(|(i, model)| {
-            let runs = &by_model[&model];
+        .map(|(i, key)| {
+            let m = &models[key];
             let speed = |r: &EvalReport| r.set_speed_mph.unwrap_or(r.speed_cap_mph);
-            let best = runs
+            let best = m
+                .evals
                 .iter()
-                .filter(|(r, _)| r.verdict.pass)
-                .max_by(|a, b| speed(a.0).total_cmp(&speed(b.0)));
-            let trained_on = runs.last().map(|(_, t)| *t);
+                .filter(|r| r.verdict.pass)
+                .max_by(|a, b| speed(a).total_cmp(&speed(b)));
+            let trained_on = m.trained_on.unwrap_or_default();
+            // A model trained elsewhere: its laps from the sessions the log recorded.
+            let laps = m.laps.or_else(|| {
+                let laps: Option<u32> = trained_on
+                    .iter()
+                    .map(|s| session_laps.get(&model_key(&s.path)).copied().flatten())
+                    .sum();
+                laps.filter(|_| !trained_on.is_empty())
+            });
             Iteration {
                 iteration: i + 1,
-                frames: trained_on.map_or(0, |t| t.iter().map(|s| s.frames).sum()),
-                sessions: trained_on.map_or(0, Vec::len),
-                max_stable_speed_mph: best.map(|(r, _)| speed(r)),
-                alt_s: best.and_then(|(r, _)| r.alt_s),
-                edge_check: best.map(|(r, _)| r.verdict.edge_check),
+                model: m.name.clone(),
+                laps,
+                frames: trained_on.iter().map(|s| s.frames).sum(),
+                sessions: trained_on.len(),
+                max_stable_speed_mph: best.map(|r| speed(r)),
+                alt_s: best.and_then(|r| r.alt_s),
+                edge_check: best.map(|r| r.verdict.edge_check),
                 pass: best.is_some(),
-                evaluations: runs.len(),
-                model,
+                evaluations: m.evals.len(),
             }
         })
         .collect()

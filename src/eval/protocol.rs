@@ -125,6 +125,17 @@ pub struct EvalReport {
     pub sim_s: f64,
     /// Wall-clock seconds.
     pub wall_s: f64,
+    /// Takeovers by the expert driving along (live evaluations in the TUI; `None` headless).
+    #[serde(default)]
+    pub interventions: Option<u32>,
+}
+
+impl EvalReport {
+    /// Takeovers per completed lap, when a human drove along.
+    pub fn interventions_per_lap(&self) -> Option<f64> {
+        let n = self.interventions?;
+        (!self.laps.is_empty()).then(|| f64::from(n) / self.laps.len() as f64)
+    }
 }
 
 /// Runs the protocol with the model in `path`.
@@ -178,6 +189,7 @@ pub fn evaluate(path: &Path, config: &EvalConfig) -> anyhow::Result<EvalReport> 
         max_speed_mph: report.max_speed_mph,
         sim_s: report.sim_s,
         wall_s: report.wall_s,
+        interventions: None,
         laps: report.laps,
         verdict,
     })

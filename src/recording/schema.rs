@@ -21,6 +21,9 @@ pub enum ControlMode {
     Autonomous,
     /// The model was driving and the expert took over.
     Intervention,
+    /// DAgger: the model (or, by the mixing draw, the expert) drove while the expert labelled
+    /// the frame; the label in `driving_log.csv` is the expert's command.
+    Dagger,
 }
 
 impl ControlMode {
@@ -30,6 +33,7 @@ impl ControlMode {
             Self::Manual => "manual",
             Self::Autonomous => "autonomous",
             Self::Intervention => "intervention",
+            Self::Dagger => "dagger",
         }
     }
 }

@@ -76,6 +76,8 @@ pub struct ControlCounts {
     pub autonomous: usize,
     /// The expert took over from the model.
     pub intervention: usize,
+    /// DAgger: the expert labelled while the model drove.
+    pub dagger: usize,
 }
 
 /// Distribution of one label.
@@ -141,6 +143,7 @@ impl SessionStats {
                     ControlMode::Manual => c.manual += 1,
                     ControlMode::Autonomous => c.autonomous += 1,
                     ControlMode::Intervention => c.intervention += 1,
+                    ControlMode::Dagger => c.dagger += 1,
                 }
             }
             c

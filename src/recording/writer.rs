@@ -39,7 +39,8 @@ pub struct RecordedFrame {
     pub expert: Option<Controls>,
     /// The model's prediction, when a model ran.
     pub model: Option<Controls>,
-    /// The command sent to the simulator (the `driving_log.csv` label).
+    /// The command sent to the simulator (the `driving_log.csv` label, except on DAgger
+    /// frames, whose label is the expert's command).
     pub executed: Controls,
     /// Speed, mph.
     pub speed_mph: f64,
@@ -56,6 +57,15 @@ pub struct RecordedFrame {
 }
 
 impl RecordedFrame {
+    /// The frame's label for `driving_log.csv`: the executed command, or on a DAgger frame the
+    /// expert's.
+    pub fn label(&self) -> Controls {
+        match (self.control, self.expert) {
+            (ControlMode::Dagger, Some(expert)) => expert,
+            _ => self.executed,
+        }
+    }
+
     /// A simulator frame driven with `executed`; images without JPEG bytes are encoded here.
     pub fn from_sim(frame: &Frame, control: ControlMode, executed: Controls) -> Self {
         let jpeg = |image: &Option<CameraImage>| {
@@ -324,13 +334,14 @@ impl SessionFiles {
             .write_all(side_line.as_bytes())
             .map_err(RecordingError::io(self.dir.join(FRAMES)))?;
         let [center, left, right] = names;
+        let label = frame.label();
         let log_line = LogRow {
             center,
             left,
             right,
-            steering: frame.executed.steering,
-            throttle: frame.executed.throttle,
-            brake: frame.executed.brake,
+            steering: label.steering,
+            throttle: label.throttle,
+            brake: label.brake,
             speed: frame.speed_mph,
         }
         .to_line();

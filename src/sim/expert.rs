@@ -124,6 +124,11 @@ impl Expert {
         }
     }
 
+    /// Where the expert means the car to be now: its planned offset from the centerline, m.
+    pub fn target_offset(&self) -> f64 {
+        self.plan.target(self.odometer)
+    }
+
     /// The expert's controls for the next physics step.
     pub fn control(&mut self, sim: &Simulator) -> Controls {
         let track = sim.track();

@@ -200,8 +200,6 @@ pub struct App {
 }
 
 const LOG_LINES: usize = 50;
-/// Seconds before a takeover that are tagged as having led to it.
-pub const PRE_INTERVENTION_S: f64 = 3.0;
 /// The most recent seconds that "discard" removes.
 pub const DISCARD_S: f64 = 10.0;
 

@@ -1,8 +1,9 @@
 //! The rest of [`App::update`]: one-shot actions, simulator frames and model decisions, and the
 //! recorder's reports.
 
-use super::app::{App, CameraView, Command, DISCARD_S, ModelState, PRE_INTERVENTION_S, Recording};
+use super::app::{App, CameraView, Command, DISCARD_S, ModelState, Recording};
 use super::control::Mode;
+use crate::dagger::PRE_INTERVENTION_S;
 use crate::input::Action;
 use crate::input::gamepad::PadEvent;
 use crate::link::{LinkCommand, LinkEvent, LinkFrame};

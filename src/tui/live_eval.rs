@@ -111,6 +111,7 @@ impl App {
             max_speed_mph: summary.max_speed_mph,
             sim_s: laps.iter().map(|l| l.time_s).sum(),
             wall_s: t - e.started_t,
+            interventions: Some(interventions),
             laps,
             verdict,
         };

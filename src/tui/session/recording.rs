@@ -45,10 +45,15 @@ impl Loop {
     }
 
     pub(super) fn finish_recording(&mut self, app: &mut App) {
-        if let Some(recorder) = self.recorder.take()
-            && let Err(e) = recorder.finish()
-        {
-            app.say(format!("recording ended with an error: {e}"));
+        let Some(recorder) = self.recorder.take() else { return };
+        let dir = recorder.dir().to_owned();
+        match recorder.finish() {
+            Err(e) => app.say(format!("recording ended with an error: {e}")),
+            Ok(_) => {
+                if let Err(e) = crate::eval::history::record_session(&self.workspace, &dir) {
+                    app.say(format!("{}: not recorded in the history: {e}", dir.display()));
+                }
+            }
         }
     }
 

@@ -22,7 +22,7 @@ impl Loop {
     pub(super) fn start_training(&mut self, request: TrainRequest) {
         // The app starts one run at a time (it knows the run's phase from the worker's reports).
         let out = worker::model_path(&self.workspace);
-        match TrainWorker::spawn(request, out, self.events.clone()) {
+        match TrainWorker::spawn(request, out, Some(self.workspace.clone()), self.events.clone()) {
             Ok(worker) => self.trainer = Some(worker),
             Err(e) => {
                 let failed = TrainUpdate::Failed(format!("cannot start the train thread: {e}"));

@@ -8,6 +8,8 @@ use std::sync::atomic::AtomicBool;
 use std::thread::JoinHandle;
 use std::time::Instant;
 
+use anyhow::Context as _;
+
 use super::state::{TrainRequest, TrainUpdate};
 use crate::model::{Model, PreprocessSpec};
 use crate::recording::Session;
@@ -29,16 +31,18 @@ pub fn model_path(workspace: &Path) -> PathBuf {
 }
 
 impl TrainWorker {
-    /// Starts training `request` into `out`.
+    /// Starts training `request` into `out`; a finished run is recorded in the history of
+    /// `workspace`, when one is given.
     pub fn spawn(
         request: TrainRequest,
         out: PathBuf,
+        workspace: Option<PathBuf>,
         events: EventSender,
     ) -> std::io::Result<Self> {
         let cancel = Arc::new(AtomicBool::new(false));
         let flag = cancel.clone();
         let handle = std::thread::Builder::new().name("train".into()).spawn(move || {
-            let update = match run(&request, &out, &flag, &events) {
+            let update = match run(&request, &out, workspace.as_deref(), &flag, &events) {
                 Ok(update) => update,
                 Err(e) => TrainUpdate::Failed(crate::cli::one_line(&e)),
             };
@@ -62,6 +66,7 @@ impl TrainWorker {
 fn run(
     request: &TrainRequest,
     out: &Path,
+    workspace: Option<&Path>,
     cancel: &AtomicBool,
     events: &EventSender,
 ) -> anyhow::Result<TrainUpdate> {
@@ -95,5 +100,11 @@ fn run(
         anyhow::bail!("cancelled before the first epoch ended: no model written");
     }
     model.save(out)?;
+    if let Some(workspace) = workspace {
+        let laps = crate::eval::history::laps_of(&sessions);
+        crate::eval::history::record_training(workspace, out, laps, &report).with_context(|| {
+            format!("{} written, but not recorded in the workspace history", out.display())
+        })?;
+    }
     Ok(TrainUpdate::Finished { path: out.to_owned(), report: Box::new(report) })
 }
