@@ -229,7 +229,9 @@ fn the_worker_trains_real_sessions_reports_each_step_and_keeps_the_checkpoint_on
         init: None,
     };
     let out = dir.path().join("models").join("m.safetensors");
-    let _worker = TrainWorker::spawn(request.clone(), out.clone(), Some(dir.path().into()), events.clone()).unwrap();
+    let _worker =
+        TrainWorker::spawn(request.clone(), out.clone(), Some(dir.path().into()), events.clone())
+            .unwrap();
     let mut seen = Vec::new();
     let finished = loop {
         let e = rx.recv_timeout(Duration::from_mins(10)).expect("the worker reports");
@@ -251,7 +253,8 @@ fn the_worker_trains_real_sessions_reports_each_step_and_keeps_the_checkpoint_on
     let checkpoint = pitwall::train::checkpoint::default_path(&out);
     assert!(!checkpoint.exists(), "a finished run leaves no checkpoint");
     let (history, _) = pitwall::eval::history::read(dir.path());
-    let [pitwall::eval::history::Entry::Train { model, training, report, .. }] = &history[..] else {
+    let [pitwall::eval::history::Entry::Train { model, training, report, .. }] = &history[..]
+    else {
         panic!("one training entry in the history: {history:?}");
     };
     assert_eq!(model, &out.display().to_string());

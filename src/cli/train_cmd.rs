@@ -60,6 +60,14 @@ pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
         bail!("no usable frames in {} session(s)", sessions.len());
     }
     let train_config = train_config(args);
+    // The model and its checkpoint may go to a folder that does not exist yet (models/).
+    for file in std::iter::once(&args.out).chain(train_config.checkpoint.as_ref()) {
+        if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| {
+                format!("cannot create {} for {}", dir.display(), file.display())
+            })?;
+        }
+    }
     if let Some(path) = &train_config.checkpoint {
         if args.resume {
             eprintln!("pitwall: resuming from {}", path.display());
@@ -101,7 +109,12 @@ pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
         let workspace = super::workspace_of(args.workspace.as_deref(), &args.sessions[0]);
         let laps = crate::eval::history::laps_of(&sessions);
         crate::eval::history::record_training(&workspace, &args.out, laps, &report).with_context(
-            || format!("cannot append to {}", workspace.join(crate::eval::history::HISTORY).display()),
+            || {
+                format!(
+                    "cannot append to {}",
+                    workspace.join(crate::eval::history::HISTORY).display()
+                )
+            },
         )?;
     }
     print_summary(args, &report);

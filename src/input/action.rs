@@ -51,6 +51,7 @@ actions! {
     Evaluate = "evaluate", "Evaluate the model: 5 laps from the next crossing (again: abort).";
     OpenReview = "open_review", "Pick a session of the workspace and review it (the sim pauses).";
     OpenTrain = "open_train", "Open the train screen (the sim pauses; training goes on after leaving it).";
+    History = "history", "Show or hide the workspace history: models, data, max stable speed, ALT.";
     LoadTrained = "load_trained", "Load the model the last training run wrote.";
     CursorUp = "cursor_up", "Train: highlight the previous session.";
     CursorDown = "cursor_down", "Train: highlight the next session.";

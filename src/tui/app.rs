@@ -45,6 +45,8 @@ pub enum Command {
     StartTraining(Box<crate::tui::training::TrainRequest>),
     /// Cancel the training run after its current batch.
     CancelTraining,
+    /// Read the workspace history (answered with [`Event::History`]).
+    LoadHistory,
     /// Evaluate this model as the previous one was (answered with [`Event::Compared`]).
     Compare(PathBuf),
     /// Append an evaluation to the workspace history.
@@ -189,6 +191,8 @@ pub struct App {
     pub(super) intervention_from: Option<(u32, usize)>,
     /// A live evaluation in progress.
     pub evaluation: Option<super::live_eval::LiveEval>,
+    /// The history screen, while shown.
+    pub history: Option<super::history::HistoryView>,
     /// The train screen and the training run.
     pub train: crate::tui::training::TrainScreen,
     /// The session picker, when open: the sessions and the highlighted one.
@@ -230,6 +234,7 @@ impl App {
             picker: None,
             train: crate::tui::training::TrainScreen::default(),
             evaluation: None,
+            history: None,
             intervention_from: None,
             now: 0.0,
             quitting: false,
@@ -288,6 +293,7 @@ impl App {
                 self.train_setup(sessions, previous_eval);
             }
             Event::Training(update) => self.train_update(t, update),
+            Event::History { rows, warnings } => self.history_loaded(rows, warnings),
             Event::Compared(result) => self.compared(result, &mut out),
             Event::Resize(..)
             | Event::FrameImages(_)
@@ -317,6 +323,10 @@ impl App {
     fn key(&mut self, t: f64, key: &KeyEvent, out: &mut Vec<Command>) {
         if self.train.open {
             self.train_key(t, key, out);
+            return;
+        }
+        if self.history.is_some() {
+            self.history_key(t, key, out);
             return;
         }
         if self.picker.is_some() {

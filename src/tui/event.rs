@@ -55,6 +55,13 @@ pub enum Event {
         /// The last evaluation of the loaded model, from the history.
         previous_eval: Option<Box<crate::eval::EvalReport>>,
     },
+    /// The workspace history's iterations table (for [`crate::tui::app::Command::LoadHistory`]).
+    History {
+        /// One row per model.
+        rows: Vec<crate::eval::history::Iteration>,
+        /// Lines of the log that could not be read.
+        warnings: Vec<String>,
+    },
     /// From the training worker.
     Training(crate::tui::training::TrainUpdate),
     /// The new model's evaluation (the train screen's comparison), or why it failed.

@@ -91,6 +91,7 @@ impl App {
                 }
             }
             Action::OpenTrain => self.open_train(out),
+            Action::History => self.toggle_history(out),
             Action::LoadTrained => self.load_trained(out),
             Action::Help => self.show_help = !self.show_help,
             Action::Quit => {

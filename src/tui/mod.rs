@@ -10,6 +10,7 @@ pub mod app;
 pub mod control;
 pub mod event;
 mod handlers;
+pub mod history;
 pub mod laps;
 pub mod live_eval;
 pub mod review;

@@ -299,6 +299,8 @@ impl Loop {
             let area = f.area();
             if app.train.open {
                 super::screens::train::render(app, area, f.buffer_mut());
+            } else if app.history.is_some() {
+                super::screens::history::render(app, area, f.buffer_mut());
             } else {
                 super::screens::drive::render(app, camera, area, f.buffer_mut());
             }
@@ -317,6 +319,11 @@ impl Loop {
                 self.link.send(c);
             }
             Command::OpenTrain { model } => self.open_train(model.as_deref()),
+            Command::LoadHistory => {
+                let (entries, warnings) = crate::eval::history::read(&self.workspace);
+                let rows = crate::eval::history::iterations(&entries);
+                self.events.send(Event::History { rows, warnings });
+            }
             Command::StartTraining(request) => self.start_training(*request),
             Command::Compare(model) => self.compare(app, model),
             Command::CancelTraining => {

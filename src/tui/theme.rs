@@ -19,6 +19,8 @@ pub const LABEL: Style = Style::new().fg(Color::Gray);
 pub const VALUE: Style = Style::new().fg(Color::White).add_modifier(Modifier::BOLD);
 /// Something wrong.
 pub const WARN: Style = Style::new().fg(Color::Yellow);
+/// Something that passed.
+pub const GOOD: Style = Style::new().fg(Color::Green);
 /// Recording.
 pub const REC: Style = Style::new().fg(Color::White).bg(Color::Red).add_modifier(Modifier::BOLD);
 /// The highlighted row of a list.

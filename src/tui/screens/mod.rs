@@ -2,6 +2,7 @@
 //! (review runs its own loop on the same terminal; see `tui::review`).
 
 pub mod drive;
+pub mod history;
 pub mod overlays;
 pub mod train;
 pub mod train_eval;

@@ -102,9 +102,9 @@ fn run(
     model.save(out)?;
     if let Some(workspace) = workspace {
         let laps = crate::eval::history::laps_of(&sessions);
-        crate::eval::history::record_training(workspace, out, laps, &report).with_context(|| {
-            format!("{} written, but not recorded in the workspace history", out.display())
-        })?;
+        crate::eval::history::record_training(workspace, out, laps, &report).with_context(
+            || format!("{} written, but not recorded in the workspace history", out.display()),
+        )?;
     }
     Ok(TrainUpdate::Finished { path: out.to_owned(), report: Box::new(report) })
 }
