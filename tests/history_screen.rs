@@ -34,7 +34,7 @@ fn trained(model: &str, sessions: &[(&str, usize)], laps: u32) -> Entry {
             seed: 1,
             batch_size: 100,
             learning_rate: 1e-3,
-            settings: Default::default(),
+            settings: std::collections::BTreeMap::default(),
         },
         report: TrainReport {
             stages: Vec::new(),

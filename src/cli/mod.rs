@@ -358,6 +358,7 @@ pub enum RecordCamerasArg {
 /// `pitwall record`
 #[derive(Debug, Args)]
 #[command(group(clap::ArgGroup::new("driver").required(true).args(["expert", "model"])))]
+#[expect(clippy::struct_excessive_bools, reason = "clap flags")]
 pub struct RecordArgs {
     /// The drive.
     #[command(flatten)]

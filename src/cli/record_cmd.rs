@@ -28,43 +28,7 @@ pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
         RecordCamerasArg::All => CameraRequest::ALL_JPEG,
     };
     let options = expert_run(&args.drive, cameras)?;
-    let recorder = if args.resume {
-        let session = Session::open(&args.out)?;
-        let recorded = session.info.as_ref().and_then(|i| i.track.as_deref());
-        if recorded.is_some_and(|t| t != options.track.name) {
-            bail!(
-                "{} was recorded on {}, not {}",
-                args.out.display(),
-                recorded.unwrap_or_default(),
-                options.track.name
-            );
-        }
-        Recorder::resume(&args.out, progress_sink())?
-    } else {
-        let started_unix_ms = clock::now_unix_ms();
-        let info = SessionInfo {
-            pitwall_version: env!("CARGO_PKG_VERSION").into(),
-            simulator: "builtin".into(),
-            track: Some(options.track.name.clone()),
-            speed_cap_mph: Some(options.sim.speed_cap_mph),
-            set_speed_mph: match options.expert.speed {
-                SpeedMode::Cruise { set_mps } => Some(set_mps / MPS_PER_MPH),
-                SpeedMode::Race => None,
-            },
-            driver: "expert-script".into(),
-            model: args.model.as_ref().map(|m| m.display().to_string()),
-            seed: Some(args.drive.seed),
-            started_at: Civil::from_unix_ms(started_unix_ms).rfc3339(),
-            started_unix_ms,
-            frame_rate_hz: f64::from(options.sim.frame_hz),
-            cameras: match args.cameras {
-                RecordCamerasArg::Center => vec!["center".into()],
-                RecordCamerasArg::All => vec!["center".into(), "left".into(), "right".into()],
-            },
-            exported_from: None,
-        };
-        Recorder::create(&args.out, &info, progress_sink())?
-    };
+    let recorder = open_recorder(args, &options)?;
     let mut tagged: Vec<(f64, Option<u32>)> = Vec::new();
     let mut interventions = None;
     let report = match &args.model {
@@ -137,6 +101,47 @@ pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
         }
     }
     require_completed(&report, args.drive.laps)
+}
+
+/// The session writer for `--out`: a new session, or the one there resumed.
+fn open_recorder(args: &RecordArgs, options: &RunOptions) -> anyhow::Result<Recorder> {
+    if args.resume {
+        let session = Session::open(&args.out)?;
+        let recorded = session.info.as_ref().and_then(|i| i.track.as_deref());
+        if recorded.is_some_and(|t| t != options.track.name) {
+            bail!(
+                "{} was recorded on {}, not {}",
+                args.out.display(),
+                recorded.unwrap_or_default(),
+                options.track.name
+            );
+        }
+        Ok(Recorder::resume(&args.out, progress_sink())?)
+    } else {
+        let started_unix_ms = clock::now_unix_ms();
+        let info = SessionInfo {
+            pitwall_version: env!("CARGO_PKG_VERSION").into(),
+            simulator: "builtin".into(),
+            track: Some(options.track.name.clone()),
+            speed_cap_mph: Some(options.sim.speed_cap_mph),
+            set_speed_mph: match options.expert.speed {
+                SpeedMode::Cruise { set_mps } => Some(set_mps / MPS_PER_MPH),
+                SpeedMode::Race => None,
+            },
+            driver: "expert-script".into(),
+            model: args.model.as_ref().map(|m| m.display().to_string()),
+            seed: Some(args.drive.seed),
+            started_at: Civil::from_unix_ms(started_unix_ms).rfc3339(),
+            started_unix_ms,
+            frame_rate_hz: f64::from(options.sim.frame_hz),
+            cameras: match args.cameras {
+                RecordCamerasArg::Center => vec!["center".into()],
+                RecordCamerasArg::All => vec!["center".into(), "left".into(), "right".into()],
+            },
+            exported_from: None,
+        };
+        Ok(Recorder::create(&args.out, &info, progress_sink())?)
+    }
 }
 
 /// The ride-along driver for `--model` and the cell with its latest frame's note.

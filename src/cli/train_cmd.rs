@@ -1,6 +1,7 @@
 //! `pitwall train`: headless training with a progress line on a terminal.
 
 use std::io::IsTerminal as _;
+use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -60,14 +61,7 @@ pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
         bail!("no usable frames in {} session(s)", sessions.len());
     }
     let train_config = train_config(args);
-    // The model and its checkpoint may go to a folder that does not exist yet (models/).
-    for file in std::iter::once(&args.out).chain(train_config.checkpoint.as_ref()) {
-        if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| {
-                format!("cannot create {} for {}", dir.display(), file.display())
-            })?;
-        }
-    }
+    create_folders(&args.out, train_config.checkpoint.as_deref())?;
     if let Some(path) = &train_config.checkpoint {
         if args.resume {
             eprintln!("pitwall: resuming from {}", path.display());
@@ -106,19 +100,34 @@ pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
     })?;
     model.save(&args.out)?;
     if !args.no_history {
-        let workspace = super::workspace_of(args.workspace.as_deref(), &args.sessions[0]);
-        let laps = crate::eval::history::laps_of(&sessions);
-        crate::eval::history::record_training(&workspace, &args.out, laps, &report).with_context(
-            || {
-                format!(
-                    "cannot append to {}",
-                    workspace.join(crate::eval::history::HISTORY).display()
-                )
-            },
-        )?;
+        record_in_history(args, &sessions, &report)?;
     }
     print_summary(args, &report);
     Ok(())
+}
+
+/// The model and its checkpoint may go to a folder that does not exist yet (models/).
+fn create_folders(out: &Path, checkpoint: Option<&Path>) -> anyhow::Result<()> {
+    for file in std::iter::once(out).chain(checkpoint) {
+        if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| {
+                format!("cannot create {} for {}", dir.display(), file.display())
+            })?;
+        }
+    }
+    Ok(())
+}
+
+fn record_in_history(
+    args: &TrainArgs,
+    sessions: &[Session],
+    report: &crate::train::TrainReport,
+) -> anyhow::Result<()> {
+    let workspace = super::workspace_of(args.workspace.as_deref(), &args.sessions[0]);
+    let laps = crate::eval::history::laps_of(sessions);
+    crate::eval::history::record_training(&workspace, &args.out, laps, report).with_context(|| {
+        format!("cannot append to {}", workspace.join(crate::eval::history::HISTORY).display())
+    })
 }
 
 fn train_config(args: &TrainArgs) -> TrainConfig {

@@ -126,8 +126,11 @@ fn plot(title: &str, points: &[(f64, f64)], area: Rect, buf: &mut Buffer) {
         return;
     }
     let (x0, x1) = bounds(points.iter().map(|p| p.0));
-    let (_, y1) = bounds(points.iter().map(|p| p.1));
-    let (y0, y1) = (0.0, (y1 * 1.1).max(1.0));
+    // One model, or models on the same data: an axis around the point.
+    let (x0, x1) = if x1 - x0 < 1.0 { ((x0 - 100.0).max(0.0), x1 + 100.0) } else { (x0, x1) };
+    let (y0, y1) = bounds(points.iter().map(|p| p.1));
+    // Ten percent of room above and below, so the points sit inside the frame.
+    let (y0, y1) = ((y0 * 0.9).floor(), (y1 * 1.1).ceil().max(1.0));
     let datasets = vec![
         Dataset::default()
             .marker(Marker::Braille)
@@ -151,21 +154,15 @@ fn plot(title: &str, points: &[(f64, f64)], area: Rect, buf: &mut Buffer) {
         .y_axis(
             Axis::default()
                 .bounds([y0, y1])
-                .labels(vec![Span::raw("0"), Span::raw(format!("{y1:.0}"))])
+                .labels(vec![Span::raw(format!("{y0:.0}")), Span::raw(format!("{y1:.0}"))])
                 .style(theme::LABEL),
         )
         .render(area, buf);
 }
 
-/// The range of `values`, widened so that one point still has an axis around it.
+/// The range of `values` (one point: the point itself; none: 0..1).
 fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) =
         values.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
-    if !lo.is_finite() {
-        (0.0, 1.0)
-    } else if hi - lo < 1.0 {
-        ((lo - 100.0).max(0.0), hi + 100.0)
-    } else {
-        (lo, hi)
-    }
+    if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) }
 }
