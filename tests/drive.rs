@@ -475,8 +475,11 @@ fn evaluate_runs_the_protocol_live_from_the_next_crossing() {
     assert!(app.evaluation.is_none() && app.control.mode == Mode::Manual);
     assert!(app.log.iter().any(|(_, m)| m.starts_with("evaluation PASS")), "{:?}", app.log);
 
-    // A collision in the second timed lap fails it at once.
-    app.update(20.0, char_key('e'));
+    // A collision in the second timed lap fails it at once. The run is recorded, so that the
+    // failure can be reviewed where it happened.
+    let out = app.update(20.0, char_key('e'));
+    assert!(out.iter().any(|c| matches!(c, Command::StartRecording)), "{out:?}");
+    app.update(20.05, Event::RecordingStarted(PathBuf::from("recordings/eval")));
     feed(&mut app, vec![lap_record(91.0, 0)]);
     feed(&mut app, vec![lap_record(91.0, 0)]);
     let mut crash = sim_frame(0.0, Driver::Pilot, model);
@@ -489,6 +492,11 @@ fn evaluate_runs_the_protocol_live_from_the_next_crossing() {
         _ => None,
     });
     assert_eq!(report.unwrap().verdict.reason, "collision in lap 2");
+    assert!(out.iter().any(|c| matches!(c, Command::StopRecording)), "{out:?}");
+    // Frames 0 and 1 were the warm-up and the first timed lap; the crash is frame 2.
+    assert_eq!(app.failed_eval, Some((PathBuf::from("recordings/eval"), 2)));
+    let out = app.update(31.0, char_key('F'));
+    assert!(matches!(out.as_slice(), [Command::ReviewAt(p, 2)] if p.ends_with("eval")), "{out:?}");
 }
 
 #[test]

@@ -326,7 +326,7 @@ fn run_script(dir: &Path, script: Vec<Event>) -> ReviewApp {
         }
         events.send(ch('q'));
     });
-    review(&mut terminal, session, Keymap::default_keymap(), None, Inputs::Scripted(send), None)
+    review(&mut terminal, session, Keymap::default_keymap(), None, Inputs::Scripted(send), 0, None)
         .unwrap()
 }
 

@@ -109,6 +109,7 @@ pub fn measure(track: &Track) -> Option<ReviewBench> {
         Keymap::default_keymap(),
         None,
         Inputs::Scripted(script),
+        0,
         Some(&mut trace),
     )
     .ok()?;

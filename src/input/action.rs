@@ -50,6 +50,7 @@ actions! {
     Calibration = "calibration", "Show or hide the gamepad calibration view.";
     Evaluate = "evaluate", "Evaluate the model: 5 laps from the next crossing (again: abort).";
     OpenReview = "open_review", "Pick a session of the workspace and review it (the sim pauses).";
+    ReviewFailure = "review_failure", "After a failed evaluation: review its recording at the failing frame.";
     OpenTrain = "open_train", "Open the train screen (the sim pauses; training goes on after leaving it).";
     History = "history", "Show or hide the workspace history: models, data, max stable speed, ALT.";
     LoadTrained = "load_trained", "Load the model the last training run wrote.";

@@ -35,6 +35,8 @@ pub enum Command {
     ListSessions,
     /// Pause driving and open this session in the review screen.
     Review(PathBuf),
+    /// The same, at this frame.
+    ReviewAt(PathBuf, usize),
     /// Open the train screen: list the sessions and find this model's last evaluation
     /// (answered with [`Event::TrainSetup`]).
     OpenTrain {
@@ -191,6 +193,8 @@ pub struct App {
     pub(super) intervention_from: Option<(u32, usize)>,
     /// A live evaluation in progress.
     pub evaluation: Option<super::live_eval::LiveEval>,
+    /// The recording and frame where the last evaluation failed, for `F`.
+    pub failed_eval: Option<(PathBuf, usize)>,
     /// The history screen, while shown.
     pub history: Option<super::history::HistoryView>,
     /// The train screen and the training run.
@@ -235,6 +239,7 @@ impl App {
             train: crate::tui::training::TrainScreen::default(),
             evaluation: None,
             history: None,
+            failed_eval: None,
             intervention_from: None,
             now: 0.0,
             quitting: false,
@@ -272,6 +277,10 @@ impl App {
             Event::Pad(pad) => self.pad(t, pad, &mut out),
             Event::Link(link) => self.link_event(t, link, &mut out),
             Event::Recorder(r) => self.recorder_event(r),
+            // Stopped while it was starting (an evaluation aborted at once): close it again.
+            Event::RecordingStarted(_) if self.recording == Recording::Off => {
+                out.push(Command::StopRecording);
+            }
             Event::RecordingStarted(dir) => {
                 self.say(format!("recording into {}", dir.display()));
                 self.recording =

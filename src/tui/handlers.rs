@@ -92,6 +92,7 @@ impl App {
             }
             Action::OpenTrain => self.open_train(out),
             Action::History => self.toggle_history(out),
+            Action::ReviewFailure => self.review_failure(out),
             Action::LoadTrained => self.load_trained(out),
             Action::Help => self.show_help = !self.show_help,
             Action::Quit => {
@@ -197,7 +198,6 @@ impl App {
             ));
         }
         self.laps.update(&frame);
-        self.evaluation_frame(t, &frame, out);
         if let Recording::On { submitted, start_t, .. } = &mut self.recording {
             let start = *start_t.get_or_insert(frame.frame.t);
             let mut record = RecordedFrame::from_sim(
@@ -223,6 +223,8 @@ impl App {
             }
             out.push(Command::Record(Box::new(record)));
         }
+        // After recording: a failing frame is then in the session, for review to jump to.
+        self.evaluation_frame(t, &frame, out);
         self.last_frame = Some(frame);
     }
 

@@ -2,8 +2,12 @@
 //! takes the car; timing starts at the next start/finish crossing; after N laps, or at the first
 //! collision, the verdict goes to the event log and the workspace history. The expert may drive
 //! along and take over; interventions are counted per lap. Pressing the key again aborts.
+//!
+//! The run is recorded (center camera) unless a recording is already on, so that a failed
+//! evaluation can be reviewed at the frame where it failed (`F`), and `r` goes straight back to
+//! driving with recording on.
 
-use super::app::{App, Command};
+use super::app::{App, Command, Recording};
 use super::control::Mode;
 use crate::eval::{EvalReport, LapSummary, judge};
 use crate::link::LinkFrame;
@@ -26,14 +30,19 @@ pub struct LiveEval {
     pub frames: u64,
     /// Wall time it started.
     pub started_t: f64,
+    /// The evaluation started the recording (and stops it at the end).
+    pub recorded: bool,
+    /// The recording's frame where a collision failed the run.
+    pub failure_frame: Option<u64>,
 }
 
 impl App {
     /// Starts or aborts an evaluation.
     pub(super) fn toggle_evaluation(&mut self, t: f64, out: &mut Vec<Command>) {
-        if self.evaluation.take().is_some() {
+        if let Some(e) = self.evaluation.take() {
             self.say("evaluation aborted");
             out.extend(self.control.disengage().into_iter().map(Command::Link));
+            self.stop_evaluation_recording(&e, out);
             return;
         }
         if self.model.is_none() {
@@ -43,7 +52,15 @@ impl App {
         if self.control.mode == Mode::Manual {
             out.extend(self.control.engage(t).into_iter().map(Command::Link));
         }
+        let recorded = matches!(self.recording, Recording::Off);
+        if recorded {
+            self.recording = Recording::Starting;
+            out.push(Command::StartRecording);
+        }
+        self.failed_eval = None;
         self.evaluation = Some(LiveEval {
+            recorded,
+            failure_frame: None,
             first_lap: None,
             collision_lap: None,
             interventions_at_start: self.control.interventions,
@@ -76,6 +93,10 @@ impl App {
         e.frames += 1;
         if truth.collision {
             e.collision_lap = Some((completed - first) as u32 + 1);
+            // The frame was recorded just before this: the recording's last.
+            if let Recording::On { submitted, .. } = self.recording {
+                e.failure_frame = submitted.checked_sub(1);
+            }
         }
         if e.collision_lap.is_some() || completed - first >= LAPS as usize {
             self.finish_evaluation(t, first, out);
@@ -87,6 +108,12 @@ impl App {
         let laps: Vec<_> =
             self.laps.completed[first..].iter().copied().take(LAPS as usize).collect();
         let verdict = judge(LAPS, &laps, e.collision_lap);
+        let failed_at = match (&self.recording, verdict.pass) {
+            (Recording::On { dir, submitted, .. }, false) => {
+                Some((dir.clone(), e.failure_frame.unwrap_or(submitted.saturating_sub(1)) as usize))
+            }
+            _ => None,
+        };
         let summary = LapSummary::of(&laps);
         let interventions = self.control.interventions - e.interventions_at_start;
         self.say(format!(
@@ -117,5 +144,33 @@ impl App {
         };
         out.push(Command::RecordEval(Box::new(report)));
         out.extend(self.control.disengage().into_iter().map(Command::Link));
+        self.stop_evaluation_recording(&e, out);
+        if let Some((dir, frame)) = failed_at {
+            self.say(format!(
+                "F: review the failure (frame {frame} of {}) · r: drive again, recording",
+                dir.display()
+            ));
+            self.failed_eval = Some((dir, frame));
+        }
+    }
+
+    /// Closes the recording the evaluation started.
+    fn stop_evaluation_recording(&mut self, e: &LiveEval, out: &mut Vec<Command>) {
+        if e.recorded && matches!(self.recording, Recording::On { .. } | Recording::Starting) {
+            self.recording = Recording::Off;
+            out.push(Command::StopRecording);
+        }
+    }
+
+    /// Opens the last failed evaluation's recording in review, at the failing frame.
+    pub(super) fn review_failure(&mut self, out: &mut Vec<Command>) {
+        if !matches!(self.recording, Recording::Off) {
+            self.say("stop recording first (r), then review");
+            return;
+        }
+        match self.failed_eval.clone() {
+            Some((dir, frame)) => out.push(Command::ReviewAt(dir, frame)),
+            None => self.say("no failed evaluation to review (e evaluates the loaded model)"),
+        }
     }
 }

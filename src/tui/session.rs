@@ -158,7 +158,7 @@ struct Loop {
     /// The terminal-input thread and its own stop flag (review takes stdin over for a while).
     input: Option<(std::thread::JoinHandle<()>, Arc<AtomicBool>)>,
     /// A session to open in review once the current events are handled.
-    pending_review: Option<PathBuf>,
+    pending_review: Option<(PathBuf, usize)>,
     model: Option<PathBuf>,
     /// The track's name or file (the train screen's evaluations run on it).
     track: String,
@@ -266,8 +266,8 @@ impl Loop {
             if app.quitting {
                 return Ok(());
             }
-            if let Some(path) = self.pending_review.take() {
-                self.review(terminal, app, &path);
+            if let Some((path, frame)) = self.pending_review.take() {
+                self.review(terminal, app, &path, frame);
                 dirty = true;
             }
             if dirty && self.last_draw.is_none_or(|at| at.elapsed() >= frame_gap) {
@@ -360,7 +360,8 @@ impl Loop {
             Command::ListSessions => {
                 self.events.send(Event::Sessions(super::workspace::list(&self.workspace)));
             }
-            Command::Review(path) => self.pending_review = Some(path),
+            Command::Review(path) => self.pending_review = Some((path, 0)),
+            Command::ReviewAt(path, frame) => self.pending_review = Some((path, frame)),
             Command::RecordEval(report) => {
                 if let Err(e) = crate::eval::history::record_eval(&self.workspace, &report) {
                     self.events.send(Event::RecordingError(format!(

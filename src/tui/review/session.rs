@@ -68,7 +68,7 @@ pub fn run(options: &ReviewOptions) -> anyhow::Result<()> {
     }
     let mut terminal = crate::tui::terminal::enter().context("cannot set up the terminal")?;
     let result =
-        review(&mut terminal, session, keymap, options.model.clone(), Inputs::Devices, None)
+        review(&mut terminal, session, keymap, options.model.clone(), Inputs::Devices, 0, None)
             .map(drop);
     crate::tui::terminal::restore();
     result
@@ -162,14 +162,15 @@ pub struct Drawn {
 /// Draws per second at most: 4x playback of a 10 Hz session shows 40 frames a second.
 const MAX_FPS: f64 = 60.0;
 
-/// Runs the review loop on `terminal` until the user (or the script of `inputs`) quits;
-/// returns the final state. `trace`, when given, records keys and draws.
+/// Runs the review loop on `terminal`, from frame `start`, until the user (or the script of
+/// `inputs`) quits; returns the final state. `trace`, when given, records keys and draws.
 pub fn review<B: Backend>(
     terminal: &mut Terminal<B>,
     session: Session,
     keymap: Keymap,
     model: Option<PathBuf>,
     inputs: Inputs,
+    start: usize,
     trace: Option<&mut Trace>,
 ) -> anyhow::Result<ReviewApp>
 where
@@ -194,7 +195,7 @@ where
     };
     let mut panes = ReviewPanes::default();
     let mut first = Vec::new();
-    app.seek(0, &mut first);
+    app.seek(start, &mut first);
     for c in first {
         exec.execute(c);
     }

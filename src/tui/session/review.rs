@@ -17,6 +17,7 @@ impl Loop {
         terminal: &mut Terminal<B>,
         app: &mut App,
         path: &std::path::Path,
+        frame: usize,
     ) where
         B::Error: Send + Sync + 'static,
     {
@@ -30,6 +31,7 @@ impl Loop {
                     app.keymap.clone(),
                     self.model.clone(),
                     Inputs::Devices,
+                    frame,
                     None,
                 )
             },
