@@ -137,8 +137,15 @@ fn drive_record_and_quit_in_a_real_terminal() {
     let sessions: Vec<_> = std::fs::read_dir(dir.path().join("recordings"))
         .unwrap()
         .map(|e| e.unwrap().path())
+        .filter(|p| p.is_dir())
         .collect();
     assert_eq!(sessions.len(), 1, "{sessions:?}");
+    // The finished recording is on record in the workspace history.
+    let (history, _) = pitwall::eval::history::read(&dir.path().join("recordings"));
+    assert!(
+        matches!(&history[..], [pitwall::eval::history::Entry::Session { frames, .. }] if *frames > 0),
+        "{history:?}"
+    );
     let session = pitwall::recording::Session::open(&sessions[0]).unwrap();
     assert!(session.frames.len() >= 30, "{} frames", session.frames.len());
     assert!(
