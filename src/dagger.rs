@@ -121,17 +121,7 @@ impl DaggerDriver {
     }
 
     fn decide_model(&mut self, frame: &Frame) -> Option<Controls> {
-        let image = frame.cameras.center.as_ref()?;
-        let decided = match &image.jpeg {
-            Some(jpeg) => self.policy.decide_jpeg(frame.seq, frame.t, jpeg, frame.speed_mph),
-            None => self.policy.decide_rgb(
-                frame.seq,
-                frame.t,
-                (image.width, image.height, &image.rgb),
-                frame.speed_mph,
-            ),
-        };
-        match decided {
+        match self.policy.decide_frame(frame) {
             Ok(d) => Some(d.controls),
             Err(e) => {
                 self.errors.push(e.to_string());

@@ -137,6 +137,20 @@ impl Policy {
         self.decide(t, &input, speed_mph)
     }
 
+    /// Decides on a built-in simulator frame from its center camera (JPEG bytes or raw RGB).
+    pub fn decide_frame(&mut self, frame: &Frame) -> Result<Decision, PolicyError> {
+        let image = frame.cameras.center.as_ref().ok_or(PolicyError::NoImage(frame.seq))?;
+        match &image.jpeg {
+            Some(jpeg) => self.decide_jpeg(frame.seq, frame.t, jpeg, frame.speed_mph),
+            None => self.decide_rgb(
+                frame.seq,
+                frame.t,
+                (image.width, image.height, &image.rgb),
+                frame.speed_mph,
+            ),
+        }
+    }
+
     fn decide(&mut self, t: f64, input: &Input, speed_mph: f64) -> Result<Decision, PolicyError> {
         let prediction = self.predict(input)?;
         // The cruise control integrates over the time between frames (0.1 s at 10 Hz); a
@@ -178,19 +192,7 @@ impl ModelDriver {
 impl Driver for ModelDriver {
     fn control(&mut self, _sim: &Simulator, frame: Option<&Frame>) -> Controls {
         let Some(frame) = frame else { return self.held };
-        let decided = match frame.cameras.center.as_ref() {
-            Some(image) => match &image.jpeg {
-                Some(jpeg) => self.policy.decide_jpeg(frame.seq, frame.t, jpeg, frame.speed_mph),
-                None => self.policy.decide_rgb(
-                    frame.seq,
-                    frame.t,
-                    (image.width, image.height, &image.rgb),
-                    frame.speed_mph,
-                ),
-            },
-            None => Err(PolicyError::NoImage(frame.seq)),
-        };
-        self.held = match decided {
+        self.held = match self.policy.decide_frame(frame) {
             Ok(d) => d.controls,
             Err(e) => {
                 self.errors.push(e.to_string());
