@@ -26,31 +26,50 @@ pub fn popup(area: Rect, width: u16, height: u16, title: &str, buf: &mut Buffer)
     inner
 }
 
-/// Every action with its keys and buttons, from the keymap itself.
+/// Every action with its keys and buttons, from the keymap itself: one column where it fits,
+/// else two (descriptions cut to the column), so a small terminal still shows every key.
 pub fn help(app: &App, area: Rect, buf: &mut Buffer) {
-    let bound: Vec<Action> = Action::ALL
+    let bindings: Vec<(Vec<String>, Vec<String>, &str)> = Action::ALL
         .iter()
-        .copied()
-        .filter(|&a| {
+        .filter_map(|&a| {
             let (keys, buttons) = app.keymap.bindings_of(a);
-            !keys.is_empty() || !buttons.is_empty()
+            (!keys.is_empty() || !buttons.is_empty()).then(|| (keys, buttons, a.describe()))
         })
         .collect();
-    let inner = popup(area, 78, bound.len() as u16 + 4, "help: keys and buttons", buf);
-    let mut lines = Vec::new();
-    for action in bound {
-        let (keys, buttons) = app.keymap.bindings_of(action);
-        let mut bound = keys.join(" ");
-        if !buttons.is_empty() {
-            bound = format!("{bound}  pad {}", buttons.join(" ").to_lowercase());
-        }
-        lines.push(Line::from(vec![
-            Span::styled(format!("{bound:<22.22} "), theme::VALUE),
-            Span::styled(action.describe(), theme::LABEL),
-        ]));
+    // Rows inside the frame, less the keymap line.
+    let room = usize::from(area.height.saturating_sub(3));
+    let two = bindings.len() > room;
+    let rows = if two { bindings.len().div_ceil(2) } else { bindings.len() };
+    let width = if two { area.width } else { 78 };
+    let inner = popup(area, width, rows as u16 + 3, "help: keys and buttons", buf);
+    let [body, foot] = Layout::vertical([Constraint::Min(1), Constraint::Length(1)]).areas(inner);
+    // Two columns leave no room for the pad's buttons: the keys only, and a word about it.
+    let key_width = if two { 10 } else { 22 };
+    let lines: Vec<Line> = bindings
+        .iter()
+        .map(|(keys, buttons, describe)| {
+            let mut bound = keys.join(" ");
+            if !two && !buttons.is_empty() {
+                bound = format!("{bound}  pad {}", buttons.join(" ").to_lowercase());
+            }
+            Line::from(vec![
+                Span::styled(format!("{bound:<key_width$.key_width$} "), theme::VALUE),
+                Span::styled(*describe, theme::LABEL),
+            ])
+        })
+        .collect();
+    let columns = if two { 2 } else { 1 };
+    let cells = Layout::horizontal(vec![Constraint::Ratio(1, columns); columns as usize])
+        .spacing(2)
+        .split(body);
+    for (cell, chunk) in cells.iter().zip(lines.chunks(rows.max(1))) {
+        Paragraph::new(chunk.to_vec()).render(*cell, buf);
     }
-    lines.push(Line::styled(format!("keymap: {}", app.keymap.sources.join(" + ")), theme::LABEL));
-    Paragraph::new(lines).render(inner, buf);
+    let mut keymap = format!("keymap: {}", app.keymap.sources.join(" + "));
+    if two {
+        keymap.push_str(" · a taller terminal also lists the gamepad buttons");
+    }
+    Line::styled(keymap, theme::LABEL).render(foot, buf);
 }
 
 /// Raw and shaped values of the pad axes that drive.
