@@ -1,0 +1,333 @@
+//! The arguments of the headless subcommands (train, serve, connect, sim, record, export,
+//! info): clap definitions only; each command's code is in its own module.
+
+use std::path::PathBuf;
+
+use clap::{Args, Subcommand};
+
+/// Which stages `pitwall train` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StageArg {
+    /// Backbone and steering head.
+    Steering,
+    /// The throttle head on the frozen backbone of --init.
+    Throttle,
+    /// Steering, then throttle.
+    Both,
+}
+
+/// `pitwall train`
+#[derive(Debug, Args)]
+#[expect(clippy::struct_excessive_bools, reason = "clap flags")]
+pub struct TrainArgs {
+    /// Session folders (pitwall sessions or Udacity folders), read through their edits.
+    #[arg(required = true)]
+    pub sessions: Vec<PathBuf>,
+    /// The model file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The workspace whose history.jsonl records the run (default: the folder holding the
+    /// first session).
+    #[arg(long)]
+    pub workspace: Option<PathBuf>,
+    /// Do not record the run in the history.
+    #[arg(long)]
+    pub no_history: bool,
+    /// Stages to run.
+    #[arg(long, value_enum, default_value_t = StageArg::Steering)]
+    pub stage: StageArg,
+    /// A model to start from (required for --stage throttle).
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// Epochs per stage.
+    #[arg(long, default_value_t = 10)]
+    pub epochs: u32,
+    /// Batch size.
+    #[arg(long, default_value_t = 100)]
+    pub batch: usize,
+    /// Adam learning rate.
+    #[arg(long, default_value_t = 1e-4)]
+    pub lr: f64,
+    /// Seed of initialisation, split, shuffling, dropout and augmentation.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Steering correction for the side cameras (0 uses the center camera only).
+    #[arg(long, default_value_t = 0.2)]
+    pub side_correction: f64,
+    /// Gaussian smoothing of the labels, sigma in frames.
+    #[arg(long)]
+    pub smooth: Option<f64>,
+    /// Share of 10-second stretches held out for validation.
+    #[arg(long, default_value_t = 0.2)]
+    pub val_fraction: f64,
+    /// Turn augmentation off.
+    #[arg(long)]
+    pub no_augment: bool,
+    /// Turn the horizontal flip off.
+    #[arg(long)]
+    pub no_flip: bool,
+    /// Where the run keeps its checkpoint, written after every epoch and removed when the run
+    /// completes [default: beside --out, `NAME.checkpoint.safetensors`].
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    /// Go on from the checkpoint of a cancelled or killed run with the same data and settings
+    /// (more --epochs train on).
+    #[arg(long)]
+    pub resume: bool,
+    /// The backbone's convolution: pitwall's own, or candle's stock conv2d (about 6x slower;
+    /// for comparisons).
+    #[arg(long, value_enum, default_value_t = ConvArg::Fast)]
+    pub conv: ConvArg,
+    /// Print one JSON document at the end.
+    #[arg(long)]
+    pub json: bool,
+    /// Print per-epoch lines even when not on a terminal.
+    #[arg(long)]
+    pub verbose: bool,
+}
+
+/// `pitwall train --conv`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ConvArg {
+    /// pitwall's im2col + GEMM op with the bias and ELU fused.
+    Fast,
+    /// candle's conv2d.
+    Stock,
+}
+
+/// `pitwall serve`
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// The model that drives.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1:4567")]
+    pub listen: std::net::SocketAddr,
+    /// Set speed of the cruise control for a steering-only model, mph.
+    #[arg(long, default_value_t = 20.0)]
+    pub set_speed: f64,
+    /// Send steer values as JSON numbers (Term 2 sims) instead of strings (Term 1).
+    #[arg(long)]
+    pub numeric_json: bool,
+    /// Stop after answering this many telemetry messages (for scripts and tests).
+    #[arg(long)]
+    pub max_telemetry: Option<u64>,
+    /// Record every frame the sim sends (center camera, as sent) into this new session folder.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+}
+
+/// `pitwall sim connect`
+#[derive(Debug, Args)]
+pub struct ConnectArgs {
+    /// The drive.py-style server to drive against.
+    #[arg(long, default_value = "ws://127.0.0.1:4567")]
+    pub url: String,
+    /// Built-in track name or track file.
+    #[arg(long, default_value = "speedway")]
+    pub track: String,
+    /// Speed cap, mph (the Unity sim's is 30).
+    #[arg(long, default_value_t = 30.0)]
+    pub max_speed: f64,
+    /// Pace the simulation to the wall clock instead of answering as fast as the server does.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Stop after sending this many telemetry messages.
+    #[arg(long)]
+    pub frames: Option<u64>,
+    /// Give up when the server goes away instead of reconnecting.
+    #[arg(long)]
+    pub no_reconnect: bool,
+    /// Print one JSON document at the end.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `pitwall sim ...`
+#[derive(Debug, Subcommand)]
+pub enum SimCommand {
+    /// Write the three camera images at a point of a track, for inspection.
+    Render(RenderArgs),
+    /// Drive laps with the scripted expert or a model.
+    Run(RunArgs),
+    /// Run the built-in simulator as a Udacity-protocol client of a drive.py-style server.
+    Connect(ConnectArgs),
+}
+
+/// `pitwall sim render`
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Built-in track name or track file.
+    #[arg(long, default_value = "speedway")]
+    pub track: String,
+    /// Distance along the centerline from the start/finish line, metres.
+    #[arg(long, default_value_t = 0.0)]
+    pub at: f64,
+    /// Lateral offset from the centerline, metres (positive: left).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub offset: f64,
+    /// Heading relative to the track direction, degrees (positive: left).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub yaw: f64,
+    /// Output folder (created if missing).
+    #[arg(long)]
+    pub out: std::path::PathBuf,
+    /// Also write lossless PNG copies beside the JPEGs.
+    #[arg(long)]
+    pub png: bool,
+}
+
+/// Where the expert drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LineArg {
+    /// Lanes, lane changes and edge runs at random (the method's data guidelines).
+    Diverse,
+    /// The centerline.
+    Center,
+    /// The left lane.
+    Left,
+    /// The right lane.
+    Right,
+}
+
+/// Which cameras to render per frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CamerasArg {
+    /// None (telemetry only).
+    None,
+    /// The center camera, JPEG-encoded.
+    Center,
+    /// All three, JPEG-encoded.
+    All,
+}
+
+/// The scripted expert's drive, shared by `sim run` and `record`.
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("pace").required(true).args(["speed", "race"])))]
+pub struct ExpertArgs {
+    /// Drive with the scripted expert.
+    #[arg(long)]
+    pub expert: bool,
+    /// Built-in track name or track file.
+    #[arg(long, default_value = "speedway")]
+    pub track: String,
+    /// Laps to drive.
+    #[arg(long, default_value_t = 1)]
+    pub laps: u32,
+    /// Constant set speed (cruise control), mph.
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Race mode: full throttle on straights, brake for the turns.
+    #[arg(long)]
+    pub race: bool,
+    /// Speed cap, mph (default: the set speed, or 120 in race mode).
+    #[arg(long)]
+    pub max_speed: Option<f64>,
+    /// Seed of the expert's manoeuvres.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Where the expert drives.
+    #[arg(long, value_enum, default_value_t = LineArg::Diverse)]
+    pub line: LineArg,
+    /// Pace the run to the wall clock instead of running as fast as possible.
+    #[arg(long)]
+    pub realtime: bool,
+}
+
+/// `pitwall sim run`
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("driver").required(true).args(["expert", "model"])))]
+pub struct RunArgs {
+    /// The drive.
+    #[command(flatten)]
+    pub drive: ExpertArgs,
+    /// Drive with this model instead of the expert (autonomous, from the center camera); a
+    /// steering-only model holds --speed with the cruise control.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Cameras rendered each frame.
+    #[arg(long, value_enum, default_value_t = CamerasArg::Center)]
+    pub cameras: CamerasArg,
+    /// Print one JSON document.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Which cameras a recording keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RecordCamerasArg {
+    /// The center camera only.
+    Center,
+    /// Center, left and right (for the side-camera steering correction).
+    All,
+}
+
+/// `pitwall record`
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("driver").required(true).args(["expert", "model"])))]
+#[expect(clippy::struct_excessive_bools, reason = "clap flags")]
+pub struct RecordArgs {
+    /// The drive.
+    #[command(flatten)]
+    pub drive: ExpertArgs,
+    /// DAgger: this model drives (from the center camera; a steering-only model holds --speed)
+    /// while the scripted expert rides along, labels every frame with its own command, and
+    /// takes over when the car strays from its line.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// With --model: the probability that the expert's command is executed on a frame it has
+    /// not taken over (DAgger's mixing; 0 lets the model drive).
+    #[arg(long, default_value_t = 0.0, requires = "model")]
+    pub beta: f64,
+    /// With --model: the expert takes over when the car is this far from its line, metres,
+    /// or a wheel is beyond an edge line; it hands back once the car is within 0.3 m again.
+    #[arg(long, default_value_t = 1.0, requires = "model")]
+    pub takeover_offset: f64,
+    /// With --model: the expert never takes over (a collision puts the car back on the track).
+    #[arg(long, requires = "model")]
+    pub no_takeover: bool,
+    /// The session folder to create (or, with --resume, to continue).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Cameras recorded each frame.
+    #[arg(long, value_enum, default_value_t = RecordCamerasArg::All)]
+    pub cameras: RecordCamerasArg,
+    /// Append to the session in --out (one that was interrupted, or finished) instead of
+    /// starting a new one.
+    #[arg(long)]
+    pub resume: bool,
+    /// The workspace whose history.jsonl records the session (default: the folder holding
+    /// --out).
+    #[arg(long)]
+    pub workspace: Option<PathBuf>,
+    /// Do not record the session in the history.
+    #[arg(long)]
+    pub no_history: bool,
+    /// Print one JSON document.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `pitwall export`
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The session (a pitwall session or any Udacity `driving_log.csv` folder).
+    pub session: PathBuf,
+    /// The folder to write; it must not exist or be empty.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Print one JSON document.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `pitwall info`
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// The session (a pitwall session or any Udacity `driving_log.csv` folder).
+    pub session: PathBuf,
+    /// Print one JSON document.
+    #[arg(long)]
+    pub json: bool,
+}
