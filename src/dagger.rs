@@ -38,6 +38,39 @@ impl Default for Takeover {
     }
 }
 
+/// Whether the expert has taken over, and how often it has.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TakeoverState {
+    /// The current intervention's id (1 for the first) and the time it started.
+    pub current: Option<(u32, f64)>,
+    /// Takeovers so far.
+    pub count: u32,
+}
+
+impl TakeoverState {
+    /// Follows one frame at time `t`, `distance_m` from the expert's line; returns the
+    /// intervention the frame belongs to.
+    pub fn follow(
+        &mut self,
+        rule: &Takeover,
+        t: f64,
+        distance_m: f64,
+        off_edge: bool,
+    ) -> Option<u32> {
+        match self.current {
+            None if distance_m > rule.offset_m || off_edge => {
+                self.count += 1;
+                self.current = Some((self.count, t));
+            }
+            Some((_, since)) if t - since >= rule.min_s && distance_m < rule.hand_back_m => {
+                self.current = None;
+            }
+            _ => {}
+        }
+        self.current.map(|(id, _)| id)
+    }
+}
+
 /// How the expert rides along.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DaggerConfig {
@@ -67,8 +100,6 @@ pub struct FrameNote {
     pub expert: Controls,
     /// The model's command on the frame, when it could decide.
     pub model: Option<Controls>,
-    /// The command executed until the next frame.
-    pub executed: Controls,
     /// The intervention (1 for the run's first) while the expert has taken over.
     pub intervention: Option<u32>,
 }
@@ -86,9 +117,7 @@ pub struct DaggerDriver {
     /// Whether the expert executes until the next frame.
     expert_executes: bool,
     model_command: Controls,
-    /// The current intervention's id and start time.
-    taken_over: Option<(u32, f64)>,
-    interventions: u32,
+    takeover: TakeoverState,
     /// The note of the latest frame, read by the run's frame callback (frames a model sees
     /// are delivered inline, right after the driver saw them).
     note: NoteCell,
@@ -107,8 +136,7 @@ impl DaggerDriver {
             config,
             expert_executes: false,
             model_command: Controls::default(),
-            taken_over: None,
-            interventions: 0,
+            takeover: TakeoverState::default(),
             note: note.clone(),
             errors: Vec::new(),
         };
@@ -117,7 +145,7 @@ impl DaggerDriver {
 
     /// Interventions so far.
     pub fn interventions(&self) -> u32 {
-        self.interventions
+        self.takeover.count
     }
 
     fn decide_model(&mut self, frame: &Frame) -> Option<Controls> {
@@ -127,21 +155,6 @@ impl DaggerDriver {
                 self.errors.push(e.to_string());
                 None
             }
-        }
-    }
-
-    /// Updates the takeover state from how far the car is from the expert's line.
-    fn follow_takeover(&mut self, t: f64, distance_m: f64, off_edge: bool) {
-        let Some(rule) = self.config.takeover else { return };
-        match self.taken_over {
-            None if distance_m > rule.offset_m || off_edge => {
-                self.interventions += 1;
-                self.taken_over = Some((self.interventions, t));
-            }
-            Some((_, since)) if t - since >= rule.min_s && distance_m < rule.hand_back_m => {
-                self.taken_over = None;
-            }
-            _ => {}
         }
     }
 }
@@ -154,24 +167,25 @@ impl Driver for DaggerDriver {
             let model = self.decide_model(frame);
             let distance = (sim.track_point().d - self.expert.target_offset()).abs();
             let off_edge = frame.truth.is_some_and(|t| t.off_edge);
-            self.follow_takeover(frame.t, distance, off_edge);
+            let intervention = match &self.config.takeover {
+                Some(rule) => self.takeover.follow(rule, frame.t, distance, off_edge),
+                None => None,
+            };
             // A frame the model cannot decide on is the expert's to drive.
-            self.expert_executes = self.taken_over.is_some()
+            self.expert_executes = intervention.is_some()
                 || model.is_none()
                 || (self.config.beta > 0.0 && self.rng.next_f64() < self.config.beta);
             self.model_command = model.unwrap_or(expert);
-            let executed = if self.expert_executes { expert } else { self.model_command };
             *self.note.borrow_mut() = Some(FrameNote {
                 seq: frame.seq,
-                control: if self.taken_over.is_some() {
+                control: if intervention.is_some() {
                     ControlMode::Intervention
                 } else {
                     ControlMode::Dagger
                 },
                 expert,
                 model,
-                executed,
-                intervention: self.taken_over.map(|(id, _)| id),
+                intervention,
             });
         }
         if self.expert_executes { expert } else { self.model_command }
@@ -221,4 +235,53 @@ pub fn intervention_tags(frames: &[(f64, Option<u32>)], base: usize) -> Vec<Edit
         });
     }
     edits
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_expert_takes_over_past_the_offset_and_hands_back_on_the_line_after_min_s() {
+        let rule = Takeover::default();
+        let mut state = TakeoverState::default();
+        let mut follow = |t: f64, d: f64, edge: bool| state.follow(&rule, t, d, edge);
+        assert_eq!(follow(0.0, 0.9, false), None, "within the offset: the model drives");
+        assert_eq!(follow(0.1, 1.1, false), Some(1), "past it: takeover 1");
+        assert_eq!(follow(0.5, 0.1, false), Some(1), "on the line, but not yet min_s");
+        assert_eq!(follow(1.0, 0.5, false), Some(1), "min_s, but not yet on the line");
+        assert_eq!(follow(1.2, 0.2, false), None, "handed back");
+        assert_eq!(follow(1.3, 0.0, true), Some(2), "a wheel beyond the edge: takeover 2");
+        assert_eq!(state.count, 2);
+    }
+
+    #[test]
+    fn tags_cover_each_intervention_and_the_seconds_before_it_but_not_an_earlier_one() {
+        // 10 Hz from frame 100 of the session on: intervention 1 at 40..50, 2 at 52..60.
+        let frames: Vec<(f64, Option<u32>)> = (0..70)
+            .map(|i| {
+                let id = match i {
+                    40..50 => Some(1),
+                    52..60 => Some(2),
+                    _ => None,
+                };
+                (f64::from(i) * 0.1, id)
+            })
+            .collect();
+        let tags: Vec<(String, usize, usize)> = intervention_tags(&frames, 100)
+            .into_iter()
+            .map(|e| match e {
+                Edit::Tag { range, tag } => (tag, range.start, range.end),
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        let expected = [
+            ("before-intervention-1", 110, 140),
+            ("intervention-1", 140, 150),
+            ("before-intervention-2", 150, 152),
+            ("intervention-2", 152, 160),
+        ];
+        let expected: Vec<_> = expected.iter().map(|(t, s, e)| ((*t).to_owned(), *s, *e)).collect();
+        assert_eq!(tags, expected);
+    }
 }
