@@ -95,8 +95,10 @@ fn im2col(x: &[f32], d: &Dims, col: &mut [f32]) {
                     if d.s == 1 {
                         dst.copy_from_slice(&src[..d.ow]);
                     } else {
-                        for (ox, v) in dst.iter_mut().enumerate() {
-                            *v = src[ox * d.s];
+                        // An iterator, not `src[ox * s]`: no bounds check per element (the
+                        // gather was half the GEMM's time for a single frame).
+                        for (v, x) in dst.iter_mut().zip(src.iter().step_by(d.s)) {
+                            *v = *x;
                         }
                     }
                 }
@@ -204,15 +206,54 @@ fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Dims) -> Vec<
             let n = first + i;
             im2col(&x[n * in_sample..(n + 1) * in_sample], d, &mut col);
             matmul(out, weight, false, &col, false, (d.o, patch, positions), false);
-            for (row, b) in out.chunks_mut(positions).zip(bias) {
-                for v in row {
-                    let z = *v + b;
-                    *v = if elu && z < 0.0 { z.exp_m1() } else { z };
+            for (row, &b) in out.chunks_mut(positions).zip(bias) {
+                if elu {
+                    bias_elu(row, b);
+                } else {
+                    for v in row {
+                        *v += b;
+                    }
                 }
             }
         }
     });
     y
+}
+
+/// `v = elu(v + b)` over a row, branch-free so that it vectorises: libm's `expm1f`, one call
+/// per negative value, cost a third of the GEMM's time in a single-frame forward pass.
+fn bias_elu(row: &mut [f32], b: f32) {
+    for v in row {
+        let z = *v + b;
+        let e = exp_neg(z.min(0.0)) - 1.0;
+        *v = if z < 0.0 { e } else { z };
+    }
+}
+
+/// `exp(z)` for `z <= 0`, relative error below 3e-7: `z = i·ln 2 + r` with `i` an integer
+/// (Cody and Waite's two-part ln 2, so `r` keeps its precision for large `|z|`) and `|r| <=
+/// ln(2)/2`, `exp(r)` from its degree-6 Taylor polynomial (remainder at most `0.347^7 / 7!` =
+/// 1.2e-7), and `2^i` built in the exponent bits. Below -87 it returns 0 (ELU's `exp(z) - 1` is
+/// then -1 to f32 precision).
+#[inline]
+fn exp_neg(z: f32) -> f32 {
+    // ln 2 = LN2_HI + LN2_LO; LN2_HI has 16 significant bits, so i * LN2_HI is exact.
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    // Rounding by adding 1.5·2^23 leaves i in the low mantissa bits: no `round` (a libm call
+    // without SSE4.1) and no float-to-int conversion, so the loop stays in vector registers.
+    const SHIFT: f32 = 12_582_912.0;
+    let shifted = z.max(-87.0) * std::f32::consts::LOG2_E + SHIFT;
+    let i = shifted - SHIFT;
+    let r = (z - i * LN2_HI) - i * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (1.0 / 2.0
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    // i is in [-126, 0]: 2^i is the float with exponent bits i + 127.
+    let i_bits = shifted.to_bits().wrapping_sub(SHIFT.to_bits());
+    let scale = f32::from_bits(i_bits.wrapping_add(127) << 23);
+    if z < -87.0 { 0.0 } else { p * scale }
 }
 
 impl CustomOp3 for Conv2dOp {
@@ -271,4 +312,29 @@ pub fn conv2d(
 ) -> Result<Tensor> {
     let op = Conv2dOp { stride, input_grad, elu };
     x.contiguous()?.apply_op3(&weight.contiguous()?, &bias.contiguous()?, op)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_fast_exp_matches_libm_to_its_documented_error_over_the_elu_range() {
+        let mut worst: f64 = 0.0;
+        for i in 0..=870_000 {
+            let z = -(i as f32) * 1e-4;
+            let exact = f64::from(z).exp();
+            let rel = ((f64::from(exp_neg(z)) - exact) / exact).abs();
+            worst = worst.max(rel);
+        }
+        assert!(worst < 3e-7, "worst relative error {worst:e}");
+        assert_eq!(exp_neg(-100.0), 0.0);
+        assert_eq!(exp_neg(0.0), 1.0);
+        let mut row = [-1.0f32, 0.5, -20.0, 0.0];
+        bias_elu(&mut row, 0.25);
+        let want = [(-0.75f32).exp_m1(), 0.75, (-19.75f32).exp_m1(), 0.25];
+        for (got, want) in row.iter().zip(want) {
+            assert!((got - want).abs() < 1e-6, "{row:?}");
+        }
+    }
 }
