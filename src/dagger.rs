@@ -199,6 +199,16 @@ impl Driver for DaggerDriver {
 /// Seconds before a takeover that are tagged as having led to it.
 pub const PRE_INTERVENTION_S: f64 = 3.0;
 
+/// The tag on the frames of intervention `id`.
+pub fn intervention_tag(id: u32) -> String {
+    format!("intervention-{id}")
+}
+
+/// The tag on the [`PRE_INTERVENTION_S`] before intervention `id`.
+pub fn before_intervention_tag(id: u32) -> String {
+    format!("before-intervention-{id}")
+}
+
 /// The tags a recording's interventions get, as review and the TUI's recorder write them:
 /// `intervention-N` on the frames the expert drove, `before-intervention-N` on the
 /// [`PRE_INTERVENTION_S`] before the takeover (the states that led to the mistake). `frames`
@@ -226,12 +236,12 @@ pub fn intervention_tags(frames: &[(f64, Option<u32>)], base: usize) -> Vec<Edit
         if lead_in > 0 {
             edits.push(Edit::Tag {
                 range: FrameRange::new(base + start - lead_in, base + start),
-                tag: format!("before-intervention-{id}"),
+                tag: before_intervention_tag(id),
             });
         }
         edits.push(Edit::Tag {
             range: FrameRange::new(base + start, base + i),
-            tag: format!("intervention-{id}"),
+            tag: intervention_tag(id),
         });
     }
     edits

@@ -3,7 +3,7 @@
 
 use super::app::{App, CameraView, Command, DISCARD_S, ModelState, Recording};
 use super::control::Mode;
-use crate::dagger::PRE_INTERVENTION_S;
+use crate::dagger::{PRE_INTERVENTION_S, before_intervention_tag, intervention_tag};
 use crate::input::Action;
 use crate::input::gamepad::PadEvent;
 use crate::link::{LinkCommand, LinkEvent, LinkFrame};
@@ -270,10 +270,7 @@ impl App {
                 .count();
             if k > 0 {
                 let range = FrameRange::new(n - k, n);
-                out.push(Command::Edit(Edit::Tag {
-                    range,
-                    tag: format!("before-intervention-{id}"),
-                }));
+                out.push(Command::Edit(Edit::Tag { range, tag: before_intervention_tag(id) }));
             }
             self.intervention_from = Some((id, n));
         } else if before == Mode::Intervening
@@ -282,7 +279,7 @@ impl App {
             && n > from
         {
             let range = FrameRange::new(from, n);
-            out.push(Command::Edit(Edit::Tag { range, tag: format!("intervention-{id}") }));
+            out.push(Command::Edit(Edit::Tag { range, tag: intervention_tag(id) }));
         }
     }
 
