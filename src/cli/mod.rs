@@ -77,6 +77,9 @@ pub enum Command {
         /// against candle's stock conv2d, and the whole network with each.
         #[arg(long)]
         conv: bool,
+        /// With --conv: leave candle's stock convolution out (most of the run's minute).
+        #[arg(long, requires = "conv")]
+        no_stock: bool,
     },
 }
 
@@ -159,8 +162,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Info(args) => record_cmd::info(&args),
         Command::Model(ModelCommand::Info { file, json }) => model_cmd::info(&file, json),
         Command::Model(ModelCommand::Init { out, seed }) => model_cmd::init(&out, seed),
-        Command::Bench { json, conv: true } => {
-            let report = crate::bench::conv::run()?;
+        Command::Bench { json, conv: true, no_stock } => {
+            let report = crate::bench::conv::run(!no_stock)?;
             if json {
                 println!("{}", serde_json::to_string(&report)?);
             } else {
@@ -168,7 +171,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Bench { json, conv: false } => {
+        Command::Bench { json, conv: false, .. } => {
             let report = crate::bench::run();
             if json {
                 println!("{}", serde_json::to_string(&report)?);

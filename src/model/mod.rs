@@ -1,9 +1,11 @@
 //! The model: PilotNet with one convolutional backbone and two heads ([`pilotnet`]), the
 //! preprocessing shared by training and inference ([`preprocess`]), self-describing model files
-//! ([`file`]), driving with a model ([`pilot`]) and the backbone's CPU convolution ([`conv`]).
+//! ([`file`]), driving with a model ([`pilot`]), the backbone's CPU convolution ([`conv`]) and
+//! the allocator setting that keeps its buffers between batches ([`memory`]).
 
 pub mod conv;
 pub mod file;
+pub mod memory;
 pub mod pilot;
 pub mod pilotnet;
 pub mod preprocess;

@@ -19,6 +19,7 @@
 use candle_core::{DType, Module, Tensor};
 use candle_nn::{Conv2d, Conv2dConfig, Linear, VarBuilder, VarMap};
 
+use super::conv::{InputLayout, conv2d_nhwc};
 use crate::sim::rng::SplitMix64;
 
 /// Input height.
@@ -104,7 +105,7 @@ impl Head {
 /// Which convolution the backbone runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ConvImpl {
-    /// pitwall's im2col + GEMM op ([`super::conv`]), forward and both gradients.
+    /// pitwall's op ([`super::conv`]), forward and both gradients.
     #[default]
     Fast,
     /// candle's own `conv2d` (for comparisons and tests).
@@ -168,11 +169,17 @@ impl PilotNet {
             x = match (self.conv_impl, conv.bias()) {
                 (ConvImpl::Fast, Some(bias)) => {
                     let stride = conv.config().stride;
-                    // The camera image needs no gradient: skip the first layer's.
-                    super::conv::conv2d(&x, conv.weight(), bias, stride, i > 0, true)?
+                    // The op writes NHWC; only the camera image comes in NCHW, and it needs
+                    // no gradient.
+                    let layout = if i == 0 { InputLayout::Nchw } else { InputLayout::Nhwc };
+                    conv2d_nhwc(&x, conv.weight(), bias, stride, layout, i > 0, true)?
                 }
                 _ => conv.forward(&x)?.elu(1.0)?,
             };
+        }
+        if self.conv_impl == ConvImpl::Fast {
+            // Back to (N, C, H, W), the order the dense head's weights were trained in.
+            x = x.permute((0, 3, 1, 2))?.contiguous()?;
         }
         let x = x.flatten_from(1)?;
         match dropout_mask {

@@ -1,58 +1,121 @@
-//! The backward passes of [`super::Conv2dOp`]: the ELU's gradient from its output, the bias
-//! gradient, and the input and weight gradients (GEMMs per sample, the batch split across the
-//! cores), each a candle op without a backward of its own.
+//! The backward passes of [`super::Conv2dOp`], each a candle op without a backward of its own:
+//! the ELU's gradient from its output, the bias gradient, and the weight and input gradients,
+//! built from the same two kernels as the forward pass (no im2col, no col2im buffer).
+//!
+//! With `g` the output gradient after the ELU's, NHWC (`g[q][o]`):
+//! - `dW[o][r] = Σ_q x[row_base(q) + tap_offset(r)] · g[q][o]`: tiles of 6 reduction indices by
+//!   16 channels, summed over blocks of positions; each thread sums its share of the batch's
+//!   positions and the shares are added at the end.
+//! - `dx[row_base(q) + tap_offset(r)] += Σ_o g[q][o] · w[o][r]`: tiles of 6 positions by a run
+//!   of reduction indices that is contiguous in memory, added back into the input gradient row
+//!   by row (overlapping patches add up in order); threads take whole samples.
 
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape};
 
-use super::{Dims, col2im, im2col, matmul, per_sample_chunks, slice, threads_for};
+use super::forward::{split_units, threads_for};
+use super::geometry::{Dims, InputLayout, blocks, contiguous_blocks, pack_transposed};
+use super::kernel::{MR, Offsets, Tile, cols_tile, rows_tile};
+use super::slice;
 
-fn input_grad(dy: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
-    let (patch, positions) = (d.patch(), d.positions());
-    let in_sample = d.c * d.h * d.w;
-    let out_sample = d.o * positions;
-    let mut dx = vec![0.0f32; d.n * in_sample];
-    per_sample_chunks(&mut dx, in_sample, d.n, |first, chunk| {
-        let mut col = vec![0.0f32; patch * positions];
-        for (i, dx_n) in chunk.chunks_mut(in_sample).enumerate() {
-            let n = first + i;
-            let dy_n = &dy[n * out_sample..(n + 1) * out_sample];
-            // Wᵀ (patch x o) · dy_n (o x positions).
-            matmul(&mut col, weight, true, dy_n, false, (patch, d.o, positions), false);
-            col2im(&col, d, dx_n);
-        }
-    });
-    dx
-}
+/// Output positions per block of the weight gradient: the block's gradient rows (at most
+/// 256 x 64 floats) stay in the L1 and L2 caches while every tile sweeps them.
+const POSITIONS_PER_BLOCK: usize = 256;
 
-fn weight_grad(x: &[f32], dy: &[f32], d: &Dims) -> Vec<f32> {
-    let (patch, positions) = (d.patch(), d.positions());
-    let in_sample = d.c * d.h * d.w;
-    let out_sample = d.o * positions;
-    let threads = threads_for(d.n);
-    let per_thread = d.n.div_ceil(threads);
-    let mut partial = vec![0.0f32; threads * d.o * patch];
+fn weight_grad(x: &[f32], g: &[f32], d: &Dims) -> Vec<f32> {
+    let (o, patch, rows) = (d.o, d.patch(), d.rows());
+    let out_blocks = blocks(0, o);
+    let padded = out_blocks.last().map_or(0, |b| b.start + b.width);
+    let threads = threads_for(rows * patch * o, rows.div_ceil(POSITIONS_PER_BLOCK));
+    let per_thread = rows.div_ceil(threads);
+    // One (patch x o) partial sum per thread, row r holding dW[..][r].
+    let mut partial = vec![0.0f32; threads * patch * o];
     std::thread::scope(|scope| {
-        for (t, dw) in partial.chunks_mut(d.o * patch).enumerate() {
+        for (t, sum) in partial.chunks_mut(patch * o).enumerate() {
+            let out_blocks = &out_blocks;
             scope.spawn(move || {
-                let mut col = vec![0.0f32; patch * positions];
-                for n in t * per_thread..((t + 1) * per_thread).min(d.n) {
-                    im2col(&x[n * in_sample..(n + 1) * in_sample], d, &mut col);
-                    let dy_n = &dy[n * out_sample..(n + 1) * out_sample];
-                    // dy_n (o x positions) · colᵀ (positions x patch), summed over samples.
-                    let first = n == t * per_thread;
-                    matmul(dw, dy_n, false, &col, true, (d.o, positions, patch), !first);
+                let mut block_g = vec![0.0f32; POSITIONS_PER_BLOCK * padded];
+                let mut tile: Tile = [[0.0; 16]; MR];
+                let end = ((t + 1) * per_thread).min(rows);
+                for first in (t * per_thread..end).step_by(POSITIONS_PER_BLOCK) {
+                    let last = (first + POSITIONS_PER_BLOCK).min(end);
+                    let bases = Offsets::new((first..last).map(|q| d.row_base(q) as u32).collect());
+                    // Padded rows, so a block's last lanes read zeros, not the next row.
+                    for (q, row) in (first..last).zip(block_g.chunks_mut(padded)) {
+                        row[..o].copy_from_slice(&g[q * o..(q + 1) * o]);
+                    }
+                    for b in out_blocks {
+                        for r0 in (0..patch).step_by(MR) {
+                            let valid = (patch - r0).min(MR);
+                            let offs = std::array::from_fn(|i| d.tap_offset(r0 + i.min(valid - 1)));
+                            for (i, values) in tile.iter_mut().enumerate() {
+                                values.fill(0.0);
+                                if i < valid {
+                                    let at = (r0 + i) * o + b.start;
+                                    values[..b.valid].copy_from_slice(&sum[at..at + b.valid]);
+                                }
+                            }
+                            let gb = &block_g[b.start..];
+                            cols_tile(b.width, x, &bases, &offs, gb, padded, &mut tile);
+                            for (i, values) in tile.iter().take(valid).enumerate() {
+                                let at = (r0 + i) * o + b.start;
+                                sum[at..at + b.valid].copy_from_slice(&values[..b.valid]);
+                            }
+                        }
+                    }
                 }
             });
         }
     });
-    let (first, rest) = partial.split_at_mut(d.o * patch);
-    for other in rest.chunks(d.o * patch) {
-        for (a, b) in first.iter_mut().zip(other) {
+    let (total, rest) = partial.split_at_mut(patch * o);
+    for other in rest.chunks(patch * o) {
+        for (a, b) in total.iter_mut().zip(other) {
             *a += *b;
         }
     }
-    partial.truncate(d.o * patch);
-    partial
+    let mut dw = vec![0.0f32; o * patch];
+    for r in 0..patch {
+        let wi = d.weight_index(r);
+        for (oc, v) in total[r * o..(r + 1) * o].iter().enumerate() {
+            dw[oc * patch + wi] = *v;
+        }
+    }
+    dw
+}
+
+fn input_grad(g: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
+    let (o, positions, in_sample) = (d.o, d.positions(), d.in_sample());
+    let offsets = d.tap_offsets();
+    let panels: Vec<_> = contiguous_blocks(&offsets)
+        .into_iter()
+        .map(|b| (b, pack_transposed(weight, d, b), offsets[b.start] as usize))
+        .collect();
+    // Row q of the GEMM reads g[q·o + k] for k in 0..o.
+    let taps = Offsets::new((0..o as u32).collect());
+    let zero = [0.0f32; 16];
+    let mut dx = vec![0.0f32; d.n * in_sample];
+    let threads = threads_for(d.rows() * d.patch() * o, d.n);
+    split_units(&mut dx, in_sample, threads, |first_sample, chunk| {
+        let origin = first_sample * in_sample;
+        let (q0, count) = (first_sample * positions, chunk.len() / in_sample * positions);
+        let mut tile: Tile = [[0.0; 16]; MR];
+        for start in (0..count).step_by(MR) {
+            let valid = (count - start).min(MR);
+            let q = |i: usize| q0 + start + i.min(valid - 1);
+            let rows = std::array::from_fn(|i| q(i) * o);
+            let bases: [usize; MR] = std::array::from_fn(|i| d.row_base(q(i)) - origin);
+            for (b, panel, offset) in &panels {
+                rows_tile(b.width, g, &rows, &taps, panel, &zero, &mut tile);
+                // One row after the other: patches of neighbouring positions overlap.
+                for (values, base) in tile.iter().zip(bases).take(valid) {
+                    let dst = &mut chunk[base + offset..base + offset + b.valid];
+                    for (acc, v) in dst.iter_mut().zip(values) {
+                        *acc += *v;
+                    }
+                }
+            }
+        }
+    });
+    dx
 }
 
 /// `(dy, y) -> dy ⊙ elu'(y)`, from the ELU's output: 1 where it is positive, `y + 1` (that is
@@ -80,7 +143,7 @@ impl CustomOp2 for EluGrad {
     }
 }
 
-/// `(N, O, OH, OW) -> (O)`: the sum over everything but the channel.
+/// `(N, OH, OW, O) -> (O)`: the sum over everything but the channel.
 pub(super) struct BiasGrad;
 
 impl CustomOp1 for BiasGrad {
@@ -89,21 +152,22 @@ impl CustomOp1 for BiasGrad {
     }
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (n, o, h, w) = layout.shape().dims4()?;
+        let (_, _, _, o) = layout.shape().dims4()?;
         let g = slice(storage, layout)?;
         let mut db = vec![0.0f32; o];
-        for sample in g.chunks(o * h * w).take(n) {
-            for (sum, row) in db.iter_mut().zip(sample.chunks(h * w)) {
-                *sum += row.iter().sum::<f32>();
+        for row in g.chunks_exact(o) {
+            for (sum, v) in db.iter_mut().zip(row) {
+                *sum += *v;
             }
         }
         Ok((CpuStorage::F32(db), Shape::from(o)))
     }
 }
 
-/// `(dy, weight) -> dx`.
+/// `(g, weight) -> dx`, in the input's layout.
 pub(super) struct InputGrad {
     pub(super) stride: usize,
+    pub(super) layout: InputLayout,
     pub(super) x: (usize, usize, usize, usize),
 }
 
@@ -119,19 +183,20 @@ impl CustomOp2 for InputGrad {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (n, c, h, w) = self.x;
-        let d = Dims::of(&[n, c, h, w], l2.dims(), self.stride)?;
-        if l1.dims() != [d.n, d.o, d.oh, d.ow] {
-            candle_core::bail!("conv2d input gradient: dy is {:?}", l1.dims());
+        let (a, b, c, e) = self.x;
+        let d = Dims::of(&[a, b, c, e], l2.dims(), self.stride, self.layout)?;
+        if l1.dims() != [d.n, d.oh, d.ow, d.o] {
+            candle_core::bail!("conv2d input gradient: the output gradient is {:?}", l1.dims());
         }
         let dx = input_grad(slice(s1, l1)?, slice(s2, l2)?, &d);
         Ok((CpuStorage::F32(dx), Shape::from(self.x)))
     }
 }
 
-/// `(x, dy) -> dW`.
+/// `(x, g) -> dW`.
 pub(super) struct WeightGrad {
     pub(super) stride: usize,
+    pub(super) layout: InputLayout,
     pub(super) weight: (usize, usize, usize, usize),
 }
 
@@ -148,9 +213,9 @@ impl CustomOp2 for WeightGrad {
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
         let (o, c, k, k2) = self.weight;
-        let d = Dims::of(l1.dims(), &[o, c, k, k2], self.stride)?;
-        if l2.dims() != [d.n, d.o, d.oh, d.ow] {
-            candle_core::bail!("conv2d weight gradient: dy is {:?}", l2.dims());
+        let d = Dims::of(l1.dims(), &[o, c, k, k2], self.stride, self.layout)?;
+        if l2.dims() != [d.n, d.oh, d.ow, d.o] {
+            candle_core::bail!("conv2d weight gradient: the output gradient is {:?}", l2.dims());
         }
         let dw = weight_grad(slice(s1, l1)?, slice(s2, l2)?, &d);
         Ok((CpuStorage::F32(dw), Shape::from(self.weight)))

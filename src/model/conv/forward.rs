@@ -1,0 +1,155 @@
+//! The forward pass: `y[q][o] = elu(b[o] + Σ_r x[row_base(q) + tap_offset(r)] · w[o][r])`,
+//! written NHWC (a row of `O` channels per output position), in tiles of [`MR`] positions by
+//! 8 or 16 channels; and the work split across the cores.
+
+use super::geometry::{Block, Dims, blocks, pack_weights};
+use super::kernel::{MR, Offsets, Tile, rows_tile};
+
+/// Multiply-adds below which one more thread costs more than it saves (a thread's start and
+/// join is tens of microseconds; a core does about 20 million multiply-adds per millisecond).
+const MACS_PER_THREAD: usize = 1 << 20;
+
+/// Threads for `macs` multiply-adds over `units` independent pieces of work.
+pub(super) fn threads_for(macs: usize, units: usize) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    cores.min(units).min(macs / MACS_PER_THREAD).max(1)
+}
+
+/// Runs `work(first_unit, chunk)` over `out` cut into `threads` runs of whole units of
+/// `unit_len` elements; the last run on the calling thread.
+pub(super) fn split_units(
+    out: &mut [f32],
+    unit_len: usize,
+    threads: usize,
+    work: impl Fn(usize, &mut [f32]) + Sync,
+) {
+    let units = out.len() / unit_len.max(1);
+    let per_thread = units.div_ceil(threads.max(1)).max(1);
+    std::thread::scope(|scope| {
+        let mut chunks = out.chunks_mut(per_thread * unit_len).enumerate().peekable();
+        while let Some((t, chunk)) = chunks.next() {
+            let work = &work;
+            if chunks.peek().is_none() {
+                work(t * per_thread, chunk);
+            } else {
+                scope.spawn(move || work(t * per_thread, chunk));
+            }
+        }
+    });
+}
+
+/// One block of output channels with its packed weights and its bias as the initial sum.
+struct Panel {
+    block: Block,
+    weights: Vec<f32>,
+    bias: [f32; 16],
+}
+
+pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Dims) -> Vec<f32> {
+    let o = d.o;
+    let taps = Offsets::new(d.tap_offsets());
+    let panels: Vec<Panel> = blocks(0, o)
+        .into_iter()
+        .map(|block| {
+            let mut init = [0.0f32; 16];
+            init[..block.valid].copy_from_slice(&bias[block.start..block.start + block.valid]);
+            Panel { block, weights: pack_weights(weight, d, block), bias: init }
+        })
+        .collect();
+    let mut y = vec![0.0f32; d.rows() * o];
+    let threads = threads_for(d.rows() * d.patch() * o, d.rows().div_ceil(MR));
+    split_units(&mut y, o, threads, |first, chunk| {
+        let count = chunk.len() / o;
+        let mut tile: Tile = [[0.0; 16]; MR];
+        for start in (0..count).step_by(MR) {
+            let valid = (count - start).min(MR);
+            // A short last tile repeats its last row; the copies are computed and dropped.
+            let rows = std::array::from_fn(|i| d.row_base(first + start + i.min(valid - 1)));
+            for panel in &panels {
+                let b = panel.block;
+                rows_tile(b.width, x, &rows, &taps, &panel.weights, &panel.bias, &mut tile);
+                for (i, values) in tile.iter().take(valid).enumerate() {
+                    let at = (start + i) * o + b.start;
+                    chunk[at..at + b.valid].copy_from_slice(&values[..b.valid]);
+                }
+            }
+            if elu {
+                elu_in_place(&mut chunk[start * o..(start + valid) * o]);
+            }
+        }
+    });
+    y
+}
+
+/// `v = elu(v)` (alpha 1), branch-free so that it vectorises: libm's `expm1f`, one call per
+/// negative value, cost a third of the GEMM's time in a single-frame forward pass.
+pub(super) fn elu_in_place(values: &mut [f32]) {
+    for v in values {
+        let z = *v;
+        let e = exp_neg(z.min(0.0)) - 1.0;
+        *v = if z < 0.0 { e } else { z };
+    }
+}
+
+/// `exp(z)` for `z <= 0`, relative error below 3e-7: `z = i·ln 2 + r` with `i` an integer
+/// (Cody and Waite's two-part ln 2, so `r` keeps its precision for large `|z|`) and `|r| <=
+/// ln(2)/2`, `exp(r)` from its degree-6 Taylor polynomial (remainder at most `0.347^7 / 7!` =
+/// 1.2e-7), and `2^i` built in the exponent bits. Below -87 it returns 0 (ELU's `exp(z) - 1` is
+/// then -1 to f32 precision).
+#[inline]
+pub(super) fn exp_neg(z: f32) -> f32 {
+    // ln 2 = LN2_HI + LN2_LO; LN2_HI has 16 significant bits, so i * LN2_HI is exact.
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    // Rounding by adding 1.5·2^23 leaves i in the low mantissa bits: no `round` (a libm call
+    // without SSE4.1) and no float-to-int conversion, so the loop stays in vector registers.
+    const SHIFT: f32 = 12_582_912.0;
+    let shifted = z.max(-87.0) * std::f32::consts::LOG2_E + SHIFT;
+    let i = shifted - SHIFT;
+    let r = (z - i * LN2_HI) - i * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (1.0 / 2.0
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    // i is in [-126, 0]: 2^i is the float with exponent bits i + 127.
+    let i_bits = shifted.to_bits().wrapping_sub(SHIFT.to_bits());
+    let scale = f32::from_bits(i_bits.wrapping_add(127) << 23);
+    if z < -87.0 { 0.0 } else { p * scale }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_fast_exp_matches_libm_to_its_documented_error_over_the_elu_range() {
+        let mut worst: f64 = 0.0;
+        for i in 0..=870_000 {
+            let z = -(i as f32) * 1e-4;
+            let exact = f64::from(z).exp();
+            let rel = ((f64::from(exp_neg(z)) - exact) / exact).abs();
+            worst = worst.max(rel);
+        }
+        assert!(worst < 3e-7, "worst relative error {worst:e}");
+        assert_eq!(exp_neg(-100.0), 0.0);
+        assert_eq!(exp_neg(0.0), 1.0);
+        let mut row = [-0.75f32, 0.75, -19.75, 0.25];
+        elu_in_place(&mut row);
+        let want = [(-0.75f32).exp_m1(), 0.75, (-19.75f32).exp_m1(), 0.25];
+        for (got, want) in row.iter().zip(want) {
+            assert!((got - want).abs() < 1e-6, "{row:?}");
+        }
+    }
+
+    #[test]
+    fn work_is_split_into_whole_units_covering_the_output() {
+        let mut out = vec![0.0f32; 7 * 3];
+        split_units(&mut out, 3, 2, |first, chunk| {
+            for (i, unit) in chunk.chunks_mut(3).enumerate() {
+                unit.fill((first + i) as f32);
+            }
+        });
+        let want: Vec<f32> = (0..7).flat_map(|u| [u as f32; 3]).collect();
+        assert_eq!(out, want);
+    }
+}

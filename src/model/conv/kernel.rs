@@ -1,0 +1,351 @@
+//! The two GEMM micro-kernels every pass of the convolution is made of, each computing a tile
+//! of [`MR`] rows by 8 or 16 lanes in registers:
+//!
+//! - [`rows_tile`]: `tile[i][l] = init[l] + Σ_k src[rows[i] + taps[k]] · panel[k·width + l]`.
+//!   Each row has its own start in `src` and the reduction walks a table of offsets, so the
+//!   rows of the forward pass read the input image in place (no im2col) and the input
+//!   gradient's rows read the output gradient (`taps` = `0..O`).
+//! - [`cols_tile`]: `tile[i][l] += Σ_j src[bases[j] + offs[i]] · g[j·g_stride + l]`: the weight
+//!   gradient, a reduction over output positions `j` of input patch elements against the output
+//!   gradient's channels.
+//!
+//! With AVX2 and FMA (detected at run time) the tile lives in 12 `ymm` accumulators: 6 rows of
+//! two 8-lane vectors, one broadcast and one multiply-add per element, the shape that keeps
+//! both FMA ports busy on a 16-register machine. Elsewhere the same loops run portably (the
+//! compiler vectorises them for the baseline target).
+//!
+//! The safe entry points check every index the kernels will touch before the unchecked loops.
+
+use std::sync::OnceLock;
+
+/// Rows per tile.
+pub(super) const MR: usize = 6;
+
+/// One tile of results, 16 lanes per row (8 used by 8-wide blocks).
+pub(super) type Tile = [[f32; 16]; MR];
+
+/// A table of offsets with its largest value, so a kernel call checks its bounds in O(1).
+#[derive(Debug, Clone)]
+pub(super) struct Offsets {
+    values: Vec<u32>,
+    max: usize,
+}
+
+impl Offsets {
+    pub fn new(values: Vec<u32>) -> Self {
+        let max = values.iter().copied().max().unwrap_or(0) as usize;
+        Self { values, max }
+    }
+
+    pub fn as_slice(&self) -> &[u32] {
+        &self.values
+    }
+
+    pub fn max(&self) -> usize {
+        self.max
+    }
+}
+
+fn simd() -> bool {
+    static SIMD: OnceLock<bool> = OnceLock::new();
+    *SIMD.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    })
+}
+
+/// Whether the SIMD kernels run on this CPU (for benchmark reports).
+pub fn simd_name() -> &'static str {
+    if simd() { "avx2+fma" } else { "portable" }
+}
+
+/// See the module docs. `width` is 8 or 16.
+pub(super) fn rows_tile(
+    width: usize,
+    src: &[f32],
+    rows: &[usize; MR],
+    taps: &Offsets,
+    panel: &[f32],
+    init: &[f32; 16],
+    tile: &mut Tile,
+) {
+    let top = rows.iter().copied().max().unwrap_or(0);
+    let k = taps.as_slice().len();
+    assert!(width == 8 || width == 16, "tile width {width}");
+    assert!(k == 0 || top + taps.max() < src.len(), "a row reads past its input");
+    assert!(panel.len() >= k * width, "the weight panel is short");
+    #[cfg(target_arch = "x86_64")]
+    if simd() {
+        // SAFETY: the features were detected above, and the asserts bound every index the
+        // kernel reads: src[rows[i] + taps[k]] and panel[k·width + l] for l < width.
+        #[expect(unsafe_code, reason = "calling a target_feature kernel after detection")]
+        unsafe {
+            match width {
+                8 => {
+                    avx2::rows::<1>(src.as_ptr(), rows, taps.as_slice(), panel.as_ptr(), init, tile)
+                }
+                _ => {
+                    avx2::rows::<2>(src.as_ptr(), rows, taps.as_slice(), panel.as_ptr(), init, tile)
+                }
+            }
+        }
+        return;
+    }
+    match width {
+        8 => portable_rows::<8>(src, rows, taps.as_slice(), panel, init, tile),
+        _ => portable_rows::<16>(src, rows, taps.as_slice(), panel, init, tile),
+    }
+}
+
+/// See the module docs. `width` is 8 or 16; `tile` is accumulated into.
+pub(super) fn cols_tile(
+    width: usize,
+    src: &[f32],
+    bases: &Offsets,
+    offs: &[usize; MR],
+    g: &[f32],
+    g_stride: usize,
+    tile: &mut Tile,
+) {
+    let j = bases.as_slice().len();
+    let top = offs.iter().copied().max().unwrap_or(0);
+    assert!(width == 8 || width == 16, "tile width {width}");
+    assert!(j == 0 || bases.max() + top < src.len(), "a patch element is past the input");
+    assert!(j == 0 || (j - 1) * g_stride + width <= g.len(), "the gradient block is short");
+    #[cfg(target_arch = "x86_64")]
+    if simd() {
+        // SAFETY: as in `rows_tile`: features detected, every index bounded by the asserts.
+        #[expect(unsafe_code, reason = "calling a target_feature kernel after detection")]
+        unsafe {
+            match width {
+                8 => avx2::cols::<1>(
+                    src.as_ptr(),
+                    bases.as_slice(),
+                    offs,
+                    g.as_ptr(),
+                    g_stride,
+                    tile,
+                ),
+                _ => avx2::cols::<2>(
+                    src.as_ptr(),
+                    bases.as_slice(),
+                    offs,
+                    g.as_ptr(),
+                    g_stride,
+                    tile,
+                ),
+            }
+        }
+        return;
+    }
+    match width {
+        8 => portable_cols::<8>(src, bases.as_slice(), offs, g, g_stride, tile),
+        _ => portable_cols::<16>(src, bases.as_slice(), offs, g, g_stride, tile),
+    }
+}
+
+fn portable_rows<const W: usize>(
+    src: &[f32],
+    rows: &[usize; MR],
+    taps: &[u32],
+    panel: &[f32],
+    init: &[f32; 16],
+    tile: &mut Tile,
+) {
+    let mut acc = [[0.0f32; W]; MR];
+    for row in &mut acc {
+        row.copy_from_slice(&init[..W]);
+    }
+    for (&tap, b) in taps.iter().zip(panel.chunks_exact(W)) {
+        for (row, &start) in acc.iter_mut().zip(rows) {
+            let a = src[start + tap as usize];
+            for (v, &b) in row.iter_mut().zip(b) {
+                *v += a * b;
+            }
+        }
+    }
+    for (out, row) in tile.iter_mut().zip(&acc) {
+        out[..W].copy_from_slice(row);
+    }
+}
+
+fn portable_cols<const W: usize>(
+    src: &[f32],
+    bases: &[u32],
+    offs: &[usize; MR],
+    g: &[f32],
+    g_stride: usize,
+    tile: &mut Tile,
+) {
+    let mut acc = [[0.0f32; W]; MR];
+    for (row, out) in acc.iter_mut().zip(tile.iter()) {
+        row.copy_from_slice(&out[..W]);
+    }
+    for (j, &base) in bases.iter().enumerate() {
+        let b = &g[j * g_stride..j * g_stride + W];
+        for (row, &off) in acc.iter_mut().zip(offs) {
+            let a = src[base as usize + off];
+            for (v, &b) in row.iter_mut().zip(b) {
+                *v += a * b;
+            }
+        }
+    }
+    for (out, row) in tile.iter_mut().zip(&acc) {
+        out[..W].copy_from_slice(row);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[expect(unsafe_code, reason = "AVX2 intrinsics on raw pointers, bounds checked by the callers")]
+mod avx2 {
+    use std::arch::x86_64::{
+        __m256, _mm256_broadcast_ss, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_storeu_ps,
+    };
+
+    use super::{MR, Tile};
+
+    /// `V` vectors of 8 lanes per row.
+    ///
+    /// # Safety
+    /// AVX2 and FMA must be available; `src[rows[i] + taps[k]]` and `panel[k·8V .. k·8V + 8V]`
+    /// must be in bounds for every `i` and `k`.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn rows<const V: usize>(
+        src: *const f32,
+        rows: &[usize; MR],
+        taps: &[u32],
+        panel: *const f32,
+        init: &[f32; 16],
+        tile: &mut Tile,
+    ) {
+        // SAFETY (whole body): the caller's contract above.
+        unsafe {
+            let init: [__m256; V] =
+                std::array::from_fn(|v| _mm256_loadu_ps(init.as_ptr().add(8 * v)));
+            let mut acc = [init; MR];
+            let starts: [*const f32; MR] = std::array::from_fn(|i| src.add(rows[i]));
+            for (k, &tap) in taps.iter().enumerate() {
+                let bk = panel.add(k * 8 * V);
+                let b: [__m256; V] = std::array::from_fn(|v| _mm256_loadu_ps(bk.add(8 * v)));
+                for i in 0..MR {
+                    let a = _mm256_broadcast_ss(&*starts[i].add(tap as usize));
+                    for v in 0..V {
+                        acc[i][v] = _mm256_fmadd_ps(a, b[v], acc[i][v]);
+                    }
+                }
+            }
+            for i in 0..MR {
+                for v in 0..V {
+                    _mm256_storeu_ps(tile[i].as_mut_ptr().add(8 * v), acc[i][v]);
+                }
+            }
+        }
+    }
+
+    /// `V` vectors of 8 lanes per row, accumulating into `tile`.
+    ///
+    /// # Safety
+    /// AVX2 and FMA must be available; `src[bases[j] + offs[i]]` and `g[j·g_stride ..
+    /// j·g_stride + 8V]` must be in bounds for every `i` and `j`.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn cols<const V: usize>(
+        src: *const f32,
+        bases: &[u32],
+        offs: &[usize; MR],
+        g: *const f32,
+        g_stride: usize,
+        tile: &mut Tile,
+    ) {
+        // SAFETY (whole body): the caller's contract above.
+        unsafe {
+            let mut acc: [[__m256; V]; MR] = std::array::from_fn(|i| {
+                std::array::from_fn(|v| _mm256_loadu_ps(tile[i].as_ptr().add(8 * v)))
+            });
+            for (j, &base) in bases.iter().enumerate() {
+                let start = src.add(base as usize);
+                let gj = g.add(j * g_stride);
+                let b: [__m256; V] = std::array::from_fn(|v| _mm256_loadu_ps(gj.add(8 * v)));
+                for i in 0..MR {
+                    let a = _mm256_broadcast_ss(&*start.add(offs[i]));
+                    for v in 0..V {
+                        acc[i][v] = _mm256_fmadd_ps(a, b[v], acc[i][v]);
+                    }
+                }
+            }
+            for i in 0..MR {
+                for v in 0..V {
+                    _mm256_storeu_ps(tile[i].as_mut_ptr().add(8 * v), acc[i][v]);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The SIMD kernels (when this CPU has them) against the portable ones, which are plain
+    /// loops over the formulas in the module docs.
+    #[test]
+    fn simd_and_portable_kernels_agree() {
+        let src: Vec<f32> = (0..500).map(|i| ((i * 37 % 101) as f32 - 50.0) / 50.0).collect();
+        let taps = Offsets::new(vec![0, 1, 2, 7, 40, 41, 99]);
+        let panel: Vec<f32> = (0..7 * 16).map(|i| ((i * 13 % 29) as f32 - 14.0) / 14.0).collect();
+        let rows = [0, 3, 10, 200, 201, 390];
+        let init: [f32; 16] = std::array::from_fn(|l| l as f32 * 0.1);
+        let bases = Offsets::new(vec![0, 5, 17, 300]);
+        let offs = [0, 1, 2, 3, 50, 99];
+        for width in [8, 16] {
+            let (mut fast, mut plain) = ([[0.0; 16]; MR], [[0.0; 16]; MR]);
+            rows_tile(width, &src, &rows, &taps, &panel, &init, &mut fast);
+            match width {
+                8 => portable_rows::<8>(&src, &rows, taps.as_slice(), &panel, &init, &mut plain),
+                _ => portable_rows::<16>(&src, &rows, taps.as_slice(), &panel, &init, &mut plain),
+            }
+            assert_close(&fast, &plain, width);
+            let want = src[rows[3] + 41] * panel[5 * width + 2]
+                + taps
+                    .as_slice()
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, _)| *k != 5)
+                    .map(|(k, &t)| src[rows[3] + t as usize] * panel[k * width + 2])
+                    .sum::<f32>()
+                + init[2];
+            assert!((fast[3][2] - want).abs() < 1e-5, "{} against {want}", fast[3][2]);
+
+            let (mut fast, mut plain) = ([[1.0; 16]; MR], [[1.0; 16]; MR]);
+            cols_tile(width, &src, &bases, &offs, &panel, 20, &mut fast);
+            match width {
+                8 => portable_cols::<8>(&src, bases.as_slice(), &offs, &panel, 20, &mut plain),
+                _ => portable_cols::<16>(&src, bases.as_slice(), &offs, &panel, 20, &mut plain),
+            }
+            assert_close(&fast, &plain, width);
+        }
+    }
+
+    fn assert_close(a: &Tile, b: &Tile, width: usize) {
+        for (ra, rb) in a.iter().zip(b) {
+            for (x, y) in ra[..width].iter().zip(&rb[..width]) {
+                assert!((x - y).abs() < 1e-5, "{x} against {y}");
+            }
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "past its input")]
+    fn a_row_past_the_input_is_refused() {
+        let src = [0.0f32; 10];
+        let taps = Offsets::new(vec![0, 5]);
+        let mut tile = [[0.0; 16]; MR];
+        rows_tile(8, &src, &[0, 0, 0, 0, 0, 5], &taps, &[0.0; 16], &[0.0; 16], &mut tile);
+    }
+}
