@@ -1,14 +1,15 @@
 //! pitwall's convolution (with its bias, and with and without the fused ELU) against candle's
 //! stock `conv2d` + bias + ELU and against finite differences: the output and the gradients of
 //! the input, weight and bias, for every PilotNet layer shape, odd sizes, strides 1, 2 and 3,
-//! batch 1, odd batches (uneven splits across threads) and batch 100.
+//! batch 1, odd batches (uneven splits across threads) and batch 100, reading the input in
+//! NCHW (the network's first layer) and in NHWC (every later layer).
 //!
 //! Tolerance: the largest difference is at most 1e-4 of the largest magnitude of the stock
 //! result (both sum the same products in a different order in f32); finite differences (f32,
 //! step 1e-2 on a quadratic loss) agree to 2 %.
 
 use candle_core::{DType, Device, Tensor, Var};
-use pitwall::model::conv::conv2d;
+use pitwall::model::conv::{InputLayout, conv2d, conv2d_nhwc};
 
 struct Case {
     n: usize,
@@ -67,6 +68,21 @@ fn check_one(case: &Case, seed: u64, elu: bool) {
         assert_close(
             &format!("{shape}: {name} gradient"),
             g_fast.get(var).unwrap(),
+            g_stock.get(var).unwrap(),
+        );
+    }
+    // The same convolution reading NHWC: output and input gradient come back NHWC.
+    let x_nhwc = Var::from_tensor(&x.permute((0, 2, 3, 1)).unwrap().contiguous().unwrap()).unwrap();
+    let y = conv2d_nhwc(&x_nhwc, &weight, &bias, s, InputLayout::Nhwc, true, elu).unwrap();
+    let y_nchw = y.permute((0, 3, 1, 2)).unwrap();
+    assert_close(&format!("{shape} NHWC: output"), &y_nchw, &reference);
+    let g_nhwc = grads(&y_nchw);
+    let dx = g_nhwc.get(&x_nhwc).unwrap().permute((0, 3, 1, 2)).unwrap();
+    assert_close(&format!("{shape} NHWC: input gradient"), &dx, g_stock.get(&x).unwrap());
+    for (name, var) in [("weight", &weight), ("bias", &bias)] {
+        assert_close(
+            &format!("{shape} NHWC: {name} gradient"),
+            g_nhwc.get(var).unwrap(),
             g_stock.get(var).unwrap(),
         );
     }

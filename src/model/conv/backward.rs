@@ -4,9 +4,9 @@
 //!
 //! With `g` the output gradient after the ELU's, NHWC (`g[q][o]`):
 //! - `dW[o][r] = Σ_q x[row_base(q) + tap_offset(r)] · g[q][o]`: tiles of 6 reduction indices by
-//!   16 channels, summed over blocks of positions; each thread sums its share of the batch's
+//!   16 channels (or 3 by 24), summed over blocks of positions; each thread sums its share of the batch's
 //!   positions and the shares are added at the end.
-//! - `dx[row_base(q) + tap_offset(r)] += Σ_o g[q][o] · w[o][r]`: tiles of 6 positions by a run
+//! - `dx[row_base(q) + tap_offset(r)] += Σ_o g[q][o] · w[o][r]`: tiles of positions by a run
 //!   of reduction indices that is contiguous in memory, added back into the input gradient row
 //!   by row (overlapping patches add up in order); threads take whole samples.
 
@@ -14,7 +14,7 @@ use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape};
 
 use super::forward::{split_units, threads_for};
 use super::geometry::{Dims, InputLayout, blocks, contiguous_blocks, pack_transposed};
-use super::kernel::{MR, Offsets, Tile, cols_tile, rows_tile};
+use super::kernel::{LANES, MR, Offsets, Tile, cols_tile, rows_per_tile, rows_tile};
 use super::slice;
 
 /// Output positions per block of the weight gradient: the block's gradient rows (at most
@@ -25,28 +25,32 @@ fn weight_grad(x: &[f32], g: &[f32], d: &Dims) -> Vec<f32> {
     let (o, patch, rows) = (d.o, d.patch(), d.rows());
     let out_blocks = blocks(0, o);
     let padded = out_blocks.last().map_or(0, |b| b.start + b.width);
+    let mr = rows_per_tile(out_blocks[0].width);
     let threads = threads_for(rows * patch * o, rows.div_ceil(POSITIONS_PER_BLOCK));
     let per_thread = rows.div_ceil(threads);
     // One (patch x o) partial sum per thread, row r holding dW[..][r].
     let mut partial = vec![0.0f32; threads * patch * o];
+    let taps = d.tap_offsets();
     std::thread::scope(|scope| {
         for (t, sum) in partial.chunks_mut(patch * o).enumerate() {
-            let out_blocks = &out_blocks;
+            let (out_blocks, taps) = (&out_blocks, &taps);
             scope.spawn(move || {
                 let mut block_g = vec![0.0f32; POSITIONS_PER_BLOCK * padded];
-                let mut tile: Tile = [[0.0; 16]; MR];
+                let mut tile: Tile = [[0.0; LANES]; MR];
                 let end = ((t + 1) * per_thread).min(rows);
                 for first in (t * per_thread..end).step_by(POSITIONS_PER_BLOCK) {
                     let last = (first + POSITIONS_PER_BLOCK).min(end);
-                    let bases = Offsets::new((first..last).map(|q| d.row_base(q) as u32).collect());
+                    let bases = d.row_bases(first).take(last - first).map(|b| b as u32);
+                    let bases = Offsets::new(bases.collect());
                     // Padded rows, so a block's last lanes read zeros, not the next row.
                     for (q, row) in (first..last).zip(block_g.chunks_mut(padded)) {
                         row[..o].copy_from_slice(&g[q * o..(q + 1) * o]);
                     }
                     for b in out_blocks {
-                        for r0 in (0..patch).step_by(MR) {
-                            let valid = (patch - r0).min(MR);
-                            let offs = std::array::from_fn(|i| d.tap_offset(r0 + i.min(valid - 1)));
+                        for r0 in (0..patch).step_by(mr) {
+                            let valid = (patch - r0).min(mr);
+                            let offs =
+                                std::array::from_fn(|i| taps[r0 + i.min(valid - 1)] as usize);
                             for (i, values) in tile.iter_mut().enumerate() {
                                 values.fill(0.0);
                                 if i < valid {
@@ -89,20 +93,26 @@ fn input_grad(g: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
         .into_iter()
         .map(|b| (b, pack_transposed(weight, d, b), offsets[b.start] as usize))
         .collect();
+    // Every block has the same width class (see `contiguous_blocks`).
+    let mr = rows_per_tile(panels[0].0.width);
     // Row q of the GEMM reads g[q·o + k] for k in 0..o.
     let taps = Offsets::new((0..o as u32).collect());
-    let zero = [0.0f32; 16];
+    let zero = [0.0f32; LANES];
     let mut dx = vec![0.0f32; d.n * in_sample];
     let threads = threads_for(d.rows() * d.patch() * o, d.n);
     split_units(&mut dx, in_sample, threads, |first_sample, chunk| {
         let origin = first_sample * in_sample;
         let (q0, count) = (first_sample * positions, chunk.len() / in_sample * positions);
-        let mut tile: Tile = [[0.0; 16]; MR];
-        for start in (0..count).step_by(MR) {
-            let valid = (count - start).min(MR);
+        let mut tile: Tile = [[0.0; LANES]; MR];
+        let mut row_bases = d.row_bases(q0);
+        for start in (0..count).step_by(mr) {
+            let valid = (count - start).min(mr);
             let q = |i: usize| q0 + start + i.min(valid - 1);
             let rows = std::array::from_fn(|i| q(i) * o);
-            let bases: [usize; MR] = std::array::from_fn(|i| d.row_base(q(i)) - origin);
+            let mut bases = [0; MR];
+            for base in bases.iter_mut().take(valid) {
+                *base = row_bases.next().unwrap_or(origin) - origin;
+            }
             for (b, panel, offset) in &panels {
                 rows_tile(b.width, g, &rows, &taps, panel, &zero, &mut tile);
                 // One row after the other: patches of neighbouring positions overlap.

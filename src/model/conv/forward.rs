@@ -1,9 +1,9 @@
 //! The forward pass: `y[q][o] = elu(b[o] + Σ_r x[row_base(q) + tap_offset(r)] · w[o][r])`,
-//! written NHWC (a row of `O` channels per output position), in tiles of [`MR`] positions by
-//! 8 or 16 channels; and the work split across the cores.
+//! written NHWC (a row of `O` channels per output position), in tiles of 6 positions by 8 or
+//! 16 channels or 3 by 24; and the work split across the cores.
 
 use super::geometry::{Block, Dims, blocks, pack_weights};
-use super::kernel::{MR, Offsets, Tile, rows_tile};
+use super::kernel::{LANES, MR, Offsets, Tile, rows_per_tile, rows_tile};
 
 /// Multiply-adds below which one more thread costs more than it saves (a thread's start and
 /// join is tens of microseconds; a core does about 20 million multiply-adds per millisecond).
@@ -42,7 +42,7 @@ pub(super) fn split_units(
 struct Panel {
     block: Block,
     weights: Vec<f32>,
-    bias: [f32; 16],
+    bias: [f32; LANES],
 }
 
 pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Dims) -> Vec<f32> {
@@ -51,20 +51,28 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
     let panels: Vec<Panel> = blocks(0, o)
         .into_iter()
         .map(|block| {
-            let mut init = [0.0f32; 16];
+            let mut init = [0.0f32; LANES];
             init[..block.valid].copy_from_slice(&bias[block.start..block.start + block.valid]);
             Panel { block, weights: pack_weights(weight, d, block), bias: init }
         })
         .collect();
+    // Every block of one layer has the same width class (see `blocks`).
+    let mr = rows_per_tile(panels[0].block.width);
     let mut y = vec![0.0f32; d.rows() * o];
     let threads = threads_for(d.rows() * d.patch() * o, d.rows().div_ceil(MR));
     split_units(&mut y, o, threads, |first, chunk| {
         let count = chunk.len() / o;
-        let mut tile: Tile = [[0.0; 16]; MR];
-        for start in (0..count).step_by(MR) {
-            let valid = (count - start).min(MR);
+        let mut tile: Tile = [[0.0; LANES]; MR];
+        let mut bases = d.row_bases(first);
+        for start in (0..count).step_by(mr) {
+            let valid = (count - start).min(mr);
+            let mut rows = [0; MR];
+            for row in rows.iter_mut().take(valid) {
+                *row = bases.next().unwrap_or(0);
+            }
             // A short last tile repeats its last row; the copies are computed and dropped.
-            let rows = std::array::from_fn(|i| d.row_base(first + start + i.min(valid - 1)));
+            let last = rows[valid - 1];
+            rows[valid..].fill(last);
             for panel in &panels {
                 let b = panel.block;
                 rows_tile(b.width, x, &rows, &taps, &panel.weights, &panel.bias, &mut tile);
@@ -82,13 +90,42 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
 }
 
 /// `v = elu(v)` (alpha 1), branch-free so that it vectorises: libm's `expm1f`, one call per
-/// negative value, cost a third of the GEMM's time in a single-frame forward pass.
+/// negative value, cost a third of the GEMM's time in a single-frame forward pass. Compiled
+/// for the baseline target it ran 4 lanes wide without FMA and took a third of the first
+/// layer's time; with AVX2 and FMA (detected at run time) it runs 8 wide.
 pub(super) fn elu_in_place(values: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if super::kernel::simd() {
+        // SAFETY: the CPU has AVX2 and FMA (checked just above).
+        #[expect(unsafe_code, reason = "calling a target_feature function after detection")]
+        unsafe {
+            elu_avx2(values);
+        }
+        return;
+    }
+    elu::<false>(values);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn elu_avx2(values: &mut [f32]) {
+    elu::<true>(values);
+}
+
+/// `FMA`: whether `a·b + c` is one fused instruction (only where the CPU has it: elsewhere
+/// `mul_add` is a libm call).
+#[inline(always)]
+fn elu<const FMA: bool>(values: &mut [f32]) {
     for v in values {
         let z = *v;
-        let e = exp_neg(z.min(0.0)) - 1.0;
+        let e = exp_neg::<FMA>(z.min(0.0)) - 1.0;
         *v = if z < 0.0 { e } else { z };
     }
+}
+
+#[inline(always)]
+fn mul_add<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if FMA { a.mul_add(b, c) } else { a * b + c }
 }
 
 /// `exp(z)` for `z <= 0`, relative error below 3e-7: `z = i·ln 2 + r` with `i` an integer
@@ -96,21 +133,21 @@ pub(super) fn elu_in_place(values: &mut [f32]) {
 /// ln(2)/2`, `exp(r)` from its degree-6 Taylor polynomial (remainder at most `0.347^7 / 7!` =
 /// 1.2e-7), and `2^i` built in the exponent bits. Below -87 it returns 0 (ELU's `exp(z) - 1` is
 /// then -1 to f32 precision).
-#[inline]
-pub(super) fn exp_neg(z: f32) -> f32 {
+#[inline(always)]
+fn exp_neg<const FMA: bool>(z: f32) -> f32 {
     // ln 2 = LN2_HI + LN2_LO; LN2_HI has 16 significant bits, so i * LN2_HI is exact.
     const LN2_HI: f32 = 0.693_145_75;
     const LN2_LO: f32 = 1.428_606_8e-6;
     // Rounding by adding 1.5·2^23 leaves i in the low mantissa bits: no `round` (a libm call
     // without SSE4.1) and no float-to-int conversion, so the loop stays in vector registers.
     const SHIFT: f32 = 12_582_912.0;
-    let shifted = z.max(-87.0) * std::f32::consts::LOG2_E + SHIFT;
+    let shifted = mul_add::<FMA>(z.max(-87.0), std::f32::consts::LOG2_E, SHIFT);
     let i = shifted - SHIFT;
-    let r = (z - i * LN2_HI) - i * LN2_LO;
-    let p = 1.0
-        + r * (1.0
-            + r * (1.0 / 2.0
-                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    let r = mul_add::<FMA>(-i, LN2_LO, mul_add::<FMA>(-i, LN2_HI, z));
+    let mut p = 1.0 / 720.0;
+    for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 1.0 / 2.0, 1.0, 1.0] {
+        p = mul_add::<FMA>(p, r, c);
+    }
     // i is in [-126, 0]: 2^i is the float with exponent bits i + 127.
     let i_bits = shifted.to_bits().wrapping_sub(SHIFT.to_bits());
     let scale = f32::from_bits(i_bits.wrapping_add(127) << 23);
@@ -127,12 +164,13 @@ mod tests {
         for i in 0..=870_000 {
             let z = -(i as f32) * 1e-4;
             let exact = f64::from(z).exp();
-            let rel = ((f64::from(exp_neg(z)) - exact) / exact).abs();
-            worst = worst.max(rel);
+            for got in [exp_neg::<false>(z), exp_neg::<true>(z)] {
+                worst = worst.max(((f64::from(got) - exact) / exact).abs());
+            }
         }
         assert!(worst < 3e-7, "worst relative error {worst:e}");
-        assert_eq!(exp_neg(-100.0), 0.0);
-        assert_eq!(exp_neg(0.0), 1.0);
+        assert_eq!(exp_neg::<false>(-100.0), 0.0);
+        assert_eq!(exp_neg::<true>(0.0), 1.0);
         let mut row = [-0.75f32, 0.75, -19.75, 0.25];
         elu_in_place(&mut row);
         let want = [(-0.75f32).exp_m1(), 0.75, (-19.75f32).exp_m1(), 0.25];

@@ -75,6 +75,7 @@ impl Dims {
     }
 
     /// Where row `q`'s patch starts in the input.
+    #[cfg(test)]
     pub fn row_base(&self, q: usize) -> usize {
         let (n, p) = (q / self.positions(), q % self.positions());
         let (oy, ox) = (p / self.ow, p % self.ow);
@@ -83,6 +84,14 @@ impl Dims {
             InputLayout::Nhwc => (oy * self.s * self.w + ox * self.s) * self.c,
         };
         n * self.in_sample() + pixel
+    }
+
+    /// The bases of rows `first, first + 1, ...`, stepping through samples and pixels without
+    /// the three divisions per row of [`Self::row_base`] (a third of the first layer's time,
+    /// whose reduction is only 75 long).
+    pub fn row_bases(&self, first: usize) -> RowBases<'_> {
+        let (n, p) = (first / self.positions(), first % self.positions());
+        RowBases { d: self, sample: n * self.in_sample(), oy: p / self.ow, ox: p % self.ow }
     }
 
     /// `r`'s channel and kernel tap `(c, ky, kx)`. Reduction indices follow the input's memory
@@ -118,6 +127,39 @@ impl Dims {
     }
 }
 
+/// See [`Dims::row_bases`]; endless (past the last row it goes on into samples that are not
+/// there, so callers take what they need).
+pub(super) struct RowBases<'a> {
+    d: &'a Dims,
+    sample: usize,
+    oy: usize,
+    ox: usize,
+}
+
+impl Iterator for RowBases<'_> {
+    type Item = usize;
+
+    fn next(&mut self) -> Option<usize> {
+        let d = self.d;
+        let pixel = self.oy * d.s * d.w + self.ox * d.s;
+        let base = self.sample
+            + match d.layout {
+                InputLayout::Nchw => pixel,
+                InputLayout::Nhwc => pixel * d.c,
+            };
+        self.ox += 1;
+        if self.ox == d.ow {
+            self.ox = 0;
+            self.oy += 1;
+            if self.oy == d.oh {
+                self.oy = 0;
+                self.sample += d.in_sample();
+            }
+        }
+        Some(base)
+    }
+}
+
 /// A run of output channels (or reduction indices) one kernel call covers: `start..start +
 /// valid`, padded to `width` lanes (8 or 16).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -127,13 +169,24 @@ pub(super) struct Block {
     pub width: usize,
 }
 
-/// `len` split into blocks of 16 lanes, the last one 8 wide when 8 lanes hold what is left.
+/// `len` split into blocks of 24 lanes when 24 divides it, else of 16 lanes with the last one
+/// 8 wide when 8 lanes hold what is left. All blocks of one call have the same rows per tile.
 pub(super) fn blocks(start: usize, len: usize) -> Vec<Block> {
+    blocks_of(start, len, len % 24 == 0)
+}
+
+fn blocks_of(start: usize, len: usize, wide: bool) -> Vec<Block> {
     let mut out = Vec::new();
     let mut at = 0;
     while at < len {
-        let valid = (len - at).min(16);
-        let width = if valid <= 8 { 8 } else { 16 };
+        let valid = (len - at).min(if wide { 24 } else { 16 });
+        let width = if wide {
+            24
+        } else if valid <= 8 {
+            8
+        } else {
+            16
+        };
         out.push(Block { start: start + at, valid, width });
         at += valid;
     }
@@ -142,16 +195,18 @@ pub(super) fn blocks(start: usize, len: usize) -> Vec<Block> {
 
 /// The blocks of reduction indices for the input gradient: never across a run of indices that
 /// is not contiguous in memory, so a block adds back into the input with vector stores.
+/// 24-lane blocks only when 24 divides every run, so all blocks have the same rows per tile.
 pub(super) fn contiguous_blocks(offsets: &[u32]) -> Vec<Block> {
-    let mut out = Vec::new();
+    let mut runs = Vec::new();
     let mut run_start = 0;
     for r in 1..=offsets.len() {
         if r == offsets.len() || offsets[r] != offsets[r - 1] + 1 {
-            out.extend(blocks(run_start, r - run_start));
+            runs.push((run_start, r - run_start));
             run_start = r;
         }
     }
-    out
+    let wide = runs.iter().all(|(_, len)| len % 24 == 0);
+    runs.into_iter().flat_map(|(start, len)| blocks_of(start, len, wide)).collect()
 }
 
 /// The forward pass's weight panel for a block of output channels: `panel[r·width + l]` is
@@ -195,6 +250,8 @@ mod tests {
             let (n, c, y, x) = (i / 297, i / 99 % 3, i / 11 % 9, i % 11);
             ((n * 9 + y) * 11 + x) * 3 + c
         };
+        let bases: Vec<usize> = nchw.row_bases(5).take(nchw.rows() - 5).collect();
+        assert_eq!(bases, (5..nchw.rows()).map(|q| nchw.row_base(q)).collect::<Vec<_>>());
         for q in 0..nchw.rows() {
             for r in 0..nchw.patch() {
                 let a = nchw.row_base(q) + nchw.tap_offset(r);
@@ -214,6 +271,9 @@ mod tests {
             b.iter().map(|b| (b.valid, b.width)).collect::<Vec<_>>(),
             [(16, 16), (16, 16), (4, 8)]
         );
+        assert!(blocks(0, 48).iter().all(|b| b.width == 24 && b.valid == 24));
+        let wide: Vec<u32> = (0..24).chain(100..124).collect();
+        assert!(contiguous_blocks(&wide).iter().all(|b| b.width == 24));
         let runs = contiguous_blocks(&[0, 1, 2, 10, 11, 20]);
         let got: Vec<_> = runs.iter().map(|b| (b.start, b.valid)).collect();
         assert_eq!(got, [(0, 3), (3, 2), (5, 1)]);

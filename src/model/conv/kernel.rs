@@ -1,5 +1,5 @@
 //! The two GEMM micro-kernels every pass of the convolution is made of, each computing a tile
-//! of [`MR`] rows by 8 or 16 lanes in registers:
+//! of up to [`MR`] rows by 8, 16 or 24 lanes in registers:
 //!
 //! - [`rows_tile`]: `tile[i][l] = init[l] + Σ_k src[rows[i] + taps[k]] · panel[k·width + l]`.
 //!   Each row has its own start in `src` and the reduction walks a table of offsets, so the
@@ -9,20 +9,31 @@
 //!   gradient, a reduction over output positions `j` of input patch elements against the output
 //!   gradient's channels.
 //!
-//! With AVX2 and FMA (detected at run time) the tile lives in 12 `ymm` accumulators: 6 rows of
-//! two 8-lane vectors, one broadcast and one multiply-add per element, the shape that keeps
-//! both FMA ports busy on a 16-register machine. Elsewhere the same loops run portably (the
-//! compiler vectorises them for the baseline target).
+//! With AVX2 and FMA (detected at run time) the tile lives in `ymm` accumulators: 6 rows of
+//! two 8-lane vectors (12 accumulators, 2 weight vectors and a broadcast: 15 of the 16
+//! registers), one broadcast per row and one multiply-add per vector. An 8-lane tile (6
+//! multiply-adds for 8 loads) is only the tail of a row of channels; channel counts that are
+//! multiples of 24 use 3 rows of three vectors instead (4 rows would need all 16 registers,
+//! and LLVM then spills an accumulator: measured slower). Elsewhere the
+//! same loops run portably (the compiler vectorises them for the baseline target).
 //!
 //! The safe entry points check every index the kernels will touch before the unchecked loops.
 
 use std::sync::OnceLock;
 
-/// Rows per tile.
+/// Rows per tile, at most.
 pub(super) const MR: usize = 6;
 
-/// One tile of results, 16 lanes per row (8 used by 8-wide blocks).
-pub(super) type Tile = [[f32; 16]; MR];
+/// Lanes per row, at most.
+pub(super) const LANES: usize = 24;
+
+/// One tile of results (a `width`-lane block uses `rows_per_tile(width)` rows of `width`).
+pub(super) type Tile = [[f32; LANES]; MR];
+
+/// Rows a tile of `width` lanes has: 3 for 24 lanes (9 accumulators), else 6.
+pub(super) fn rows_per_tile(width: usize) -> usize {
+    if width == 24 { 3 } else { MR }
+}
 
 /// A table of offsets with its largest value, so a kernel call checks its bounds in O(1).
 #[derive(Debug, Clone)]
@@ -46,7 +57,7 @@ impl Offsets {
     }
 }
 
-fn simd() -> bool {
+pub(super) fn simd() -> bool {
     static SIMD: OnceLock<bool> = OnceLock::new();
     *SIMD.get_or_init(|| {
         #[cfg(target_arch = "x86_64")]
@@ -66,19 +77,19 @@ pub fn simd_name() -> &'static str {
     if simd() { "avx2+fma" } else { "portable" }
 }
 
-/// See the module docs. `width` is 8 or 16.
+/// See the module docs. `width` is 8, 16 or 24; rows past `rows_per_tile(width)` are unused.
 pub(super) fn rows_tile(
     width: usize,
     src: &[f32],
     rows: &[usize; MR],
     taps: &Offsets,
     panel: &[f32],
-    init: &[f32; 16],
+    init: &[f32; LANES],
     tile: &mut Tile,
 ) {
-    let top = rows.iter().copied().max().unwrap_or(0);
+    let top = rows[..rows_per_tile(width)].iter().copied().max().unwrap_or(0);
     let k = taps.as_slice().len();
-    assert!(width == 8 || width == 16, "tile width {width}");
+    assert!(matches!(width, 8 | 16 | 24), "tile width {width}");
     assert!(k == 0 || top + taps.max() < src.len(), "a row reads past its input");
     assert!(panel.len() >= k * width, "the weight panel is short");
     #[cfg(target_arch = "x86_64")]
@@ -87,24 +98,24 @@ pub(super) fn rows_tile(
         // kernel reads: src[rows[i] + taps[k]] and panel[k·width + l] for l < width.
         #[expect(unsafe_code, reason = "calling a target_feature kernel after detection")]
         unsafe {
+            let (src, taps, panel) = (src.as_ptr(), taps.as_slice(), panel.as_ptr());
             match width {
-                8 => {
-                    avx2::rows::<1>(src.as_ptr(), rows, taps.as_slice(), panel.as_ptr(), init, tile)
-                }
-                _ => {
-                    avx2::rows::<2>(src.as_ptr(), rows, taps.as_slice(), panel.as_ptr(), init, tile)
-                }
+                8 => avx2::rows::<1, 6>(src, rows, taps, panel, init, tile),
+                16 => avx2::rows::<2, 6>(src, rows, taps, panel, init, tile),
+                _ => avx2::rows::<3, 3>(src, rows, taps, panel, init, tile),
             }
         }
         return;
     }
     match width {
-        8 => portable_rows::<8>(src, rows, taps.as_slice(), panel, init, tile),
-        _ => portable_rows::<16>(src, rows, taps.as_slice(), panel, init, tile),
+        8 => portable_rows::<8, 6>(src, rows, taps.as_slice(), panel, init, tile),
+        16 => portable_rows::<16, 6>(src, rows, taps.as_slice(), panel, init, tile),
+        _ => portable_rows::<24, 3>(src, rows, taps.as_slice(), panel, init, tile),
     }
 }
 
-/// See the module docs. `width` is 8 or 16; `tile` is accumulated into.
+/// See the module docs. `width` is 8, 16 or 24 (rows as in [`rows_tile`]); `tile` is
+/// accumulated into.
 pub(super) fn cols_tile(
     width: usize,
     src: &[f32],
@@ -115,8 +126,8 @@ pub(super) fn cols_tile(
     tile: &mut Tile,
 ) {
     let j = bases.as_slice().len();
-    let top = offs.iter().copied().max().unwrap_or(0);
-    assert!(width == 8 || width == 16, "tile width {width}");
+    let top = offs[..rows_per_tile(width)].iter().copied().max().unwrap_or(0);
+    assert!(matches!(width, 8 | 16 | 24), "tile width {width}");
     assert!(j == 0 || bases.max() + top < src.len(), "a patch element is past the input");
     assert!(j == 0 || (j - 1) * g_stride + width <= g.len(), "the gradient block is short");
     #[cfg(target_arch = "x86_64")]
@@ -124,42 +135,31 @@ pub(super) fn cols_tile(
         // SAFETY: as in `rows_tile`: features detected, every index bounded by the asserts.
         #[expect(unsafe_code, reason = "calling a target_feature kernel after detection")]
         unsafe {
+            let (src, bases, g) = (src.as_ptr(), bases.as_slice(), g.as_ptr());
             match width {
-                8 => avx2::cols::<1>(
-                    src.as_ptr(),
-                    bases.as_slice(),
-                    offs,
-                    g.as_ptr(),
-                    g_stride,
-                    tile,
-                ),
-                _ => avx2::cols::<2>(
-                    src.as_ptr(),
-                    bases.as_slice(),
-                    offs,
-                    g.as_ptr(),
-                    g_stride,
-                    tile,
-                ),
+                8 => avx2::cols::<1, 6>(src, bases, offs, g, g_stride, tile),
+                16 => avx2::cols::<2, 6>(src, bases, offs, g, g_stride, tile),
+                _ => avx2::cols::<3, 3>(src, bases, offs, g, g_stride, tile),
             }
         }
         return;
     }
     match width {
-        8 => portable_cols::<8>(src, bases.as_slice(), offs, g, g_stride, tile),
-        _ => portable_cols::<16>(src, bases.as_slice(), offs, g, g_stride, tile),
+        8 => portable_cols::<8, 6>(src, bases.as_slice(), offs, g, g_stride, tile),
+        16 => portable_cols::<16, 6>(src, bases.as_slice(), offs, g, g_stride, tile),
+        _ => portable_cols::<24, 3>(src, bases.as_slice(), offs, g, g_stride, tile),
     }
 }
 
-fn portable_rows<const W: usize>(
+fn portable_rows<const W: usize, const R: usize>(
     src: &[f32],
     rows: &[usize; MR],
     taps: &[u32],
     panel: &[f32],
-    init: &[f32; 16],
+    init: &[f32; LANES],
     tile: &mut Tile,
 ) {
-    let mut acc = [[0.0f32; W]; MR];
+    let mut acc = [[0.0f32; W]; R];
     for row in &mut acc {
         row.copy_from_slice(&init[..W]);
     }
@@ -176,7 +176,7 @@ fn portable_rows<const W: usize>(
     }
 }
 
-fn portable_cols<const W: usize>(
+fn portable_cols<const W: usize, const R: usize>(
     src: &[f32],
     bases: &[u32],
     offs: &[usize; MR],
@@ -184,7 +184,7 @@ fn portable_cols<const W: usize>(
     g_stride: usize,
     tile: &mut Tile,
 ) {
-    let mut acc = [[0.0f32; W]; MR];
+    let mut acc = [[0.0f32; W]; R];
     for (row, out) in acc.iter_mut().zip(tile.iter()) {
         row.copy_from_slice(&out[..W]);
     }
@@ -211,37 +211,37 @@ mod avx2 {
 
     use super::{MR, Tile};
 
-    /// `V` vectors of 8 lanes per row.
+    /// `R` rows of `V` vectors of 8 lanes.
     ///
     /// # Safety
     /// AVX2 and FMA must be available; `src[rows[i] + taps[k]]` and `panel[k·8V .. k·8V + 8V]`
-    /// must be in bounds for every `i` and `k`.
+    /// must be in bounds for every `i < R` and `k`.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn rows<const V: usize>(
+    pub(super) unsafe fn rows<const V: usize, const R: usize>(
         src: *const f32,
         rows: &[usize; MR],
         taps: &[u32],
         panel: *const f32,
-        init: &[f32; 16],
+        init: &[f32; super::LANES],
         tile: &mut Tile,
     ) {
         // SAFETY (whole body): the caller's contract above.
         unsafe {
             let init: [__m256; V] =
                 std::array::from_fn(|v| _mm256_loadu_ps(init.as_ptr().add(8 * v)));
-            let mut acc = [init; MR];
-            let starts: [*const f32; MR] = std::array::from_fn(|i| src.add(rows[i]));
+            let mut acc = [init; R];
+            let starts: [*const f32; R] = std::array::from_fn(|i| src.add(rows[i]));
             for (k, &tap) in taps.iter().enumerate() {
                 let bk = panel.add(k * 8 * V);
                 let b: [__m256; V] = std::array::from_fn(|v| _mm256_loadu_ps(bk.add(8 * v)));
-                for i in 0..MR {
+                for i in 0..R {
                     let a = _mm256_broadcast_ss(&*starts[i].add(tap as usize));
                     for v in 0..V {
                         acc[i][v] = _mm256_fmadd_ps(a, b[v], acc[i][v]);
                     }
                 }
             }
-            for i in 0..MR {
+            for i in 0..R {
                 for v in 0..V {
                     _mm256_storeu_ps(tile[i].as_mut_ptr().add(8 * v), acc[i][v]);
                 }
@@ -249,13 +249,13 @@ mod avx2 {
         }
     }
 
-    /// `V` vectors of 8 lanes per row, accumulating into `tile`.
+    /// `R` rows of `V` vectors of 8 lanes, accumulating into `tile`.
     ///
     /// # Safety
     /// AVX2 and FMA must be available; `src[bases[j] + offs[i]]` and `g[j·g_stride ..
-    /// j·g_stride + 8V]` must be in bounds for every `i` and `j`.
+    /// j·g_stride + 8V]` must be in bounds for every `i < R` and `j`.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn cols<const V: usize>(
+    pub(super) unsafe fn cols<const V: usize, const R: usize>(
         src: *const f32,
         bases: &[u32],
         offs: &[usize; MR],
@@ -265,21 +265,21 @@ mod avx2 {
     ) {
         // SAFETY (whole body): the caller's contract above.
         unsafe {
-            let mut acc: [[__m256; V]; MR] = std::array::from_fn(|i| {
+            let mut acc: [[__m256; V]; R] = std::array::from_fn(|i| {
                 std::array::from_fn(|v| _mm256_loadu_ps(tile[i].as_ptr().add(8 * v)))
             });
             for (j, &base) in bases.iter().enumerate() {
                 let start = src.add(base as usize);
                 let gj = g.add(j * g_stride);
                 let b: [__m256; V] = std::array::from_fn(|v| _mm256_loadu_ps(gj.add(8 * v)));
-                for i in 0..MR {
+                for i in 0..R {
                     let a = _mm256_broadcast_ss(&*start.add(offs[i]));
                     for v in 0..V {
                         acc[i][v] = _mm256_fmadd_ps(a, b[v], acc[i][v]);
                     }
                 }
             }
-            for i in 0..MR {
+            for i in 0..R {
                 for v in 0..V {
                     _mm256_storeu_ps(tile[i].as_mut_ptr().add(8 * v), acc[i][v]);
                 }
@@ -293,47 +293,54 @@ mod tests {
     use super::*;
 
     /// The SIMD kernels (when this CPU has them) against the portable ones, which are plain
-    /// loops over the formulas in the module docs.
+    /// loops over the formulas in the module docs, for every tile shape.
     #[test]
     fn simd_and_portable_kernels_agree() {
         let src: Vec<f32> = (0..500).map(|i| ((i * 37 % 101) as f32 - 50.0) / 50.0).collect();
         let taps = Offsets::new(vec![0, 1, 2, 7, 40, 41, 99]);
-        let panel: Vec<f32> = (0..7 * 16).map(|i| ((i * 13 % 29) as f32 - 14.0) / 14.0).collect();
+        let panel: Vec<f32> = (0..7 * 24).map(|i| ((i * 13 % 29) as f32 - 14.0) / 14.0).collect();
         let rows = [0, 3, 10, 200, 201, 390];
-        let init: [f32; 16] = std::array::from_fn(|l| l as f32 * 0.1);
+        let init: [f32; LANES] = std::array::from_fn(|l| l as f32 * 0.1);
         let bases = Offsets::new(vec![0, 5, 17, 300]);
         let offs = [0, 1, 2, 3, 50, 99];
-        for width in [8, 16] {
-            let (mut fast, mut plain) = ([[0.0; 16]; MR], [[0.0; 16]; MR]);
+        for width in [8, 16, 24] {
+            let (mut fast, mut plain) = ([[0.0; LANES]; MR], [[0.0; LANES]; MR]);
             rows_tile(width, &src, &rows, &taps, &panel, &init, &mut fast);
+            let t = taps.as_slice();
             match width {
-                8 => portable_rows::<8>(&src, &rows, taps.as_slice(), &panel, &init, &mut plain),
-                _ => portable_rows::<16>(&src, &rows, taps.as_slice(), &panel, &init, &mut plain),
+                8 => portable_rows::<8, 6>(&src, &rows, t, &panel, &init, &mut plain),
+                16 => portable_rows::<16, 6>(&src, &rows, t, &panel, &init, &mut plain),
+                _ => portable_rows::<24, 3>(&src, &rows, t, &panel, &init, &mut plain),
             }
             assert_close(&fast, &plain, width);
-            let want = src[rows[3] + 41] * panel[5 * width + 2]
-                + taps
-                    .as_slice()
-                    .iter()
+            // One element by the formula.
+            let want = init[2]
+                + t.iter()
                     .enumerate()
-                    .filter(|(k, _)| *k != 5)
-                    .map(|(k, &t)| src[rows[3] + t as usize] * panel[k * width + 2])
-                    .sum::<f32>()
-                + init[2];
-            assert!((fast[3][2] - want).abs() < 1e-5, "{} against {want}", fast[3][2]);
+                    .map(|(k, &tap)| src[rows[2] + tap as usize] * panel[k * width + 2])
+                    .sum::<f32>();
+            assert!((fast[2][2] - want).abs() < 1e-5, "{} against {want}", fast[2][2]);
 
-            let (mut fast, mut plain) = ([[1.0; 16]; MR], [[1.0; 16]; MR]);
-            cols_tile(width, &src, &bases, &offs, &panel, 20, &mut fast);
+            let (mut fast, mut plain) = ([[1.0; LANES]; MR], [[1.0; LANES]; MR]);
+            cols_tile(width, &src, &bases, &offs, &panel, 30, &mut fast);
+            let b = bases.as_slice();
             match width {
-                8 => portable_cols::<8>(&src, bases.as_slice(), &offs, &panel, 20, &mut plain),
-                _ => portable_cols::<16>(&src, bases.as_slice(), &offs, &panel, 20, &mut plain),
+                8 => portable_cols::<8, 6>(&src, b, &offs, &panel, 30, &mut plain),
+                16 => portable_cols::<16, 6>(&src, b, &offs, &panel, 30, &mut plain),
+                _ => portable_cols::<24, 3>(&src, b, &offs, &panel, 30, &mut plain),
             }
             assert_close(&fast, &plain, width);
+            let want = 1.0
+                + b.iter()
+                    .enumerate()
+                    .map(|(j, &base)| src[base as usize + offs[1]] * panel[j * 30 + 5])
+                    .sum::<f32>();
+            assert!((fast[1][5] - want).abs() < 1e-5, "{} against {want}", fast[1][5]);
         }
     }
 
     fn assert_close(a: &Tile, b: &Tile, width: usize) {
-        for (ra, rb) in a.iter().zip(b) {
+        for (ra, rb) in a.iter().zip(b).take(rows_per_tile(width)) {
             for (x, y) in ra[..width].iter().zip(&rb[..width]) {
                 assert!((x - y).abs() < 1e-5, "{x} against {y}");
             }
@@ -345,7 +352,7 @@ mod tests {
     fn a_row_past_the_input_is_refused() {
         let src = [0.0f32; 10];
         let taps = Offsets::new(vec![0, 5]);
-        let mut tile = [[0.0; 16]; MR];
-        rows_tile(8, &src, &[0, 0, 0, 0, 0, 5], &taps, &[0.0; 16], &[0.0; 16], &mut tile);
+        let mut tile = [[0.0; LANES]; MR];
+        rows_tile(8, &src, &[0, 0, 0, 0, 0, 5], &taps, &[0.0; 16], &[0.0; LANES], &mut tile);
     }
 }
