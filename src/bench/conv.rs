@@ -26,7 +26,7 @@ pub struct LayerBench {
     /// Backward (input and weight gradients), pitwall's op, through autograd from a loss
     /// `sum(y · r)` (so it includes candle's own ops on that loss).
     pub bwd_ms: f64,
-    /// The weight gradient alone.
+    /// The weight and bias gradients alone.
     pub dw_ms: f64,
     /// The input gradient alone (absent for conv1, whose input needs none).
     pub dx_ms: Option<f64>,

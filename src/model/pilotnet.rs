@@ -164,7 +164,9 @@ impl PilotNet {
         x: &Tensor,
         dropout_mask: Option<&Tensor>,
     ) -> candle_core::Result<Tensor> {
-        let mut x = ((x / 127.5)? - 1.0)?;
+        // One pass, not `x / 127.5 - 1` (two); the same numbers (candle computes each step
+        // unfused).
+        let mut x = x.affine(1.0 / 127.5, -1.0)?;
         for (i, conv) in self.convs.iter().enumerate() {
             x = match (self.conv_impl, conv.bias()) {
                 (ConvImpl::Fast, Some(bias)) => {

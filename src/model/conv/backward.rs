@@ -1,5 +1,6 @@
 //! The backward passes of [`super::Conv2dOp`], each a candle op without a backward of its own:
-//! the ELU's gradient from its output, the bias gradient, and the weight and input gradients,
+//! the ELU's gradient from its output, the weight and bias gradients together, and the input
+//! gradient,
 //! built from the same two kernels as the forward pass (no im2col, no col2im buffer).
 //!
 //! With `g` the output gradient after the ELU's, NHWC (`g[q][o]`):
@@ -10,17 +11,20 @@
 //!   of reduction indices that is contiguous in memory, added back into the input gradient row
 //!   by row (overlapping patches add up in order); threads take whole samples.
 
-use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape};
+use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape};
 
 use super::forward::{split_units, threads_for};
 use super::geometry::{Dims, InputLayout, blocks, contiguous_blocks, pack_transposed};
-use super::kernel::{LANES, MR, Offsets, Tile, cols_tile, rows_per_tile, rows_tile};
+use super::kernel::{LANES, MR, Offsets, Tile, cols_tile, rows_per_tile, rows_tile, rows_tile_add};
 use super::slice;
 
 /// Output positions per block of the weight gradient: the block's gradient rows (at most
-/// 256 x 64 floats) stay in the L1 and L2 caches while every tile sweeps them.
+/// 256 x 64 floats) stay in the L1 and L2 caches while every tile sweeps them (128, with the
+/// channel blocks innermost, measured slower).
 const POSITIONS_PER_BLOCK: usize = 256;
 
+/// `dW` (O, C, K, K) followed by `db` (O), in one vector: the bias gradient is summed from the
+/// gradient rows the weight gradient copies anyway (a pass over them saved).
 fn weight_grad(x: &[f32], g: &[f32], d: &Dims) -> Vec<f32> {
     let (o, patch, rows) = (d.o, d.patch(), d.rows());
     let out_blocks = blocks(0, o);
@@ -28,11 +32,12 @@ fn weight_grad(x: &[f32], g: &[f32], d: &Dims) -> Vec<f32> {
     let mr = rows_per_tile(out_blocks[0].width);
     let threads = threads_for(rows * patch * o, rows.div_ceil(POSITIONS_PER_BLOCK));
     let per_thread = rows.div_ceil(threads);
-    // One (patch x o) partial sum per thread, row r holding dW[..][r].
-    let mut partial = vec![0.0f32; threads * patch * o];
+    // One (patch + 1) x o partial sum per thread: row r holding dW[..][r], then db.
+    let per_sum = (patch + 1) * o;
+    let mut partial = vec![0.0f32; threads * per_sum];
     let taps = d.tap_offsets();
     std::thread::scope(|scope| {
-        for (t, sum) in partial.chunks_mut(patch * o).enumerate() {
+        for (t, sum) in partial.chunks_mut(per_sum).enumerate() {
             let (out_blocks, taps) = (&out_blocks, &taps);
             scope.spawn(move || {
                 let mut block_g = vec![0.0f32; POSITIONS_PER_BLOCK * padded];
@@ -44,7 +49,11 @@ fn weight_grad(x: &[f32], g: &[f32], d: &Dims) -> Vec<f32> {
                     let bases = Offsets::new(bases.collect());
                     // Padded rows, so a block's last lanes read zeros, not the next row.
                     for (q, row) in (first..last).zip(block_g.chunks_mut(padded)) {
-                        row[..o].copy_from_slice(&g[q * o..(q + 1) * o]);
+                        let g_row = &g[q * o..(q + 1) * o];
+                        row[..o].copy_from_slice(g_row);
+                        for (db, v) in sum[patch * o..].iter_mut().zip(g_row) {
+                            *db += *v;
+                        }
                     }
                     for b in out_blocks {
                         for r0 in (0..patch).step_by(mr) {
@@ -70,19 +79,20 @@ fn weight_grad(x: &[f32], g: &[f32], d: &Dims) -> Vec<f32> {
             });
         }
     });
-    let (total, rest) = partial.split_at_mut(patch * o);
-    for other in rest.chunks(patch * o) {
+    let (total, rest) = partial.split_at_mut(per_sum);
+    for other in rest.chunks(per_sum) {
         for (a, b) in total.iter_mut().zip(other) {
             *a += *b;
         }
     }
-    let mut dw = vec![0.0f32; o * patch];
+    let mut dw = vec![0.0f32; o * patch + o];
     for r in 0..patch {
         let wi = d.weight_index(r);
         for (oc, v) in total[r * o..(r + 1) * o].iter().enumerate() {
             dw[oc * patch + wi] = *v;
         }
     }
+    dw[o * patch..].copy_from_slice(&total[patch * o..]);
     dw
 }
 
@@ -114,6 +124,11 @@ fn input_grad(g: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
                 *base = row_bases.next().unwrap_or(origin) - origin;
             }
             for (b, panel, offset) in &panels {
+                if b.valid == b.width {
+                    let dst_rows = bases.map(|base| base + offset);
+                    rows_tile_add(b.width, g, &rows, &taps, panel, chunk, &dst_rows, valid);
+                    continue;
+                }
                 rows_tile(b.width, g, &rows, &taps, panel, &zero, &mut tile);
                 // One row after the other: patches of neighbouring positions overlap.
                 for (values, base) in tile.iter().zip(bases).take(valid) {
@@ -148,29 +163,17 @@ impl CustomOp2 for EluGrad {
         if dy.len() != y.len() {
             candle_core::bail!("elu gradient: {:?} against {:?}", l1.dims(), l2.dims());
         }
-        let g = dy.iter().zip(y).map(|(d, y)| if *y > 0.0 { *d } else { d * (y + 1.0) }).collect();
-        Ok((CpuStorage::F32(g), l1.shape().clone()))
-    }
-}
-
-/// `(N, OH, OW, O) -> (O)`: the sum over everything but the channel.
-pub(super) struct BiasGrad;
-
-impl CustomOp1 for BiasGrad {
-    fn name(&self) -> &'static str {
-        "pitwall-conv2d-bias-grad"
-    }
-
-    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (_, _, _, o) = layout.shape().dims4()?;
-        let g = slice(storage, layout)?;
-        let mut db = vec![0.0f32; o];
-        for row in g.chunks_exact(o) {
-            for (sum, v) in db.iter_mut().zip(row) {
-                *sum += *v;
+        let mut g = vec![0.0f32; dy.len()];
+        // An elementwise pass over up to 7 million values (the first layer's output at batch
+        // 100): on every core.
+        let threads = threads_for(dy.len() * 4, dy.len());
+        split_units(&mut g, 1, threads, |first, chunk| {
+            let (dy, y) = (&dy[first..first + chunk.len()], &y[first..first + chunk.len()]);
+            for ((g, d), y) in chunk.iter_mut().zip(dy).zip(y) {
+                *g = if *y > 0.0 { *d } else { d * (y + 1.0) };
             }
-        }
-        Ok((CpuStorage::F32(db), Shape::from(o)))
+        });
+        Ok((CpuStorage::F32(g), l1.shape().clone()))
     }
 }
 
@@ -203,7 +206,7 @@ impl CustomOp2 for InputGrad {
     }
 }
 
-/// `(x, g) -> dW`.
+/// `(x, g) -> (dW, db)` as one (O·C·K·K + O) vector.
 pub(super) struct WeightGrad {
     pub(super) stride: usize,
     pub(super) layout: InputLayout,
@@ -227,7 +230,7 @@ impl CustomOp2 for WeightGrad {
         if l2.dims() != [d.n, d.oh, d.ow, d.o] {
             candle_core::bail!("conv2d weight gradient: the output gradient is {:?}", l2.dims());
         }
-        let dw = weight_grad(slice(s1, l1)?, slice(s2, l2)?, &d);
-        Ok((CpuStorage::F32(dw), Shape::from(self.weight)))
+        let dw_db = weight_grad(slice(s1, l1)?, slice(s2, l2)?, &d);
+        Ok((CpuStorage::F32(dw_db), Shape::from(o * c * k * k2 + o)))
     }
 }

@@ -87,23 +87,14 @@ pub(super) fn rows_tile(
     init: &[f32; LANES],
     tile: &mut Tile,
 ) {
-    let top = rows[..rows_per_tile(width)].iter().copied().max().unwrap_or(0);
-    let k = taps.as_slice().len();
-    assert!(matches!(width, 8 | 16 | 24), "tile width {width}");
-    assert!(k == 0 || top + taps.max() < src.len(), "a row reads past its input");
-    assert!(panel.len() >= k * width, "the weight panel is short");
+    check_rows(width, src, rows, taps, panel);
     #[cfg(target_arch = "x86_64")]
     if simd() {
         // SAFETY: the features were detected above, and the asserts bound every index the
         // kernel reads: src[rows[i] + taps[k]] and panel[k·width + l] for l < width.
         #[expect(unsafe_code, reason = "calling a target_feature kernel after detection")]
         unsafe {
-            let (src, taps, panel) = (src.as_ptr(), taps.as_slice(), panel.as_ptr());
-            match width {
-                8 => avx2::rows::<1, 6>(src, rows, taps, panel, init, tile),
-                16 => avx2::rows::<2, 6>(src, rows, taps, panel, init, tile),
-                _ => avx2::rows::<3, 3>(src, rows, taps, panel, init, tile),
-            }
+            avx2_rows(width, src, rows, taps, panel, init, avx2::Epilogue::Store(tile));
         }
         return;
     }
@@ -111,6 +102,75 @@ pub(super) fn rows_tile(
         8 => portable_rows::<8, 6>(src, rows, taps.as_slice(), panel, init, tile),
         16 => portable_rows::<16, 6>(src, rows, taps.as_slice(), panel, init, tile),
         _ => portable_rows::<24, 3>(src, rows, taps.as_slice(), panel, init, tile),
+    }
+}
+
+/// [`rows_tile`] from zero, with row `i` of the result added into `dst[dst_rows[i] ..
+/// dst_rows[i] + width]` for the first `valid` rows, one after the other (rows may overlap),
+/// straight from the registers: the input gradient's scatter-add.
+#[expect(clippy::too_many_arguments, reason = "a GEMM tile's operands")]
+pub(super) fn rows_tile_add(
+    width: usize,
+    src: &[f32],
+    rows: &[usize; MR],
+    taps: &Offsets,
+    panel: &[f32],
+    dst: &mut [f32],
+    dst_rows: &[usize; MR],
+    valid: usize,
+) {
+    let zero = [0.0f32; LANES];
+    assert!(valid <= rows_per_tile(width), "{valid} rows in a tile of {width} lanes");
+    assert!(dst_rows[..valid].iter().all(|&r| r + width <= dst.len()), "a row adds past dst");
+    #[cfg(target_arch = "x86_64")]
+    if simd() {
+        check_rows(width, src, rows, taps, panel);
+        // SAFETY: as in `rows_tile`, and the asserts above bound the rows written.
+        #[expect(unsafe_code, reason = "calling a target_feature kernel after detection")]
+        unsafe {
+            let out = avx2::Epilogue::Add { dst: dst.as_mut_ptr(), rows: dst_rows, valid };
+            avx2_rows(width, src, rows, taps, panel, &zero, out);
+        }
+        return;
+    }
+    let mut tile = [[0.0; LANES]; MR];
+    rows_tile(width, src, rows, taps, panel, &zero, &mut tile);
+    for (values, &at) in tile.iter().zip(dst_rows).take(valid) {
+        for (acc, v) in dst[at..at + width].iter_mut().zip(values) {
+            *acc += *v;
+        }
+    }
+}
+
+fn check_rows(width: usize, src: &[f32], rows: &[usize; MR], taps: &Offsets, panel: &[f32]) {
+    let top = rows[..rows_per_tile(width)].iter().copied().max().unwrap_or(0);
+    let k = taps.as_slice().len();
+    assert!(matches!(width, 8 | 16 | 24), "tile width {width}");
+    assert!(k == 0 || top + taps.max() < src.len(), "a row reads past its input");
+    assert!(panel.len() >= k * width, "the weight panel is short");
+}
+
+/// # Safety
+/// AVX2 and FMA must be available and `check_rows` must have passed for these operands.
+#[cfg(target_arch = "x86_64")]
+#[expect(unsafe_code, reason = "dispatching to target_feature kernels")]
+unsafe fn avx2_rows(
+    width: usize,
+    src: &[f32],
+    rows: &[usize; MR],
+    taps: &Offsets,
+    panel: &[f32],
+    init: &[f32; LANES],
+    out: avx2::Epilogue<'_>,
+) {
+    let (src, taps, panel) = (src.as_ptr(), taps.as_slice(), panel.as_ptr());
+    // SAFETY: the caller's contract.
+    unsafe {
+        match width {
+            8 => avx2::rows::<1, 6>(src, rows, taps, panel, init, out),
+            16 => avx2::rows::<2, 6>(src, rows, taps, panel, init, out),
+            _ => avx2::rows::<3, 3>(src, rows, taps, panel, init, out),
+        }
     }
 }
 
@@ -206,16 +266,26 @@ fn portable_cols<const W: usize, const R: usize>(
 #[expect(unsafe_code, reason = "AVX2 intrinsics on raw pointers, bounds checked by the callers")]
 mod avx2 {
     use std::arch::x86_64::{
-        __m256, _mm256_broadcast_ss, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_storeu_ps,
+        __m256, _mm256_add_ps, _mm256_broadcast_ss, _mm256_fmadd_ps, _mm256_loadu_ps,
+        _mm256_storeu_ps,
     };
 
     use super::{MR, Tile};
+
+    /// Where a rows kernel's result goes.
+    pub(in super::super) enum Epilogue<'a> {
+        /// Into a tile.
+        Store(&'a mut Tile),
+        /// Added into `dst` at `rows[i]` for the first `valid` rows, in order.
+        Add { dst: *mut f32, rows: &'a [usize; MR], valid: usize },
+    }
 
     /// `R` rows of `V` vectors of 8 lanes.
     ///
     /// # Safety
     /// AVX2 and FMA must be available; `src[rows[i] + taps[k]]` and `panel[k·8V .. k·8V + 8V]`
-    /// must be in bounds for every `i < R` and `k`.
+    /// must be in bounds for every `i < R` and `k`, and with `Epilogue::Add`, `dst[rows[i] ..
+    /// rows[i] + 8V]` for every `i < valid`.
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn rows<const V: usize, const R: usize>(
         src: *const f32,
@@ -223,7 +293,7 @@ mod avx2 {
         taps: &[u32],
         panel: *const f32,
         init: &[f32; super::LANES],
-        tile: &mut Tile,
+        out: Epilogue<'_>,
     ) {
         // SAFETY (whole body): the caller's contract above.
         unsafe {
@@ -241,9 +311,23 @@ mod avx2 {
                     }
                 }
             }
-            for i in 0..R {
-                for v in 0..V {
-                    _mm256_storeu_ps(tile[i].as_mut_ptr().add(8 * v), acc[i][v]);
+            match out {
+                Epilogue::Store(tile) => {
+                    for i in 0..R {
+                        for v in 0..V {
+                            _mm256_storeu_ps(tile[i].as_mut_ptr().add(8 * v), acc[i][v]);
+                        }
+                    }
+                }
+                Epilogue::Add { dst, rows, valid } => {
+                    // Row by row, loads after the previous row's stores: patches overlap.
+                    for (i, acc) in acc.iter().enumerate().take(valid.min(R)) {
+                        let at = dst.add(rows[i]);
+                        for (v, acc) in acc.iter().enumerate() {
+                            let p = at.add(8 * v);
+                            _mm256_storeu_ps(p, _mm256_add_ps(_mm256_loadu_ps(p), *acc));
+                        }
+                    }
                 }
             }
         }
@@ -336,6 +420,33 @@ mod tests {
                     .map(|(j, &base)| src[base as usize + offs[1]] * panel[j * 30 + 5])
                     .sum::<f32>();
             assert!((fast[1][5] - want).abs() < 1e-5, "{} against {want}", fast[1][5]);
+        }
+    }
+
+    /// The fused scatter-add against the tile plus a plain add, with rows that overlap (each
+    /// row must see the previous row's sum).
+    #[test]
+    fn adding_a_tile_into_overlapping_rows_matches_adding_it_row_by_row() {
+        let src: Vec<f32> = (0..300).map(|i| ((i * 7 % 23) as f32 - 11.0) / 11.0).collect();
+        let taps = Offsets::new((0..5).collect());
+        let panel: Vec<f32> = (0..5 * 24).map(|i| ((i * 5 % 17) as f32 - 8.0) / 8.0).collect();
+        let rows = [0, 5, 10, 15, 20, 25];
+        for width in [8, 16, 24] {
+            let valid = rows_per_tile(width) - 1;
+            let dst_rows = [0, 4, 8, 12, 16, 20];
+            let mut want: Vec<f32> = (0..64).map(|i| i as f32).collect();
+            let mut got = want.clone();
+            let mut tile = [[0.0; LANES]; MR];
+            rows_tile(width, &src, &rows, &taps, &panel, &[0.0; LANES], &mut tile);
+            for (values, &at) in tile.iter().zip(&dst_rows).take(valid) {
+                for (acc, v) in want[at..at + width].iter_mut().zip(values) {
+                    *acc += *v;
+                }
+            }
+            rows_tile_add(width, &src, &rows, &taps, &panel, &mut got, &dst_rows, valid);
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() < 1e-5, "width {width}: {got:?} against {want:?}");
+            }
         }
     }
 

@@ -28,7 +28,7 @@ mod forward;
 mod geometry;
 mod kernel;
 
-use backward::{BiasGrad, EluGrad, InputGrad, WeightGrad};
+use backward::{EluGrad, InputGrad, WeightGrad};
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use geometry::Dims;
 pub use geometry::InputLayout;
@@ -94,9 +94,7 @@ impl CustomOp3 for Conv2dOp {
         } else {
             None
         };
-        let op = WeightGrad { stride: self.stride, layout: self.layout, weight: weight.dims4()? };
-        let dw = x.apply_op2_no_bwd(&g, &op)?;
-        let db = g.apply_op1_no_bwd(&BiasGrad)?;
+        let (dw, db) = weight_grad(x, &g, weight.dims4()?, self.stride, self.layout)?;
         Ok((dx, Some(dw), Some(db)))
     }
 }
@@ -117,17 +115,20 @@ pub fn conv2d_nhwc(
     x.contiguous()?.apply_op3(&weight.contiguous()?, &bias.contiguous()?, op)
 }
 
-/// The weight gradient of [`conv2d_nhwc`] alone, from the gradient `g` (N, OH, OW, O) of
-/// the convolution's output before any ELU (for benchmarks: autograd calls it itself).
+/// The weight and bias gradients of [`conv2d_nhwc`], from the gradient `g` (N, OH, OW, O)
+/// of the convolution's output before any ELU (public for benchmarks: autograd calls it).
 pub fn weight_grad(
     x: &Tensor,
     g: &Tensor,
     weight_dims: (usize, usize, usize, usize),
     stride: usize,
     layout: InputLayout,
-) -> Result<Tensor> {
-    x.contiguous()?
-        .apply_op2_no_bwd(&g.contiguous()?, &WeightGrad { stride, layout, weight: weight_dims })
+) -> Result<(Tensor, Tensor)> {
+    let op = WeightGrad { stride, layout, weight: weight_dims };
+    let both = x.contiguous()?.apply_op2_no_bwd(&g.contiguous()?, &op)?;
+    let (o, c, k, k2) = weight_dims;
+    let dw = both.narrow(0, 0, o * c * k * k2)?.reshape(weight_dims)?;
+    Ok((dw, both.narrow(0, o * c * k * k2, o)?))
 }
 
 /// The input gradient of [`conv2d_nhwc`] alone (see [`weight_grad`]), in `layout`.
