@@ -3,7 +3,7 @@
 //! 16 channels or 3 by 24; and the work split across the cores.
 
 use super::geometry::{Block, Dims, blocks, pack_weights};
-use super::kernel::{LANES, MR, Offsets, Tile, rows_per_tile, rows_tile};
+use super::kernel::{LANES, MR, Offsets, rows_per_tile, rows_tile_write};
 
 /// Multiply-adds below which one more thread costs more than it saves (a thread's start and
 /// join is tens of microseconds; a core does about 20 million multiply-adds per millisecond).
@@ -62,7 +62,6 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
     let threads = threads_for(d.rows() * d.patch() * o, d.rows().div_ceil(MR));
     split_units(&mut y, o, threads, |first, chunk| {
         let count = chunk.len() / o;
-        let mut tile: Tile = [[0.0; LANES]; MR];
         let mut bases = d.row_bases(first);
         for start in (0..count).step_by(mr) {
             let valid = (count - start).min(mr);
@@ -75,14 +74,17 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
             rows[valid..].fill(last);
             for panel in &panels {
                 let b = panel.block;
-                rows_tile(b.width, x, &rows, &taps, &panel.weights, &panel.bias, &mut tile);
-                for (i, values) in tile.iter().take(valid).enumerate() {
-                    let at = (start + i) * o + b.start;
-                    chunk[at..at + b.valid].copy_from_slice(&values[..b.valid]);
-                }
-            }
-            if elu {
-                elu_in_place(&mut chunk[start * o..(start + valid) * o]);
+                let out: [usize; MR] = std::array::from_fn(|i| (start + i) * o + b.start);
+                rows_tile_write(
+                    b.width,
+                    x,
+                    &rows,
+                    &taps,
+                    &panel.weights,
+                    &panel.bias,
+                    (chunk, &out),
+                    (valid, b.valid, elu),
+                );
             }
         }
     });
@@ -90,31 +92,16 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
 }
 
 /// `v = elu(v)` (alpha 1), branch-free so that it vectorises: libm's `expm1f`, one call per
-/// negative value, cost a third of the GEMM's time in a single-frame forward pass. Compiled
-/// for the baseline target it ran 4 lanes wide without FMA and took a third of the first
-/// layer's time; with AVX2 and FMA (detected at run time) it runs 8 wide.
+/// negative value, cost a third of the GEMM's time in a single-frame forward pass. With AVX2
+/// and FMA the forward pass applies the same function in registers (`kernel`'s `elu8`); this
+/// one serves the portable kernels.
 pub(super) fn elu_in_place(values: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    if super::kernel::simd() {
-        // SAFETY: the CPU has AVX2 and FMA (checked just above).
-        #[expect(unsafe_code, reason = "calling a target_feature function after detection")]
-        unsafe {
-            elu_avx2(values);
-        }
-        return;
-    }
     elu::<false>(values);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn elu_avx2(values: &mut [f32]) {
-    elu::<true>(values);
 }
 
 /// `FMA`: whether `a·b + c` is one fused instruction (only where the CPU has it: elsewhere
 /// `mul_add` is a libm call).
-#[inline(always)]
+#[inline]
 fn elu<const FMA: bool>(values: &mut [f32]) {
     for v in values {
         let z = *v;
@@ -123,7 +110,7 @@ fn elu<const FMA: bool>(values: &mut [f32]) {
     }
 }
 
-#[inline(always)]
+#[inline]
 fn mul_add<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
     if FMA { a.mul_add(b, c) } else { a * b + c }
 }
@@ -133,7 +120,7 @@ fn mul_add<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
 /// ln(2)/2`, `exp(r)` from its degree-6 Taylor polynomial (remainder at most `0.347^7 / 7!` =
 /// 1.2e-7), and `2^i` built in the exponent bits. Below -87 it returns 0 (ELU's `exp(z) - 1` is
 /// then -1 to f32 precision).
-#[inline(always)]
+#[inline]
 fn exp_neg<const FMA: bool>(z: f32) -> f32 {
     // ln 2 = LN2_HI + LN2_LO; LN2_HI has 16 significant bits, so i * LN2_HI is exact.
     const LN2_HI: f32 = 0.693_145_75;

@@ -172,7 +172,7 @@ pub(super) struct Block {
 /// `len` split into blocks of 24 lanes when 24 divides it, else of 16 lanes with the last one
 /// 8 wide when 8 lanes hold what is left. All blocks of one call have the same rows per tile.
 pub(super) fn blocks(start: usize, len: usize) -> Vec<Block> {
-    blocks_of(start, len, len % 24 == 0)
+    blocks_of(start, len, len.is_multiple_of(24))
 }
 
 fn blocks_of(start: usize, len: usize, wide: bool) -> Vec<Block> {
@@ -205,7 +205,7 @@ pub(super) fn contiguous_blocks(offsets: &[u32]) -> Vec<Block> {
             run_start = r;
         }
     }
-    let wide = runs.iter().all(|(_, len)| len % 24 == 0);
+    let wide = runs.iter().all(|(_, len)| len.is_multiple_of(24));
     runs.into_iter().flat_map(|(start, len)| blocks_of(start, len, wide)).collect()
 }
 

@@ -105,6 +105,44 @@ pub(super) fn rows_tile(
     }
 }
 
+/// [`rows_tile`], with row `i` of the result (after ELU when `elu`) written to `dst[dst_rows[i]
+/// .. dst_rows[i] + lanes]` for the first `valid` rows, straight from the registers: the
+/// forward pass's output, with no tile copy and no second pass for the ELU.
+#[expect(clippy::too_many_arguments, reason = "a GEMM tile's operands")]
+pub(super) fn rows_tile_write(
+    width: usize,
+    src: &[f32],
+    rows: &[usize; MR],
+    taps: &Offsets,
+    panel: &[f32],
+    init: &[f32; LANES],
+    (dst, dst_rows): (&mut [f32], &[usize; MR]),
+    (valid, lanes, elu): (usize, usize, bool),
+) {
+    assert!(valid <= rows_per_tile(width) && lanes <= width, "{valid} rows, {lanes} lanes");
+    assert!(dst_rows[..valid].iter().all(|&r| r + lanes <= dst.len()), "a row writes past dst");
+    #[cfg(target_arch = "x86_64")]
+    if simd() {
+        check_rows(width, src, rows, taps, panel);
+        // SAFETY: as in `rows_tile`, and the asserts above bound the rows written.
+        #[expect(unsafe_code, reason = "calling a target_feature kernel after detection")]
+        unsafe {
+            let dst = dst.as_mut_ptr();
+            let out = avx2::Epilogue::Write { dst, rows: dst_rows, valid, lanes, elu };
+            avx2_rows(width, src, rows, taps, panel, init, out);
+        }
+        return;
+    }
+    let mut tile = [[0.0; LANES]; MR];
+    rows_tile(width, src, rows, taps, panel, init, &mut tile);
+    for (values, &at) in tile.iter_mut().zip(dst_rows).take(valid) {
+        if elu {
+            super::forward::elu_in_place(&mut values[..lanes]);
+        }
+        dst[at..at + lanes].copy_from_slice(&values[..lanes]);
+    }
+}
+
 /// [`rows_tile`] from zero, with row `i` of the result added into `dst[dst_rows[i] ..
 /// dst_rows[i] + width]` for the first `valid` rows, one after the other (rows may overlap),
 /// straight from the registers: the input gradient's scatter-add.
@@ -266,8 +304,11 @@ fn portable_cols<const W: usize, const R: usize>(
 #[expect(unsafe_code, reason = "AVX2 intrinsics on raw pointers, bounds checked by the callers")]
 mod avx2 {
     use std::arch::x86_64::{
-        __m256, _mm256_add_ps, _mm256_broadcast_ss, _mm256_fmadd_ps, _mm256_loadu_ps,
-        _mm256_storeu_ps,
+        __m256, _CMP_LT_OQ, _mm256_add_epi32, _mm256_add_ps, _mm256_andnot_ps, _mm256_blendv_ps,
+        _mm256_broadcast_ss, _mm256_castps_si256, _mm256_castsi256_ps, _mm256_cmp_ps,
+        _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps, _mm256_mul_ps,
+        _mm256_set1_epi32, _mm256_set1_ps, _mm256_setzero_ps, _mm256_slli_epi32, _mm256_storeu_ps,
+        _mm256_sub_epi32, _mm256_sub_ps,
     };
 
     use super::{MR, Tile};
@@ -278,6 +319,49 @@ mod avx2 {
         Store(&'a mut Tile),
         /// Added into `dst` at `rows[i]` for the first `valid` rows, in order.
         Add { dst: *mut f32, rows: &'a [usize; MR], valid: usize },
+        /// The first `lanes` lanes written to `dst` at `rows[i]` for the first `valid` rows,
+        /// after ELU when `elu`.
+        Write { dst: *mut f32, rows: &'a [usize; MR], valid: usize, lanes: usize, elu: bool },
+    }
+
+    /// `elu(z)` on 8 lanes: the same operations, in the same order, as
+    /// `forward::elu::<true>` (so both give the same bits).
+    #[target_feature(enable = "avx2,fma")]
+    fn elu8(z: __m256) -> __m256 {
+        const LN2_HI: f32 = 0.693_145_75;
+        const LN2_LO: f32 = 1.428_606_8e-6;
+        const SHIFT: f32 = 12_582_912.0;
+        let zero = _mm256_setzero_ps();
+        let neg = _mm256_min_ps(z, zero);
+        let shifted = _mm256_fmadd_ps(
+            _mm256_max_ps(neg, _mm256_set1_ps(-87.0)),
+            _mm256_set1_ps(std::f32::consts::LOG2_E),
+            _mm256_set1_ps(SHIFT),
+        );
+        let i = _mm256_sub_ps(shifted, _mm256_set1_ps(SHIFT));
+        let minus_i = _mm256_sub_ps(zero, i);
+        let r = _mm256_fmadd_ps(
+            minus_i,
+            _mm256_set1_ps(LN2_LO),
+            _mm256_fmadd_ps(minus_i, _mm256_set1_ps(LN2_HI), neg),
+        );
+        let mut p = _mm256_set1_ps(1.0 / 720.0);
+        for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 1.0 / 2.0, 1.0, 1.0] {
+            p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(c));
+        }
+        let bits = _mm256_sub_epi32(
+            _mm256_castps_si256(shifted),
+            _mm256_castps_si256(_mm256_set1_ps(SHIFT)),
+        );
+        let scale = _mm256_castsi256_ps(_mm256_slli_epi32(
+            _mm256_add_epi32(bits, _mm256_set1_epi32(127)),
+            23,
+        ));
+        // Below -87 the scalar version's exp is 0: the same -1 after the subtraction.
+        let tiny = _mm256_cmp_ps(neg, _mm256_set1_ps(-87.0), _CMP_LT_OQ);
+        let e = _mm256_andnot_ps(tiny, _mm256_mul_ps(p, scale));
+        let e = _mm256_sub_ps(e, _mm256_set1_ps(1.0));
+        _mm256_blendv_ps(z, e, _mm256_cmp_ps(z, zero, _CMP_LT_OQ))
     }
 
     /// `R` rows of `V` vectors of 8 lanes.
@@ -285,7 +369,7 @@ mod avx2 {
     /// # Safety
     /// AVX2 and FMA must be available; `src[rows[i] + taps[k]]` and `panel[k·8V .. k·8V + 8V]`
     /// must be in bounds for every `i < R` and `k`, and with `Epilogue::Add`, `dst[rows[i] ..
-    /// rows[i] + 8V]` for every `i < valid`.
+    /// rows[i] + 8V]` for every `i < valid` (`.. rows[i] + lanes]` with `Epilogue::Write`).
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn rows<const V: usize, const R: usize>(
         src: *const f32,
@@ -313,9 +397,25 @@ mod avx2 {
             }
             match out {
                 Epilogue::Store(tile) => {
-                    for i in 0..R {
-                        for v in 0..V {
-                            _mm256_storeu_ps(tile[i].as_mut_ptr().add(8 * v), acc[i][v]);
+                    for (row, acc) in tile.iter_mut().zip(&acc) {
+                        for (v, acc) in acc.iter().enumerate() {
+                            _mm256_storeu_ps(row.as_mut_ptr().add(8 * v), *acc);
+                        }
+                    }
+                }
+                Epilogue::Write { dst, rows, valid, lanes, elu } => {
+                    for (i, acc) in acc.iter().enumerate().take(valid.min(R)) {
+                        let at = dst.add(rows[i]);
+                        for (v, acc) in acc.iter().enumerate() {
+                            let value = if elu { elu8(*acc) } else { *acc };
+                            if 8 * (v + 1) <= lanes {
+                                _mm256_storeu_ps(at.add(8 * v), value);
+                            } else if 8 * v < lanes {
+                                let mut part = [0.0f32; 8];
+                                _mm256_storeu_ps(part.as_mut_ptr(), value);
+                                let n = lanes - 8 * v;
+                                std::ptr::copy_nonoverlapping(part.as_ptr(), at.add(8 * v), n);
+                            }
                         }
                     }
                 }
@@ -363,9 +463,9 @@ mod avx2 {
                     }
                 }
             }
-            for i in 0..R {
-                for v in 0..V {
-                    _mm256_storeu_ps(tile[i].as_mut_ptr().add(8 * v), acc[i][v]);
+            for (row, acc) in tile.iter_mut().zip(&acc) {
+                for (v, acc) in acc.iter().enumerate() {
+                    _mm256_storeu_ps(row.as_mut_ptr().add(8 * v), *acc);
                 }
             }
         }
@@ -446,6 +546,38 @@ mod tests {
             rows_tile_add(width, &src, &rows, &taps, &panel, &mut got, &dst_rows, valid);
             for (g, w) in got.iter().zip(&want) {
                 assert!((g - w).abs() < 1e-5, "width {width}: {got:?} against {want:?}");
+            }
+        }
+    }
+
+    /// The write epilogue (ELU in registers, partial lane counts) against the tile, the scalar
+    /// ELU and a copy.
+    #[test]
+    fn writing_a_tile_with_elu_matches_the_tile_and_the_scalar_elu() {
+        let src: Vec<f32> = (0..300).map(|i| ((i * 7 % 23) as f32 - 11.0) / 3.0).collect();
+        let taps = Offsets::new((0..9).collect());
+        let panel: Vec<f32> = (0..9 * 24).map(|i| ((i * 5 % 17) as f32 - 8.0) / 4.0).collect();
+        let rows = [0, 5, 10, 15, 20, 25];
+        let init: [f32; LANES] = std::array::from_fn(|l| l as f32 * 0.3 - 3.0);
+        for (width, lanes) in [(8, 4), (16, 16), (16, 12), (24, 24)] {
+            let valid = rows_per_tile(width);
+            let dst_rows = std::array::from_fn(|i| i * 30);
+            let mut got = vec![7.0f32; 200];
+            let args = (valid, lanes, true);
+            rows_tile_write(width, &src, &rows, &taps, &panel, &init, (&mut got, &dst_rows), args);
+            let mut tile = [[0.0; LANES]; MR];
+            rows_tile(width, &src, &rows, &taps, &panel, &init, &mut tile);
+            let mut want = vec![7.0f32; 200];
+            for (values, &at) in tile.iter_mut().zip(&dst_rows).take(valid) {
+                super::super::forward::elu_in_place(&mut values[..lanes]);
+                want[at..at + lanes].copy_from_slice(&values[..lanes]);
+            }
+            assert!(want.iter().any(|v| *v < 0.0 && *v > -1.0), "some ELU values are curved");
+            for (g, w) in got.iter().zip(&want) {
+                assert!(
+                    (g - w).abs() <= 1e-6 * w.abs().max(1.0),
+                    "{width}/{lanes}: {g} against {w}"
+                );
             }
         }
     }
