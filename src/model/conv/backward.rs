@@ -11,9 +11,9 @@
 //!   of reduction indices that is contiguous in memory, added back into the input gradient row
 //!   by row (overlapping patches add up in order); threads take whole samples.
 
-use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape};
+use candle_core::{CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape};
 
-use super::forward::{split_units, threads_for};
+use super::forward::{threads_for, zeroed_split};
 use super::geometry::{Dims, InputLayout, blocks, contiguous_blocks, pack_transposed};
 use super::kernel::{LANES, MR, Offsets, Tile, cols_tile, rows_per_tile, rows_tile, rows_tile_add};
 use super::slice;
@@ -25,7 +25,10 @@ const POSITIONS_PER_BLOCK: usize = 256;
 
 /// `dW` (O, C, K, K) followed by `db` (O), in one vector: the bias gradient is summed from the
 /// gradient rows the weight gradient copies anyway (a pass over them saved).
-fn weight_grad(x: &[f32], g: &[f32], d: &Dims) -> Vec<f32> {
+/// With `elu_out`, `g` is the gradient after the ELU and the ELU's gradient is applied here,
+/// row by row (for the first layer, whose `g` nothing else reads: a pass over 7 million values
+/// and their buffer saved).
+fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f32> {
     let (o, patch, rows) = (d.o, d.patch(), d.rows());
     let out_blocks = blocks(0, o);
     let padded = out_blocks.last().map_or(0, |b| b.start + b.width);
@@ -50,8 +53,16 @@ fn weight_grad(x: &[f32], g: &[f32], d: &Dims) -> Vec<f32> {
                     // Padded rows, so a block's last lanes read zeros, not the next row.
                     for (q, row) in (first..last).zip(block_g.chunks_mut(padded)) {
                         let g_row = &g[q * o..(q + 1) * o];
-                        row[..o].copy_from_slice(g_row);
-                        for (db, v) in sum[patch * o..].iter_mut().zip(g_row) {
+                        match elu_out {
+                            Some(y) => {
+                                let y_row = &y[q * o..(q + 1) * o];
+                                for ((v, dy), y) in row.iter_mut().zip(g_row).zip(y_row) {
+                                    *v = elu_grad(*dy, *y);
+                                }
+                            }
+                            None => row[..o].copy_from_slice(g_row),
+                        }
+                        for (db, v) in sum[patch * o..].iter_mut().zip(&row[..o]) {
                             *db += *v;
                         }
                     }
@@ -108,9 +119,8 @@ fn input_grad(g: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
     // Row q of the GEMM reads g[q·o + k] for k in 0..o.
     let taps = Offsets::new((0..o as u32).collect());
     let zero = [0.0f32; LANES];
-    let mut dx = vec![0.0f32; d.n * in_sample];
     let threads = threads_for(d.rows() * d.patch() * o, d.n);
-    split_units(&mut dx, in_sample, threads, |first_sample, chunk| {
+    zeroed_split(d.n * in_sample, in_sample, threads, |first_sample, chunk| {
         let origin = first_sample * in_sample;
         let (q0, count) = (first_sample * positions, chunk.len() / in_sample * positions);
         let mut tile: Tile = [[0.0; LANES]; MR];
@@ -139,8 +149,13 @@ fn input_grad(g: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
                 }
             }
         }
-    });
-    dx
+    })
+}
+
+/// `dy · elu'` at an ELU output `y`.
+#[inline]
+fn elu_grad(dy: f32, y: f32) -> f32 {
+    if y > 0.0 { dy } else { dy * (y + 1.0) }
 }
 
 /// `(dy, y) -> dy ⊙ elu'(y)`, from the ELU's output: 1 where it is positive, `y + 1` (that is
@@ -163,14 +178,13 @@ impl CustomOp2 for EluGrad {
         if dy.len() != y.len() {
             candle_core::bail!("elu gradient: {:?} against {:?}", l1.dims(), l2.dims());
         }
-        let mut g = vec![0.0f32; dy.len()];
         // An elementwise pass over up to 7 million values (the first layer's output at batch
         // 100): on every core.
         let threads = threads_for(dy.len() * 4, dy.len());
-        split_units(&mut g, 1, threads, |first, chunk| {
+        let g = zeroed_split(dy.len(), 1, threads, |first, chunk| {
             let (dy, y) = (&dy[first..first + chunk.len()], &y[first..first + chunk.len()]);
             for ((g, d), y) in chunk.iter_mut().zip(dy).zip(y) {
-                *g = if *y > 0.0 { *d } else { d * (y + 1.0) };
+                *g = elu_grad(*d, *y);
             }
         });
         Ok((CpuStorage::F32(g), l1.shape().clone()))
@@ -206,14 +220,16 @@ impl CustomOp2 for InputGrad {
     }
 }
 
-/// `(x, g) -> (dW, db)` as one (O·C·K·K + O) vector.
+/// `(x, g, y) -> (dW, db)` as one (O·C·K·K + O) vector; with `elu`, `g` is the gradient
+/// after the ELU whose output is `y` (else `y` is not read).
 pub(super) struct WeightGrad {
     pub(super) stride: usize,
     pub(super) layout: InputLayout,
     pub(super) weight: (usize, usize, usize, usize),
+    pub(super) elu: bool,
 }
 
-impl CustomOp2 for WeightGrad {
+impl CustomOp3 for WeightGrad {
     fn name(&self) -> &'static str {
         "pitwall-conv2d-weight-grad"
     }
@@ -224,13 +240,20 @@ impl CustomOp2 for WeightGrad {
         l1: &Layout,
         s2: &CpuStorage,
         l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
         let (o, c, k, k2) = self.weight;
         let d = Dims::of(l1.dims(), &[o, c, k, k2], self.stride, self.layout)?;
-        if l2.dims() != [d.n, d.oh, d.ow, d.o] {
-            candle_core::bail!("conv2d weight gradient: the output gradient is {:?}", l2.dims());
+        if l2.dims() != [d.n, d.oh, d.ow, d.o] || (self.elu && l3.dims() != l2.dims()) {
+            candle_core::bail!(
+                "conv2d weight gradient: the output gradient is {:?}, the output {:?}",
+                l2.dims(),
+                l3.dims()
+            );
         }
-        let dw_db = weight_grad(slice(s1, l1)?, slice(s2, l2)?, &d);
+        let y = if self.elu { Some(slice(s3, l3)?) } else { None };
+        let dw_db = weight_grad(slice(s1, l1)?, slice(s2, l2)?, y, &d);
         Ok((CpuStorage::F32(dw_db), Shape::from(o * c * k * k2 + o)))
     }
 }

@@ -15,27 +15,49 @@ pub(super) fn threads_for(macs: usize, units: usize) -> usize {
     cores.min(units).min(macs / MACS_PER_THREAD).max(1)
 }
 
-/// Runs `work(first_unit, chunk)` over `out` cut into `threads` runs of whole units of
-/// `unit_len` elements; the last run on the calling thread.
-pub(super) fn split_units(
-    out: &mut [f32],
+/// A vector of `len` values made by `work(first_unit, chunk)` on `threads` runs of whole
+/// units of `unit_len` elements (the last run on the calling thread), each chunk zeroed by its
+/// own thread first. Zeroing on the calling thread before the work (as `vec![0.0; len]` does
+/// once freed memory is reused, see `model::memory`) was about 12 ms of one core per training
+/// step.
+pub(super) fn zeroed_split(
+    len: usize,
     unit_len: usize,
     threads: usize,
     work: impl Fn(usize, &mut [f32]) + Sync,
-) {
-    let units = out.len() / unit_len.max(1);
+) -> Vec<f32> {
+    let mut out: Vec<f32> = Vec::with_capacity(len);
+    let units = len / unit_len.max(1);
     let per_thread = units.div_ceil(threads.max(1)).max(1);
     std::thread::scope(|scope| {
-        let mut chunks = out.chunks_mut(per_thread * unit_len).enumerate().peekable();
+        let spare = &mut out.spare_capacity_mut()[..len];
+        let mut chunks = spare.chunks_mut(per_thread * unit_len.max(1)).enumerate().peekable();
         while let Some((t, chunk)) = chunks.next() {
             let work = &work;
-            if chunks.peek().is_none() {
+            let mut run = move || {
+                for v in chunk.iter_mut() {
+                    v.write(0.0);
+                }
+                // SAFETY: every element of the chunk was initialised just above, and
+                // MaybeUninit<f32> has f32's layout.
+                #[expect(unsafe_code, reason = "MaybeUninit slices have no stable init cast")]
+                let chunk = unsafe { &mut *(std::ptr::from_mut(chunk) as *mut [f32]) };
                 work(t * per_thread, chunk);
+            };
+            if chunks.peek().is_none() {
+                run();
             } else {
-                scope.spawn(move || work(t * per_thread, chunk));
+                scope.spawn(run);
             }
         }
     });
+    // SAFETY: the threads initialised all `len` elements (the chunks cover the spare
+    // capacity's first `len`), and the scope joined them.
+    #[expect(unsafe_code, reason = "setting the length of a vector its threads filled")]
+    unsafe {
+        out.set_len(len);
+    }
+    out
 }
 
 /// One block of output channels with its packed weights and its bias as the initial sum.
@@ -58,9 +80,8 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
         .collect();
     // Every block of one layer has the same width class (see `blocks`).
     let mr = rows_per_tile(panels[0].block.width);
-    let mut y = vec![0.0f32; d.rows() * o];
     let threads = threads_for(d.rows() * d.patch() * o, d.rows().div_ceil(MR));
-    split_units(&mut y, o, threads, |first, chunk| {
+    zeroed_split(d.rows() * o, o, threads, |first, chunk| {
         let count = chunk.len() / o;
         let mut bases = d.row_bases(first);
         for start in (0..count).step_by(mr) {
@@ -87,8 +108,7 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
                 );
             }
         }
-    });
-    y
+    })
 }
 
 /// `v = elu(v)` (alpha 1), branch-free so that it vectorises: libm's `expm1f`, one call per
@@ -168,8 +188,8 @@ mod tests {
 
     #[test]
     fn work_is_split_into_whole_units_covering_the_output() {
-        let mut out = vec![0.0f32; 7 * 3];
-        split_units(&mut out, 3, 2, |first, chunk| {
+        let out = zeroed_split(7 * 3, 3, 2, |first, chunk| {
+            assert!(chunk.iter().all(|v| *v == 0.0), "each chunk starts zeroed");
             for (i, unit) in chunk.chunks_mut(3).enumerate() {
                 unit.fill((first + i) as f32);
             }

@@ -87,15 +87,18 @@ impl CustomOp3 for Conv2dOp {
         dy: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let dy = dy.contiguous()?;
+        let (stride, layout) = (self.stride, self.layout);
+        if !self.input_grad {
+            // Nothing but the weight gradient reads `g`: the ELU's gradient goes into it.
+            let (dw, db) =
+                weight_and_bias_grads(x, &dy, y, weight.dims4()?, stride, layout, self.elu)?;
+            return Ok((None, Some(dw), Some(db)));
+        }
         let g = if self.elu { dy.apply_op2_no_bwd(y, &EluGrad)? } else { dy };
-        let dx = if self.input_grad {
-            let op = InputGrad { stride: self.stride, layout: self.layout, x: x.dims4()? };
-            Some(g.apply_op2_no_bwd(weight, &op)?)
-        } else {
-            None
-        };
-        let (dw, db) = weight_grad(x, &g, weight.dims4()?, self.stride, self.layout)?;
-        Ok((dx, Some(dw), Some(db)))
+        let op = InputGrad { stride, layout, x: x.dims4()? };
+        let dx = g.apply_op2_no_bwd(weight, &op)?;
+        let (dw, db) = weight_grad(x, &g, weight.dims4()?, stride, layout)?;
+        Ok((Some(dx), Some(dw), Some(db)))
     }
 }
 
@@ -124,8 +127,22 @@ pub fn weight_grad(
     stride: usize,
     layout: InputLayout,
 ) -> Result<(Tensor, Tensor)> {
-    let op = WeightGrad { stride, layout, weight: weight_dims };
-    let both = x.contiguous()?.apply_op2_no_bwd(&g.contiguous()?, &op)?;
+    weight_and_bias_grads(x, g, g, weight_dims, stride, layout, false)
+}
+
+/// `(dW, db)` from `x` and the output gradient `g`; with `elu`, `g` is the gradient after the
+/// ELU whose output is `y`.
+fn weight_and_bias_grads(
+    x: &Tensor,
+    g: &Tensor,
+    y: &Tensor,
+    weight_dims: (usize, usize, usize, usize),
+    stride: usize,
+    layout: InputLayout,
+    elu: bool,
+) -> Result<(Tensor, Tensor)> {
+    let op = WeightGrad { stride, layout, weight: weight_dims, elu };
+    let both = x.contiguous()?.apply_op3_no_bwd(&g.contiguous()?, &y.contiguous()?, &op)?;
     let (o, c, k, k2) = weight_dims;
     let dw = both.narrow(0, 0, o * c * k * k2)?.reshape(weight_dims)?;
     Ok((dw, both.narrow(0, o * c * k * k2, o)?))
