@@ -14,7 +14,7 @@
 use candle_core::{CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape};
 
 use super::forward::{threads_for, zeroed_split};
-use super::geometry::{Dims, InputLayout, blocks, contiguous_blocks, pack_transposed};
+use super::geometry::{Dims, InputLayout, contiguous_blocks, mixed_blocks, pack_transposed};
 use super::kernel::{LANES, MR, Offsets, Tile, cols_tile, rows_per_tile, rows_tile, rows_tile_add};
 use super::slice;
 
@@ -30,9 +30,9 @@ const POSITIONS_PER_BLOCK: usize = 256;
 /// and their buffer saved).
 fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f32> {
     let (o, patch, rows) = (d.o, d.patch(), d.rows());
-    let out_blocks = blocks(0, o);
+    // Each block tiles the reduction on its own, so blocks may differ in rows per tile.
+    let out_blocks = mixed_blocks(0, o);
     let padded = out_blocks.last().map_or(0, |b| b.start + b.width);
-    let mr = rows_per_tile(out_blocks[0].width);
     let threads = threads_for(rows * patch * o, rows.div_ceil(POSITIONS_PER_BLOCK));
     let per_thread = rows.div_ceil(threads);
     // One (patch + 1) x o partial sum per thread: row r holding dW[..][r], then db.
@@ -67,6 +67,7 @@ fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f
                         }
                     }
                     for b in out_blocks {
+                        let mr = rows_per_tile(b.width);
                         for r0 in (0..patch).step_by(mr) {
                             let valid = (patch - r0).min(mr);
                             let offs =

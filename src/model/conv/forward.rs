@@ -1,8 +1,8 @@
 //! The forward pass: `y[q][o] = elu(b[o] + Σ_r x[row_base(q) + tap_offset(r)] · w[o][r])`,
 //! written NHWC (a row of `O` channels per output position), in tiles of 6 positions by 8 or
-//! 16 channels or 3 by 24; and the work split across the cores.
+//! 16 channels or 3 by 24 (channels in 24-lane blocks as far as they go); and the work split across the cores.
 
-use super::geometry::{Block, Dims, blocks, pack_weights};
+use super::geometry::{Block, Dims, mixed_blocks, pack_weights};
 use super::kernel::{LANES, MR, Offsets, rows_per_tile, rows_tile_write};
 
 /// Multiply-adds below which one more thread costs more than it saves (a thread's start and
@@ -70,7 +70,7 @@ struct Panel {
 pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Dims) -> Vec<f32> {
     let o = d.o;
     let taps = Offsets::new(d.tap_offsets());
-    let panels: Vec<Panel> = blocks(0, o)
+    let panels: Vec<Panel> = mixed_blocks(0, o)
         .into_iter()
         .map(|block| {
             let mut init = [0.0f32; LANES];
@@ -78,14 +78,12 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
             Panel { block, weights: pack_weights(weight, d, block), bias: init }
         })
         .collect();
-    // Every block of one layer has the same width class (see `blocks`).
-    let mr = rows_per_tile(panels[0].block.width);
     let threads = threads_for(d.rows() * d.patch() * o, d.rows().div_ceil(MR));
     zeroed_split(d.rows() * o, o, threads, |first, chunk| {
         let count = chunk.len() / o;
         let mut bases = d.row_bases(first);
-        for start in (0..count).step_by(mr) {
-            let valid = (count - start).min(mr);
+        for start in (0..count).step_by(MR) {
+            let valid = (count - start).min(MR);
             let mut rows = [0; MR];
             for row in rows.iter_mut().take(valid) {
                 *row = bases.next().unwrap_or(0);
@@ -95,17 +93,22 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
             rows[valid..].fill(last);
             for panel in &panels {
                 let b = panel.block;
-                let out: [usize; MR] = std::array::from_fn(|i| (start + i) * o + b.start);
-                rows_tile_write(
-                    b.width,
-                    x,
-                    &rows,
-                    &taps,
-                    &panel.weights,
-                    &panel.bias,
-                    (chunk, &out),
-                    (valid, b.valid, elu),
-                );
+                // A 24-lane block covers the 6 rows in two calls of 3.
+                let mr = rows_per_tile(b.width);
+                for sub in (0..valid).step_by(mr) {
+                    let sub_rows = std::array::from_fn(|i| rows[(sub + i).min(MR - 1)]);
+                    let out = std::array::from_fn(|i| (start + sub + i) * o + b.start);
+                    rows_tile_write(
+                        b.width,
+                        x,
+                        &sub_rows,
+                        &taps,
+                        &panel.weights,
+                        &panel.bias,
+                        (chunk, &out),
+                        ((valid - sub).min(mr), b.valid, elu),
+                    );
+                }
             }
         }
     })
