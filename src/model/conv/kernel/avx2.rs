@@ -1,0 +1,166 @@
+//! The AVX2 and FMA versions of the micro-kernels (see the parent module), compiled with
+//! those features enabled and called only after they were detected at run time.
+#![expect(unsafe_code, reason = "AVX2 intrinsics on raw pointers, bounds checked by the callers")]
+
+use std::arch::x86_64::{
+    __m256, _CMP_LT_OQ, _mm256_add_epi32, _mm256_add_ps, _mm256_andnot_ps, _mm256_blendv_ps,
+    _mm256_broadcast_ss, _mm256_castps_si256, _mm256_castsi256_ps, _mm256_cmp_ps, _mm256_fmadd_ps,
+    _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps, _mm256_mul_ps, _mm256_set1_epi32,
+    _mm256_set1_ps, _mm256_setzero_ps, _mm256_slli_epi32, _mm256_storeu_ps, _mm256_sub_epi32,
+    _mm256_sub_ps,
+};
+
+use super::{MR, Tile};
+
+/// Where a rows kernel's result goes.
+pub(super) enum Epilogue<'a> {
+    /// Into a tile.
+    Store(&'a mut Tile),
+    /// Added into `dst` at `rows[i]` for the first `valid` rows, in order.
+    Add { dst: *mut f32, rows: &'a [usize; MR], valid: usize },
+    /// The first `lanes` lanes written to `dst` at `rows[i]` for the first `valid` rows,
+    /// after ELU when `elu`.
+    Write { dst: *mut f32, rows: &'a [usize; MR], valid: usize, lanes: usize, elu: bool },
+}
+
+/// `elu(z)` on 8 lanes: the same operations, in the same order, as
+/// `forward::elu::<true>` (so both give the same bits).
+#[target_feature(enable = "avx2,fma")]
+fn elu8(z: __m256) -> __m256 {
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    const SHIFT: f32 = 12_582_912.0;
+    let zero = _mm256_setzero_ps();
+    let neg = _mm256_min_ps(z, zero);
+    let shifted = _mm256_fmadd_ps(
+        _mm256_max_ps(neg, _mm256_set1_ps(-87.0)),
+        _mm256_set1_ps(std::f32::consts::LOG2_E),
+        _mm256_set1_ps(SHIFT),
+    );
+    let i = _mm256_sub_ps(shifted, _mm256_set1_ps(SHIFT));
+    let minus_i = _mm256_sub_ps(zero, i);
+    let r = _mm256_fmadd_ps(
+        minus_i,
+        _mm256_set1_ps(LN2_LO),
+        _mm256_fmadd_ps(minus_i, _mm256_set1_ps(LN2_HI), neg),
+    );
+    let mut p = _mm256_set1_ps(1.0 / 720.0);
+    for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 1.0 / 2.0, 1.0, 1.0] {
+        p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(c));
+    }
+    let bits =
+        _mm256_sub_epi32(_mm256_castps_si256(shifted), _mm256_castps_si256(_mm256_set1_ps(SHIFT)));
+    let scale =
+        _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_add_epi32(bits, _mm256_set1_epi32(127)), 23));
+    // Below -87 the scalar version's exp is 0: the same -1 after the subtraction.
+    let tiny = _mm256_cmp_ps(neg, _mm256_set1_ps(-87.0), _CMP_LT_OQ);
+    let e = _mm256_andnot_ps(tiny, _mm256_mul_ps(p, scale));
+    let e = _mm256_sub_ps(e, _mm256_set1_ps(1.0));
+    _mm256_blendv_ps(z, e, _mm256_cmp_ps(z, zero, _CMP_LT_OQ))
+}
+
+/// `R` rows of `V` vectors of 8 lanes.
+///
+/// # Safety
+/// AVX2 and FMA must be available; `src[rows[i] + taps[k]]` and `panel[k·8V .. k·8V + 8V]`
+/// must be in bounds for every `i < R` and `k`, and with `Epilogue::Add`, `dst[rows[i] ..
+/// rows[i] + 8V]` for every `i < valid` (`.. rows[i] + lanes]` with `Epilogue::Write`).
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn rows<const V: usize, const R: usize>(
+    src: *const f32,
+    rows: &[usize; MR],
+    taps: &[u32],
+    panel: *const f32,
+    init: &[f32; super::LANES],
+    out: Epilogue<'_>,
+) {
+    // SAFETY (whole body): the caller's contract above.
+    unsafe {
+        let init: [__m256; V] = std::array::from_fn(|v| _mm256_loadu_ps(init.as_ptr().add(8 * v)));
+        let mut acc = [init; R];
+        let starts: [*const f32; R] = std::array::from_fn(|i| src.add(rows[i]));
+        for (k, &tap) in taps.iter().enumerate() {
+            let bk = panel.add(k * 8 * V);
+            let b: [__m256; V] = std::array::from_fn(|v| _mm256_loadu_ps(bk.add(8 * v)));
+            for i in 0..R {
+                let a = _mm256_broadcast_ss(&*starts[i].add(tap as usize));
+                for v in 0..V {
+                    acc[i][v] = _mm256_fmadd_ps(a, b[v], acc[i][v]);
+                }
+            }
+        }
+        match out {
+            Epilogue::Store(tile) => {
+                for (row, acc) in tile.iter_mut().zip(&acc) {
+                    for (v, acc) in acc.iter().enumerate() {
+                        _mm256_storeu_ps(row.as_mut_ptr().add(8 * v), *acc);
+                    }
+                }
+            }
+            Epilogue::Write { dst, rows, valid, lanes, elu } => {
+                for (i, acc) in acc.iter().enumerate().take(valid.min(R)) {
+                    let at = dst.add(rows[i]);
+                    for (v, acc) in acc.iter().enumerate() {
+                        let value = if elu { elu8(*acc) } else { *acc };
+                        if 8 * (v + 1) <= lanes {
+                            _mm256_storeu_ps(at.add(8 * v), value);
+                        } else if 8 * v < lanes {
+                            let mut part = [0.0f32; 8];
+                            _mm256_storeu_ps(part.as_mut_ptr(), value);
+                            let n = lanes - 8 * v;
+                            std::ptr::copy_nonoverlapping(part.as_ptr(), at.add(8 * v), n);
+                        }
+                    }
+                }
+            }
+            Epilogue::Add { dst, rows, valid } => {
+                // Row by row, loads after the previous row's stores: patches overlap.
+                for (i, acc) in acc.iter().enumerate().take(valid.min(R)) {
+                    let at = dst.add(rows[i]);
+                    for (v, acc) in acc.iter().enumerate() {
+                        let p = at.add(8 * v);
+                        _mm256_storeu_ps(p, _mm256_add_ps(_mm256_loadu_ps(p), *acc));
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `R` rows of `V` vectors of 8 lanes, accumulating into `tile`.
+///
+/// # Safety
+/// AVX2 and FMA must be available; `src[bases[j] + offs[i]]` and `g[j·g_stride ..
+/// j·g_stride + 8V]` must be in bounds for every `i < R` and `j`.
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn cols<const V: usize, const R: usize>(
+    src: *const f32,
+    bases: &[u32],
+    offs: &[usize; MR],
+    g: *const f32,
+    g_stride: usize,
+    tile: &mut Tile,
+) {
+    // SAFETY (whole body): the caller's contract above.
+    unsafe {
+        let mut acc: [[__m256; V]; R] = std::array::from_fn(|i| {
+            std::array::from_fn(|v| _mm256_loadu_ps(tile[i].as_ptr().add(8 * v)))
+        });
+        for (j, &base) in bases.iter().enumerate() {
+            let start = src.add(base as usize);
+            let gj = g.add(j * g_stride);
+            let b: [__m256; V] = std::array::from_fn(|v| _mm256_loadu_ps(gj.add(8 * v)));
+            for i in 0..R {
+                let a = _mm256_broadcast_ss(&*start.add(offs[i]));
+                for v in 0..V {
+                    acc[i][v] = _mm256_fmadd_ps(a, b[v], acc[i][v]);
+                }
+            }
+        }
+        for (row, acc) in tile.iter_mut().zip(&acc) {
+            for (v, acc) in acc.iter().enumerate() {
+                _mm256_storeu_ps(row.as_mut_ptr().add(8 * v), *acc);
+            }
+        }
+    }
+}

@@ -1,0 +1,317 @@
+//! The two GEMM micro-kernels every pass of the convolution is made of, each computing a tile
+//! of up to [`MR`] rows by 8, 16 or 24 lanes in registers:
+//!
+//! - [`rows_tile`]: `tile[i][l] = init[l] + Σ_k src[rows[i] + taps[k]] · panel[k·width + l]`.
+//!   Each row has its own start in `src` and the reduction walks a table of offsets, so the
+//!   rows of the forward pass read the input image in place (no im2col) and the input
+//!   gradient's rows read the output gradient (`taps` = `0..O`).
+//! - [`cols_tile`]: `tile[i][l] += Σ_j src[bases[j] + offs[i]] · g[j·g_stride + l]`: the weight
+//!   gradient, a reduction over output positions `j` of input patch elements against the output
+//!   gradient's channels.
+//!
+//! With AVX2 and FMA (detected at run time) the tile lives in `ymm` accumulators: 6 rows of
+//! two 8-lane vectors (12 accumulators, 2 weight vectors and a broadcast: 15 of the 16
+//! registers), one broadcast per row and one multiply-add per vector. An 8-lane tile (6
+//! multiply-adds for 8 loads) is only the tail of a row of channels; channel counts that are
+//! multiples of 24 use 3 rows of three vectors instead (4 rows would need all 16 registers,
+//! and LLVM then spills an accumulator: measured slower). Elsewhere the
+//! same loops run portably (the compiler vectorises them for the baseline target).
+//!
+//! The safe entry points check every index the kernels will touch before the unchecked loops.
+
+use std::sync::OnceLock;
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
+#[cfg(target_arch = "x86_64")]
+use avx2::Epilogue;
+
+/// Rows per tile, at most.
+pub(super) const MR: usize = 6;
+
+/// Lanes per row, at most.
+pub(super) const LANES: usize = 24;
+
+/// One tile of results (a `width`-lane block uses `rows_per_tile(width)` rows of `width`).
+pub(super) type Tile = [[f32; LANES]; MR];
+
+/// Rows a tile of `width` lanes has: 3 for 24 lanes (9 accumulators), else 6.
+pub(super) fn rows_per_tile(width: usize) -> usize {
+    if width == 24 { 3 } else { MR }
+}
+
+/// A table of offsets with its largest value, so a kernel call checks its bounds in O(1).
+#[derive(Debug, Clone)]
+pub(super) struct Offsets {
+    values: Vec<u32>,
+    max: usize,
+}
+
+impl Offsets {
+    pub fn new(values: Vec<u32>) -> Self {
+        let max = values.iter().copied().max().unwrap_or(0) as usize;
+        Self { values, max }
+    }
+
+    pub fn as_slice(&self) -> &[u32] {
+        &self.values
+    }
+
+    pub fn max(&self) -> usize {
+        self.max
+    }
+}
+
+pub(super) fn simd() -> bool {
+    static SIMD: OnceLock<bool> = OnceLock::new();
+    *SIMD.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    })
+}
+
+/// Whether the SIMD kernels run on this CPU (for benchmark reports).
+pub fn simd_name() -> &'static str {
+    if simd() { "avx2+fma" } else { "portable" }
+}
+
+/// See the module docs. `width` is 8, 16 or 24; rows past `rows_per_tile(width)` are unused.
+pub(super) fn rows_tile(
+    width: usize,
+    src: &[f32],
+    rows: &[usize; MR],
+    taps: &Offsets,
+    panel: &[f32],
+    init: &[f32; LANES],
+    tile: &mut Tile,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: a `Store` epilogue writes only the tile it borrows.
+        #[expect(unsafe_code, reason = "the SIMD kernel, bounds checked inside")]
+        let done = unsafe { simd_rows(width, src, rows, taps, panel, init, Epilogue::Store(tile)) };
+        if done {
+            return;
+        }
+    }
+    check_rows(width, src, rows, taps, panel);
+    match width {
+        8 => portable_rows::<8, 6>(src, rows, taps.as_slice(), panel, init, tile),
+        16 => portable_rows::<16, 6>(src, rows, taps.as_slice(), panel, init, tile),
+        _ => portable_rows::<24, 3>(src, rows, taps.as_slice(), panel, init, tile),
+    }
+}
+
+/// [`rows_tile`], with row `i` of the result (after ELU when `elu`) written to `dst[dst_rows[i]
+/// .. dst_rows[i] + lanes]` for the first `valid` rows, straight from the registers: the
+/// forward pass's output, with no tile copy and no second pass for the ELU.
+#[expect(clippy::too_many_arguments, reason = "a GEMM tile's operands")]
+pub(super) fn rows_tile_write(
+    width: usize,
+    src: &[f32],
+    rows: &[usize; MR],
+    taps: &Offsets,
+    panel: &[f32],
+    init: &[f32; LANES],
+    (dst, dst_rows): (&mut [f32], &[usize; MR]),
+    (valid, lanes, elu): (usize, usize, bool),
+) {
+    assert!(valid <= rows_per_tile(width) && lanes <= width, "{valid} rows, {lanes} lanes");
+    assert!(dst_rows[..valid].iter().all(|&r| r + lanes <= dst.len()), "a row writes past dst");
+    #[cfg(target_arch = "x86_64")]
+    {
+        let out = Epilogue::Write { dst: dst.as_mut_ptr(), rows: dst_rows, valid, lanes, elu };
+        // SAFETY: `dst` is borrowed exclusively and the asserts above bound the rows written.
+        #[expect(unsafe_code, reason = "the SIMD kernel, bounds checked inside")]
+        let done = unsafe { simd_rows(width, src, rows, taps, panel, init, out) };
+        if done {
+            return;
+        }
+    }
+    let mut tile = [[0.0; LANES]; MR];
+    rows_tile(width, src, rows, taps, panel, init, &mut tile);
+    for (values, &at) in tile.iter_mut().zip(dst_rows).take(valid) {
+        if elu {
+            super::forward::elu_in_place(&mut values[..lanes]);
+        }
+        dst[at..at + lanes].copy_from_slice(&values[..lanes]);
+    }
+}
+
+/// [`rows_tile`] from zero, with row `i` of the result added into `dst[dst_rows[i] ..
+/// dst_rows[i] + width]` for the first `valid` rows, one after the other (rows may overlap),
+/// straight from the registers: the input gradient's scatter-add.
+#[expect(clippy::too_many_arguments, reason = "a GEMM tile's operands")]
+pub(super) fn rows_tile_add(
+    width: usize,
+    src: &[f32],
+    rows: &[usize; MR],
+    taps: &Offsets,
+    panel: &[f32],
+    dst: &mut [f32],
+    dst_rows: &[usize; MR],
+    valid: usize,
+) {
+    let zero = [0.0f32; LANES];
+    assert!(valid <= rows_per_tile(width), "{valid} rows in a tile of {width} lanes");
+    assert!(dst_rows[..valid].iter().all(|&r| r + width <= dst.len()), "a row adds past dst");
+    #[cfg(target_arch = "x86_64")]
+    {
+        let out = Epilogue::Add { dst: dst.as_mut_ptr(), rows: dst_rows, valid };
+        // SAFETY: `dst` is borrowed exclusively and the asserts above bound the rows written.
+        #[expect(unsafe_code, reason = "the SIMD kernel, bounds checked inside")]
+        let done = unsafe { simd_rows(width, src, rows, taps, panel, &zero, out) };
+        if done {
+            return;
+        }
+    }
+    let mut tile = [[0.0; LANES]; MR];
+    rows_tile(width, src, rows, taps, panel, &zero, &mut tile);
+    for (values, &at) in tile.iter().zip(dst_rows).take(valid) {
+        for (acc, v) in dst[at..at + width].iter_mut().zip(values) {
+            *acc += *v;
+        }
+    }
+}
+
+fn check_rows(width: usize, src: &[f32], rows: &[usize; MR], taps: &Offsets, panel: &[f32]) {
+    let top = rows[..rows_per_tile(width)].iter().copied().max().unwrap_or(0);
+    let k = taps.as_slice().len();
+    assert!(matches!(width, 8 | 16 | 24), "tile width {width}");
+    assert!(k == 0 || top + taps.max() < src.len(), "a row reads past its input");
+    assert!(panel.len() >= k * width, "the weight panel is short");
+}
+
+/// Runs the AVX2 rows kernel into `out` when this CPU has AVX2 and FMA (after checking every
+/// read with `check_rows`); false, touching nothing, when it has not.
+///
+/// # Safety
+/// An `Epilogue::Add` or `Epilogue::Write` must point into a live buffer, borrowed exclusively,
+/// that holds every lane it names for its first `valid` rows.
+#[cfg(target_arch = "x86_64")]
+#[expect(unsafe_code, reason = "dispatching to target_feature kernels")]
+unsafe fn simd_rows(
+    width: usize,
+    src: &[f32],
+    rows: &[usize; MR],
+    taps: &Offsets,
+    panel: &[f32],
+    init: &[f32; LANES],
+    out: Epilogue<'_>,
+) -> bool {
+    if !simd() {
+        return false;
+    }
+    check_rows(width, src, rows, taps, panel);
+    let (src, taps, panel) = (src.as_ptr(), taps.as_slice(), panel.as_ptr());
+    // SAFETY: the features were detected above, `check_rows` bounds every read
+    // (src[rows[i] + taps[k]], panel[k·width + l] for l < width), the caller's contract every
+    // write.
+    unsafe {
+        match width {
+            8 => avx2::rows::<1, 6>(src, rows, taps, panel, init, out),
+            16 => avx2::rows::<2, 6>(src, rows, taps, panel, init, out),
+            _ => avx2::rows::<3, 3>(src, rows, taps, panel, init, out),
+        }
+    }
+    true
+}
+
+/// See the module docs. `width` is 8, 16 or 24 (rows as in [`rows_tile`]); `tile` is
+/// accumulated into.
+pub(super) fn cols_tile(
+    width: usize,
+    src: &[f32],
+    bases: &Offsets,
+    offs: &[usize; MR],
+    g: &[f32],
+    g_stride: usize,
+    tile: &mut Tile,
+) {
+    let j = bases.as_slice().len();
+    let top = offs[..rows_per_tile(width)].iter().copied().max().unwrap_or(0);
+    assert!(matches!(width, 8 | 16 | 24), "tile width {width}");
+    assert!(j == 0 || bases.max() + top < src.len(), "a patch element is past the input");
+    assert!(j == 0 || (j - 1) * g_stride + width <= g.len(), "the gradient block is short");
+    #[cfg(target_arch = "x86_64")]
+    if simd() {
+        // SAFETY: as in `rows_tile`: features detected, every index bounded by the asserts.
+        #[expect(unsafe_code, reason = "calling a target_feature kernel after detection")]
+        unsafe {
+            let (src, bases, g) = (src.as_ptr(), bases.as_slice(), g.as_ptr());
+            match width {
+                8 => avx2::cols::<1, 6>(src, bases, offs, g, g_stride, tile),
+                16 => avx2::cols::<2, 6>(src, bases, offs, g, g_stride, tile),
+                _ => avx2::cols::<3, 3>(src, bases, offs, g, g_stride, tile),
+            }
+        }
+        return;
+    }
+    match width {
+        8 => portable_cols::<8, 6>(src, bases.as_slice(), offs, g, g_stride, tile),
+        16 => portable_cols::<16, 6>(src, bases.as_slice(), offs, g, g_stride, tile),
+        _ => portable_cols::<24, 3>(src, bases.as_slice(), offs, g, g_stride, tile),
+    }
+}
+
+fn portable_rows<const W: usize, const R: usize>(
+    src: &[f32],
+    rows: &[usize; MR],
+    taps: &[u32],
+    panel: &[f32],
+    init: &[f32; LANES],
+    tile: &mut Tile,
+) {
+    let mut acc = [[0.0f32; W]; R];
+    for row in &mut acc {
+        row.copy_from_slice(&init[..W]);
+    }
+    for (&tap, b) in taps.iter().zip(panel.chunks_exact(W)) {
+        for (row, &start) in acc.iter_mut().zip(rows) {
+            let a = src[start + tap as usize];
+            for (v, &b) in row.iter_mut().zip(b) {
+                *v += a * b;
+            }
+        }
+    }
+    for (out, row) in tile.iter_mut().zip(&acc) {
+        out[..W].copy_from_slice(row);
+    }
+}
+
+fn portable_cols<const W: usize, const R: usize>(
+    src: &[f32],
+    bases: &[u32],
+    offs: &[usize; MR],
+    g: &[f32],
+    g_stride: usize,
+    tile: &mut Tile,
+) {
+    let mut acc = [[0.0f32; W]; R];
+    for (row, out) in acc.iter_mut().zip(tile.iter()) {
+        row.copy_from_slice(&out[..W]);
+    }
+    for (j, &base) in bases.iter().enumerate() {
+        let b = &g[j * g_stride..j * g_stride + W];
+        for (row, &off) in acc.iter_mut().zip(offs) {
+            let a = src[base as usize + off];
+            for (v, &b) in row.iter_mut().zip(b) {
+                *v += a * b;
+            }
+        }
+    }
+    for (out, row) in tile.iter_mut().zip(&acc) {
+        out[..W].copy_from_slice(row);
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,123 @@
+//! The kernels against the portable loops and the formulas they implement.
+
+use super::*;
+
+/// The SIMD kernels (when this CPU has them) against the portable ones, which are plain
+/// loops over the formulas in the module docs, for every tile shape.
+#[test]
+fn simd_and_portable_kernels_agree() {
+    let src: Vec<f32> = (0..500).map(|i| ((i * 37 % 101) as f32 - 50.0) / 50.0).collect();
+    let taps = Offsets::new(vec![0, 1, 2, 7, 40, 41, 99]);
+    let panel: Vec<f32> = (0..7 * 24).map(|i| ((i * 13 % 29) as f32 - 14.0) / 14.0).collect();
+    let rows = [0, 3, 10, 200, 201, 390];
+    let init: [f32; LANES] = std::array::from_fn(|l| l as f32 * 0.1);
+    let bases = Offsets::new(vec![0, 5, 17, 300]);
+    let offs = [0, 1, 2, 3, 50, 99];
+    for width in [8, 16, 24] {
+        let (mut fast, mut plain) = ([[0.0; LANES]; MR], [[0.0; LANES]; MR]);
+        rows_tile(width, &src, &rows, &taps, &panel, &init, &mut fast);
+        let t = taps.as_slice();
+        match width {
+            8 => portable_rows::<8, 6>(&src, &rows, t, &panel, &init, &mut plain),
+            16 => portable_rows::<16, 6>(&src, &rows, t, &panel, &init, &mut plain),
+            _ => portable_rows::<24, 3>(&src, &rows, t, &panel, &init, &mut plain),
+        }
+        assert_close(&fast, &plain, width);
+        // One element by the formula.
+        let want = init[2]
+            + t.iter()
+                .enumerate()
+                .map(|(k, &tap)| src[rows[2] + tap as usize] * panel[k * width + 2])
+                .sum::<f32>();
+        assert!((fast[2][2] - want).abs() < 1e-5, "{} against {want}", fast[2][2]);
+
+        let (mut fast, mut plain) = ([[1.0; LANES]; MR], [[1.0; LANES]; MR]);
+        cols_tile(width, &src, &bases, &offs, &panel, 30, &mut fast);
+        let b = bases.as_slice();
+        match width {
+            8 => portable_cols::<8, 6>(&src, b, &offs, &panel, 30, &mut plain),
+            16 => portable_cols::<16, 6>(&src, b, &offs, &panel, 30, &mut plain),
+            _ => portable_cols::<24, 3>(&src, b, &offs, &panel, 30, &mut plain),
+        }
+        assert_close(&fast, &plain, width);
+        let want = 1.0
+            + b.iter()
+                .enumerate()
+                .map(|(j, &base)| src[base as usize + offs[1]] * panel[j * 30 + 5])
+                .sum::<f32>();
+        assert!((fast[1][5] - want).abs() < 1e-5, "{} against {want}", fast[1][5]);
+    }
+}
+
+/// The fused scatter-add against the tile plus a plain add, with rows that overlap (each
+/// row must see the previous row's sum).
+#[test]
+fn adding_a_tile_into_overlapping_rows_matches_adding_it_row_by_row() {
+    let src: Vec<f32> = (0..300).map(|i| ((i * 7 % 23) as f32 - 11.0) / 11.0).collect();
+    let taps = Offsets::new((0..5).collect());
+    let panel: Vec<f32> = (0..5 * 24).map(|i| ((i * 5 % 17) as f32 - 8.0) / 8.0).collect();
+    let rows = [0, 5, 10, 15, 20, 25];
+    for width in [8, 16, 24] {
+        let valid = rows_per_tile(width) - 1;
+        let dst_rows = [0, 4, 8, 12, 16, 20];
+        let mut want: Vec<f32> = (0..64).map(|i| i as f32).collect();
+        let mut got = want.clone();
+        let mut tile = [[0.0; LANES]; MR];
+        rows_tile(width, &src, &rows, &taps, &panel, &[0.0; LANES], &mut tile);
+        for (values, &at) in tile.iter().zip(&dst_rows).take(valid) {
+            for (acc, v) in want[at..at + width].iter_mut().zip(values) {
+                *acc += *v;
+            }
+        }
+        rows_tile_add(width, &src, &rows, &taps, &panel, &mut got, &dst_rows, valid);
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).abs() < 1e-5, "width {width}: {got:?} against {want:?}");
+        }
+    }
+}
+
+/// The write epilogue (ELU in registers, partial lane counts) against the tile, the scalar
+/// ELU and a copy.
+#[test]
+fn writing_a_tile_with_elu_matches_the_tile_and_the_scalar_elu() {
+    let src: Vec<f32> = (0..300).map(|i| ((i * 7 % 23) as f32 - 11.0) / 3.0).collect();
+    let taps = Offsets::new((0..9).collect());
+    let panel: Vec<f32> = (0..9 * 24).map(|i| ((i * 5 % 17) as f32 - 8.0) / 4.0).collect();
+    let rows = [0, 5, 10, 15, 20, 25];
+    let init: [f32; LANES] = std::array::from_fn(|l| l as f32 * 0.3 - 3.0);
+    for (width, lanes) in [(8, 4), (16, 16), (16, 12), (24, 24)] {
+        let valid = rows_per_tile(width);
+        let dst_rows = std::array::from_fn(|i| i * 30);
+        let mut got = vec![7.0f32; 200];
+        let args = (valid, lanes, true);
+        rows_tile_write(width, &src, &rows, &taps, &panel, &init, (&mut got, &dst_rows), args);
+        let mut tile = [[0.0; LANES]; MR];
+        rows_tile(width, &src, &rows, &taps, &panel, &init, &mut tile);
+        let mut want = vec![7.0f32; 200];
+        for (values, &at) in tile.iter_mut().zip(&dst_rows).take(valid) {
+            crate::model::conv::forward::elu_in_place(&mut values[..lanes]);
+            want[at..at + lanes].copy_from_slice(&values[..lanes]);
+        }
+        assert!(want.iter().any(|v| *v < 0.0 && *v > -1.0), "some ELU values are curved");
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).abs() <= 1e-6 * w.abs().max(1.0), "{width}/{lanes}: {g} against {w}");
+        }
+    }
+}
+
+fn assert_close(a: &Tile, b: &Tile, width: usize) {
+    for (ra, rb) in a.iter().zip(b).take(rows_per_tile(width)) {
+        for (x, y) in ra[..width].iter().zip(&rb[..width]) {
+            assert!((x - y).abs() < 1e-5, "{x} against {y}");
+        }
+    }
+}
+
+#[test]
+#[should_panic(expected = "past its input")]
+fn a_row_past_the_input_is_refused() {
+    let src = [0.0f32; 10];
+    let taps = Offsets::new(vec![0, 5]);
+    let mut tile = [[0.0; LANES]; MR];
+    rows_tile(8, &src, &[0, 0, 0, 0, 0, 5], &taps, &[0.0; 16], &[0.0; LANES], &mut tile);
+}
