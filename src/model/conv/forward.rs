@@ -116,26 +116,14 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
 
 /// `v = elu(v)` (alpha 1), branch-free so that it vectorises: libm's `expm1f`, one call per
 /// negative value, cost a third of the GEMM's time in a single-frame forward pass. With AVX2
-/// and FMA the forward pass applies the same function in registers (`kernel`'s `elu8`); this
-/// one serves the portable kernels.
+/// and FMA the forward pass applies the same function in registers (`kernel`'s `elu8`, the
+/// same steps with fused multiply-adds); this one serves the portable kernels.
 pub(super) fn elu_in_place(values: &mut [f32]) {
-    elu::<false>(values);
-}
-
-/// `FMA`: whether `a·b + c` is one fused instruction (only where the CPU has it: elsewhere
-/// `mul_add` is a libm call).
-#[inline]
-fn elu<const FMA: bool>(values: &mut [f32]) {
     for v in values {
         let z = *v;
-        let e = exp_neg::<FMA>(z.min(0.0)) - 1.0;
+        let e = exp_neg(z.min(0.0)) - 1.0;
         *v = if z < 0.0 { e } else { z };
     }
-}
-
-#[inline]
-fn mul_add<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
-    if FMA { a.mul_add(b, c) } else { a * b + c }
 }
 
 /// `exp(z)` for `z <= 0`, relative error below 3e-7: `z = i·ln 2 + r` with `i` an integer
@@ -144,19 +132,19 @@ fn mul_add<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
 /// 1.2e-7), and `2^i` built in the exponent bits. Below -87 it returns 0 (ELU's `exp(z) - 1` is
 /// then -1 to f32 precision).
 #[inline]
-fn exp_neg<const FMA: bool>(z: f32) -> f32 {
+fn exp_neg(z: f32) -> f32 {
     // ln 2 = LN2_HI + LN2_LO; LN2_HI has 16 significant bits, so i * LN2_HI is exact.
     const LN2_HI: f32 = 0.693_145_75;
     const LN2_LO: f32 = 1.428_606_8e-6;
     // Rounding by adding 1.5·2^23 leaves i in the low mantissa bits: no `round` (a libm call
     // without SSE4.1) and no float-to-int conversion, so the loop stays in vector registers.
     const SHIFT: f32 = 12_582_912.0;
-    let shifted = mul_add::<FMA>(z.max(-87.0), std::f32::consts::LOG2_E, SHIFT);
+    let shifted = z.max(-87.0) * std::f32::consts::LOG2_E + SHIFT;
     let i = shifted - SHIFT;
-    let r = mul_add::<FMA>(-i, LN2_LO, mul_add::<FMA>(-i, LN2_HI, z));
+    let r = (z - i * LN2_HI) - i * LN2_LO;
     let mut p = 1.0 / 720.0;
     for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 1.0 / 2.0, 1.0, 1.0] {
-        p = mul_add::<FMA>(p, r, c);
+        p = p * r + c;
     }
     // i is in [-126, 0]: 2^i is the float with exponent bits i + 127.
     let i_bits = shifted.to_bits().wrapping_sub(SHIFT.to_bits());
@@ -174,13 +162,11 @@ mod tests {
         for i in 0..=870_000 {
             let z = -(i as f32) * 1e-4;
             let exact = f64::from(z).exp();
-            for got in [exp_neg::<false>(z), exp_neg::<true>(z)] {
-                worst = worst.max(((f64::from(got) - exact) / exact).abs());
-            }
+            worst = worst.max(((f64::from(exp_neg(z)) - exact) / exact).abs());
         }
         assert!(worst < 3e-7, "worst relative error {worst:e}");
-        assert_eq!(exp_neg::<false>(-100.0), 0.0);
-        assert_eq!(exp_neg::<true>(0.0), 1.0);
+        assert_eq!(exp_neg(-100.0), 0.0);
+        assert_eq!(exp_neg(0.0), 1.0);
         let mut row = [-0.75f32, 0.75, -19.75, 0.25];
         elu_in_place(&mut row);
         let want = [(-0.75f32).exp_m1(), 0.75, (-19.75f32).exp_m1(), 0.25];

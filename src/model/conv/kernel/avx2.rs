@@ -23,8 +23,8 @@ pub(super) enum Epilogue<'a> {
     Write { dst: *mut f32, rows: &'a [usize; MR], valid: usize, lanes: usize, elu: bool },
 }
 
-/// `elu(z)` on 8 lanes: the same operations, in the same order, as
-/// `forward::elu::<true>` (so both give the same bits).
+/// `elu(z)` on 8 lanes: `forward::elu_in_place`'s steps, with fused multiply-adds (tested
+/// against libm in `kernel::tests`).
 #[target_feature(enable = "avx2,fma")]
 fn elu8(z: __m256) -> __m256 {
     const LN2_HI: f32 = 0.693_145_75;
@@ -163,4 +163,14 @@ pub(super) unsafe fn cols<const V: usize, const R: usize>(
             }
         }
     }
+}
+
+/// [`elu8`] on one vector's worth of values, for the accuracy test.
+#[cfg(test)]
+#[target_feature(enable = "avx2,fma")]
+pub(super) fn elu_lanes(values: [f32; 8]) -> [f32; 8] {
+    let mut out = [0.0f32; 8];
+    // SAFETY: both arrays hold 8 floats.
+    unsafe { _mm256_storeu_ps(out.as_mut_ptr(), elu8(_mm256_loadu_ps(values.as_ptr()))) };
+    out
 }

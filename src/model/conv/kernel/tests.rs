@@ -2,6 +2,38 @@
 
 use super::*;
 
+/// The ELU the SIMD forward pass applies in registers, against f64 `expm1` over [-87, 0]:
+/// within 4e-7 (its `exp` is within 3e-7 relative, then the `- 1` rounds to f32), and exact
+/// -1 and identity where they must be.
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn the_registers_elu_matches_libm() {
+    if !simd() {
+        return;
+    }
+    let mut worst: f64 = 0.0;
+    for chunk in (0..=870_000).collect::<Vec<i32>>().chunks(8) {
+        let mut z = [0.0f32; 8];
+        for (z, &i) in z.iter_mut().zip(chunk) {
+            *z = -(i as f32) * 1e-4;
+        }
+        // SAFETY: the CPU has AVX2 and FMA (checked above).
+        #[expect(unsafe_code, reason = "calling a target_feature function after detection")]
+        let e = unsafe { avx2::elu_lanes(z) };
+        for (z, e) in z.iter().zip(e) {
+            worst = worst.max((f64::from(e) - f64::from(*z).exp_m1()).abs());
+        }
+    }
+    assert!(worst < 4e-7, "worst error {worst:e}");
+    // SAFETY: as above.
+    #[expect(unsafe_code, reason = "calling a target_feature function after detection")]
+    let e = unsafe { avx2::elu_lanes([-100.0, -87.5, 0.0, 2.5, -0.5, 1e-8, -1e-8, 40.0]) };
+    assert_eq!(e[..4], [-1.0, -1.0, 0.0, 2.5]);
+    assert!((e[4] - (-0.5f32).exp_m1()).abs() < 1e-7, "{e:?}");
+    assert_eq!(e[5], 1e-8);
+    assert_eq!(e[7], 40.0);
+}
+
 /// The SIMD kernels (when this CPU has them) against the portable ones, which are plain
 /// loops over the formulas in the module docs, for every tile shape.
 #[test]
