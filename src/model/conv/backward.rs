@@ -13,7 +13,7 @@
 
 use candle_core::{CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape};
 
-use super::forward::{threads_for, zeroed_split};
+use super::forward::{threads_for, units_per_piece, zeroed_split};
 use super::geometry::{Dims, InputLayout, contiguous_blocks, mixed_blocks, pack_transposed};
 use super::kernel::{LANES, MR, Offsets, Tile, cols_tile, rows_per_tile, rows_tile, rows_tile_add};
 use super::slice;
@@ -121,7 +121,8 @@ fn input_grad(g: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
     let taps = Offsets::new((0..o as u32).collect());
     let zero = [0.0f32; LANES];
     let threads = threads_for(d.rows() * d.patch() * o, d.n);
-    zeroed_split(d.n * in_sample, in_sample, threads, |first_sample, chunk| {
+    // A piece is one sample (a first layer's output is 285 KB of it: in the L2 cache).
+    zeroed_split(d.n * in_sample, in_sample, threads, 1, |first_sample, chunk| {
         let origin = first_sample * in_sample;
         let (q0, count) = (first_sample * positions, chunk.len() / in_sample * positions);
         let mut tile: Tile = [[0.0; LANES]; MR];
@@ -182,7 +183,7 @@ impl CustomOp2 for EluGrad {
         // An elementwise pass over up to 7 million values (the first layer's output at batch
         // 100): on every core.
         let threads = threads_for(dy.len() * 4, dy.len());
-        let g = zeroed_split(dy.len(), 1, threads, |first, chunk| {
+        let g = zeroed_split(dy.len(), 1, threads, units_per_piece(1), |first, chunk| {
             let (dy, y) = (&dy[first..first + chunk.len()], &y[first..first + chunk.len()]);
             for ((g, d), y) in chunk.iter_mut().zip(dy).zip(y) {
                 *g = elu_grad(*d, *y);

@@ -15,34 +15,47 @@ pub(super) fn threads_for(macs: usize, units: usize) -> usize {
     cores.min(units).min(macs / MACS_PER_THREAD).max(1)
 }
 
-/// A vector of `len` values made by `work(first_unit, chunk)` on `threads` runs of whole
-/// units of `unit_len` elements (the last run on the calling thread), each chunk zeroed by its
-/// own thread first. Zeroing on the calling thread before the work (as `vec![0.0; len]` does
-/// once freed memory is reused, see `model::memory`) was about 12 ms of one core per training
-/// step.
+/// Bytes of output a thread zeroes and then fills before it moves on: small enough to stay in
+/// the L1 and L2 caches between the two, so the kernels' stores hit lines the zeroing just
+/// brought in.
+const PIECE_BYTES: usize = 32 << 10;
+
+/// A vector of `len` values made by `work(first_unit, piece)` on `threads` runs of whole
+/// units of `unit_len` elements (the last run on the calling thread). Each thread zeroes its
+/// run piece by piece, `units_per_piece` units at a time, right before `work` fills the piece.
+///
+/// Zeroing on the calling thread before the work (as `vec![0.0; len]` does once freed memory
+/// is reused, see `model::memory`) was about 12 ms of one core per training step; zeroing a
+/// whole run up front (14 MB a thread for the first layer's output) left it in memory, not in
+/// cache, and the work then read it back.
 pub(super) fn zeroed_split(
     len: usize,
     unit_len: usize,
     threads: usize,
+    units_per_piece: usize,
     work: impl Fn(usize, &mut [f32]) + Sync,
 ) -> Vec<f32> {
+    let unit_len = unit_len.max(1);
     let mut out: Vec<f32> = Vec::with_capacity(len);
-    let units = len / unit_len.max(1);
+    let units = len / unit_len;
     let per_thread = units.div_ceil(threads.max(1)).max(1);
+    let piece_len = units_per_piece.max(1) * unit_len;
     std::thread::scope(|scope| {
         let spare = &mut out.spare_capacity_mut()[..len];
-        let mut chunks = spare.chunks_mut(per_thread * unit_len.max(1)).enumerate().peekable();
+        let mut chunks = spare.chunks_mut(per_thread * unit_len).enumerate().peekable();
         while let Some((t, chunk)) = chunks.next() {
             let work = &work;
             let mut run = move || {
-                for v in chunk.iter_mut() {
-                    v.write(0.0);
+                for (p, piece) in chunk.chunks_mut(piece_len).enumerate() {
+                    for v in piece.iter_mut() {
+                        v.write(0.0);
+                    }
+                    // SAFETY: every element of the piece was initialised just above, and
+                    // MaybeUninit<f32> has f32's layout.
+                    #[expect(unsafe_code, reason = "MaybeUninit slices have no stable init cast")]
+                    let piece = unsafe { &mut *(std::ptr::from_mut(piece) as *mut [f32]) };
+                    work(t * per_thread + p * piece_len / unit_len, piece);
                 }
-                // SAFETY: every element of the chunk was initialised just above, and
-                // MaybeUninit<f32> has f32's layout.
-                #[expect(unsafe_code, reason = "MaybeUninit slices have no stable init cast")]
-                let chunk = unsafe { &mut *(std::ptr::from_mut(chunk) as *mut [f32]) };
-                work(t * per_thread, chunk);
             };
             if chunks.peek().is_none() {
                 run();
@@ -58,6 +71,11 @@ pub(super) fn zeroed_split(
         out.set_len(len);
     }
     out
+}
+
+/// Units of `unit_len` floats per piece of [`zeroed_split`] (at least one).
+pub(super) fn units_per_piece(unit_len: usize) -> usize {
+    (PIECE_BYTES / 4 / unit_len.max(1)).max(1)
 }
 
 /// One block of output channels with its packed weights and its bias as the initial sum.
@@ -79,7 +97,9 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
         })
         .collect();
     let threads = threads_for(d.rows() * d.patch() * o, d.rows().div_ceil(MR));
-    zeroed_split(d.rows() * o, o, threads, |first, chunk| {
+    // Whole tiles per piece, so that only the last piece has a short tile.
+    let piece = (units_per_piece(o) / MR).max(1) * MR;
+    zeroed_split(d.rows() * o, o, threads, piece, |first, chunk| {
         let count = chunk.len() / o;
         let mut bases = d.row_bases(first);
         for start in (0..count).step_by(MR) {
@@ -116,7 +136,7 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
 
 /// `v = elu(v)` (alpha 1), branch-free so that it vectorises: libm's `expm1f`, one call per
 /// negative value, cost a third of the GEMM's time in a single-frame forward pass. With AVX2
-/// and FMA the forward pass applies the same function in registers (`kernel`'s `elu8`, the
+/// and FMA the forward pass applies the same function in registers (`kernel`'s `elu`, the
 /// same steps with fused multiply-adds); this one serves the portable kernels.
 pub(super) fn elu_in_place(values: &mut [f32]) {
     for v in values {
@@ -177,7 +197,7 @@ mod tests {
 
     #[test]
     fn work_is_split_into_whole_units_covering_the_output() {
-        let out = zeroed_split(7 * 3, 3, 2, |first, chunk| {
+        let out = zeroed_split(7 * 3, 3, 2, 2, |first, chunk| {
             assert!(chunk.iter().all(|v| *v == 0.0), "each chunk starts zeroed");
             for (i, unit) in chunk.chunks_mut(3).enumerate() {
                 unit.fill((first + i) as f32);

@@ -3,11 +3,10 @@
 #![expect(unsafe_code, reason = "AVX2 intrinsics on raw pointers, bounds checked by the callers")]
 
 use std::arch::x86_64::{
-    __m256, _CMP_LT_OQ, _mm256_add_epi32, _mm256_add_ps, _mm256_andnot_ps, _mm256_blendv_ps,
-    _mm256_broadcast_ss, _mm256_castps_si256, _mm256_castsi256_ps, _mm256_cmp_ps, _mm256_fmadd_ps,
-    _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps, _mm256_mul_ps, _mm256_set1_epi32,
-    _mm256_set1_ps, _mm256_setzero_ps, _mm256_slli_epi32, _mm256_storeu_ps, _mm256_sub_epi32,
-    _mm256_sub_ps,
+    __m256, _mm256_add_ps, _mm256_blendv_ps, _mm256_broadcast_ss, _mm256_castps_si256,
+    _mm256_castsi256_ps, _mm256_fmadd_ps, _mm256_fmsub_ps, _mm256_fnmadd_ps, _mm256_loadu_ps,
+    _mm256_max_ps, _mm256_min_ps, _mm256_set1_epi32, _mm256_set1_ps, _mm256_setzero_ps,
+    _mm256_slli_epi32, _mm256_storeu_ps, _mm256_sub_epi32, _mm256_sub_ps,
 };
 
 use super::{MR, Tile};
@@ -23,40 +22,50 @@ pub(super) enum Epilogue<'a> {
     Write { dst: *mut f32, rows: &'a [usize; MR], valid: usize, lanes: usize, elu: bool },
 }
 
-/// `elu(z)` on 8 lanes: `forward::elu_in_place`'s steps, with fused multiply-adds (tested
-/// against libm in `kernel::tests`).
+/// `elu(z)` on `N` vectors of 8 lanes: `forward::elu_in_place`'s steps, with fused
+/// multiply-adds (tested against libm in `kernel::tests`). Each step runs on all `N` vectors
+/// before the next, so the `N` dependency chains (about 15 operations each) overlap: one
+/// vector at a time, the forward pass's epilogue was 30 % of the first layer's kernel time.
 #[target_feature(enable = "avx2,fma")]
-fn elu8(z: __m256) -> __m256 {
+fn elu<const N: usize>(z: [__m256; N]) -> [__m256; N] {
     const LN2_HI: f32 = 0.693_145_75;
     const LN2_LO: f32 = 1.428_606_8e-6;
     const SHIFT: f32 = 12_582_912.0;
     let zero = _mm256_setzero_ps();
-    let neg = _mm256_min_ps(z, zero);
-    let shifted = _mm256_fmadd_ps(
-        _mm256_max_ps(neg, _mm256_set1_ps(-87.0)),
-        _mm256_set1_ps(std::f32::consts::LOG2_E),
-        _mm256_set1_ps(SHIFT),
-    );
-    let i = _mm256_sub_ps(shifted, _mm256_set1_ps(SHIFT));
-    let minus_i = _mm256_sub_ps(zero, i);
-    let r = _mm256_fmadd_ps(
-        minus_i,
-        _mm256_set1_ps(LN2_LO),
-        _mm256_fmadd_ps(minus_i, _mm256_set1_ps(LN2_HI), neg),
-    );
-    let mut p = _mm256_set1_ps(1.0 / 720.0);
-    for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 1.0 / 2.0, 1.0, 1.0] {
-        p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(c));
+    // Clamped at -87, exp is about 1.6e-38 (a normal float) and `exp - 1` rounds to exactly
+    // -1, as the scalar version's explicit 0 does: no mask needed below -87.
+    let mut neg = [zero; N];
+    let mut shifted = [zero; N];
+    let mut r = [zero; N];
+    for j in 0..N {
+        neg[j] = _mm256_max_ps(_mm256_min_ps(z[j], zero), _mm256_set1_ps(-87.0));
     }
-    let bits =
-        _mm256_sub_epi32(_mm256_castps_si256(shifted), _mm256_castps_si256(_mm256_set1_ps(SHIFT)));
-    let scale =
-        _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_add_epi32(bits, _mm256_set1_epi32(127)), 23));
-    // Below -87 the scalar version's exp is 0: the same -1 after the subtraction.
-    let tiny = _mm256_cmp_ps(neg, _mm256_set1_ps(-87.0), _CMP_LT_OQ);
-    let e = _mm256_andnot_ps(tiny, _mm256_mul_ps(p, scale));
-    let e = _mm256_sub_ps(e, _mm256_set1_ps(1.0));
-    _mm256_blendv_ps(z, e, _mm256_cmp_ps(z, zero, _CMP_LT_OQ))
+    for j in 0..N {
+        let log2e = _mm256_set1_ps(std::f32::consts::LOG2_E);
+        shifted[j] = _mm256_fmadd_ps(neg[j], log2e, _mm256_set1_ps(SHIFT));
+    }
+    for j in 0..N {
+        let i = _mm256_sub_ps(shifted[j], _mm256_set1_ps(SHIFT));
+        let hi = _mm256_fnmadd_ps(i, _mm256_set1_ps(LN2_HI), neg[j]);
+        r[j] = _mm256_fnmadd_ps(i, _mm256_set1_ps(LN2_LO), hi);
+    }
+    let mut p = [_mm256_set1_ps(1.0 / 720.0); N];
+    for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 1.0 / 2.0, 1.0, 1.0] {
+        for j in 0..N {
+            p[j] = _mm256_fmadd_ps(p[j], r[j], _mm256_set1_ps(c));
+        }
+    }
+    let mut out = [zero; N];
+    for j in 0..N {
+        // 2^i: the low bits of `shifted` hold i; i + 127 in the exponent field.
+        let bias = _mm256_set1_epi32(SHIFT.to_bits() as i32 - 127);
+        let bits = _mm256_sub_epi32(_mm256_castps_si256(shifted[j]), bias);
+        let scale = _mm256_castsi256_ps(_mm256_slli_epi32(bits, 23));
+        let e = _mm256_fmsub_ps(p[j], scale, _mm256_set1_ps(1.0));
+        // The sign bit picks: `e` below zero, `z` itself from +0 up (at -0, `e` is 0).
+        out[j] = _mm256_blendv_ps(z[j], e, z[j]);
+    }
+    out
 }
 
 /// `R` rows of `V` vectors of 8 lanes.
@@ -97,16 +106,30 @@ pub(super) unsafe fn rows<const V: usize, const R: usize>(
                     }
                 }
             }
-            Epilogue::Write { dst, rows, valid, lanes, elu } => {
+            Epilogue::Write { dst, rows, valid, lanes, elu: with_elu } => {
+                if with_elu {
+                    for row in &mut acc {
+                        *row = elu(*row);
+                    }
+                }
+                if valid >= R && lanes == 8 * V {
+                    // Every row and lane: unrolled, straight from the registers.
+                    for (i, acc) in acc.iter().enumerate() {
+                        let at = dst.add(rows[i]);
+                        for (v, acc) in acc.iter().enumerate() {
+                            _mm256_storeu_ps(at.add(8 * v), *acc);
+                        }
+                    }
+                    return;
+                }
                 for (i, acc) in acc.iter().enumerate().take(valid.min(R)) {
                     let at = dst.add(rows[i]);
-                    for (v, acc) in acc.iter().enumerate() {
-                        let value = if elu { elu8(*acc) } else { *acc };
+                    for (v, value) in acc.iter().enumerate() {
                         if 8 * (v + 1) <= lanes {
-                            _mm256_storeu_ps(at.add(8 * v), value);
+                            _mm256_storeu_ps(at.add(8 * v), *value);
                         } else if 8 * v < lanes {
                             let mut part = [0.0f32; 8];
-                            _mm256_storeu_ps(part.as_mut_ptr(), value);
+                            _mm256_storeu_ps(part.as_mut_ptr(), *value);
                             let n = lanes - 8 * v;
                             std::ptr::copy_nonoverlapping(part.as_ptr(), at.add(8 * v), n);
                         }
@@ -165,12 +188,12 @@ pub(super) unsafe fn cols<const V: usize, const R: usize>(
     }
 }
 
-/// [`elu8`] on one vector's worth of values, for the accuracy test.
+/// [`elu`] on one vector's worth of values, for the accuracy test.
 #[cfg(test)]
 #[target_feature(enable = "avx2,fma")]
 pub(super) fn elu_lanes(values: [f32; 8]) -> [f32; 8] {
     let mut out = [0.0f32; 8];
     // SAFETY: both arrays hold 8 floats.
-    unsafe { _mm256_storeu_ps(out.as_mut_ptr(), elu8(_mm256_loadu_ps(values.as_ptr()))) };
+    unsafe { _mm256_storeu_ps(out.as_mut_ptr(), elu([_mm256_loadu_ps(values.as_ptr())])[0]) };
     out
 }
