@@ -112,6 +112,12 @@ fn odd_sizes_strides_and_batches_match_stock_candle() {
         Case { n: 5, c: 3, h: 13, w: 10, o: 7, k: 5, s: 3 },
         Case { n: 100, c: 48, h: 7, w: 17, o: 64, k: 3, s: 1 },
         Case { n: 100, c: 3, h: 20, w: 30, o: 8, k: 5, s: 2 },
+        // Strides above the kernel: some input pixels no tap reaches (their gradient is 0);
+        // sizes whose input gradient stock candle gives back at the input's shape.
+        Case { n: 2, c: 3, h: 7, w: 9, o: 5, k: 1, s: 2 },
+        Case { n: 2, c: 9, h: 11, w: 14, o: 26, k: 2, s: 3 },
+        // 36 input channels (24 + 12 lanes), rows of 20 and 19 pixels per stride class.
+        Case { n: 3, c: 36, h: 17, w: 39, o: 10, k: 5, s: 2 },
     ];
     for (i, case) in cases.iter().enumerate() {
         check(case, 100 + i as u64);

@@ -14,8 +14,8 @@
 use candle_core::{CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape};
 
 use super::forward::{threads_for, units_per_piece, zeroed_split};
-use super::geometry::{Dims, InputLayout, contiguous_blocks, mixed_blocks, pack_transposed};
-use super::kernel::{LANES, MR, Offsets, Tile, cols_tile, rows_per_tile, rows_tile, rows_tile_add};
+use super::geometry::{Dims, InputLayout, mixed_blocks};
+use super::kernel::{LANES, MR, Offsets, Tile, cols_tile, rows_per_tile};
 use super::slice;
 
 /// Output positions per block of the weight gradient: the block's gradient rows (at most
@@ -108,52 +108,6 @@ fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f
     dw
 }
 
-fn input_grad(g: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
-    let (o, positions, in_sample) = (d.o, d.positions(), d.in_sample());
-    let offsets = d.tap_offsets();
-    let panels: Vec<_> = contiguous_blocks(&offsets)
-        .into_iter()
-        .map(|b| (b, pack_transposed(weight, d, b), offsets[b.start] as usize))
-        .collect();
-    // Every block has the same width class (see `contiguous_blocks`).
-    let mr = rows_per_tile(panels[0].0.width);
-    // Row q of the GEMM reads g[q·o + k] for k in 0..o.
-    let taps = Offsets::new((0..o as u32).collect());
-    let zero = [0.0f32; LANES];
-    let threads = threads_for(d.rows() * d.patch() * o, d.n);
-    // A piece is one sample (a first layer's output is 285 KB of it: in the L2 cache).
-    zeroed_split(d.n * in_sample, in_sample, threads, 1, |first_sample, chunk| {
-        let origin = first_sample * in_sample;
-        let (q0, count) = (first_sample * positions, chunk.len() / in_sample * positions);
-        let mut tile: Tile = [[0.0; LANES]; MR];
-        let mut row_bases = d.row_bases(q0);
-        for start in (0..count).step_by(mr) {
-            let valid = (count - start).min(mr);
-            let q = |i: usize| q0 + start + i.min(valid - 1);
-            let rows = std::array::from_fn(|i| q(i) * o);
-            let mut bases = [0; MR];
-            for base in bases.iter_mut().take(valid) {
-                *base = row_bases.next().unwrap_or(origin) - origin;
-            }
-            for (b, panel, offset) in &panels {
-                if b.valid == b.width {
-                    let dst_rows = bases.map(|base| base + offset);
-                    rows_tile_add(b.width, g, &rows, &taps, panel, chunk, &dst_rows, valid);
-                    continue;
-                }
-                rows_tile(b.width, g, &rows, &taps, panel, &zero, &mut tile);
-                // One row after the other: patches of neighbouring positions overlap.
-                for (values, base) in tile.iter().zip(bases).take(valid) {
-                    let dst = &mut chunk[base + offset..base + offset + b.valid];
-                    for (acc, v) in dst.iter_mut().zip(values) {
-                        *acc += *v;
-                    }
-                }
-            }
-        }
-    })
-}
-
 /// `dy · elu'` at an ELU output `y`.
 #[inline]
 fn elu_grad(dy: f32, y: f32) -> f32 {
@@ -217,7 +171,7 @@ impl CustomOp2 for InputGrad {
         if l1.dims() != [d.n, d.oh, d.ow, d.o] {
             candle_core::bail!("conv2d input gradient: the output gradient is {:?}", l1.dims());
         }
-        let dx = input_grad(slice(s1, l1)?, slice(s2, l2)?, &d);
+        let dx = super::input_grad::input_grad(slice(s1, l1)?, slice(s2, l2)?, &d);
         Ok((CpuStorage::F32(dx), Shape::from(self.x)))
     }
 }

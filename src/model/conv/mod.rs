@@ -26,6 +26,7 @@
 mod backward;
 mod forward;
 mod geometry;
+mod input_grad;
 mod kernel;
 
 use backward::{EluGrad, InputGrad, WeightGrad};
