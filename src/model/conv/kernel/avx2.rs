@@ -3,10 +3,12 @@
 #![expect(unsafe_code, reason = "AVX2 intrinsics on raw pointers, bounds checked by the callers")]
 
 use std::arch::x86_64::{
-    __m256, _mm256_add_ps, _mm256_blendv_ps, _mm256_broadcast_ss, _mm256_castps_si256,
-    _mm256_castsi256_ps, _mm256_fmadd_ps, _mm256_fmsub_ps, _mm256_fnmadd_ps, _mm256_loadu_ps,
-    _mm256_max_ps, _mm256_min_ps, _mm256_set1_epi32, _mm256_set1_ps, _mm256_setzero_ps,
-    _mm256_slli_epi32, _mm256_storeu_ps, _mm256_sub_epi32, _mm256_sub_ps,
+    __m128, __m256, _mm_add_ps, _mm_broadcast_ss, _mm_fmadd_ps, _mm_loadu_ps, _mm_setzero_ps,
+    _mm_storeu_ps, _mm256_add_ps, _mm256_blendv_ps, _mm256_broadcast_ss, _mm256_castps_si256,
+    _mm256_castps256_ps128, _mm256_castsi256_ps, _mm256_extractf128_ps, _mm256_fmadd_ps,
+    _mm256_fmsub_ps, _mm256_fnmadd_ps, _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps,
+    _mm256_set_m128, _mm256_set1_epi32, _mm256_set1_ps, _mm256_setzero_ps, _mm256_slli_epi32,
+    _mm256_storeu_ps, _mm256_sub_epi32, _mm256_sub_ps,
 };
 
 use super::{MR, Tile};
@@ -68,14 +70,32 @@ fn elu<const N: usize>(z: [__m256; N]) -> [__m256; N] {
     out
 }
 
-/// `R` rows of `V` vectors of 8 lanes.
+/// The ELU of `R` half vectors (4 lanes each), two to a full vector.
+#[target_feature(enable = "avx2,fma")]
+fn elu_halves<const H: usize, const R: usize>(acc: &mut [[__m128; H]; R]) {
+    for h in 0..H {
+        for i in (0..R).step_by(2) {
+            let upper = if i + 1 < R { acc[i + 1][h] } else { _mm_setzero_ps() };
+            let [both] = elu([_mm256_set_m128(upper, acc[i][h])]);
+            acc[i][h] = _mm256_castps256_ps128(both);
+            if i + 1 < R {
+                acc[i + 1][h] = _mm256_extractf128_ps::<1>(both);
+            }
+        }
+    }
+}
+
+/// `R` rows of `V` vectors of 8 lanes and `H` (0 or 1) of 4: `8V + 4H` lanes. The 4-lane
+/// half is a 128-bit multiply-add, which Zen 1 runs in half the time of a 256-bit one: 36
+/// channels are 24 + 12 lanes, where 24 + 16 spent a tenth of the work on padding.
 ///
 /// # Safety
-/// AVX2 and FMA must be available; `src[rows[i] + taps[k]]` and `panel[k·8V .. k·8V + 8V]`
-/// must be in bounds for every `i < R` and `k`, and with `Epilogue::Add`, `dst[rows[i] ..
-/// rows[i] + 8V]` for every `i < valid` (`.. rows[i] + lanes]` with `Epilogue::Write`).
+/// AVX2 and FMA must be available; `src[rows[i] + taps[k]]` and `panel[k·w .. k·w + w]` (`w =
+/// 8V + 4H`) must be in bounds for every `i < R` and `k`, and with `Epilogue::Add`,
+/// `dst[rows[i] .. rows[i] + w]` for every `i < valid` (`.. rows[i] + lanes]` with
+/// `Epilogue::Write`).
 #[target_feature(enable = "avx2,fma")]
-pub(super) unsafe fn rows<const V: usize, const R: usize>(
+pub(super) unsafe fn rows<const V: usize, const H: usize, const R: usize>(
     src: *const f32,
     rows: &[usize; MR],
     taps: &[u32],
@@ -83,27 +103,43 @@ pub(super) unsafe fn rows<const V: usize, const R: usize>(
     init: &[f32; super::LANES],
     out: Epilogue<'_>,
 ) {
+    let width = 8 * V + 4 * H;
     // SAFETY (whole body): the caller's contract above.
     unsafe {
-        let init: [__m256; V] = std::array::from_fn(|v| _mm256_loadu_ps(init.as_ptr().add(8 * v)));
-        let mut acc = [init; R];
+        let init_v: [__m256; V] =
+            std::array::from_fn(|v| _mm256_loadu_ps(init.as_ptr().add(8 * v)));
+        let init_h: [__m128; H] = std::array::from_fn(|_| _mm_loadu_ps(init.as_ptr().add(8 * V)));
+        let (mut acc, mut acc_h) = ([init_v; R], [init_h; R]);
         let starts: [*const f32; R] = std::array::from_fn(|i| src.add(rows[i]));
         for (k, &tap) in taps.iter().enumerate() {
-            let bk = panel.add(k * 8 * V);
+            let bk = panel.add(k * width);
             let b: [__m256; V] = std::array::from_fn(|v| _mm256_loadu_ps(bk.add(8 * v)));
+            let b_h: [__m128; H] = std::array::from_fn(|_| _mm_loadu_ps(bk.add(8 * V)));
             for i in 0..R {
-                let a = _mm256_broadcast_ss(&*starts[i].add(tap as usize));
+                let at = &*starts[i].add(tap as usize);
+                let a = _mm256_broadcast_ss(at);
                 for v in 0..V {
                     acc[i][v] = _mm256_fmadd_ps(a, b[v], acc[i][v]);
                 }
+                // A broadcast of its own: the low half of `a` measured 9 % slower.
+                for h in 0..H {
+                    acc_h[i][h] = _mm_fmadd_ps(_mm_broadcast_ss(at), b_h[h], acc_h[i][h]);
+                }
             }
         }
+        // Row i's lanes, stored from the registers at `at`.
+        let store = |at: *mut f32, acc: &[__m256; V], acc_h: &[__m128; H]| {
+            for (v, acc) in acc.iter().enumerate() {
+                _mm256_storeu_ps(at.add(8 * v), *acc);
+            }
+            for acc in acc_h {
+                _mm_storeu_ps(at.add(8 * V), *acc);
+            }
+        };
         match out {
             Epilogue::Store(tile) => {
-                for (row, acc) in tile.iter_mut().zip(&acc) {
-                    for (v, acc) in acc.iter().enumerate() {
-                        _mm256_storeu_ps(row.as_mut_ptr().add(8 * v), *acc);
-                    }
+                for (i, row) in tile.iter_mut().enumerate().take(R) {
+                    store(row.as_mut_ptr(), &acc[i], &acc_h[i]);
                 }
             }
             Epilogue::Write { dst, rows, valid, lanes, elu: with_elu } => {
@@ -111,38 +147,33 @@ pub(super) unsafe fn rows<const V: usize, const R: usize>(
                     for row in &mut acc {
                         *row = elu(*row);
                     }
+                    elu_halves(&mut acc_h);
                 }
-                if valid >= R && lanes == 8 * V {
+                if valid >= R && lanes == width {
                     // Every row and lane: unrolled, straight from the registers.
-                    for (i, acc) in acc.iter().enumerate() {
-                        let at = dst.add(rows[i]);
-                        for (v, acc) in acc.iter().enumerate() {
-                            _mm256_storeu_ps(at.add(8 * v), *acc);
-                        }
+                    for i in 0..R {
+                        store(dst.add(rows[i]), &acc[i], &acc_h[i]);
                     }
                     return;
                 }
-                for (i, acc) in acc.iter().enumerate().take(valid.min(R)) {
-                    let at = dst.add(rows[i]);
-                    for (v, value) in acc.iter().enumerate() {
-                        if 8 * (v + 1) <= lanes {
-                            _mm256_storeu_ps(at.add(8 * v), *value);
-                        } else if 8 * v < lanes {
-                            let mut part = [0.0f32; 8];
-                            _mm256_storeu_ps(part.as_mut_ptr(), *value);
-                            let n = lanes - 8 * v;
-                            std::ptr::copy_nonoverlapping(part.as_ptr(), at.add(8 * v), n);
-                        }
-                    }
+                for i in 0..valid.min(R) {
+                    let mut part = [0.0f32; super::LANES];
+                    store(part.as_mut_ptr(), &acc[i], &acc_h[i]);
+                    let n = lanes.min(width);
+                    std::ptr::copy_nonoverlapping(part.as_ptr(), dst.add(rows[i]), n);
                 }
             }
             Epilogue::Add { dst, rows, valid } => {
                 // Row by row, loads after the previous row's stores: patches overlap.
-                for (i, acc) in acc.iter().enumerate().take(valid.min(R)) {
+                for i in 0..valid.min(R) {
                     let at = dst.add(rows[i]);
-                    for (v, acc) in acc.iter().enumerate() {
+                    for (v, acc) in acc[i].iter().enumerate() {
                         let p = at.add(8 * v);
                         _mm256_storeu_ps(p, _mm256_add_ps(_mm256_loadu_ps(p), *acc));
+                    }
+                    for acc in &acc_h[i] {
+                        let p = at.add(8 * V);
+                        _mm_storeu_ps(p, _mm_add_ps(_mm_loadu_ps(p), *acc));
                     }
                 }
             }
@@ -150,13 +181,13 @@ pub(super) unsafe fn rows<const V: usize, const R: usize>(
     }
 }
 
-/// `R` rows of `V` vectors of 8 lanes, accumulating into `tile`.
+/// `R` rows of `V` vectors of 8 lanes and `H` of 4 (as in [`rows`]), accumulating into `tile`.
 ///
 /// # Safety
 /// AVX2 and FMA must be available; `src[bases[j] + offs[i]]` and `g[j·g_stride ..
-/// j·g_stride + 8V]` must be in bounds for every `i < R` and `j`.
+/// j·g_stride + 8V + 4H]` must be in bounds for every `i < R` and `j`.
 #[target_feature(enable = "avx2,fma")]
-pub(super) unsafe fn cols<const V: usize, const R: usize>(
+pub(super) unsafe fn cols<const V: usize, const H: usize, const R: usize>(
     src: *const f32,
     bases: &[u32],
     offs: &[usize; MR],
@@ -169,20 +200,31 @@ pub(super) unsafe fn cols<const V: usize, const R: usize>(
         let mut acc: [[__m256; V]; R] = std::array::from_fn(|i| {
             std::array::from_fn(|v| _mm256_loadu_ps(tile[i].as_ptr().add(8 * v)))
         });
+        let mut acc_h: [[__m128; H]; R] = std::array::from_fn(|i| {
+            std::array::from_fn(|_| _mm_loadu_ps(tile[i].as_ptr().add(8 * V)))
+        });
         for (j, &base) in bases.iter().enumerate() {
             let start = src.add(base as usize);
             let gj = g.add(j * g_stride);
             let b: [__m256; V] = std::array::from_fn(|v| _mm256_loadu_ps(gj.add(8 * v)));
+            let b_h: [__m128; H] = std::array::from_fn(|_| _mm_loadu_ps(gj.add(8 * V)));
             for i in 0..R {
-                let a = _mm256_broadcast_ss(&*start.add(offs[i]));
+                let at = &*start.add(offs[i]);
+                let a = _mm256_broadcast_ss(at);
                 for v in 0..V {
                     acc[i][v] = _mm256_fmadd_ps(a, b[v], acc[i][v]);
                 }
+                for h in 0..H {
+                    acc_h[i][h] = _mm_fmadd_ps(_mm_broadcast_ss(at), b_h[h], acc_h[i][h]);
+                }
             }
         }
-        for (row, acc) in tile.iter_mut().zip(&acc) {
-            for (v, acc) in acc.iter().enumerate() {
+        for (i, row) in tile.iter_mut().enumerate().take(R) {
+            for (v, acc) in acc[i].iter().enumerate() {
                 _mm256_storeu_ps(row.as_mut_ptr().add(8 * v), *acc);
+            }
+            for acc in &acc_h[i] {
+                _mm_storeu_ps(row.as_mut_ptr().add(8 * V), *acc);
             }
         }
     }

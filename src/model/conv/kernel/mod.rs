@@ -1,5 +1,5 @@
 //! The two GEMM micro-kernels every pass of the convolution is made of, each computing a tile
-//! of up to [`MR`] rows by 8, 16 or 24 lanes in registers:
+//! of up to [`MR`] rows by 8, 12, 16 or 24 lanes in registers:
 //!
 //! - [`rows_tile`]: `tile[i][l] = init[l] + Σ_k src[rows[i] + taps[k]] · panel[k·width + l]`.
 //!   Each row has its own start in `src` and the reduction walks a table of offsets, so the
@@ -14,7 +14,9 @@
 //! registers), one broadcast per row and one multiply-add per vector. An 8-lane tile (6
 //! multiply-adds for 8 loads) is only the tail of a row of channels; channel counts that are
 //! multiples of 24 use 3 rows of three vectors instead (4 rows would need all 16 registers,
-//! and LLVM then spills an accumulator: measured slower). Elsewhere the
+//! and LLVM then spills an accumulator: measured slower). A 12-lane tile is 6 rows of an
+//! 8-lane and a 4-lane (`xmm`) vector, which Zen 1 multiplies in half the time of a full one
+//! (36 channels: 24 + 12, not 24 + 16 with a tenth of the work on padding). Elsewhere the
 //! same loops run portably (the compiler vectorises them for the baseline target).
 //!
 //! The safe entry points check every index the kernels will touch before the unchecked loops.
@@ -83,7 +85,8 @@ pub fn simd_name() -> &'static str {
     if simd() { "avx2+fma" } else { "portable" }
 }
 
-/// See the module docs. `width` is 8, 16 or 24; rows past `rows_per_tile(width)` are unused.
+/// See the module docs. `width` is 8, 12, 16 or 24; rows past `rows_per_tile(width)` are
+/// unused.
 pub(super) fn rows_tile(
     width: usize,
     src: &[f32],
@@ -105,6 +108,7 @@ pub(super) fn rows_tile(
     check_rows(width, src, rows, taps, panel);
     match width {
         8 => portable_rows::<8, 6>(src, rows, taps.as_slice(), panel, init, tile),
+        12 => portable_rows::<12, 6>(src, rows, taps.as_slice(), panel, init, tile),
         16 => portable_rows::<16, 6>(src, rows, taps.as_slice(), panel, init, tile),
         _ => portable_rows::<24, 3>(src, rows, taps.as_slice(), panel, init, tile),
     }
@@ -185,7 +189,7 @@ pub(super) fn rows_tile_add(
 fn check_rows(width: usize, src: &[f32], rows: &[usize; MR], taps: &Offsets, panel: &[f32]) {
     let top = rows[..rows_per_tile(width)].iter().copied().max().unwrap_or(0);
     let k = taps.as_slice().len();
-    assert!(matches!(width, 8 | 16 | 24), "tile width {width}");
+    assert!(matches!(width, 8 | 12 | 16 | 24), "tile width {width}");
     assert!(k == 0 || top + taps.max() < src.len(), "a row reads past its input");
     assert!(panel.len() >= k * width, "the weight panel is short");
 }
@@ -217,15 +221,16 @@ unsafe fn simd_rows(
     // write.
     unsafe {
         match width {
-            8 => avx2::rows::<1, 6>(src, rows, taps, panel, init, out),
-            16 => avx2::rows::<2, 6>(src, rows, taps, panel, init, out),
-            _ => avx2::rows::<3, 3>(src, rows, taps, panel, init, out),
+            8 => avx2::rows::<1, 0, 6>(src, rows, taps, panel, init, out),
+            12 => avx2::rows::<1, 1, 6>(src, rows, taps, panel, init, out),
+            16 => avx2::rows::<2, 0, 6>(src, rows, taps, panel, init, out),
+            _ => avx2::rows::<3, 0, 3>(src, rows, taps, panel, init, out),
         }
     }
     true
 }
 
-/// See the module docs. `width` is 8, 16 or 24 (rows as in [`rows_tile`]); `tile` is
+/// See the module docs. `width` is 8, 12, 16 or 24 (rows as in [`rows_tile`]); `tile` is
 /// accumulated into.
 pub(super) fn cols_tile(
     width: usize,
@@ -238,7 +243,7 @@ pub(super) fn cols_tile(
 ) {
     let j = bases.as_slice().len();
     let top = offs[..rows_per_tile(width)].iter().copied().max().unwrap_or(0);
-    assert!(matches!(width, 8 | 16 | 24), "tile width {width}");
+    assert!(matches!(width, 8 | 12 | 16 | 24), "tile width {width}");
     assert!(j == 0 || bases.max() + top < src.len(), "a patch element is past the input");
     assert!(j == 0 || (j - 1) * g_stride + width <= g.len(), "the gradient block is short");
     #[cfg(target_arch = "x86_64")]
@@ -248,15 +253,17 @@ pub(super) fn cols_tile(
         unsafe {
             let (src, bases, g) = (src.as_ptr(), bases.as_slice(), g.as_ptr());
             match width {
-                8 => avx2::cols::<1, 6>(src, bases, offs, g, g_stride, tile),
-                16 => avx2::cols::<2, 6>(src, bases, offs, g, g_stride, tile),
-                _ => avx2::cols::<3, 3>(src, bases, offs, g, g_stride, tile),
+                8 => avx2::cols::<1, 0, 6>(src, bases, offs, g, g_stride, tile),
+                12 => avx2::cols::<1, 1, 6>(src, bases, offs, g, g_stride, tile),
+                16 => avx2::cols::<2, 0, 6>(src, bases, offs, g, g_stride, tile),
+                _ => avx2::cols::<3, 0, 3>(src, bases, offs, g, g_stride, tile),
             }
         }
         return;
     }
     match width {
         8 => portable_cols::<8, 6>(src, bases.as_slice(), offs, g, g_stride, tile),
+        12 => portable_cols::<12, 6>(src, bases.as_slice(), offs, g, g_stride, tile),
         16 => portable_cols::<16, 6>(src, bases.as_slice(), offs, g, g_stride, tile),
         _ => portable_cols::<24, 3>(src, bases.as_slice(), offs, g, g_stride, tile),
     }

@@ -45,12 +45,13 @@ fn simd_and_portable_kernels_agree() {
     let init: [f32; LANES] = std::array::from_fn(|l| l as f32 * 0.1);
     let bases = Offsets::new(vec![0, 5, 17, 300]);
     let offs = [0, 1, 2, 3, 50, 99];
-    for width in [8, 16, 24] {
+    for width in [8, 12, 16, 24] {
         let (mut fast, mut plain) = ([[0.0; LANES]; MR], [[0.0; LANES]; MR]);
         rows_tile(width, &src, &rows, &taps, &panel, &init, &mut fast);
         let t = taps.as_slice();
         match width {
             8 => portable_rows::<8, 6>(&src, &rows, t, &panel, &init, &mut plain),
+            12 => portable_rows::<12, 6>(&src, &rows, t, &panel, &init, &mut plain),
             16 => portable_rows::<16, 6>(&src, &rows, t, &panel, &init, &mut plain),
             _ => portable_rows::<24, 3>(&src, &rows, t, &panel, &init, &mut plain),
         }
@@ -68,6 +69,7 @@ fn simd_and_portable_kernels_agree() {
         let b = bases.as_slice();
         match width {
             8 => portable_cols::<8, 6>(&src, b, &offs, &panel, 30, &mut plain),
+            12 => portable_cols::<12, 6>(&src, b, &offs, &panel, 30, &mut plain),
             16 => portable_cols::<16, 6>(&src, b, &offs, &panel, 30, &mut plain),
             _ => portable_cols::<24, 3>(&src, b, &offs, &panel, 30, &mut plain),
         }
@@ -89,7 +91,7 @@ fn adding_a_tile_into_overlapping_rows_matches_adding_it_row_by_row() {
     let taps = Offsets::new((0..5).collect());
     let panel: Vec<f32> = (0..5 * 24).map(|i| ((i * 5 % 17) as f32 - 8.0) / 8.0).collect();
     let rows = [0, 5, 10, 15, 20, 25];
-    for width in [8, 16, 24] {
+    for width in [8, 12, 16, 24] {
         let valid = rows_per_tile(width) - 1;
         let dst_rows = [0, 4, 8, 12, 16, 20];
         let mut want: Vec<f32> = (0..64).map(|i| i as f32).collect();
@@ -117,7 +119,7 @@ fn writing_a_tile_with_elu_matches_the_tile_and_the_scalar_elu() {
     let panel: Vec<f32> = (0..9 * 24).map(|i| ((i * 5 % 17) as f32 - 8.0) / 4.0).collect();
     let rows = [0, 5, 10, 15, 20, 25];
     let init: [f32; LANES] = std::array::from_fn(|l| l as f32 * 0.3 - 3.0);
-    for (width, lanes) in [(8, 4), (16, 16), (16, 12), (24, 24)] {
+    for (width, lanes) in [(8, 4), (12, 12), (12, 10), (16, 16), (16, 12), (24, 24)] {
         let valid = rows_per_tile(width);
         let dst_rows = std::array::from_fn(|i| i * 30);
         let mut got = vec![7.0f32; 200];
