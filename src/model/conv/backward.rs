@@ -19,9 +19,10 @@ use super::kernel::{LANES, MR, Offsets, Tile, cols_tile, rows_per_tile};
 use super::slice;
 
 /// Output positions per block of the weight gradient: the block's gradient rows (at most
-/// 256 x 64 floats) stay in the L1 and L2 caches while every tile sweeps them (128, with the
-/// channel blocks innermost, measured slower).
-const POSITIONS_PER_BLOCK: usize = 256;
+/// 512 x 64 floats) stay in the L2 cache while every tile sweeps them. Each tile is loaded and
+/// stored once per block: 512 measured 3 % faster than 256 on the first three layers, 128
+/// slower, 1024 mixed.
+const POSITIONS_PER_BLOCK: usize = 512;
 
 /// `dW` (O, C, K, K) followed by `db` (O), in one vector: the bias gradient is summed from the
 /// gradient rows the weight gradient copies anyway (a pass over them saved).
@@ -33,6 +34,7 @@ fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f
     // Each block tiles the reduction on its own, so blocks may differ in rows per tile.
     let out_blocks = mixed_blocks(0, o);
     let padded = out_blocks.last().map_or(0, |b| b.start + b.width);
+    let direct = elu_out.is_none() && padded == o;
     let threads = threads_for(rows * patch * o, rows.div_ceil(POSITIONS_PER_BLOCK));
     let per_thread = rows.div_ceil(threads);
     // One (patch + 1) x o partial sum per thread: row r holding dW[..][r], then db.
@@ -43,29 +45,43 @@ fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f
         for (t, sum) in partial.chunks_mut(per_sum).enumerate() {
             let (out_blocks, taps) = (&out_blocks, &taps);
             scope.spawn(move || {
-                let mut block_g = vec![0.0f32; POSITIONS_PER_BLOCK * padded];
+                let mut block_g =
+                    vec![0.0f32; if direct { 0 } else { POSITIONS_PER_BLOCK * padded }];
                 let mut tile: Tile = [[0.0; LANES]; MR];
                 let end = ((t + 1) * per_thread).min(rows);
                 for first in (t * per_thread..end).step_by(POSITIONS_PER_BLOCK) {
                     let last = (first + POSITIONS_PER_BLOCK).min(end);
                     let bases = d.row_bases(first).take(last - first).map(|b| b as u32);
                     let bases = Offsets::new(bases.collect());
-                    // Padded rows, so a block's last lanes read zeros, not the next row.
-                    for (q, row) in (first..last).zip(block_g.chunks_mut(padded)) {
-                        let g_row = &g[q * o..(q + 1) * o];
-                        match elu_out {
-                            Some(y) => {
-                                let y_row = &y[q * o..(q + 1) * o];
-                                for ((v, dy), y) in row.iter_mut().zip(g_row).zip(y_row) {
-                                    *v = elu_grad(*dy, *y);
-                                }
+                    // The gradient rows the tiles read: `g` itself where its rows need no
+                    // padding and no ELU (a copy of every row saved), else padded rows, so a
+                    // block's last lanes read zeros, not the next row.
+                    let (gb, g_stride) = if direct {
+                        let rows = &g[first * o..last * o];
+                        for row in rows.chunks_exact(o) {
+                            for (db, v) in sum[patch * o..].iter_mut().zip(row) {
+                                *db += *v;
                             }
-                            None => row[..o].copy_from_slice(g_row),
                         }
-                        for (db, v) in sum[patch * o..].iter_mut().zip(&row[..o]) {
-                            *db += *v;
+                        (rows, o)
+                    } else {
+                        for (q, row) in (first..last).zip(block_g.chunks_mut(padded)) {
+                            let g_row = &g[q * o..(q + 1) * o];
+                            match elu_out {
+                                Some(y) => {
+                                    let y_row = &y[q * o..(q + 1) * o];
+                                    for ((v, dy), y) in row.iter_mut().zip(g_row).zip(y_row) {
+                                        *v = elu_grad(*dy, *y);
+                                    }
+                                }
+                                None => row[..o].copy_from_slice(g_row),
+                            }
+                            for (db, v) in sum[patch * o..].iter_mut().zip(&row[..o]) {
+                                *db += *v;
+                            }
                         }
-                    }
+                        (&block_g[..], padded)
+                    };
                     for b in out_blocks {
                         let mr = rows_per_tile(b.width);
                         for r0 in (0..patch).step_by(mr) {
@@ -79,8 +95,8 @@ fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f
                                     values[..b.valid].copy_from_slice(&sum[at..at + b.valid]);
                                 }
                             }
-                            let gb = &block_g[b.start..];
-                            cols_tile(b.width, x, &bases, &offs, gb, padded, &mut tile);
+                            let gb = &gb[b.start..];
+                            cols_tile(b.width, x, &bases, &offs, gb, g_stride, &mut tile);
                             for (i, values) in tile.iter().take(valid).enumerate() {
                                 let at = (r0 + i) * o + b.start;
                                 sum[at..at + b.valid].copy_from_slice(&values[..b.valid]);
