@@ -144,26 +144,35 @@ fn gather_class(
             continue;
         };
         // Pixel p of the run is (a, b) = (first + p / row_len, p % row_len): its row base in
-        // the padded gradient, and where its channels go in dx.
-        let src_row = |p: usize| {
-            let (a, b) = (first + p / row_len, p % row_len);
-            ((a + 1 - hi) * pad.width + pad.left + 1 - tx_len + b) * o
-        };
-        let dst_row = |p: usize| {
-            let (a, b) = (first + p / row_len, p % row_len);
-            ((a * s + py) * d.w + b * s + px) * d.c
+        // the padded gradient, and where its channels go in dx. Walked without divisions (two
+        // per pixel and block were 8 % of the second layer's gradient).
+        let (mut a, mut b) = (first, 0);
+        let mut next_pixel = || {
+            let at = (
+                ((a + 1 - hi) * pad.width + pad.left + 1 - tx_len + b) * o,
+                ((a * s + py) * d.w + b * s + px) * d.c,
+            );
+            b += 1;
+            if b == row_len {
+                (a, b) = (a + 1, 0);
+            }
+            at
         };
         let count = (a1 - first) * row_len;
         for p0 in (0..count).step_by(MR) {
             let valid = (count - p0).min(MR);
+            let (mut src_rows, mut dst_rows) = ([0; MR], [0; MR]);
+            for i in 0..valid {
+                (src_rows[i], dst_rows[i]) = next_pixel();
+            }
             for (block, panel) in blocks.iter().zip(&class.panels) {
                 let panel = &panel[lo * tx_len * o * block.width..];
                 let mr = rows_per_tile(block.width);
                 for sub in (0..valid).step_by(mr) {
                     // A short tile repeats its last pixel; the copies are computed and dropped.
-                    let p = |i: usize| p0 + sub + i.min(valid - sub - 1);
-                    let rows = std::array::from_fn(|i| src_row(p(i)));
-                    let out = std::array::from_fn(|i| dst_row(p(i)) + block.start);
+                    let p = |i: usize| (sub + i).min(valid - 1);
+                    let rows = std::array::from_fn(|i| src_rows[p(i)]);
+                    let out = std::array::from_fn(|i| dst_rows[p(i)] + block.start);
                     rows_tile_write(
                         block.width,
                         padded,
