@@ -15,7 +15,7 @@ use candle_core::{CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape};
 
 use super::forward::{threads_for, units_per_piece, zeroed_split};
 use super::geometry::{Dims, InputLayout, mixed_blocks};
-use super::kernel::{LANES, MR, Offsets, Tile, cols_tile, rows_per_tile};
+use super::kernel::{LANES, MR, Offsets, Tile, cols_rows, cols_tile, rows_per_tile};
 use super::slice;
 
 /// Output positions per block of the weight gradient: the block's gradient rows (at most
@@ -88,6 +88,14 @@ fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f
                             let valid = (patch - r0).min(mr);
                             let offs =
                                 std::array::from_fn(|i| taps[r0 + i.min(valid - 1)] as usize);
+                            let gb = (&gb[b.start..], g_stride);
+                            if valid == mr && b.valid == b.width {
+                                // Whole rows of whole lanes: accumulated in the sums in place.
+                                let rows =
+                                    std::array::from_fn(|i| (r0 + i.min(mr - 1)) * o + b.start);
+                                cols_rows(b.width, x, &bases, &offs, gb, (&mut sum[..], &rows));
+                                continue;
+                            }
                             for (i, values) in tile.iter_mut().enumerate() {
                                 values.fill(0.0);
                                 if i < valid {
@@ -95,8 +103,7 @@ fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f
                                     values[..b.valid].copy_from_slice(&sum[at..at + b.valid]);
                                 }
                             }
-                            let gb = &gb[b.start..];
-                            cols_tile(b.width, x, &bases, &offs, gb, g_stride, &mut tile);
+                            cols_tile(b.width, x, &bases, &offs, gb, &mut tile);
                             for (i, values) in tile.iter().take(valid).enumerate() {
                                 let at = (r0 + i) * o + b.start;
                                 sum[at..at + b.valid].copy_from_slice(&values[..b.valid]);

@@ -181,28 +181,28 @@ pub(super) unsafe fn rows<const V: usize, const H: usize, const R: usize>(
     }
 }
 
-/// `R` rows of `V` vectors of 8 lanes and `H` of 4 (as in [`rows`]), accumulating into `tile`.
+/// `R` rows of `V` vectors of 8 lanes and `H` of 4 (as in [`rows`]), accumulating into
+/// `sum[sum_rows[i] .. sum_rows[i] + 8V + 4H]`.
 ///
 /// # Safety
 /// AVX2 and FMA must be available; `src[bases[j] + offs[i]]` and `g[j·g_stride ..
-/// j·g_stride + 8V + 4H]` must be in bounds for every `i < R` and `j`.
+/// j·g_stride + 8V + 4H]` must be in bounds for every `i < R` and `j`, and `sum` must point
+/// into a live buffer, borrowed exclusively, that holds every row it names.
 #[target_feature(enable = "avx2,fma")]
 pub(super) unsafe fn cols<const V: usize, const H: usize, const R: usize>(
     src: *const f32,
     bases: &[u32],
     offs: &[usize; MR],
-    g: *const f32,
-    g_stride: usize,
-    tile: &mut Tile,
+    (g, g_stride): (*const f32, usize),
+    (sum, sum_rows): (*mut f32, &[usize; MR]),
 ) {
     // SAFETY (whole body): the caller's contract above.
     unsafe {
-        let mut acc: [[__m256; V]; R] = std::array::from_fn(|i| {
-            std::array::from_fn(|v| _mm256_loadu_ps(tile[i].as_ptr().add(8 * v)))
-        });
-        let mut acc_h: [[__m128; H]; R] = std::array::from_fn(|i| {
-            std::array::from_fn(|_| _mm_loadu_ps(tile[i].as_ptr().add(8 * V)))
-        });
+        let row = |i: usize| sum.add(sum_rows[i]);
+        let mut acc: [[__m256; V]; R] =
+            std::array::from_fn(|i| std::array::from_fn(|v| _mm256_loadu_ps(row(i).add(8 * v))));
+        let mut acc_h: [[__m128; H]; R] =
+            std::array::from_fn(|i| std::array::from_fn(|_| _mm_loadu_ps(row(i).add(8 * V))));
         for (j, &base) in bases.iter().enumerate() {
             let start = src.add(base as usize);
             let gj = g.add(j * g_stride);
@@ -219,12 +219,12 @@ pub(super) unsafe fn cols<const V: usize, const H: usize, const R: usize>(
                 }
             }
         }
-        for (i, row) in tile.iter_mut().enumerate().take(R) {
+        for i in 0..R {
             for (v, acc) in acc[i].iter().enumerate() {
-                _mm256_storeu_ps(row.as_mut_ptr().add(8 * v), *acc);
+                _mm256_storeu_ps(row(i).add(8 * v), *acc);
             }
             for acc in &acc_h[i] {
-                _mm_storeu_ps(row.as_mut_ptr().add(8 * V), *acc);
+                _mm_storeu_ps(row(i).add(8 * V), *acc);
             }
         }
     }

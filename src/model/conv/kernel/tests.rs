@@ -65,7 +65,7 @@ fn simd_and_portable_kernels_agree() {
         assert!((fast[2][2] - want).abs() < 1e-5, "{} against {want}", fast[2][2]);
 
         let (mut fast, mut plain) = ([[1.0; LANES]; MR], [[1.0; LANES]; MR]);
-        cols_tile(width, &src, &bases, &offs, &panel, 30, &mut fast);
+        cols_tile(width, &src, &bases, &offs, (&panel, 30), &mut fast);
         let b = bases.as_slice();
         match width {
             8 => portable_cols::<8, 6>(&src, b, &offs, &panel, 30, &mut plain),
