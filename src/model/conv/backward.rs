@@ -1,15 +1,13 @@
 //! The backward passes of [`super::Conv2dOp`], each a candle op without a backward of its own:
 //! the ELU's gradient from its output, the weight and bias gradients together, and the input
-//! gradient,
-//! built from the same two kernels as the forward pass (no im2col, no col2im buffer).
+//! gradient (computed in [`super::input_grad`]), built from the same two kernels as the forward
+//! pass (no im2col, no col2im buffer).
 //!
-//! With `g` the output gradient after the ELU's, NHWC (`g[q][o]`):
-//! - `dW[o][r] = Σ_q x[row_base(q) + tap_offset(r)] · g[q][o]`: tiles of 6 reduction indices by
-//!   16 channels (or 3 by 24), summed over blocks of positions; each thread sums its share of the batch's
-//!   positions and the shares are added at the end.
-//! - `dx[row_base(q) + tap_offset(r)] += Σ_o g[q][o] · w[o][r]`: tiles of positions by a run
-//!   of reduction indices that is contiguous in memory, added back into the input gradient row
-//!   by row (overlapping patches add up in order); threads take whole samples.
+//! With `g` the output gradient after the ELU's, NHWC (`g[q][o]`),
+//! `dW[o][r] = Σ_q x[row_base(q) + tap_offset(r)] · g[q][o]`: tiles of 6 reduction indices by
+//! 8, 12 or 16 channels (or 3 by 24), summed over blocks of 512 positions into running sums in
+//! place; each thread sums its share of the batch's positions and the shares are added at the
+//! end.
 
 use candle_core::{CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape};
 

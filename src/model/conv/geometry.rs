@@ -185,11 +185,14 @@ fn blocks_of(start: usize, len: usize, wide: bool) -> Vec<Block> {
     let mut at = 0;
     while at < len {
         let valid = (len - at).min(if wide { 24 } else { 16 });
-        let width = match valid {
-            _ if wide => 24,
-            ..=8 => 8,
-            ..=12 => 12,
-            _ => 16,
+        let width = if wide {
+            24
+        } else if valid <= 8 {
+            8
+        } else if valid <= 12 {
+            12
+        } else {
+            16
         };
         out.push(Block { start: start + at, valid, width });
         at += valid;

@@ -57,9 +57,9 @@ impl Padded {
     }
 }
 
-/// One class's weights for one block of input channels: `panel[((ty·tx_len + tx)·O + o)·width
-/// + l]` is `w[o][block.start + l][py + s·ty][px + s·tx]`, so the taps of a range of `ty` are a
-/// contiguous range of the panel.
+/// One class's weights for one block of input channels: row `(ty·tx_len + tx)·O + o` of the
+/// panel holds `w[o][block.start + l][py + s·ty][px + s·tx]` in lane `l`, so the taps of a
+/// range of `ty` are a contiguous range of the panel.
 fn class_panel(
     weight: &[f32],
     d: &Dims,

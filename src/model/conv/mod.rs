@@ -10,8 +10,9 @@
 //! the CPU has them, detected at run time, portable loops otherwise):
 //! - forward: `y[q][o] = elu(b[o] + Σ_r x[q, r] · w[o][r])` ([`forward`]);
 //! - backward: `g = dy ⊙ elu'(y)` from the output alone (`elu'` is 1 above zero, `y + 1`
-//!   below), then `db = Σ g`, `dW[o][r] = Σ_q x[q, r] · g[q][o]` and `dx[q, r] += Σ_o g[q][o] ·
-//!   w[o][r]` ([`backward`]).
+//!   below), then `db = Σ g`, `dW[o][r] = Σ_q x[q, r] · g[q][o]` ([`backward`]) and the input
+//!   gradient, each input pixel's one GEMM row over the taps and channels that reach it
+//!   ([`mod@input_grad`]).
 //!
 //! im2col plus a general GEMM (this op's first version) copied every patch of the input before
 //! the GEMM packed it again; for the first layer that copy was half the GEMM's time. Fusing the

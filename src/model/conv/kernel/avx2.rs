@@ -72,6 +72,7 @@ fn elu<const N: usize>(z: [__m256; N]) -> [__m256; N] {
 
 /// The ELU of `R` half vectors (4 lanes each), two to a full vector.
 #[target_feature(enable = "avx2,fma")]
+#[expect(clippy::needless_range_loop, reason = "`h` indexes the inner arrays of two rows")]
 fn elu_halves<const H: usize, const R: usize>(acc: &mut [[__m128; H]; R]) {
     for h in 0..H {
         for i in (0..R).step_by(2) {
