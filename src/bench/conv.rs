@@ -3,7 +3,7 @@
 //! layer by layer (forward, and backward: every gradient of the layer) with the GFLOP/s each
 //! reaches, and the whole network (one frame, batch 100, a training step) with each
 //! convolution. Layers after the first read NHWC, as in the network. `--no-stock` leaves
-//! candle's convolution out (a minute of the run).
+//! candle's convolution out (a minute of the run), `--net-only` the per-layer table.
 
 use std::time::Instant;
 
@@ -178,7 +178,8 @@ fn net(conv: ConvImpl) -> candle_core::Result<NetBench> {
     let mut adam = Adam::new(vars, AdamParams::with_lr(1e-4))?;
     let mut rng = SplitMix64::new(7);
     let target = Tensor::zeros(100, candle_core::DType::F32, &Device::Cpu)?;
-    let step = time(7, || {
+    // 20 steps, as the PyTorch reference times.
+    let step = time(20, || {
         let mask = dropout_mask(100, &mut rng)?;
         let features = net.features(&batch, Some(&mask))?;
         let pred = net.head(HeadKind::Steering).forward(&features)?;
@@ -193,13 +194,18 @@ fn net(conv: ConvImpl) -> candle_core::Result<NetBench> {
     })
 }
 
-/// Runs it (about a minute with the stock convolution, most of it in the stock convolution).
-pub fn run(with_stock: bool) -> candle_core::Result<ConvBench> {
-    let layers = LAYERS
-        .iter()
-        .enumerate()
-        .map(|(i, l)| layer(i, *l, with_stock))
-        .collect::<Result<_, _>>()?;
+/// Runs it (about a minute with the stock convolution, most of it in the stock convolution);
+/// without `with_layers`, only the whole network.
+pub fn run(with_stock: bool, with_layers: bool) -> candle_core::Result<ConvBench> {
+    let layers = if with_layers {
+        LAYERS
+            .iter()
+            .enumerate()
+            .map(|(i, l)| layer(i, *l, with_stock))
+            .collect::<Result<_, _>>()?
+    } else {
+        Vec::new()
+    };
     Ok(ConvBench {
         threads: std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
         kernel: simd_name(),
@@ -213,20 +219,26 @@ impl ConvBench {
     /// A human-readable table.
     pub fn table(&self) -> String {
         use std::fmt::Write as _;
-        let mut out = format!(
-            "{:<6} {:>8} {:>8} {:>8} {:>8} {:>10} {:>10} {:>8} {:>8}   (batch 100, ms; {} threads, {})\n",
-            "layer",
-            "fwd",
-            "bwd",
-            "dW",
-            "dx",
-            "fwd stock",
-            "bwd stock",
-            "fwd GF/s",
-            "bwd GF/s",
-            self.threads,
-            self.kernel
-        );
+        let mut out = String::new();
+        if self.layers.is_empty() {
+            let _ = writeln!(out, "({} threads, {})", self.threads, self.kernel);
+        } else {
+            let _ = writeln!(
+                out,
+                "{:<6} {:>8} {:>8} {:>8} {:>8} {:>10} {:>10} {:>8} {:>8}   (batch 100, ms; {} threads, {})",
+                "layer",
+                "fwd",
+                "bwd",
+                "dW",
+                "dx",
+                "fwd stock",
+                "bwd stock",
+                "fwd GF/s",
+                "bwd GF/s",
+                self.threads,
+                self.kernel
+            );
+        }
         let ms = |v: Option<f64>| v.map_or_else(|| "-".to_owned(), |v| format!("{v:.2}"));
         for l in &self.layers {
             let _ = writeln!(

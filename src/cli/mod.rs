@@ -80,6 +80,10 @@ pub enum Command {
         /// With --conv: leave candle's stock convolution out (most of the run's minute).
         #[arg(long, requires = "conv")]
         no_stock: bool,
+        /// With --conv: only the whole network, no per-layer table (a few seconds with
+        /// --no-stock: short enough to alternate with the PyTorch reference's `train` mode).
+        #[arg(long, requires = "conv")]
+        net_only: bool,
     },
 }
 
@@ -162,8 +166,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Info(args) => record_cmd::info(&args),
         Command::Model(ModelCommand::Info { file, json }) => model_cmd::info(&file, json),
         Command::Model(ModelCommand::Init { out, seed }) => model_cmd::init(&out, seed),
-        Command::Bench { json, conv: true, no_stock } => {
-            let report = crate::bench::conv::run(!no_stock)?;
+        Command::Bench { json, conv: true, no_stock, net_only } => {
+            let report = crate::bench::conv::run(!no_stock, !net_only)?;
             if json {
                 println!("{}", serde_json::to_string(&report)?);
             } else {
