@@ -25,9 +25,10 @@ const PIECE_BYTES: usize = 32 << 10;
 /// run piece by piece, `units_per_piece` units at a time, right before `work` fills the piece.
 ///
 /// Zeroing on the calling thread before the work (as `vec![0.0; len]` does once freed memory
-/// is reused, see `model::memory`) was about 12 ms of one core per training step; zeroing a
-/// whole run up front (14 MB a thread for the first layer's output) left it in memory, not in
-/// cache, and the work then read it back.
+/// is reused, see `model::memory`) was about 12 ms of one core per training step. Zeroing a
+/// whole run up front (14 MB a thread for the first layer's output) would leave it in memory,
+/// not in cache, for the work to read back; piece by piece it is still in cache (the gain was
+/// within the machine's noise when measured).
 pub(super) fn zeroed_split(
     len: usize,
     unit_len: usize,

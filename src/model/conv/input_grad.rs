@@ -144,8 +144,8 @@ fn gather_class(
             continue;
         };
         // Pixel p of the run is (a, b) = (first + p / row_len, p % row_len): its row base in
-        // the padded gradient, and where its channels go in dx. Walked without divisions (two
-        // per pixel and block were 8 % of the second layer's gradient).
+        // the padded gradient, and where its channels go in dx; walked once per tile, without
+        // divisions.
         let (mut a, mut b) = (first, 0);
         let mut next_pixel = || {
             let at = (
