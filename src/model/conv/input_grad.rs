@@ -215,12 +215,16 @@ fn gathered(g: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
     // A piece is one sample: its padded gradient (100 KB for the second layer) and its input
     // gradient (285 KB) stay in the L2 cache.
     zeroed_split(d.n * in_sample, in_sample, threads, 1, |first_sample, chunk| {
-        let mut padded = vec![0.0f32; pad.len(d)];
+        let mut padded = Vec::with_capacity(pad.len(d));
         for (n, dx) in (first_sample..).zip(chunk.chunks_mut(in_sample)) {
-            for oy in 0..d.oh {
-                let src = &g[((n * d.oh + oy) * d.ow) * d.o..][..d.ow * d.o];
-                let at = (oy * pad.width + pad.left) * d.o;
-                padded[at..at + d.ow * d.o].copy_from_slice(src);
+            // Each element written once: zero columns, the sample's rows, zero columns.
+            padded.clear();
+            let right = (pad.width - pad.left - d.ow) * d.o;
+            for row in g[n * d.positions() * d.o..][..d.positions() * d.o].chunks_exact(d.ow * d.o)
+            {
+                padded.resize(padded.len() + pad.left * d.o, 0.0);
+                padded.extend_from_slice(row);
+                padded.resize(padded.len() + right, 0.0);
             }
             for class in &classes {
                 gather_class(class, &padded, &pad, dx, &blocks, d);
