@@ -22,8 +22,9 @@ use super::slice;
 /// slower, 1024 mixed.
 const POSITIONS_PER_BLOCK: usize = 512;
 
-/// `dW` (O, C, K, K) followed by `db` (O), in one vector: the bias gradient is summed from the
-/// gradient rows the weight gradient copies anyway (a pass over them saved).
+/// `dW` (O, C, K, K) followed by `db` (O), in one vector: the bias gradient is summed from
+/// each block's gradient rows while they are in cache for the weight gradient (a pass over
+/// them saved).
 /// With `elu_out`, `g` is the gradient after the ELU and the ELU's gradient is applied here,
 /// row by row (for the first layer, whose `g` nothing else reads: a pass over 7 million values
 /// and their buffer saved).
@@ -55,13 +56,7 @@ fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f
                     // padding and no ELU (a copy of every row saved), else padded rows, so a
                     // block's last lanes read zeros, not the next row.
                     let (gb, g_stride) = if direct {
-                        let rows = &g[first * o..last * o];
-                        for row in rows.chunks_exact(o) {
-                            for (db, v) in sum[patch * o..].iter_mut().zip(row) {
-                                *db += *v;
-                            }
-                        }
-                        (rows, o)
+                        (&g[first * o..last * o], o)
                     } else {
                         for (q, row) in (first..last).zip(block_g.chunks_mut(padded)) {
                             let g_row = &g[q * o..(q + 1) * o];
@@ -74,12 +69,15 @@ fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f
                                 }
                                 None => row[..o].copy_from_slice(g_row),
                             }
-                            for (db, v) in sum[patch * o..].iter_mut().zip(&row[..o]) {
-                                *db += *v;
-                            }
                         }
-                        (&block_g[..], padded)
+                        (&block_g[..(last - first) * padded], padded)
                     };
+                    // The bias gradient, from the rows the tiles are about to read.
+                    for row in gb.chunks_exact(g_stride) {
+                        for (db, v) in sum[patch * o..].iter_mut().zip(&row[..o]) {
+                            *db += *v;
+                        }
+                    }
                     for b in out_blocks {
                         let mr = rows_per_tile(b.width);
                         for r0 in (0..patch).step_by(mr) {

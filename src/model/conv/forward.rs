@@ -1,9 +1,10 @@
 //! The forward pass: `y[q][o] = elu(b[o] + Σ_r x[row_base(q) + tap_offset(r)] · w[o][r])`,
-//! written NHWC (a row of `O` channels per output position), in tiles of 6 positions by 8 or
-//! 16 channels or 3 by 24 (channels in 24-lane blocks as far as they go); and the work split across the cores.
+//! written NHWC (a row of `O` channels per output position), in tiles of 6 positions by 8, 12
+//! or 16 channels or 3 by 24 (channels in 24-lane blocks as far as they go), and the work split
+//! across the cores.
 
 use super::geometry::{Block, Dims, mixed_blocks, pack_weights};
-use super::kernel::{LANES, MR, Offsets, rows_per_tile, rows_tile_write};
+use super::kernel::{LANES, MR, Offsets, rows_tile_write};
 
 /// Multiply-adds below which one more thread costs more than it saves (a thread's start and
 /// join is tens of microseconds; a core does about 20 million multiply-adds per millisecond).
@@ -109,27 +110,19 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
             for row in rows.iter_mut().take(valid) {
                 *row = bases.next().unwrap_or(0);
             }
-            // A short last tile repeats its last row; the copies are computed and dropped.
-            let last = rows[valid - 1];
-            rows[valid..].fill(last);
+            let out: [usize; MR] = std::array::from_fn(|i| (start + i) * o);
             for panel in &panels {
                 let b = panel.block;
-                // A 24-lane block covers the 6 rows in two calls of 3.
-                let mr = rows_per_tile(b.width);
-                for sub in (0..valid).step_by(mr) {
-                    let sub_rows = std::array::from_fn(|i| rows[(sub + i).min(MR - 1)]);
-                    let out = std::array::from_fn(|i| (start + sub + i) * o + b.start);
-                    rows_tile_write(
-                        b.width,
-                        x,
-                        &sub_rows,
-                        &taps,
-                        &panel.weights,
-                        &panel.bias,
-                        (chunk, &out),
-                        ((valid - sub).min(mr), b.valid, elu),
-                    );
-                }
+                rows_tile_write(
+                    b.width,
+                    x,
+                    &rows,
+                    &taps,
+                    &panel.weights,
+                    &panel.bias,
+                    (chunk, &out.map(|at| at + b.start)),
+                    (valid, b.valid, elu),
+                );
             }
         }
     })

@@ -166,24 +166,16 @@ fn gather_class(
                 (src_rows[i], dst_rows[i]) = next_pixel();
             }
             for (block, panel) in blocks.iter().zip(&class.panels) {
-                let panel = &panel[lo * tx_len * o * block.width..];
-                let mr = rows_per_tile(block.width);
-                for sub in (0..valid).step_by(mr) {
-                    // A short tile repeats its last pixel; the copies are computed and dropped.
-                    let p = |i: usize| (sub + i).min(valid - 1);
-                    let rows = std::array::from_fn(|i| src_rows[p(i)]);
-                    let out = std::array::from_fn(|i| dst_rows[p(i)] + block.start);
-                    rows_tile_write(
-                        block.width,
-                        padded,
-                        &rows,
-                        taps,
-                        panel,
-                        &zero,
-                        (dx, &out),
-                        ((valid - sub).min(mr), block.valid, false),
-                    );
-                }
+                rows_tile_write(
+                    block.width,
+                    padded,
+                    &src_rows,
+                    taps,
+                    &panel[lo * tx_len * o * block.width..],
+                    &zero,
+                    (dx, &dst_rows.map(|at| at + block.start)),
+                    (valid, block.valid, false),
+                );
             }
         }
     }

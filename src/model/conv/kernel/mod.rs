@@ -96,27 +96,14 @@ pub(super) fn rows_tile(
     init: &[f32; LANES],
     tile: &mut Tile,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        // SAFETY: a `Store` epilogue writes only the tile it borrows.
-        #[expect(unsafe_code, reason = "the SIMD kernel, bounds checked inside")]
-        let done = unsafe { simd_rows(width, src, rows, taps, panel, init, Epilogue::Store(tile)) };
-        if done {
-            return;
-        }
-    }
-    check_rows(width, src, rows, taps, panel);
-    match width {
-        8 => portable_rows::<8, 6>(src, rows, taps.as_slice(), panel, init, tile),
-        12 => portable_rows::<12, 6>(src, rows, taps.as_slice(), panel, init, tile),
-        16 => portable_rows::<16, 6>(src, rows, taps.as_slice(), panel, init, tile),
-        _ => portable_rows::<24, 3>(src, rows, taps.as_slice(), panel, init, tile),
-    }
+    run_rows(width, (src, rows, taps, panel), init, RowsOut::Tile(tile));
 }
 
-/// [`rows_tile`], with row `i` of the result (after ELU when `elu`) written to `dst[dst_rows[i]
-/// .. dst_rows[i] + lanes]` for the first `valid` rows, straight from the registers: the
-/// forward pass's output, with no tile copy and no second pass for the ELU.
+/// [`rows_tile`] for the first `valid` (1 to [`MR`]) of `rows`, with row `i` of the result
+/// (after ELU when `elu`) written to `dst[dst_rows[i] .. dst_rows[i] + lanes]`, straight from
+/// the registers: the forward pass's output and the gathered input gradient, with no tile copy
+/// and no second pass for the ELU. A 24-lane tile covers 6 rows in two calls of 3; a short
+/// call repeats its last row, computed and dropped.
 #[expect(clippy::too_many_arguments, reason = "a GEMM tile's operands")]
 pub(super) fn rows_tile_write(
     width: usize,
@@ -128,25 +115,15 @@ pub(super) fn rows_tile_write(
     (dst, dst_rows): (&mut [f32], &[usize; MR]),
     (valid, lanes, elu): (usize, usize, bool),
 ) {
-    assert!(valid <= rows_per_tile(width) && lanes <= width, "{valid} rows, {lanes} lanes");
-    assert!(dst_rows[..valid].iter().all(|&r| r + lanes <= dst.len()), "a row writes past dst");
-    #[cfg(target_arch = "x86_64")]
-    {
-        let out = Epilogue::Write { dst: dst.as_mut_ptr(), rows: dst_rows, valid, lanes, elu };
-        // SAFETY: `dst` is borrowed exclusively and the asserts above bound the rows written.
-        #[expect(unsafe_code, reason = "the SIMD kernel, bounds checked inside")]
-        let done = unsafe { simd_rows(width, src, rows, taps, panel, init, out) };
-        if done {
-            return;
-        }
-    }
-    let mut tile = [[0.0; LANES]; MR];
-    rows_tile(width, src, rows, taps, panel, init, &mut tile);
-    for (values, &at) in tile.iter_mut().zip(dst_rows).take(valid) {
-        if elu {
-            super::forward::elu_in_place(&mut values[..lanes]);
-        }
-        dst[at..at + lanes].copy_from_slice(&values[..lanes]);
+    assert!((1..=MR).contains(&valid), "{valid} rows");
+    let mr = rows_per_tile(width);
+    for sub in (0..valid).step_by(mr) {
+        let row = |i: usize| (sub + i).min(valid - 1);
+        let sub_rows: [usize; MR] = std::array::from_fn(|i| rows[row(i)]);
+        let sub_dst: [usize; MR] = std::array::from_fn(|i| dst_rows[row(i)]);
+        let valid = (valid - sub).min(mr);
+        let out = RowsOut::Write { dst: &mut *dst, rows: &sub_dst, valid, lanes, elu };
+        run_rows(width, (src, &sub_rows, taps, panel), init, out);
     }
 }
 
@@ -164,70 +141,99 @@ pub(super) fn rows_tile_add(
     dst_rows: &[usize; MR],
     valid: usize,
 ) {
-    let zero = [0.0f32; LANES];
-    assert!(valid <= rows_per_tile(width), "{valid} rows in a tile of {width} lanes");
-    assert!(dst_rows[..valid].iter().all(|&r| r + width <= dst.len()), "a row adds past dst");
-    #[cfg(target_arch = "x86_64")]
-    {
-        let out = Epilogue::Add { dst: dst.as_mut_ptr(), rows: dst_rows, valid };
-        // SAFETY: `dst` is borrowed exclusively and the asserts above bound the rows written.
-        #[expect(unsafe_code, reason = "the SIMD kernel, bounds checked inside")]
-        let done = unsafe { simd_rows(width, src, rows, taps, panel, &zero, out) };
-        if done {
-            return;
-        }
-    }
-    let mut tile = [[0.0; LANES]; MR];
-    rows_tile(width, src, rows, taps, panel, &zero, &mut tile);
-    for (values, &at) in tile.iter().zip(dst_rows).take(valid) {
-        for (acc, v) in dst[at..at + width].iter_mut().zip(values) {
-            *acc += *v;
-        }
-    }
+    let out = RowsOut::Add { dst, rows: dst_rows, valid };
+    run_rows(width, (src, rows, taps, panel), &[0.0; LANES], out);
 }
 
-fn check_rows(width: usize, src: &[f32], rows: &[usize; MR], taps: &Offsets, panel: &[f32]) {
+/// Where a rows tile goes: the three entry points above.
+enum RowsOut<'a> {
+    Tile(&'a mut Tile),
+    Add { dst: &'a mut [f32], rows: &'a [usize; MR], valid: usize },
+    Write { dst: &'a mut [f32], rows: &'a [usize; MR], valid: usize, lanes: usize, elu: bool },
+}
+
+/// The rows kernel's one safe entry: checks every read and every write, then runs the AVX2
+/// kernel when this CPU has AVX2 and FMA, the portable loops and the same epilogue otherwise.
+fn run_rows(
+    width: usize,
+    (src, rows, taps, panel): (&[f32], &[usize; MR], &Offsets, &[f32]),
+    init: &[f32; LANES],
+    out: RowsOut<'_>,
+) {
     let top = rows[..rows_per_tile(width)].iter().copied().max().unwrap_or(0);
     let k = taps.as_slice().len();
     assert!(matches!(width, 8 | 12 | 16 | 24), "tile width {width}");
     assert!(k == 0 || top + taps.max() < src.len(), "a row reads past its input");
     assert!(panel.len() >= k * width, "the weight panel is short");
-}
-
-/// Runs the AVX2 rows kernel into `out` when this CPU has AVX2 and FMA (after checking every
-/// read with `check_rows`); false, touching nothing, when it has not.
-///
-/// # Safety
-/// An `Epilogue::Add` or `Epilogue::Write` must point into a live buffer, borrowed exclusively,
-/// that holds every lane it names for its first `valid` rows.
-#[cfg(target_arch = "x86_64")]
-#[expect(unsafe_code, reason = "dispatching to target_feature kernels")]
-unsafe fn simd_rows(
-    width: usize,
-    src: &[f32],
-    rows: &[usize; MR],
-    taps: &Offsets,
-    panel: &[f32],
-    init: &[f32; LANES],
-    out: Epilogue<'_>,
-) -> bool {
-    if !simd() {
-        return false;
-    }
-    check_rows(width, src, rows, taps, panel);
-    let (src, taps, panel) = (src.as_ptr(), taps.as_slice(), panel.as_ptr());
-    // SAFETY: the features were detected above, `check_rows` bounds every read
-    // (src[rows[i] + taps[k]], panel[k·width + l] for l < width), the caller's contract every
-    // write.
-    unsafe {
-        match width {
-            8 => avx2::rows::<1, 0, 6>(src, rows, taps, panel, init, out),
-            12 => avx2::rows::<1, 1, 6>(src, rows, taps, panel, init, out),
-            16 => avx2::rows::<2, 0, 6>(src, rows, taps, panel, init, out),
-            _ => avx2::rows::<3, 0, 3>(src, rows, taps, panel, init, out),
+    match &out {
+        RowsOut::Tile(_) => {}
+        RowsOut::Add { dst, rows, valid } => {
+            assert!(*valid <= rows_per_tile(width), "{valid} rows in a tile of {width} lanes");
+            assert!(rows[..*valid].iter().all(|&r| r + width <= dst.len()), "a row adds past dst");
+        }
+        RowsOut::Write { dst, rows, valid, lanes, .. } => {
+            assert!(
+                *valid <= rows_per_tile(width) && *lanes <= width,
+                "{valid} rows, {lanes} lanes"
+            );
+            assert!(
+                rows[..*valid].iter().all(|&r| r + lanes <= dst.len()),
+                "a row writes past dst"
+            );
         }
     }
-    true
+    #[cfg(target_arch = "x86_64")]
+    if simd() {
+        let epilogue = match out {
+            RowsOut::Tile(tile) => Epilogue::Store(tile),
+            RowsOut::Add { dst, rows, valid } => {
+                Epilogue::Add { dst: dst.as_mut_ptr(), rows, valid }
+            }
+            RowsOut::Write { dst, rows, valid, lanes, elu } => {
+                Epilogue::Write { dst: dst.as_mut_ptr(), rows, valid, lanes, elu }
+            }
+        };
+        let (src, taps, panel) = (src.as_ptr(), taps.as_slice(), panel.as_ptr());
+        // SAFETY: the features were detected; the asserts above bound every read
+        // (src[rows[i] + taps[k]], panel[k·width + l] for l < width) and every write (the
+        // destinations are borrowed exclusively for the call).
+        #[expect(unsafe_code, reason = "calling a target_feature kernel after detection")]
+        unsafe {
+            match width {
+                8 => avx2::rows::<1, 0, 6>(src, rows, taps, panel, init, epilogue),
+                12 => avx2::rows::<1, 1, 6>(src, rows, taps, panel, init, epilogue),
+                16 => avx2::rows::<2, 0, 6>(src, rows, taps, panel, init, epilogue),
+                _ => avx2::rows::<3, 0, 3>(src, rows, taps, panel, init, epilogue),
+            }
+        }
+        return;
+    }
+    let mut tile = [[0.0; LANES]; MR];
+    let t = taps.as_slice();
+    match width {
+        8 => portable_rows::<8, 6>(src, rows, t, panel, init, &mut tile),
+        12 => portable_rows::<12, 6>(src, rows, t, panel, init, &mut tile),
+        16 => portable_rows::<16, 6>(src, rows, t, panel, init, &mut tile),
+        _ => portable_rows::<24, 3>(src, rows, t, panel, init, &mut tile),
+    }
+    match out {
+        RowsOut::Tile(out) => *out = tile,
+        RowsOut::Add { dst, rows, valid } => {
+            for (values, &at) in tile.iter().zip(rows).take(valid) {
+                for (acc, v) in dst[at..at + width].iter_mut().zip(values) {
+                    *acc += *v;
+                }
+            }
+        }
+        RowsOut::Write { dst, rows, valid, lanes, elu } => {
+            for (values, &at) in tile.iter_mut().zip(rows).take(valid) {
+                if elu {
+                    super::forward::elu_in_place(&mut values[..lanes]);
+                }
+                dst[at..at + lanes].copy_from_slice(&values[..lanes]);
+            }
+        }
+    }
 }
 
 /// See the module docs. `width` is 8, 12, 16 or 24 (rows as in [`rows_tile`]); `tile` is

@@ -83,14 +83,23 @@ fn simd_and_portable_kernels_agree() {
     }
 }
 
+/// A rows tile's operands: 300 source values, taps `0..taps` and a 24-lane panel (values
+/// spread over ±11/`src_div` and ±8/`panel_div`), and six rows five apart.
+fn rows_operands(
+    taps: u32,
+    src_div: f32,
+    panel_div: f32,
+) -> (Vec<f32>, Offsets, Vec<f32>, [usize; MR]) {
+    let src = (0..300).map(|i| ((i * 7 % 23) as f32 - 11.0) / src_div).collect();
+    let panel = (0..taps * 24).map(|i| ((i * 5 % 17) as f32 - 8.0) / panel_div).collect();
+    (src, Offsets::new((0..taps).collect()), panel, [0, 5, 10, 15, 20, 25])
+}
+
 /// The fused scatter-add against the tile plus a plain add, with rows that overlap (each
 /// row must see the previous row's sum).
 #[test]
 fn adding_a_tile_into_overlapping_rows_matches_adding_it_row_by_row() {
-    let src: Vec<f32> = (0..300).map(|i| ((i * 7 % 23) as f32 - 11.0) / 11.0).collect();
-    let taps = Offsets::new((0..5).collect());
-    let panel: Vec<f32> = (0..5 * 24).map(|i| ((i * 5 % 17) as f32 - 8.0) / 8.0).collect();
-    let rows = [0, 5, 10, 15, 20, 25];
+    let (src, taps, panel, rows) = rows_operands(5, 11.0, 8.0);
     for width in [8, 12, 16, 24] {
         let valid = rows_per_tile(width) - 1;
         let dst_rows = [0, 4, 8, 12, 16, 20];
@@ -114,27 +123,26 @@ fn adding_a_tile_into_overlapping_rows_matches_adding_it_row_by_row() {
 /// ELU and a copy.
 #[test]
 fn writing_a_tile_with_elu_matches_the_tile_and_the_scalar_elu() {
-    let src: Vec<f32> = (0..300).map(|i| ((i * 7 % 23) as f32 - 11.0) / 3.0).collect();
-    let taps = Offsets::new((0..9).collect());
-    let panel: Vec<f32> = (0..9 * 24).map(|i| ((i * 5 % 17) as f32 - 8.0) / 4.0).collect();
-    let rows = [0, 5, 10, 15, 20, 25];
+    let (src, taps, panel, rows) = rows_operands(9, 3.0, 4.0);
     let init: [f32; LANES] = std::array::from_fn(|l| l as f32 * 0.3 - 3.0);
-    for (width, lanes) in [(8, 4), (12, 12), (12, 10), (16, 16), (16, 12), (24, 24)] {
-        let valid = rows_per_tile(width);
+    let cases = [(8, 4), (12, 12), (12, 10), (16, 16), (16, 12), (24, 24), (24, 20)];
+    for ((width, lanes), valid) in cases.into_iter().flat_map(|c| [(c, MR), (c, MR - 1)]) {
         let dst_rows = std::array::from_fn(|i| i * 30);
         let mut got = vec![7.0f32; 200];
         let args = (valid, lanes, true);
         rows_tile_write(width, &src, &rows, &taps, &panel, &init, (&mut got, &dst_rows), args);
-        let mut tile = [[0.0; LANES]; MR];
-        rows_tile(width, &src, &rows, &taps, &panel, &init, &mut tile);
+        // Row by row, each alone in a tile: independent of how the call tiles its rows.
         let mut want = vec![7.0f32; 200];
-        for (values, &at) in tile.iter_mut().zip(&dst_rows).take(valid) {
-            crate::model::conv::forward::elu_in_place(&mut values[..lanes]);
-            want[at..at + lanes].copy_from_slice(&values[..lanes]);
+        for (&row, &at) in rows.iter().zip(&dst_rows).take(valid) {
+            let mut tile = [[0.0; LANES]; MR];
+            rows_tile(width, &src, &[row; MR], &taps, &panel, &init, &mut tile);
+            crate::model::conv::forward::elu_in_place(&mut tile[0][..lanes]);
+            want[at..at + lanes].copy_from_slice(&tile[0][..lanes]);
         }
         assert!(want.iter().any(|v| *v < 0.0 && *v > -1.0), "some ELU values are curved");
         for (g, w) in got.iter().zip(&want) {
-            assert!((g - w).abs() <= 1e-6 * w.abs().max(1.0), "{width}/{lanes}: {g} against {w}");
+            let case = format!("{width}/{lanes}, {valid} rows");
+            assert!((g - w).abs() <= 1e-6 * w.abs().max(1.0), "{case}: {g} against {w}");
         }
     }
 }
