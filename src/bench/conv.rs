@@ -163,10 +163,15 @@ fn layer(
 fn net(conv: ConvImpl) -> candle_core::Result<NetBench> {
     let (varmap, net) = PilotNet::seeded(1)?;
     let net = net.with_conv(conv);
+    // Inference as a loaded model runs: weights that take no gradient.
+    let frozen = crate::model::Model::from_varmap(&varmap, crate::model::ModelMeta::untrained())
+        .map_err(|e| candle_core::Error::Msg(e.to_string()))?
+        .net
+        .with_conv(conv);
     let frame = random(&[1, 3, INPUT_HEIGHT, INPUT_WIDTH], 5)?.affine(127.5, 127.5)?;
     let batch = random(&[100, 3, INPUT_HEIGHT, INPUT_WIDTH], 6)?.affine(127.5, 127.5)?;
-    let infer_1 = time(200, || net.forward(&frame, false).map(drop))?;
-    let infer_100 = time(7, || net.forward(&batch, false).map(drop))?;
+    let infer_1 = time(200, || frozen.forward(&frame, false).map(drop))?;
+    let infer_100 = time(7, || frozen.forward(&batch, false).map(drop))?;
     let mut vars: Vec<(String, Var)> = varmap
         .data()
         .lock()

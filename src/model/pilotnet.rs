@@ -19,7 +19,7 @@
 use candle_core::{DType, Module, Tensor};
 use candle_nn::{Conv2d, Conv2dConfig, Linear, VarBuilder, VarMap};
 
-use super::conv::{InputLayout, conv2d_nhwc};
+use super::conv::{InputLayout, conv2d_nhwc, conv2d_stack};
 use crate::sim::rng::SplitMix64;
 
 /// Input height.
@@ -167,19 +167,31 @@ impl PilotNet {
         // One pass, not `x / 127.5 - 1` (two); the same numbers (candle computes each step
         // unfused).
         let mut x = x.affine(1.0 / 127.5, -1.0)?;
-        for (i, conv) in self.convs.iter().enumerate() {
-            x = match (self.conv_impl, conv.bias()) {
-                (ConvImpl::Fast, Some(bias)) => {
-                    let stride = conv.config().stride;
-                    // The op writes NHWC; only the camera image comes in NCHW, and it needs
-                    // no gradient.
+        if self.conv_impl == ConvImpl::Stock {
+            for conv in &self.convs {
+                x = conv.forward(&x)?.elu(1.0)?;
+            }
+        } else {
+            let mut layers = Vec::with_capacity(self.convs.len());
+            for conv in &self.convs {
+                let Some(bias) = conv.bias() else {
+                    candle_core::bail!("pilotnet: a convolution without its bias");
+                };
+                layers.push((conv.weight(), bias, conv.config().stride));
+            }
+            // The camera image comes in NCHW and needs no gradient; the op writes NHWC. When
+            // the weights take gradients (training), the five layers are one op, which keeps
+            // autograd's bookkeeping out from between them; otherwise (a loaded model) layer
+            // by layer, each activation freed as the next is made, and the parameters not
+            // packed.
+            if layers.iter().any(|(w, b, _)| w.track_op() || b.track_op()) {
+                x = conv2d_stack(&x, &layers, InputLayout::Nchw, false, true)?;
+            } else {
+                for (i, (weight, bias, stride)) in layers.into_iter().enumerate() {
                     let layout = if i == 0 { InputLayout::Nchw } else { InputLayout::Nhwc };
-                    conv2d_nhwc(&x, conv.weight(), bias, stride, layout, i > 0, true)?
+                    x = conv2d_nhwc(&x, weight, bias, stride, layout, i > 0, true)?;
                 }
-                _ => conv.forward(&x)?.elu(1.0)?,
-            };
-        }
-        if self.conv_impl == ConvImpl::Fast {
+            }
             // Back to (N, C, H, W), the order the dense head's weights were trained in.
             x = x.permute((0, 3, 1, 2))?.contiguous()?;
         }

@@ -28,7 +28,7 @@ const POSITIONS_PER_BLOCK: usize = 512;
 /// With `elu_out`, `g` is the gradient after the ELU and the ELU's gradient is applied here,
 /// row by row (for the first layer, whose `g` nothing else reads: a pass over 7 million values
 /// and their buffer saved).
-fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f32> {
+pub(super) fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f32> {
     let (o, patch, rows) = (d.o, d.patch(), d.rows());
     // Each block tiles the reduction on its own, so blocks may differ in rows per tile.
     let out_blocks = mixed_blocks(0, o);
@@ -131,6 +131,28 @@ fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f
 #[inline]
 fn elu_grad(dy: f32, y: f32) -> f32 {
     if y > 0.0 { dy } else { dy * (y + 1.0) }
+}
+
+/// `g = g ⊙ elu'(y)` in place, on every core (a pass over the second layer's output of 2.3
+/// million values at batch 100).
+pub(super) fn elu_grad_in_place(g: &mut [f32], y: &[f32]) {
+    let apply = |g: &mut [f32], y: &[f32]| {
+        for (g, y) in g.iter_mut().zip(y) {
+            *g = elu_grad(*g, *y);
+        }
+    };
+    let per_thread = g.len().div_ceil(threads_for(g.len() * 4, g.len())).max(1);
+    std::thread::scope(|scope| {
+        let mut pieces = g.chunks_mut(per_thread).zip(y.chunks(per_thread)).peekable();
+        while let Some((g, y)) = pieces.next() {
+            // The last piece on the calling thread.
+            if pieces.peek().is_none() {
+                apply(g, y);
+            } else {
+                scope.spawn(move || apply(g, y));
+            }
+        }
+    });
 }
 
 /// `(dy, y) -> dy ⊙ elu'(y)`, from the ELU's output: 1 where it is positive, `y + 1` (that is
