@@ -1,6 +1,8 @@
 //! The `pitwall` binary: everything lives in the library.
 
 fn main() -> std::process::ExitCode {
+    // Both before any thread starts.
+    pitwall::model::threads::fix_matmul_threads();
     pitwall::model::memory::keep_large_buffers();
     pitwall::cli::main()
 }

@@ -1,7 +1,8 @@
 //! The model: PilotNet with one convolutional backbone and two heads ([`pilotnet`]), the
 //! preprocessing shared by training and inference ([`preprocess`]), self-describing model files
 //! ([`file`]), driving with a model ([`pilot`]), the backbone's CPU convolution ([`conv`]) and
-//! the allocator setting that keeps its buffers between batches ([`memory`]).
+//! the allocator setting that keeps its buffers between batches ([`memory`]) and the thread
+//! count fixed for candle's matrix multiplies ([`threads`]).
 
 pub mod conv;
 pub mod file;
@@ -9,6 +10,7 @@ pub mod memory;
 pub mod pilot;
 pub mod pilotnet;
 pub mod preprocess;
+pub mod threads;
 
 pub use file::{Model, ModelError, ModelMeta};
 

@@ -1,0 +1,24 @@
+//! Fixes candle's matrix-multiply thread count once, at start-up.
+//!
+//! candle 0.11 asks for its thread count on every matrix multiply: unless `RAYON_NUM_THREADS` is
+//! set, that count is the number of physical cores, which the `num_cpus` crate finds by parsing
+//! `/proc/cpuinfo` again each time. The dense head makes 4 matrix multiplies per inference and
+//! 12 per training step; at about 40 microseconds a read, that was 9 % of a one-frame inference
+//! (1.63 against 1.48 ms in `pitwall bench --conv --net-only`). Setting the variable to the
+//! count candle itself chose keeps the same number of threads and skips the reads.
+
+/// Sets `RAYON_NUM_THREADS` to candle's own choice unless the user set it. Call it first thing
+/// in `main`, before any thread starts: changing the environment is unsound while another
+/// thread might read it.
+pub fn fix_matmul_threads() {
+    if std::env::var_os("RAYON_NUM_THREADS").is_some() {
+        return;
+    }
+    let threads = candle_core::utils::get_num_threads();
+    // SAFETY: called at the start of `main`, before the program starts any thread, so nothing
+    // reads the environment concurrently.
+    #[expect(unsafe_code, reason = "std::env::set_var is unsafe since the 2024 edition")]
+    unsafe {
+        std::env::set_var("RAYON_NUM_THREADS", threads.to_string());
+    }
+}
