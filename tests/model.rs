@@ -7,7 +7,7 @@ use std::path::Path;
 use candle_core::{DType, Device, Tensor};
 use pitwall::model::file::{METADATA_KEY, ModelMeta};
 use pitwall::model::pilot::ModelDriver;
-use pitwall::model::pilotnet::{FEATURES, variables};
+use pitwall::model::pilotnet::{ConvImpl, FEATURES, variables};
 use pitwall::model::preprocess::{Input, batch_tensor};
 use pitwall::model::{Model, PilotEvent, PilotNet, Policy, Preprocessor};
 use pitwall::sim::car::MPS_PER_MPH;
@@ -43,6 +43,40 @@ fn outputs_have_the_documented_shapes_and_the_seed_fixes_the_weights() {
     };
     assert_eq!(w(&model), w(&again));
     assert_ne!(w(&model), w(&other));
+}
+
+fn max_abs(t: &Tensor) -> f32 {
+    t.abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar().unwrap()
+}
+
+fn assert_close(what: &str, got: &Tensor, want: &Tensor) {
+    let diff = max_abs(&(got - want).unwrap());
+    let scale = max_abs(want).max(1e-6);
+    assert!(diff <= 1e-4 * scale, "{what}: largest difference {diff} against magnitude {scale}");
+}
+
+#[test]
+fn the_fast_backbone_matches_stock_candle_in_training_and_inference() {
+    // pitwall's convolution folds the input normalisation into the first layer and, when the
+    // weights take gradients, runs the five layers as one op: features and every convolution
+    // gradient must match stock candle's layer-by-layer network on the raw pixels.
+    let (varmap, net) = PilotNet::seeded(3).unwrap();
+    let (fast, stock) = (net.clone().with_conv(ConvImpl::Fast), net.with_conv(ConvImpl::Stock));
+    let x = random_batch(3);
+    let (f_fast, f_stock) = (fast.features(&x, None).unwrap(), stock.features(&x, None).unwrap());
+    assert_close("features", &f_fast, &f_stock);
+    let r = Tensor::rand(-1f32, 1f32, f_stock.dims(), &Device::Cpu).unwrap();
+    let grads = |f: &Tensor| (f * &r).unwrap().sum_all().unwrap().backward().unwrap();
+    let (g_fast, g_stock) = (grads(&f_fast), grads(&f_stock));
+    let data = varmap.data().lock().unwrap();
+    for (name, var) in data.iter().filter(|(name, _)| name.starts_with("backbone.")) {
+        let (got, want) = (g_fast.get(var), g_stock.get(var));
+        assert_close(&format!("{name} gradient"), got.unwrap(), want.unwrap());
+    }
+    drop(data);
+    // Inference, as a loaded model runs (weights without gradients): layer by layer.
+    let frozen = Model::from_varmap(&varmap, ModelMeta::untrained()).unwrap().net;
+    assert_close("frozen features", &frozen.features(&x, None).unwrap(), &f_stock);
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! PilotNet at 160 x 80 with one convolutional backbone and two heads (METHOD.md, "Network").
 //!
 //! ```text
-//! input   3 x 80 x 160, pixel values 0..255 (normalised here: x / 127.5 - 1)
+//! input   3 x 80 x 160, pixel values 0..255 (normalised here: x / 127.5 - 1, which the fast
+//!         convolution folds into conv1's weights and bias)
 //! conv1   24 @ 5x5 /2  -> 24 x 38 x 78   ELU      backbone.conv1.{weight,bias}
 //! conv2   36 @ 5x5 /2  -> 36 x 17 x 37   ELU      backbone.conv2.*
 //! conv3   48 @ 5x5 /2  -> 48 x  7 x 17   ELU      backbone.conv3.*
@@ -164,41 +165,57 @@ impl PilotNet {
         x: &Tensor,
         dropout_mask: Option<&Tensor>,
     ) -> candle_core::Result<Tensor> {
-        // One pass, not `x / 127.5 - 1` (two); the same numbers (candle computes each step
-        // unfused).
-        let mut x = x.affine(1.0 / 127.5, -1.0)?;
+        let (scale, shift) = (1.0 / 127.5, -1.0);
         if self.conv_impl == ConvImpl::Stock {
+            // One pass, not `x / 127.5 - 1` (two); the same numbers (candle computes each step
+            // unfused).
+            let mut x = x.affine(scale, shift)?;
             for conv in &self.convs {
                 x = conv.forward(&x)?.elu(1.0)?;
             }
-        } else {
-            let mut layers = Vec::with_capacity(self.convs.len());
-            for conv in &self.convs {
-                let Some(bias) = conv.bias() else {
-                    candle_core::bail!("pilotnet: a convolution without its bias");
-                };
-                layers.push((conv.weight(), bias, conv.config().stride));
-            }
-            // The camera image comes in NCHW and needs no gradient; the op writes NHWC. When
-            // the weights take gradients (training), the five layers are one op, which keeps
-            // autograd's bookkeeping out from between them; otherwise (a loaded model) layer
-            // by layer, each activation freed as the next is made, and the parameters not
-            // packed.
-            if layers.iter().any(|(w, b, _)| w.track_op() || b.track_op()) {
-                x = conv2d_stack(&x, &layers, InputLayout::Nchw, false, true)?;
-            } else {
-                for (i, (weight, bias, stride)) in layers.into_iter().enumerate() {
-                    let layout = if i == 0 { InputLayout::Nchw } else { InputLayout::Nhwc };
-                    x = conv2d_nhwc(&x, weight, bias, stride, layout, i > 0, true)?;
-                }
-            }
-            // Back to (N, C, H, W), the order the dense head's weights were trained in.
-            x = x.permute((0, 3, 1, 2))?.contiguous()?;
+            return Self::dropped_out(&x.flatten_from(1)?, dropout_mask);
         }
-        let x = x.flatten_from(1)?;
+        let mut biases = Vec::with_capacity(self.convs.len());
+        for conv in &self.convs {
+            let Some(bias) = conv.bias() else {
+                candle_core::bail!("pilotnet: a convolution without its bias");
+            };
+            biases.push(bias);
+        }
+        // The normalisation folded into the first layer, which then reads the pixels as they
+        // are: `w·(a·x + c) + b = (a·w)·x + (b + c·Σw)`. That saves a single-threaded pass over
+        // the batch (2.4 ms at batch 100) and its 15 MB; autograd takes the gradient through
+        // the two small tensors.
+        let first_weight = self.convs[0].weight().affine(scale, 0.0)?;
+        let first_bias =
+            (biases[0] + self.convs[0].weight().sum((1, 2, 3))?.affine(shift, 0.0)?)?;
+        let mut layers = Vec::with_capacity(self.convs.len());
+        layers.push((&first_weight, &first_bias, self.convs[0].config().stride));
+        for (conv, bias) in self.convs.iter().zip(&biases).skip(1) {
+            layers.push((conv.weight(), *bias, conv.config().stride));
+        }
+        // The camera image comes in NCHW and needs no gradient; the op writes NHWC. When the
+        // weights take gradients (training), the five layers are one op, which keeps autograd's
+        // bookkeeping out from between them; otherwise (a loaded model) layer by layer, each
+        // activation freed as the next is made, and the parameters not packed.
+        let mut x = x.clone();
+        if layers.iter().any(|(w, b, _)| w.track_op() || b.track_op()) {
+            x = conv2d_stack(&x, &layers, InputLayout::Nchw, false, true)?;
+        } else {
+            for (i, (weight, bias, stride)) in layers.into_iter().enumerate() {
+                let layout = if i == 0 { InputLayout::Nchw } else { InputLayout::Nhwc };
+                x = conv2d_nhwc(&x, weight, bias, stride, layout, i > 0, true)?;
+            }
+        }
+        // Back to (N, C, H, W), the order the dense head's weights were trained in.
+        let x = x.permute((0, 3, 1, 2))?.contiguous()?;
+        Self::dropped_out(&x.flatten_from(1)?, dropout_mask)
+    }
+
+    fn dropped_out(x: &Tensor, dropout_mask: Option<&Tensor>) -> candle_core::Result<Tensor> {
         match dropout_mask {
             Some(mask) => x.mul(mask),
-            None => Ok(x),
+            None => Ok(x.clone()),
         }
     }
 
