@@ -4,6 +4,8 @@
 //! across the cores.
 
 use super::geometry::{Block, Dims, mixed_blocks, pack_weights};
+use std::mem::MaybeUninit;
+
 use super::kernel::{LANES, MR, Offsets, rows_tile_write};
 
 /// Multiply-adds below which one more thread costs more than it saves (a thread's start and
@@ -37,6 +39,36 @@ pub(super) fn zeroed_split(
     units_per_piece: usize,
     work: impl Fn(usize, &mut [f32]) + Sync,
 ) -> Vec<f32> {
+    let zeroed = |first: usize, piece: &mut [MaybeUninit<f32>]| {
+        for v in piece.iter_mut() {
+            v.write(0.0);
+        }
+        // SAFETY: every element of the piece was initialised just above, and MaybeUninit<f32>
+        // has f32's layout.
+        #[expect(unsafe_code, reason = "MaybeUninit slices have no stable init cast")]
+        let piece = unsafe { &mut *(std::ptr::from_mut(piece) as *mut [f32]) };
+        work(first, piece);
+    };
+    // SAFETY: `zeroed` initialises every element of each piece.
+    #[expect(unsafe_code, reason = "a split whose every piece is initialised")]
+    unsafe {
+        filled_split(len, unit_len, threads, units_per_piece, zeroed)
+    }
+}
+
+/// [`zeroed_split`] without the zeroing: `work` gets each piece uninitialised.
+///
+/// # Safety
+/// `work` must write every element of every piece it is given (a panic in `work` is fine:
+/// the vector is then never made).
+#[expect(unsafe_code, reason = "its callers promise to initialise every piece")]
+pub(super) unsafe fn filled_split(
+    len: usize,
+    unit_len: usize,
+    threads: usize,
+    units_per_piece: usize,
+    work: impl Fn(usize, &mut [MaybeUninit<f32>]) + Sync,
+) -> Vec<f32> {
     let unit_len = unit_len.max(1);
     let mut out: Vec<f32> = Vec::with_capacity(len);
     let units = len / unit_len;
@@ -49,13 +81,6 @@ pub(super) fn zeroed_split(
             let work = &work;
             let mut run = move || {
                 for (p, piece) in chunk.chunks_mut(piece_len).enumerate() {
-                    for v in piece.iter_mut() {
-                        v.write(0.0);
-                    }
-                    // SAFETY: every element of the piece was initialised just above, and
-                    // MaybeUninit<f32> has f32's layout.
-                    #[expect(unsafe_code, reason = "MaybeUninit slices have no stable init cast")]
-                    let piece = unsafe { &mut *(std::ptr::from_mut(piece) as *mut [f32]) };
                     work(t * per_thread + p * piece_len / unit_len, piece);
                 }
             };
@@ -66,8 +91,8 @@ pub(super) fn zeroed_split(
             }
         }
     });
-    // SAFETY: the threads initialised all `len` elements (the chunks cover the spare
-    // capacity's first `len`), and the scope joined them.
+    // SAFETY: the threads ran `work` on every piece, which initialised all `len` elements (the
+    // chunks cover the spare capacity's first `len`), and the scope joined them.
     #[expect(unsafe_code, reason = "setting the length of a vector its threads filled")]
     unsafe {
         out.set_len(len);
@@ -101,7 +126,7 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
     let threads = threads_for(d.rows() * d.patch() * o, d.rows().div_ceil(MR));
     // Whole tiles per piece, so that only the last piece has a short tile.
     let piece = (units_per_piece(o) / MR).max(1) * MR;
-    zeroed_split(d.rows() * o, o, threads, piece, |first, chunk| {
+    let fill = |first: usize, chunk: &mut [MaybeUninit<f32>]| {
         let count = chunk.len() / o;
         let mut bases = d.row_bases(first);
         for start in (0..count).step_by(MR) {
@@ -120,12 +145,19 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
                     &taps,
                     &panel.weights,
                     &panel.bias,
-                    (chunk, &out.map(|at| at + b.start)),
+                    ((&mut *chunk).into(), &out.map(|at| at + b.start)),
                     (valid, b.valid, elu),
                 );
             }
         }
-    })
+    };
+    // SAFETY: `fill` writes every element of its piece: the tiles step over all of the
+    // piece's `count` rows (`valid` rows each, the last tile short), and the panels' blocks
+    // cover the channels `0..o`, each writing its `b.valid` lanes of every valid row.
+    #[expect(unsafe_code, reason = "the forward pass writes its whole output")]
+    unsafe {
+        filled_split(d.rows() * o, o, threads, piece, fill)
+    }
 }
 
 /// `v = elu(v)` (alpha 1), branch-free so that it vectorises: libm's `expm1f`, one call per

@@ -173,7 +173,7 @@ fn gather_class(
                     taps,
                     &panel[lo * tx_len * o * block.width..],
                     &zero,
-                    (dx, &dst_rows.map(|at| at + block.start)),
+                    ((&mut *dx).into(), &dst_rows.map(|at| at + block.start)),
                     (valid, block.valid, false),
                 );
             }

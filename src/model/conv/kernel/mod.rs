@@ -21,6 +21,8 @@
 //!
 //! The safe entry points check every index the kernels will touch before the unchecked loops.
 
+use std::marker::PhantomData;
+use std::mem::MaybeUninit;
 use std::sync::OnceLock;
 
 #[cfg(target_arch = "x86_64")]
@@ -41,6 +43,45 @@ pub(super) type Tile = [[f32; LANES]; MR];
 /// Rows a tile of `width` lanes has: 3 for 24 lanes (9 accumulators), else 6.
 pub(super) fn rows_per_tile(width: usize) -> usize {
     if width == 24 { 3 } else { MR }
+}
+
+/// Floats the kernels only write, never read, borrowed exclusively: initialised (the gathered
+/// input gradient, zeroed first) or not (the forward pass's output, every element of which the
+/// tiles write: zeroing it first was 9 % of the first layer's forward pass).
+pub(super) struct WriteOnly<'a> {
+    ptr: *mut f32,
+    len: usize,
+    _borrow: PhantomData<&'a mut [MaybeUninit<f32>]>,
+}
+
+impl<'a> From<&'a mut [f32]> for WriteOnly<'a> {
+    fn from(values: &'a mut [f32]) -> Self {
+        Self { ptr: values.as_mut_ptr(), len: values.len(), _borrow: PhantomData }
+    }
+}
+
+impl<'a> From<&'a mut [MaybeUninit<f32>]> for WriteOnly<'a> {
+    fn from(values: &'a mut [MaybeUninit<f32>]) -> Self {
+        Self { ptr: values.as_mut_ptr().cast(), len: values.len(), _borrow: PhantomData }
+    }
+}
+
+impl WriteOnly<'_> {
+    /// `values` written from `at`.
+    fn write(&mut self, at: usize, values: &[f32]) {
+        assert!(at + values.len() <= self.len, "a row writes past dst");
+        // SAFETY: in bounds (checked above) of a buffer borrowed exclusively; writing an f32
+        // into MaybeUninit<f32> (same layout) leaves it initialised.
+        #[expect(unsafe_code, reason = "writing through the exclusive borrow's pointer")]
+        unsafe {
+            self.ptr.add(at).copy_from_nonoverlapping(values.as_ptr(), values.len());
+        }
+    }
+
+    /// The same run, borrowed again for one call.
+    fn reborrow(&mut self) -> WriteOnly<'_> {
+        WriteOnly { ptr: self.ptr, len: self.len, _borrow: PhantomData }
+    }
 }
 
 /// A table of offsets with its largest value, so a kernel call checks its bounds in O(1).
@@ -112,7 +153,7 @@ pub(super) fn rows_tile_write(
     taps: &Offsets,
     panel: &[f32],
     init: &[f32; LANES],
-    (dst, dst_rows): (&mut [f32], &[usize; MR]),
+    (mut dst, dst_rows): (WriteOnly<'_>, &[usize; MR]),
     (valid, lanes, elu): (usize, usize, bool),
 ) {
     assert!((1..=MR).contains(&valid), "{valid} rows");
@@ -122,7 +163,7 @@ pub(super) fn rows_tile_write(
         let sub_rows: [usize; MR] = std::array::from_fn(|i| rows[row(i)]);
         let sub_dst: [usize; MR] = std::array::from_fn(|i| dst_rows[row(i)]);
         let valid = (valid - sub).min(mr);
-        let out = RowsOut::Write { dst: &mut *dst, rows: &sub_dst, valid, lanes, elu };
+        let out = RowsOut::Write { dst: dst.reborrow(), rows: &sub_dst, valid, lanes, elu };
         run_rows(width, (src, &sub_rows, taps, panel), init, out);
     }
 }
@@ -149,7 +190,7 @@ pub(super) fn rows_tile_add(
 enum RowsOut<'a> {
     Tile(&'a mut Tile),
     Add { dst: &'a mut [f32], rows: &'a [usize; MR], valid: usize },
-    Write { dst: &'a mut [f32], rows: &'a [usize; MR], valid: usize, lanes: usize, elu: bool },
+    Write { dst: WriteOnly<'a>, rows: &'a [usize; MR], valid: usize, lanes: usize, elu: bool },
 }
 
 /// The rows kernel's one safe entry: checks every read and every write, then runs the AVX2
@@ -176,10 +217,7 @@ fn run_rows(
                 *valid <= rows_per_tile(width) && *lanes <= width,
                 "{valid} rows, {lanes} lanes"
             );
-            assert!(
-                rows[..*valid].iter().all(|&r| r + lanes <= dst.len()),
-                "a row writes past dst"
-            );
+            assert!(rows[..*valid].iter().all(|&r| r + lanes <= dst.len), "a row writes past dst");
         }
     }
     #[cfg(target_arch = "x86_64")]
@@ -190,7 +228,7 @@ fn run_rows(
                 Epilogue::Add { dst: dst.as_mut_ptr(), rows, valid }
             }
             RowsOut::Write { dst, rows, valid, lanes, elu } => {
-                Epilogue::Write { dst: dst.as_mut_ptr(), rows, valid, lanes, elu }
+                Epilogue::Write { dst: dst.ptr, rows, valid, lanes, elu }
             }
         };
         let (src, taps, panel) = (src.as_ptr(), taps.as_slice(), panel.as_ptr());
@@ -225,12 +263,12 @@ fn run_rows(
                 }
             }
         }
-        RowsOut::Write { dst, rows, valid, lanes, elu } => {
+        RowsOut::Write { mut dst, rows, valid, lanes, elu } => {
             for (values, &at) in tile.iter_mut().zip(rows).take(valid) {
                 if elu {
                     super::forward::elu_in_place(&mut values[..lanes]);
                 }
-                dst[at..at + lanes].copy_from_slice(&values[..lanes]);
+                dst.write(at, &values[..lanes]);
             }
         }
     }

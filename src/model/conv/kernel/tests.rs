@@ -130,7 +130,16 @@ fn writing_a_tile_with_elu_matches_the_tile_and_the_scalar_elu() {
         let dst_rows = std::array::from_fn(|i| i * 30);
         let mut got = vec![7.0f32; 200];
         let args = (valid, lanes, true);
-        rows_tile_write(width, &src, &rows, &taps, &panel, &init, (&mut got, &dst_rows), args);
+        rows_tile_write(
+            width,
+            &src,
+            &rows,
+            &taps,
+            &panel,
+            &init,
+            ((&mut got[..]).into(), &dst_rows),
+            args,
+        );
         // Row by row, each alone in a tile: independent of how the call tiles its rows.
         let mut want = vec![7.0f32; 200];
         for (&row, &at) in rows.iter().zip(&dst_rows).take(valid) {
