@@ -18,9 +18,9 @@ pub(super) fn threads_for(macs: usize, units: usize) -> usize {
     cores.min(units).min(macs / MACS_PER_THREAD).max(1)
 }
 
-/// Bytes of output a thread zeroes and then fills before it moves on: small enough to stay in
-/// the L1 and L2 caches between the two, so the kernels' stores hit lines the zeroing just
-/// brought in.
+/// Bytes of output a thread hands to the work at a time. Where the work needs zeros
+/// ([`zeroed_split`]), the piece is zeroed right before: small enough to stay in the L1 and L2
+/// caches between the two, so the kernels' stores hit lines the zeroing just brought in.
 const PIECE_BYTES: usize = 32 << 10;
 
 /// A vector of `len` values made by `work(first_unit, piece)` on `threads` runs of whole
