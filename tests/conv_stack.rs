@@ -104,10 +104,23 @@ fn a_stack_checks_its_parameters_and_shapes() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("does not fit"), "{err}");
+    let short = random(&[3], 5);
+    let err = conv2d_stack(&x, &[(&w, &short, 1)], InputLayout::Nchw, false, true)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("layer 0: bias [3]"), "{err}");
     let err = conv2d_stack(&x, &[], InputLayout::Nchw, false, true).unwrap_err().to_string();
     assert!(err.contains("no layers"), "{err}");
     // Inference (no variables): the same output, nothing kept for a backward pass.
     let y = conv2d_stack(&x, &[(&w, &b, 1)], InputLayout::Nchw, false, true).unwrap();
     let want = conv2d_nhwc(&x, &w, &b, 1, InputLayout::Nchw, false, true).unwrap();
     assert_same("inference", &y, &want);
+    // An input that takes part in a graph, with no input gradient asked for and fixed weights:
+    // autograd still runs the backward pass, which must not fail.
+    let x_var = Var::from_tensor(&x).unwrap();
+    let (w2, b2) = (random(&[2, 4, 3, 3], 6), random(&[2], 7));
+    let two = [(&w, &b, 1), (&w2, &b2, 1)];
+    let y = conv2d_stack(&x_var, &two, InputLayout::Nchw, false, true).unwrap();
+    let grads = y.sum_all().unwrap().backward().unwrap();
+    assert!(grads.get(&x_var).is_none(), "no input gradient asked for, none computed");
 }

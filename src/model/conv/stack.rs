@@ -197,8 +197,15 @@ pub fn conv2d_stack(
 ) -> Result<Tensor> {
     let mut specs = Vec::with_capacity(layers.len());
     let mut pieces = Vec::with_capacity(2 * layers.len());
-    for (weight, bias, stride) in layers {
-        specs.push(StackLayer { weight: weight.dims4()?, stride: *stride });
+    for (i, (weight, bias, stride)) in layers.iter().enumerate() {
+        let dims = weight.dims4()?;
+        if bias.dims() != [dims.0] {
+            candle_core::bail!(
+                "conv2d stack: layer {i}: bias {:?} for weight {dims:?}",
+                bias.dims()
+            );
+        }
+        specs.push(StackLayer { weight: dims, stride: *stride });
         pieces.push(weight.flatten_all()?);
         pieces.push(bias.flatten_all()?);
     }
@@ -206,7 +213,8 @@ pub fn conv2d_stack(
         candle_core::bail!("conv2d stack: no layers");
     }
     let params = Tensor::cat(&pieces, 0)?;
-    let keep = params.track_op() || (input_grad && x.track_op());
+    // Autograd calls the backward pass whenever either argument takes part in a graph.
+    let keep = params.track_op() || x.track_op();
     let op = ConvStack { layers: specs, layout, input_grad, elu, keep, saved: Mutex::default() };
     x.contiguous()?.apply_op2(&params, op)
 }
