@@ -27,6 +27,10 @@ use crate::sim::rng::SplitMix64;
 pub const INPUT_HEIGHT: usize = 80;
 /// Input width.
 pub const INPUT_WIDTH: usize = 160;
+/// The input normalisation, `x · INPUT_SCALE + INPUT_SHIFT` (`x / 127.5 - 1`).
+const INPUT_SCALE: f64 = 1.0 / 127.5;
+/// See [`INPUT_SCALE`].
+const INPUT_SHIFT: f64 = -1.0;
 /// Features after the backbone: 64 x 3 x 13.
 pub const FEATURES: usize = 2496;
 /// Dropout probability after the backbone (training only).
@@ -165,16 +169,27 @@ impl PilotNet {
         x: &Tensor,
         dropout_mask: Option<&Tensor>,
     ) -> candle_core::Result<Tensor> {
-        let (scale, shift) = (1.0 / 127.5, -1.0);
-        if self.conv_impl == ConvImpl::Stock {
-            // One pass, not `x / 127.5 - 1` (two); the same numbers (candle computes each step
-            // unfused).
-            let mut x = x.affine(scale, shift)?;
-            for conv in &self.convs {
-                x = conv.forward(&x)?.elu(1.0)?;
+        let x = match self.conv_impl {
+            ConvImpl::Stock => {
+                // One pass, not `x / 127.5 - 1` (two); the same numbers (candle computes each
+                // step unfused).
+                let mut x = x.affine(INPUT_SCALE, INPUT_SHIFT)?;
+                for conv in &self.convs {
+                    x = conv.forward(&x)?.elu(1.0)?;
+                }
+                x
             }
-            return Self::dropped_out(&x.flatten_from(1)?, dropout_mask);
+            ConvImpl::Fast => self.fast_backbone(x)?,
+        };
+        let x = x.flatten_from(1)?;
+        match dropout_mask {
+            Some(mask) => x.mul(mask),
+            None => Ok(x),
         }
+    }
+
+    /// The backbone on pitwall's convolution: raw pixels to (n, 64, 3, 13).
+    fn fast_backbone(&self, x: &Tensor) -> candle_core::Result<Tensor> {
         let mut biases = Vec::with_capacity(self.convs.len());
         for conv in &self.convs {
             let Some(bias) = conv.bias() else {
@@ -186,11 +201,11 @@ impl PilotNet {
         // are: `w·(a·x + c) + b = (a·w)·x + (b + c·Σw)`. That saves a single-threaded pass over
         // the batch (2.4 ms at batch 100) and its 15 MB; autograd takes the gradient through
         // the two small tensors.
-        let first_weight = self.convs[0].weight().affine(scale, 0.0)?;
-        let first_bias =
-            (biases[0] + self.convs[0].weight().sum((1, 2, 3))?.affine(shift, 0.0)?)?;
+        let first = &self.convs[0];
+        let first_weight = first.weight().affine(INPUT_SCALE, 0.0)?;
+        let first_bias = (biases[0] + first.weight().sum((1, 2, 3))?.affine(INPUT_SHIFT, 0.0)?)?;
         let mut layers = Vec::with_capacity(self.convs.len());
-        layers.push((&first_weight, &first_bias, self.convs[0].config().stride));
+        layers.push((&first_weight, &first_bias, first.config().stride));
         for (conv, bias) in self.convs.iter().zip(&biases).skip(1) {
             layers.push((conv.weight(), *bias, conv.config().stride));
         }
@@ -208,15 +223,7 @@ impl PilotNet {
             }
         }
         // Back to (N, C, H, W), the order the dense head's weights were trained in.
-        let x = x.permute((0, 3, 1, 2))?.contiguous()?;
-        Self::dropped_out(&x.flatten_from(1)?, dropout_mask)
-    }
-
-    fn dropped_out(x: &Tensor, dropout_mask: Option<&Tensor>) -> candle_core::Result<Tensor> {
-        match dropout_mask {
-            Some(mask) => x.mul(mask),
-            None => Ok(x.clone()),
-        }
+        x.permute((0, 3, 1, 2))?.contiguous()
     }
 
     /// A head.
