@@ -3,9 +3,9 @@
 //! or 16 channels or 3 by 24 (channels in 24-lane blocks as far as they go), and the work split
 //! across the cores.
 
-use super::geometry::{Block, Dims, mixed_blocks, pack_weights};
 use std::mem::MaybeUninit;
 
+use super::geometry::{Block, Dims, mixed_blocks, pack_weights};
 use super::kernel::{LANES, MR, Offsets, rows_tile_write};
 
 /// Multiply-adds below which one more thread costs more than it saves (a thread's start and

@@ -27,7 +27,7 @@
 //! For training, [`conv2d_stack`] runs a whole backbone as one op with the same passes
 //! ([`mod@stack`]): autograd's bookkeeping between the layers (a fresh zeroed gradient per
 //! activation, summed into) kept a core waiting for 15 ms of a 312 ms training step, and the
-//! one op trains 4-6 % more samples per second.
+//! one op trains 3-6 % more samples per second.
 
 mod backward;
 mod forward;
@@ -41,7 +41,7 @@ use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use geometry::Dims;
 pub use geometry::InputLayout;
 pub use kernel::simd_name;
-pub use stack::{ConvStack, StackLayer, conv2d_stack};
+pub use stack::conv2d_stack;
 
 /// A convolution without padding or dilation, with its bias, and ELU (alpha 1) when asked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

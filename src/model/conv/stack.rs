@@ -21,11 +21,11 @@ use super::{forward, input_grad, slice};
 
 /// One layer of a [`ConvStack`]: its weight's sizes (O, C, K, K) and its stride.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct StackLayer {
+pub(super) struct StackLayer {
     /// The weight's sizes, (O, C, K, K).
-    pub weight: (usize, usize, usize, usize),
+    weight: (usize, usize, usize, usize),
     /// Stride, both directions.
-    pub stride: usize,
+    stride: usize,
 }
 
 impl StackLayer {
@@ -43,7 +43,7 @@ impl StackLayer {
 /// The stack: `x` (in `layout`) through every layer in turn, each written NHWC, with the
 /// parameters packed as one vector, `[w₁ (O, C, K, K) flattened, b₁, w₂, b₂, ...]`.
 #[derive(Debug)]
-pub struct ConvStack {
+pub(super) struct ConvStack {
     layers: Vec<StackLayer>,
     layout: InputLayout,
     input_grad: bool,
@@ -91,11 +91,10 @@ fn lock_error() -> candle_core::Error {
     candle_core::Error::Msg("conv2d stack: a thread panicked holding the activations".into())
 }
 
-/// Runs `f` on the contiguous f32 data of `t`.
-fn with_data<R>(t: &Tensor, f: impl FnOnce(&[f32]) -> Result<R>) -> Result<R> {
-    let (storage, layout) = t.storage_and_layout();
-    match &*storage {
-        Storage::Cpu(cpu) => f(slice(cpu, layout)?),
+/// The contiguous f32 data of a tensor's storage (held by `storage`, `t.storage_and_layout()`).
+fn data<'a>(storage: &'a Storage, layout: &Layout) -> Result<&'a [f32]> {
+    match storage {
+        Storage::Cpu(cpu) => slice(cpu, layout),
         _ => candle_core::bail!("conv2d stack: CPU tensors only"),
     }
 }
@@ -146,14 +145,20 @@ impl CustomOp2 for ConvStack {
         if saved.len() + 1 != dims.len() {
             candle_core::bail!("conv2d stack: the forward pass kept no activations");
         }
-        let params = params.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+        // Read in place: the input, the parameters and the last output are this op's own
+        // arguments and result, contiguous and not written while the backward pass runs.
+        let ((x_storage, x_layout), (p_storage, p_layout), (y_storage, y_layout)) =
+            (x.storage_and_layout(), params.storage_and_layout(), y.storage_and_layout());
+        let (x_data, params) = (data(&x_storage, x_layout)?, data(&p_storage, p_layout)?);
+        let last_y = data(&y_storage, y_layout)?;
+        // The output gradient, multiplied by each ELU's gradient in place on the way down.
         let mut g = dy.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
         let mut dparams = vec![0.0f32; params.len()];
         let ranges = self.param_ranges();
         let mut dx = None;
-        let last_y = y.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
         for (i, (d, (w, b))) in dims.iter().zip(ranges).enumerate().rev() {
-            let out = saved.get(i).map_or(last_y.as_slice(), Vec::as_slice);
+            // Layer i's output: kept by the forward pass, or the op's result for the last.
+            let out = saved.get(i).map_or(last_y, Vec::as_slice);
             let wants_dx = i > 0 || self.input_grad;
             // The first layer's gradient, when nothing else reads it, takes the ELU's
             // gradient inside the weight gradient (a pass saved).
@@ -162,10 +167,8 @@ impl CustomOp2 for ConvStack {
                 elu_grad_in_place(&mut g, out);
             }
             let elu_out = if fused_elu { Some(out) } else { None };
-            let dw_db = match i.checked_sub(1) {
-                Some(before) => weight_grad(&saved[before], &g, elu_out, d),
-                None => with_data(&x.contiguous()?, |x| Ok(weight_grad(x, &g, elu_out, d)))?,
-            };
+            let input = i.checked_sub(1).map_or(x_data, |before| saved[before].as_slice());
+            let dw_db = weight_grad(input, &g, elu_out, d);
             dparams[w.start..b.end].copy_from_slice(&dw_db);
             if wants_dx {
                 let next = input_grad::input_grad(&g, &params[w], d);
