@@ -13,5 +13,6 @@ pub mod link;
 pub mod model;
 pub mod recording;
 pub mod sim;
+pub mod study;
 pub mod train;
 pub mod tui;

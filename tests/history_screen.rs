@@ -40,6 +40,7 @@ fn trained(model: &str, sessions: &[(&str, usize)], laps: u32) -> Entry {
             stages: Vec::new(),
             train_samples: 0,
             val_samples: 0,
+            sessions: Vec::new(),
             cancelled: false,
         },
     }

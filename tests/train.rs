@@ -225,15 +225,13 @@ fn edits_change_what_the_dataset_yields_and_stretches_stay_whole() {
 }
 
 #[test]
-fn a_short_run_on_expert_laps_learns_well_below_the_mean_baseline() {
+fn a_short_run_on_expert_laps_fits_and_beats_the_mean_on_held_out_stretches() {
     // One expert lap of the speedway at 60 mph, center camera, recorded by the real recorder;
-    // two epochs of stage 1 at lr 1e-3 (18 Adam steps of 100 with augmentation and dropout).
-    // Measured on the 2-core dev machine with the same settings through the CLI (`pitwall record
-    // --expert --track speedway --laps 1 --speed 60 --cameras center`, then `pitwall train
-    // --epochs 3 --lr 1e-3 --side-correction 0`): validation MSE 0.00143 after epoch 1, 0.00022
-    // after epoch 2 (0.00029 after 3), against 0.00054 for predicting the mean; 203-209
-    // samples/s in release with pitwall's convolution, and the same losses to five digits with
-    // `--conv stock` at 32 samples/s. This test takes about half a minute in the debug profile.
+    // six epochs of stage 1 at lr 1e-3 with augmentation and dropout. The held-out stretches
+    // are ranked by how hard they steer, so they hold a turn: predicting the mean scores about
+    // 0.017 there, and the network about 0.0164-0.0167 from epoch 3 (its training loss falls
+    // from 0.005 to under 0.0002), measured on the 2-core dev machine. The test takes about
+    // half a minute in the debug profile.
     use std::ops::ControlFlow;
 
     use pitwall::recording::{ControlMode, RecordedFrame, Recorder};
@@ -266,7 +264,7 @@ fn a_short_run_on_expert_laps_learns_well_below_the_mean_baseline() {
         dataset(&session, &DatasetConfig { side_cameras: false, ..DatasetConfig::default() });
     let config = TrainConfig {
         stage: Stage::Steering,
-        epochs: 2,
+        epochs: 6,
         batch: 100,
         lr: 1e-3,
         seed: 1,
@@ -276,9 +274,52 @@ fn a_short_run_on_expert_laps_learns_well_below_the_mean_baseline() {
     let (_, report) = train(None, &data, &config, &AtomicBool::new(false), |_| {}).unwrap();
     let stage = &report.stages[0];
     let baseline = stage.baseline_val_loss.unwrap();
+    let (first, last) = (&stage.epochs[0], &stage.epochs[stage.epochs.len() - 1]);
+    // The network fits its lap...
     assert!(
-        stage.best_loss < 0.6 * baseline,
+        last.train_loss < 0.2 * first.train_loss,
+        "training loss {} after {} epochs, {} after the first",
+        last.train_loss,
+        stage.epochs.len(),
+        first.train_loss
+    );
+    // ...and beats the mean on held-out stretches, which hold a turn as well as straights:
+    // one lap of center-camera frames generalises only a little to a turn it did not see.
+    assert!(
+        stage.best_loss < baseline,
         "validation {} vs predicting the mean {baseline}",
         stage.best_loss
     );
+}
+
+#[test]
+fn the_split_holds_out_the_stated_share_of_stretches_and_a_limit_takes_a_prefix() {
+    let (_dir, s) = session(200);
+    for (fraction, held) in [(0.2, 4), (0.1, 2), (0.5, 10), (0.01, 1), (0.99, 19)] {
+        let config = DatasetConfig {
+            stretch_frames: 10,
+            val_fraction: fraction,
+            ..DatasetConfig::default()
+        };
+        let data = dataset(&s, &config);
+        let split = &data.sessions[0].split;
+        assert_eq!(split.stretches, 20);
+        assert_eq!(split.held_out.len(), held, "fraction {fraction}: {split:?}");
+        // Every validation sample comes from a held-out stretch, and every frame of one is out
+        // of training.
+        for v in &data.val {
+            assert!(split.held_out.contains(&(v.origin.1 / 10)));
+        }
+        for t in &data.train {
+            assert!(!split.held_out.contains(&(t.origin.1 / 10)));
+        }
+    }
+    let config = DatasetConfig {
+        stretch_frames: 10,
+        limit: Some(pitwall::train::dataset::Limit::Frames(50)),
+        ..DatasetConfig::default()
+    };
+    let data = dataset(&s, &config);
+    assert_eq!(data.sessions[0].split.stretches, 5);
+    assert!(data.train.iter().chain(&data.val).all(|x| x.origin.1 < 50));
 }

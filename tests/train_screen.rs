@@ -190,8 +190,13 @@ fn the_train_screen_starts_a_run_follows_it_and_loads_the_result_into_the_drive_
     assert!(matches!(out.as_slice(), [Command::Link(LinkCommand::Pause(false))]), "{out:?}");
     assert!(app.update(14.1, ch('L')).is_empty(), "nothing to load yet");
     let path = PathBuf::from("recordings/models/model-x.safetensors");
-    let report =
-        TrainReport { stages: Vec::new(), train_samples: 4000, val_samples: 420, cancelled: false };
+    let report = TrainReport {
+        stages: Vec::new(),
+        train_samples: 4000,
+        val_samples: 420,
+        sessions: Vec::new(),
+        cancelled: false,
+    };
     app.update(
         20.0,
         Event::Training(TrainUpdate::Finished { path: path.clone(), report: Box::new(report) }),

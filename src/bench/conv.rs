@@ -212,7 +212,7 @@ pub fn run(with_stock: bool, with_layers: bool) -> candle_core::Result<ConvBench
         Vec::new()
     };
     Ok(ConvBench {
-        threads: std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
+        threads: crate::model::threads::cores(),
         kernel: simd_name(),
         layers,
         fast: net(ConvImpl::Fast)?,

@@ -57,9 +57,22 @@ pub struct TrainArgs {
     /// Gaussian smoothing of the labels, sigma in frames.
     #[arg(long)]
     pub smooth: Option<f64>,
-    /// Share of 10-second stretches held out for validation.
+    /// Share of 10-second stretches held out for validation: exactly that share of each
+    /// session's stretches, evenly spaced through it.
     #[arg(long, default_value_t = 0.2)]
     pub val_fraction: f64,
+    /// Train on each session's first N laps only (the frames before its N-th lap was
+    /// completed).
+    #[arg(long, conflicts_with = "frames")]
+    pub laps: Option<u32>,
+    /// Train on each session's first N frames only (deleted ones count: the budget is what was
+    /// driven).
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// Also write the final epoch's model to this file (--out keeps the best validation
+    /// epoch's).
+    #[arg(long)]
+    pub last_epoch: Option<PathBuf>,
     /// Turn augmentation off.
     #[arg(long)]
     pub no_augment: bool,

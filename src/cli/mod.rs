@@ -10,6 +10,9 @@ mod link_cmd;
 mod model_cmd;
 mod record_cmd;
 mod sim_cmd;
+mod study_cell;
+mod study_cmd;
+mod study_run;
 mod train_cmd;
 
 use std::path::PathBuf;
@@ -65,6 +68,10 @@ pub enum Command {
     History(eval_cmd::HistoryArgs),
     /// Train a model on sessions: steering first, then a throttle head on the frozen backbone.
     Train(TrainArgs),
+    /// The method's experiment: record, train and sweep every condition of a study file (or a
+    /// preset: table3, table4, insight2), resumable, on every core or a Slurm cluster, and
+    /// report the tables beside the method's.
+    Study(study_cmd::StudyArgs),
     /// Model files: inspect one, or write a new untrained one.
     #[command(subcommand)]
     Model(ModelCommand),
@@ -161,6 +168,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sim(SimCommand::Connect(args)) => link_cmd::connect(&args),
         Command::Serve(args) => link_cmd::serve(&args),
         Command::Train(args) => train_cmd::train(&args),
+        Command::Study(args) => study_cmd::study(&args),
         Command::Record(args) => record_cmd::record(&args),
         Command::Export(args) => record_cmd::export(&args),
         Command::Info(args) => record_cmd::info(&args),

@@ -22,7 +22,45 @@ use crate::sim::expert::{Expert, SpeedMode};
 use crate::sim::run::RunOptions;
 use crate::sim::simulator::CameraRequest;
 
+/// What a finished recording did.
+pub(super) struct Recorded {
+    /// The drive.
+    pub(super) report: crate::sim::run::RunReport,
+    /// The writer's totals.
+    pub(super) status: crate::recording::writer::RecorderStatus,
+    /// Takeovers by the expert, on a ride-along.
+    pub(super) interventions: Option<u32>,
+}
+
 pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
+    let Recorded { report, status, interventions } = record_session(args)?;
+    if args.json {
+        let doc = serde_json::json!({
+            "session": args.out,
+            "run": report,
+            "recording": status,
+            "interventions": interventions,
+        });
+        println!("{doc}");
+    } else {
+        print!("{}", lap_table(&report)?);
+        println!(
+            "{} frames in {} ({:.1} MB written, writer busy {:.1} s)",
+            status.frames,
+            args.out.display(),
+            status.bytes as f64 / 1e6,
+            status.busy_s
+        );
+        if let Some(n) = interventions {
+            println!("{n} interventions by the expert");
+        }
+    }
+    require_completed(&report, args.drive.laps)
+}
+
+/// Records the session `args` describe and appends it to the history (unless told not to);
+/// prints nothing on stdout. The study's cells record through this too.
+pub(super) fn record_session(args: &RecordArgs) -> anyhow::Result<Recorded> {
     let cameras = match args.cameras {
         RecordCamerasArg::Center => CameraRequest::CENTER_JPEG,
         RecordCamerasArg::All => CameraRequest::ALL_JPEG,
@@ -79,28 +117,7 @@ pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
             format!("cannot append to {}", workspace.join(crate::eval::history::HISTORY).display())
         })?;
     }
-    if args.json {
-        let doc = serde_json::json!({
-            "session": args.out,
-            "run": report,
-            "recording": status,
-            "interventions": interventions,
-        });
-        println!("{doc}");
-    } else {
-        print!("{}", lap_table(&report)?);
-        println!(
-            "{} frames in {} ({:.1} MB written, writer busy {:.1} s)",
-            status.frames,
-            args.out.display(),
-            status.bytes as f64 / 1e6,
-            status.busy_s
-        );
-        if let Some(n) = interventions {
-            println!("{n} interventions by the expert");
-        }
-    }
-    require_completed(&report, args.drive.laps)
+    Ok(Recorded { report, status, interventions })
 }
 
 /// The session writer for `--out`: a new session, or the one there resumed.

@@ -11,9 +11,22 @@ use super::{StageArg, TrainArgs};
 use crate::model::Model;
 use crate::model::preprocess::PreprocessSpec;
 use crate::recording::Session;
+use crate::train::dataset::Limit;
 use crate::train::{Augment, Dataset, DatasetConfig, Stage, TrainConfig, TrainEvent, train as run};
 
 pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
+    let report = train_model(args, |_| {})?;
+    print_summary(args, &report);
+    Ok(())
+}
+
+/// Trains as `args` say, writes the model (and the final epoch's, when asked) and appends the
+/// run to the history (unless told not to); prints nothing on stdout. `on_epoch` hears each
+/// epoch as it ends. The study's cells train through this too.
+pub(super) fn train_model(
+    args: &TrainArgs,
+    mut on_epoch: impl FnMut(&crate::train::EpochReport),
+) -> anyhow::Result<crate::train::TrainReport> {
     if args.epochs == 0 || args.batch == 0 {
         bail!("--epochs and --batch must be at least 1");
     }
@@ -40,6 +53,12 @@ pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
         smooth_sigma: args.smooth,
         val_fraction: args.val_fraction,
         seed: args.seed,
+        limit: match (args.laps, args.frames) {
+            (Some(0), _) | (_, Some(0)) => bail!("--laps and --frames must be at least 1"),
+            (Some(n), _) => Some(Limit::Laps(n)),
+            (None, Some(n)) => Some(Limit::Frames(n)),
+            (None, None) => None,
+        },
         ..DatasetConfig::default()
     };
     let loading = Instant::now();
@@ -62,6 +81,7 @@ pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
     }
     let train_config = train_config(args);
     create_folders(&args.out, train_config.checkpoint.as_deref())?;
+    create_folders(&args.out, args.last_epoch.as_deref())?;
     if let Some(path) = &train_config.checkpoint {
         if args.resume {
             eprintln!("pitwall: resuming from {}", path.display());
@@ -83,6 +103,7 @@ pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 );
             }
             TrainEvent::Epoch(e) if talk => {
+                on_epoch(&e);
                 let val = e.val_loss.map_or_else(|| "-".to_owned(), |v| format!("{v:.5}"));
                 eprintln!(
                     "\r{} epoch {}/{}: train {:.5}, validation {val}{}, {:.0} samples/s, {:.0} s elapsed",
@@ -95,15 +116,15 @@ pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
                     started.elapsed().as_secs_f64()
                 );
             }
-            _ => {}
+            TrainEvent::Epoch(e) => on_epoch(&e),
+            TrainEvent::Batch { .. } | TrainEvent::StageStarted { .. } => {}
         }
     })?;
     model.save(&args.out)?;
     if !args.no_history {
         record_in_history(args, &sessions, &report)?;
     }
-    print_summary(args, &report);
-    Ok(())
+    Ok(report)
 }
 
 /// The model and its checkpoint may go to a folder that does not exist yet (models/).
@@ -124,7 +145,18 @@ fn record_in_history(
     report: &crate::train::TrainReport,
 ) -> anyhow::Result<()> {
     let workspace = super::workspace_of(args.workspace.as_deref(), &args.sessions[0]);
-    let laps = crate::eval::history::laps_of(sessions);
+    let laps = match (args.laps, args.frames) {
+        (Some(n), _) => sessions
+            .iter()
+            .map(|s| {
+                let driven = crate::recording::stats::SessionStats::of(s).laps_driven?;
+                Some(driven.min(n))
+            })
+            .sum(),
+        // Part of a lap is not a lap count.
+        (None, Some(_)) => None,
+        (None, None) => crate::eval::history::laps_of(sessions),
+    };
     crate::eval::history::record_training(&workspace, &args.out, laps, report).with_context(|| {
         format!("cannot append to {}", workspace.join(crate::eval::history::HISTORY).display())
     })
@@ -153,6 +185,7 @@ fn train_config(args: &TrainArgs) -> TrainConfig {
                 .unwrap_or_else(|| crate::train::checkpoint::default_path(&args.out)),
         ),
         resume: args.resume,
+        last_epoch: args.last_epoch.clone(),
         conv: match args.conv {
             super::ConvArg::Fast => crate::model::pilotnet::ConvImpl::Fast,
             super::ConvArg::Stock => crate::model::pilotnet::ConvImpl::Stock,

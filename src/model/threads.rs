@@ -22,3 +22,23 @@ pub fn fix_matmul_threads() {
         std::env::set_var("RAYON_NUM_THREADS", threads.to_string());
     }
 }
+
+/// The variable that caps the cores pitwall's own kernels use (the convolution's threads); the
+/// study runner sets it, with `RAYON_NUM_THREADS`, for each cell it starts, so that N cells
+/// share the machine's cores instead of each taking them all.
+pub const THREADS_VAR: &str = "PITWALL_THREADS";
+
+/// The cores pitwall's kernels may use: `PITWALL_THREADS` when set to a positive number, else
+/// what the OS makes available to this process (its affinity and CPU quota included).
+pub fn cores() -> usize {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CORES.get_or_init(|| {
+        std::env::var(THREADS_VAR)
+            .ok()
+            .and_then(|v| v.trim().parse::<usize>().ok())
+            .filter(|n| *n > 0)
+            .unwrap_or_else(|| {
+                std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+            })
+    })
+}

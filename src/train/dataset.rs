@@ -31,6 +31,31 @@ pub struct DatasetConfig {
     pub stretch_frames: usize,
     /// Seed of the split.
     pub seed: u64,
+    /// Train on the start of each session only (the first laps an expert drove).
+    pub limit: Option<Limit>,
+}
+
+/// How much of the start of each session to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Limit {
+    /// Frames recorded before the session's N-th lap was completed (the sidecar's `lap`
+    /// column counts completed laps; a Udacity folder without one has no laps and is used
+    /// whole).
+    Laps(u32),
+    /// The first N frames of the recording, deleted ones included (so the budget is what
+    /// was driven, and an edit does not pull later frames in).
+    Frames(usize),
+}
+
+impl Limit {
+    /// Whether frame `index` of a session, with its sidecar lap count, is inside the limit.
+    fn admits(self, index: usize, lap: Option<u32>) -> bool {
+        match self {
+            Self::Laps(n) => lap.is_none_or(|lap| lap < n),
+            Self::Frames(n) => index < n,
+        }
+    }
 }
 
 impl Default for DatasetConfig {
@@ -42,6 +67,7 @@ impl Default for DatasetConfig {
             val_fraction: 0.2,
             stretch_frames: 100,
             seed: 1,
+            limit: None,
         }
     }
 }
@@ -70,6 +96,18 @@ pub struct SessionUse {
     pub revision: u64,
     /// Frames used (any camera).
     pub frames: usize,
+    /// Its 10-second stretches, and which of them were held out for validation.
+    #[serde(default)]
+    pub split: Split,
+}
+
+/// Which stretches of one session were held out.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Split {
+    /// Stretches in the part of the session used.
+    pub stretches: usize,
+    /// The held-out ones, by index (stretch `k` is frames `k * stretch_frames ..`).
+    pub held_out: Vec<usize>,
 }
 
 /// The training and validation samples.
@@ -85,17 +123,25 @@ pub struct Dataset {
     pub skipped: Vec<String>,
 }
 
-/// Which stretches of a session of `frames` frames are held out. At least one is, whenever the
-/// session has two or more and a fraction is asked for, so that a short session still validates.
-fn held_out_stretches(frames: usize, session: usize, config: &DatasetConfig) -> Vec<bool> {
-    let n = frames.div_ceil(config.stretch_frames.max(1));
-    let draws: Vec<f64> = (0..n as u64)
-        .map(|k| SplitMix64::new(config.seed ^ ((session as u64) << 32) ^ k).next_f64())
-        .collect();
-    let mut out: Vec<bool> = draws.iter().map(|d| *d < config.val_fraction).collect();
-    if n >= 2 && config.val_fraction > 0.0 && !out.contains(&true) {
-        let lowest = (0..n).min_by(|a, b| draws[*a].total_cmp(&draws[*b])).unwrap_or(0);
-        out[lowest] = true;
+/// Which of a session's stretches are held out: exactly `round(n * fraction)` of the `n` (at
+/// least one when there are two or more and a fraction is asked for, and never all), spread
+/// evenly over the stretches ranked by how hard they steer (`turning`: each stretch's mean
+/// absolute steering label), from a seeded offset. So the held-out set holds turns and
+/// straights in the proportion the session drives them; one random draw per stretch could
+/// hold out a single stretch of a straight and let its easy loss choose the "best" epoch.
+fn held_out_stretches(turning: &[f64], session: usize, config: &DatasetConfig) -> Vec<bool> {
+    let n = turning.len();
+    let mut out = vec![false; n];
+    if n < 2 || config.val_fraction <= 0.0 {
+        return out;
+    }
+    let k = ((n as f64 * config.val_fraction).round() as usize).clamp(1, n - 1);
+    let mut ranked: Vec<usize> = (0..n).collect();
+    ranked.sort_by(|a, b| turning[*a].total_cmp(&turning[*b]).then(a.cmp(b)));
+    let offset = SplitMix64::new(config.seed ^ ((session as u64) << 32)).next_f64();
+    let stride = n as f64 / k as f64;
+    for j in 0..k {
+        out[ranked[(((j as f64 + offset) * stride) as usize).min(n - 1)]] = true;
     }
     out
 }
@@ -113,17 +159,30 @@ impl Dataset {
                 steering = smoothed(&steering, Smoothing::Gaussian { sigma });
                 throttle = smoothed(&throttle, Smoothing::Gaussian { sigma });
             }
-            let held_out = held_out_stretches(view.frames.len(), s_index, config);
+            let admitted = |i: usize| {
+                let lap = session.frames[i].record.as_ref().and_then(|r| r.lap);
+                config.limit.is_none_or(|limit| limit.admits(i, lap))
+            };
+            let span = (0..view.frames.len()).take_while(|&i| admitted(i)).count();
+            let stretch = config.stretch_frames.max(1);
+            let turning: Vec<f64> = steering[..span]
+                .chunks(stretch)
+                .map(|c| c.iter().map(|s| s.abs()).sum::<f64>() / c.len() as f64)
+                .collect();
+            let held_out = held_out_stretches(&turning, s_index, config);
             let mut used = 0;
             for edited in view.kept() {
                 let i = edited.index;
+                if i >= span {
+                    break;
+                }
                 let frame = &session.frames[i];
                 let autonomous =
                     frame.record.as_ref().is_some_and(|r| r.control == ControlMode::Autonomous);
                 if autonomous || !frame.complete() {
                     continue;
                 }
-                let is_val = held_out[i / config.stretch_frames.max(1)];
+                let is_val = held_out[i / stretch];
                 let cameras: &[(usize, f64)] = if config.side_cameras && !is_val {
                     &[(0, 0.0), (1, 1.0), (2, -1.0)]
                 } else {
@@ -157,6 +216,10 @@ impl Dataset {
                 path: session.dir.clone(),
                 revision: view.revision,
                 frames: used,
+                split: Split {
+                    stretches: held_out.len(),
+                    held_out: (0..held_out.len()).filter(|k| held_out[*k]).collect(),
+                },
             });
         }
         out

@@ -71,6 +71,9 @@ pub struct TrainReport {
     pub train_samples: usize,
     /// Validation samples.
     pub val_samples: usize,
+    /// Per session: its revision, frames used and validation split.
+    #[serde(default)]
+    pub sessions: Vec<crate::train::dataset::SessionUse>,
     /// The run was cancelled (the best weights so far were kept).
     pub cancelled: bool,
 }

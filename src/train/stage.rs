@@ -25,6 +25,9 @@ fn label(s: &Sample, head: HeadKind) -> f32 {
     }
 }
 
+/// Named weights of a head (and the backbone, for steering), in the varmap's order.
+pub(super) type Weights = Vec<(String, Tensor)>;
+
 /// What every stage of one run shares.
 pub(super) struct StageRun<'a> {
     pub(super) varmap: &'a VarMap,
@@ -66,8 +69,9 @@ impl StageRun<'_> {
         head: HeadKind,
         position: &mut Position,
         cancel: &AtomicBool,
+        snapshot_last: bool,
         progress: &mut impl FnMut(TrainEvent),
-    ) -> Result<StageReport, ModelError> {
+    ) -> Result<(StageReport, Option<Weights>), ModelError> {
         let (data, config, net) = (self.data, self.config, self.net);
         let vars = vars_of(self.varmap, head);
         let mut adam = Adam::new(vars.clone(), AdamParams::with_lr(config.lr))?;
@@ -149,12 +153,21 @@ impl StageRun<'_> {
             self.save(position, Some(&adam), best.as_deref())?;
             progress(TrainEvent::Epoch(e));
         }
+        let last = if snapshot_last {
+            Some(
+                vars.iter()
+                    .map(|(n, v)| Ok((n.clone(), v.as_tensor().copy()?)))
+                    .collect::<candle_core::Result<Weights>>()?,
+            )
+        } else {
+            None
+        };
         if let Some(best) = best {
             for ((_, var), (_, t)) in vars.iter().zip(best) {
                 var.set(&t)?;
             }
         }
-        Ok(report)
+        Ok((report, last))
     }
 }
 

@@ -58,6 +58,9 @@ pub struct TrainConfig {
     pub resume: bool,
     /// The backbone's convolution (pitwall's fast op unless comparing with candle's).
     pub conv: crate::model::pilotnet::ConvImpl,
+    /// Also write the weights of the run's final epoch here (the result keeps the best
+    /// validation epoch's), so both can be judged on the track.
+    pub last_epoch: Option<PathBuf>,
 }
 
 impl Default for TrainConfig {
@@ -72,6 +75,7 @@ impl Default for TrainConfig {
             checkpoint: None,
             resume: false,
             conv: crate::model::pilotnet::ConvImpl::default(),
+            last_epoch: None,
         }
     }
 }
@@ -117,9 +121,13 @@ pub fn train(
         moments: resumed.as_ref().map(|c| (c.group("adam."), c.group("best."))),
     };
     let mut cancelled = false;
+    let mut last_weights = None;
     while position.stage < heads.len() {
         let head = heads[position.stage];
-        let stage = run.stage(head, &mut position, cancel, &mut progress)?;
+        let final_stage = position.stage + 1 == heads.len();
+        let snapshot = final_stage && config.last_epoch.is_some();
+        let (stage, last) = run.stage(head, &mut position, cancel, snapshot, &mut progress)?;
+        last_weights = last;
         let state = HeadState {
             // A stage cancelled before its first epoch ended trained nothing.
             trained: !stage.epochs.is_empty(),
@@ -152,17 +160,56 @@ pub fn train(
         // Done: the model file is the result; a stale checkpoint could only mislead a resume.
         let _ = std::fs::remove_file(path);
     }
-    let report = TrainReport {
-        stages: position.done,
-        train_samples: data.train.len(),
-        val_samples: data.val.len(),
-        cancelled,
-    };
     let mut meta = position.meta;
     meta.created_at = crate::recording::clock::now_rfc3339();
     meta.pitwall_version = env!("CARGO_PKG_VERSION").into();
     meta.training = Some(training_info(data, config));
+    if let (false, Some(path), Some(last)) = (cancelled, &config.last_epoch, last_weights) {
+        let last_epoch = position.done.last().and_then(|s| s.epochs.last());
+        save_last_epoch(&varmap, &meta, &last, last_epoch, path)?;
+    }
+    let report = TrainReport {
+        stages: position.done,
+        train_samples: data.train.len(),
+        val_samples: data.val.len(),
+        sessions: data.sessions.clone(),
+        cancelled,
+    };
     Ok((Model::from_varmap(&varmap, meta)?, report))
+}
+
+/// Writes the model as it was after the final epoch: `last` holds the final stage's weights
+/// then, the varmap the best epoch's (restored after this).
+fn save_last_epoch(
+    varmap: &VarMap,
+    meta: &ModelMeta,
+    last: &[(String, Tensor)],
+    epoch: Option<&crate::train::EpochReport>,
+    path: &std::path::Path,
+) -> Result<(), ModelError> {
+    let vars = varmap.data().lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let mut best = Vec::with_capacity(last.len());
+    for (name, t) in last {
+        if let Some(var) = vars.get(name) {
+            best.push((var.clone(), var.as_tensor().copy()?));
+            var.set(t)?;
+        }
+    }
+    drop(vars);
+    let mut meta = meta.clone();
+    if let Some(e) = epoch {
+        let head = match e.head {
+            HeadKind::Steering => &mut meta.heads.steering,
+            HeadKind::Throttle => &mut meta.heads.throttle,
+        };
+        head.train_loss = Some(e.train_loss);
+        head.val_loss = e.val_loss;
+    }
+    let written = Model::from_varmap(varmap, meta).and_then(|m| m.save(path));
+    for (var, t) in best {
+        var.set(&t)?;
+    }
+    written
 }
 
 /// Where a run starts: at a checkpoint's position with its weights, or at the first epoch

@@ -14,8 +14,7 @@ const MACS_PER_THREAD: usize = 1 << 20;
 
 /// Threads for `macs` multiply-adds over `units` independent pieces of work.
 pub(super) fn threads_for(macs: usize, units: usize) -> usize {
-    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
-    cores.min(units).min(macs / MACS_PER_THREAD).max(1)
+    crate::model::threads::cores().min(units).min(macs / MACS_PER_THREAD).max(1)
 }
 
 /// Bytes of output a thread hands to the work at a time. Where the work needs zeros

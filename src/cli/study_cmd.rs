@@ -1,0 +1,234 @@
+//! `pitwall study`: run a study (cells as processes, `--jobs` at a time), resume one, run one
+//! cell, write the Slurm array job, and report.
+//!
+//! A study folder holds `study.toml` (the study as last run), `data/` (one recording per
+//! track, training speed, line, cameras and seed), `cells/` (a folder per condition and seed:
+//! models, `train.json`, one `sweep-*.json` per judged epoch), `logs/`, `history.jsonl` (every
+//! session, training run and evaluation, for `pitwall history`) and the results.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, bail};
+use clap::{Args, Subcommand};
+
+use crate::sim::track::Track;
+use crate::study::report::{self, CellResult};
+use crate::study::slurm::{SlurmOptions, script};
+use crate::study::{Cell, Study, cells};
+
+/// The study file as a study folder keeps it.
+pub(super) const STUDY_FILE: &str = "study.toml";
+
+/// `pitwall study`
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct StudyArgs {
+    /// Resume, run one cell, write a Slurm job, or report.
+    #[command(subcommand)]
+    pub command: Option<StudyCommand>,
+    /// Run a study.
+    #[command(flatten)]
+    pub run: StudyRunArgs,
+}
+
+/// Which study: a file, a preset, or the one a study folder already holds.
+#[derive(Debug, Args)]
+pub struct StudySource {
+    /// The study file (see tests/fixtures/tiny-study.toml); without it and --preset, the
+    /// study already in --out.
+    pub file: Option<PathBuf>,
+    /// A built-in study: table3, table4 or insight2.
+    #[arg(long, conflicts_with = "file")]
+    pub preset: Option<String>,
+    /// The study folder (created; an existing one resumes, redoing only what changed).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// `pitwall study FILE|--preset NAME --out DIR`
+#[derive(Debug, Args)]
+pub struct StudyRunArgs {
+    /// The study.
+    #[command(flatten)]
+    pub source: StudySource,
+    /// Cells run at once, as separate processes sharing the cores (default: 1).
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Print progress and the results as JSON lines instead of progress bars.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `pitwall study ...`
+#[derive(Debug, Subcommand)]
+pub enum StudyCommand {
+    /// Run one cell of a study folder: record (when its data is missing), train, sweep.
+    Cell {
+        /// The study folder.
+        dir: PathBuf,
+        /// The cell's index (a Slurm array task id).
+        id: usize,
+        /// Report progress as JSON lines on stdout, and stop when stdin closes (the way
+        /// `pitwall study` runs its cells).
+        #[arg(long)]
+        progress: bool,
+    },
+    /// Write a Slurm array job (on stdout) that runs every cell of the study into --out.
+    Slurm {
+        /// The study.
+        #[command(flatten)]
+        source: StudySource,
+        /// Cores per task.
+        #[arg(long, default_value_t = 2)]
+        cpus_per_task: u32,
+        /// Memory per task (for example 8G).
+        #[arg(long)]
+        mem: Option<String>,
+        /// Time limit per task (for example 02:00:00).
+        #[arg(long)]
+        time: Option<String>,
+        /// Partition.
+        #[arg(long)]
+        partition: Option<String>,
+        /// At most this many tasks at once.
+        #[arg(long)]
+        max_running: Option<u32>,
+    },
+    /// Write results.md, results.csv and results.json from the finished cells of a study
+    /// folder (local or Slurm), and print the tables.
+    Report {
+        /// The study folder.
+        dir: PathBuf,
+    },
+}
+
+/// A study folder and the study it runs.
+pub(super) struct Opened {
+    pub(super) dir: PathBuf,
+    pub(super) study: Study,
+    pub(super) cells: Vec<Cell>,
+}
+
+/// Reads the study a folder holds.
+pub(super) fn open(dir: &Path) -> anyhow::Result<Opened> {
+    let file = dir.join(STUDY_FILE);
+    if !file.exists() {
+        bail!("{} is not a study folder (it has no {STUDY_FILE})", dir.display());
+    }
+    let study = Study::load(&file)?;
+    let track = Track::resolve(&study.track)
+        .with_context(|| format!("study file {}: `track`", file.display()))?;
+    let cells = cells(&study, track.length());
+    Ok(Opened { dir: dir.to_owned(), study, cells })
+}
+
+/// Writes the study `source` names into its folder (keeping the one there when none is
+/// named) and opens it.
+fn prepare(source: &StudySource) -> anyhow::Result<Opened> {
+    let Some(dir) = &source.out else {
+        bail!("give the study folder with --out DIR");
+    };
+    let text = match (&source.file, &source.preset) {
+        (Some(file), _) => {
+            let study = Study::load(file)?;
+            Some(toml::to_string(&study)?)
+        }
+        (None, Some(name)) => Some(toml::to_string(&Study::preset(name)?)?),
+        (None, None) => None,
+    };
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let dir = std::fs::canonicalize(dir)?;
+    match text {
+        Some(text) => {
+            let header = "# The study as last run by pitwall; edit it and run `pitwall study --out \
+                          DIR` again to redo only the cells a change touches.\n";
+            crate::files::write_atomic(&dir.join(STUDY_FILE), format!("{header}{text}").as_bytes())
+                .with_context(|| format!("cannot write {}", dir.join(STUDY_FILE).display()))?;
+        }
+        None if !dir.join(STUDY_FILE).exists() => {
+            bail!("give a study file or --preset NAME ({} holds no study yet)", dir.display());
+        }
+        None => {}
+    }
+    open(&dir)
+}
+
+pub(super) fn study(args: &StudyArgs) -> anyhow::Result<()> {
+    match &args.command {
+        None => {
+            let opened = prepare(&args.run.source)?;
+            if args.run.jobs == 0 {
+                bail!("--jobs must be at least 1");
+            }
+            super::study_run::run_all(&opened, args.run.jobs, args.run.json)?;
+            let results = write_report(&opened)?;
+            let unfinished = results.iter().filter(|r| !r.finished(&opened.study.train.judge));
+            match unfinished.count() {
+                0 => Ok(()),
+                n => bail!(
+                    "{n} cells did not finish; their logs are in {}",
+                    opened.dir.join("logs").display()
+                ),
+            }
+        }
+        Some(StudyCommand::Cell { dir, id, progress }) => {
+            let opened = open(dir)?;
+            let Some(cell) = opened.cells.get(*id) else {
+                bail!(
+                    "{} has cells 0 to {}; there is no cell {id}",
+                    dir.display(),
+                    opened.cells.len() - 1
+                );
+            };
+            super::study_cell::run_cell(&opened, cell, *progress)
+        }
+        Some(StudyCommand::Slurm { source, cpus_per_task, mem, time, partition, max_running }) => {
+            let opened = prepare(source)?;
+            std::fs::create_dir_all(opened.dir.join("logs"))?;
+            let exe = std::env::current_exe().context("cannot find the pitwall binary")?;
+            let options = SlurmOptions {
+                cpus_per_task: *cpus_per_task,
+                mem: mem.clone(),
+                time: time.clone(),
+                partition: partition.clone(),
+                max_running: *max_running,
+            };
+            print!(
+                "{}",
+                script(&opened.study.name, &opened.dir, &exe, opened.cells.len(), &options)
+            );
+            Ok(())
+        }
+        Some(StudyCommand::Report { dir }) => {
+            let opened = open(dir)?;
+            let results = write_report(&opened)?;
+            let rows = report::rows(&opened.study, &results);
+            let done = results.iter().filter(|r| r.finished(&opened.study.train.judge)).count();
+            print!("{}", report::markdown(&opened.study, &rows, done, results.len()));
+            Ok(())
+        }
+    }
+}
+
+/// Reads every cell and writes `results.md`, `results.csv` and `results.json`.
+pub(super) fn write_report(opened: &Opened) -> anyhow::Result<Vec<CellResult>> {
+    let judges = &opened.study.train.judge;
+    let results: Vec<CellResult> =
+        opened.cells.iter().map(|c| CellResult::load(&opened.dir, c, judges)).collect();
+    let rows = report::rows(&opened.study, &results);
+    let done = results.iter().filter(|r| r.finished(judges)).count();
+    let write = |name: &str, bytes: &[u8]| {
+        let path = opened.dir.join(name);
+        crate::files::write_atomic(&path, bytes)
+            .with_context(|| format!("cannot write {}", path.display()))
+    };
+    write("results.md", report::markdown(&opened.study, &rows, done, results.len()).as_bytes())?;
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    for row in report::csv_rows(&results) {
+        csv.serialize(row)?;
+    }
+    write("results.csv", &csv.into_inner()?)?;
+    let json = serde_json::json!({ "study": opened.study, "conditions": rows, "cells": results });
+    write("results.json", serde_json::to_string_pretty(&json)?.as_bytes())?;
+    Ok(results)
+}

@@ -1,0 +1,415 @@
+//! The study file: what a study records, trains and evaluates, read from TOML with every field
+//! checked, and the built-in presets (`studies/*.toml`, compiled in).
+//!
+//! ```toml
+//! name = "tiny"                 # a label for the results
+//! track = "lake"                # a built-in track or a track file
+//! seeds = [1, 2]                # each condition runs once per seed
+//! compare = "none"              # the method's table printed beside: table3, table4, none
+//!
+//! [data]                        # how the scripted expert drives the recorded laps
+//! speed_mph = 30                # its cruise speed (one training speed)
+//! # speeds_mph = [30, 80]       # or several: one condition per speed and amount
+//! line = "diverse"              # diverse, center, left, right
+//! cameras = "all"               # all (side cameras with a steering correction) or center
+//!
+//! [conditions]                  # the amounts of data; a condition is one amount at one speed
+//! laps = [1, 2]                 # the first N laps of one continuous recording
+//! # frames = [1500, 3000]       # and/or the first N frames (equal budgets across speeds)
+//!
+//! [train]                       # the recipe (pitwall train's flags of the same names)
+//! stage = "steering"            # steering or both
+//! epochs = 10
+//! batch = 100
+//! lr = 0.0001
+//! augment = true
+//! flip = true
+//! side_correction = 0.2
+//! smooth_sigma = 0.0            # Gaussian label smoothing in frames; 0 is off
+//! val_fraction = 0.2
+//! judge = ["best", "last"]      # which epochs' models are evaluated; the tables use the first
+//!
+//! [eval]                        # the 5-lap protocol at each speed of the sweep
+//! laps = 5
+//! speeds_mph = [20, 30]
+//! up_to_training_speed = true   # skip sweep speeds above the speed the data was driven at
+//! ```
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+/// The built-in presets, by name, with their TOML.
+pub const PRESETS: [(&str, &str); 3] = [
+    ("table3", include_str!("../../studies/table3.toml")),
+    ("table4", include_str!("../../studies/table4.toml")),
+    ("insight2", include_str!("../../studies/insight2.toml")),
+];
+
+/// A study file that cannot be used, naming the file and the field.
+#[derive(Debug, thiserror::Error)]
+pub enum SpecError {
+    /// The file could not be read.
+    #[error("cannot read study file {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Not valid TOML, or a field of the wrong type, unknown or missing (the message names it).
+    #[error("study file {path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// The parser's message, with the line and the field.
+        message: String,
+    },
+    /// A field whose value is out of range.
+    #[error("study file {path}: `{field}` {problem}")]
+    Invalid {
+        /// The file.
+        path: String,
+        /// The field, dotted (`train.epochs`).
+        field: &'static str,
+        /// What is wrong.
+        problem: String,
+    },
+    /// No preset of that name.
+    #[error("no study preset `{0}` (presets: table3, table4, insight2)")]
+    UnknownPreset(String),
+}
+
+/// Which of the method's tables to print beside the results.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Compare {
+    /// Table III: Track 1, data at 80 mph.
+    Table3,
+    /// Table IV: Track 2, data at 60 mph.
+    Table4,
+    /// Nothing beside.
+    #[default]
+    None,
+}
+
+/// Where the scripted expert drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Line {
+    /// Lanes, lane changes and edge runs at random (the method's data guidelines).
+    #[default]
+    Diverse,
+    /// The centerline.
+    Center,
+    /// The left lane.
+    Left,
+    /// The right lane.
+    Right,
+}
+
+impl Line {
+    /// The name used in files and command lines.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Diverse => "diverse",
+            Self::Center => "center",
+            Self::Left => "left",
+            Self::Right => "right",
+        }
+    }
+}
+
+/// Which cameras the recordings keep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Cameras {
+    /// Center, left and right.
+    #[default]
+    All,
+    /// The center camera only.
+    Center,
+}
+
+/// Which epoch's weights a model of the study keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Judge {
+    /// The epoch with the lowest validation loss.
+    Best,
+    /// The final epoch.
+    Last,
+}
+
+impl Judge {
+    /// The name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Best => "best",
+            Self::Last => "last",
+        }
+    }
+}
+
+/// The stages a study trains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum StudyStage {
+    /// Backbone and steering head; the cruise control holds the set speed.
+    #[default]
+    Steering,
+    /// Steering, then the throttle head on the frozen backbone.
+    Both,
+}
+
+/// `[data]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataSpec {
+    /// One training speed, mph.
+    #[serde(default)]
+    pub speed_mph: Option<f64>,
+    /// Several training speeds, mph.
+    #[serde(default)]
+    pub speeds_mph: Vec<f64>,
+    /// The expert's line.
+    #[serde(default)]
+    pub line: Line,
+    /// The recorded cameras.
+    #[serde(default)]
+    pub cameras: Cameras,
+}
+
+/// `[conditions]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ConditionSpec {
+    /// Lap counts.
+    #[serde(default)]
+    pub laps: Vec<u32>,
+    /// Frame budgets.
+    #[serde(default)]
+    pub frames: Vec<usize>,
+}
+
+fn default_epochs() -> u32 {
+    10
+}
+fn default_batch() -> usize {
+    100
+}
+fn default_lr() -> f64 {
+    1e-4
+}
+fn yes() -> bool {
+    true
+}
+fn default_side_correction() -> f64 {
+    0.2
+}
+fn default_val_fraction() -> f64 {
+    0.2
+}
+fn default_judge() -> Vec<Judge> {
+    vec![Judge::Best, Judge::Last]
+}
+fn default_eval_laps() -> u32 {
+    5
+}
+
+/// `[train]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainSpec {
+    /// Stages.
+    #[serde(default)]
+    pub stage: StudyStage,
+    /// Epochs per stage.
+    #[serde(default = "default_epochs")]
+    pub epochs: u32,
+    /// Batch size.
+    #[serde(default = "default_batch")]
+    pub batch: usize,
+    /// Adam's learning rate.
+    #[serde(default = "default_lr")]
+    pub lr: f64,
+    /// Augmentation on.
+    #[serde(default = "yes")]
+    pub augment: bool,
+    /// The horizontal flip on (with augmentation).
+    #[serde(default = "yes")]
+    pub flip: bool,
+    /// Steering correction of the side cameras.
+    #[serde(default = "default_side_correction")]
+    pub side_correction: f64,
+    /// Gaussian label smoothing, sigma in frames (0: off).
+    #[serde(default)]
+    pub smooth_sigma: f64,
+    /// Share of stretches held out.
+    #[serde(default = "default_val_fraction")]
+    pub val_fraction: f64,
+    /// The epochs judged on the track; the tables report the first.
+    #[serde(default = "default_judge")]
+    pub judge: Vec<Judge>,
+}
+
+/// `[eval]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvalSpec {
+    /// Laps of the protocol.
+    #[serde(default = "default_eval_laps")]
+    pub laps: u32,
+    /// The sweep's set speeds, mph.
+    pub speeds_mph: Vec<f64>,
+    /// Leave out sweep speeds above the condition's training speed.
+    #[serde(default = "yes")]
+    pub up_to_training_speed: bool,
+}
+
+/// A whole study file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    /// A label.
+    pub name: String,
+    /// Track name or file.
+    pub track: String,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// The method's table to print beside.
+    #[serde(default)]
+    pub compare: Compare,
+    /// Recording.
+    pub data: DataSpec,
+    /// Amounts of data.
+    pub conditions: ConditionSpec,
+    /// Training.
+    pub train: TrainSpec,
+    /// Evaluation.
+    pub eval: EvalSpec,
+}
+
+impl Study {
+    /// Reads and checks a study file.
+    pub fn load(path: &Path) -> Result<Self, SpecError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| SpecError::Read { path: path.display().to_string(), source })?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// A built-in preset.
+    pub fn preset(name: &str) -> Result<Self, SpecError> {
+        let (_, text) = PRESETS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .ok_or_else(|| SpecError::UnknownPreset(name.to_owned()))?;
+        Self::parse(text, &format!("preset {name}"))
+    }
+
+    /// Parses and checks study TOML; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Self, SpecError> {
+        let study: Self = toml::from_str(text).map_err(|e| SpecError::Parse {
+            path: origin.to_owned(),
+            message: e.to_string().trim_end().replace('\n', " "),
+        })?;
+        study.check(origin)?;
+        Ok(study)
+    }
+
+    /// The training speeds, mph, in the order given.
+    pub fn speeds(&self) -> Vec<f64> {
+        self.data.speed_mph.into_iter().chain(self.data.speeds_mph.iter().copied()).collect()
+    }
+
+    fn check(&self, origin: &str) -> Result<(), SpecError> {
+        let bad = |field: &'static str, problem: String| SpecError::Invalid {
+            path: origin.to_owned(),
+            field,
+            problem,
+        };
+        let mph = |field: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 && v <= 150.0 {
+                Ok(())
+            } else {
+                Err(bad(field, format!("has {v}; a speed is more than 0 and at most 150 mph")))
+            }
+        };
+        if self.name.trim().is_empty() {
+            return Err(bad("name", "is empty".into()));
+        }
+        if self.seeds.is_empty() {
+            return Err(bad("seeds", "is empty; give at least one seed".into()));
+        }
+        if let Some(dup) = first_duplicate(&self.seeds) {
+            return Err(bad("seeds", format!("lists {dup} twice")));
+        }
+        match (self.data.speed_mph, self.data.speeds_mph.is_empty()) {
+            (None, true) => return Err(bad("data.speed_mph", "is missing".into())),
+            (Some(_), false) => {
+                return Err(bad("data.speeds_mph", "and `data.speed_mph` are both given".into()));
+            }
+            _ => {}
+        }
+        for &v in &self.speeds() {
+            mph("data.speeds_mph", v)?;
+        }
+        if self.conditions.laps.is_empty() && self.conditions.frames.is_empty() {
+            return Err(bad("conditions.laps", "and `conditions.frames` are both empty".into()));
+        }
+        if self.conditions.laps.contains(&0) {
+            return Err(bad("conditions.laps", "has 0; a condition needs at least one lap".into()));
+        }
+        if self.conditions.frames.iter().any(|f| *f < 100) {
+            return Err(bad("conditions.frames", "has a budget under 100 frames".into()));
+        }
+        if let Some(dup) = first_duplicate(&self.conditions.laps) {
+            return Err(bad("conditions.laps", format!("lists {dup} twice")));
+        }
+        let t = &self.train;
+        if t.epochs == 0 {
+            return Err(bad("train.epochs", "is 0; train at least one epoch".into()));
+        }
+        if t.batch == 0 {
+            return Err(bad("train.batch", "is 0".into()));
+        }
+        if !(t.lr.is_finite() && t.lr > 0.0) {
+            return Err(bad("train.lr", format!("is {}; it must be a positive number", t.lr)));
+        }
+        if !(0.0..1.0).contains(&t.val_fraction) {
+            return Err(bad(
+                "train.val_fraction",
+                format!("is {}; it must be in 0..1", t.val_fraction),
+            ));
+        }
+        if !(t.smooth_sigma.is_finite() && (0.0..=50.0).contains(&t.smooth_sigma)) {
+            return Err(bad(
+                "train.smooth_sigma",
+                format!("is {}; use 0 to 50 frames", t.smooth_sigma),
+            ));
+        }
+        if !(t.side_correction.is_finite() && t.side_correction.abs() <= 1.0) {
+            return Err(bad("train.side_correction", "must be within -1..1".into()));
+        }
+        if t.judge.is_empty() {
+            return Err(bad("train.judge", "is empty; give best, last or both".into()));
+        }
+        if first_duplicate(&t.judge).is_some() {
+            return Err(bad("train.judge", "lists an epoch twice".into()));
+        }
+        if self.eval.laps == 0 {
+            return Err(bad("eval.laps", "is 0".into()));
+        }
+        if self.eval.speeds_mph.is_empty() {
+            return Err(bad("eval.speeds_mph", "is empty".into()));
+        }
+        for &v in &self.eval.speeds_mph {
+            mph("eval.speeds_mph", v)?;
+        }
+        Ok(())
+    }
+}
+
+fn first_duplicate<T: PartialEq + Copy>(items: &[T]) -> Option<T> {
+    items.iter().enumerate().find(|(i, x)| items[..*i].contains(x)).map(|(_, x)| *x)
+}
