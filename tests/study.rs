@@ -335,3 +335,10 @@ fn the_tiny_study_runs_end_to_end_and_resumes_after_sigkill() {
     assert_eq!(read(&killed.join("results.csv")), read(&whole.join("results.csv")));
     assert_eq!(read(&killed.join("results.md")), read(&whole.join("results.md")));
 }
+
+#[test]
+fn a_history_plot_without_a_passing_model_says_so_instead_of_drawing_infinite_axes() {
+    let svg = pitwall::eval::plot::svg(&[]);
+    assert_eq!(svg.matches("no model has passed the protocol yet").count(), 2, "{svg}");
+    assert!(!svg.contains("inf"), "{svg}");
+}

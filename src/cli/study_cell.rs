@@ -10,14 +10,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 
-use super::study_cmd::Opened;
 use super::{ExpertArgs, LineArg, RecordArgs, RecordCamerasArg, StageArg, TrainArgs};
 use crate::eval::{EvalConfig, history, sweep};
 use crate::sim::track::Track;
 use crate::study::plan::Amount;
 use crate::study::report::{SweepDone, TrainDone};
 use crate::study::spec::{Cameras, Judge, Line, StudyStage};
-use crate::study::{Cell, Study};
+use crate::study::{Cell, Study, StudyFolder};
 
 /// What a cell tells `pitwall study` on stdout, one JSON object a line.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -88,7 +87,7 @@ fn exit_with_parent() {
     });
 }
 
-pub(super) fn run_cell(opened: &Opened, cell: &Cell, progress: bool) -> anyhow::Result<()> {
+pub(super) fn run_cell(opened: &StudyFolder, cell: &Cell, progress: bool) -> anyhow::Result<()> {
     if progress {
         exit_with_parent();
     }
@@ -164,7 +163,7 @@ struct Recorded {
 }
 
 /// The cell's recording, made (or made longer) when missing or too short.
-fn ensure_recording(opened: &Opened, cell: &Cell) -> anyhow::Result<PathBuf> {
+fn ensure_recording(opened: &StudyFolder, cell: &Cell) -> anyhow::Result<PathBuf> {
     let final_dir = cell.data_dir(&opened.dir);
     let parent = final_dir.parent().unwrap_or(&opened.dir);
     std::fs::create_dir_all(parent)

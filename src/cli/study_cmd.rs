@@ -6,18 +6,15 @@
 //! models, `train.json`, one `sweep-*.json` per judged epoch), `logs/`, `history.jsonl` (every
 //! session, training run and evaluation, for `pitwall history`) and the results.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context as _, bail};
 use clap::{Args, Subcommand};
 
-use crate::sim::track::Track;
-use crate::study::report::{self, CellResult};
+use crate::study::folder::STUDY_FILE;
+use crate::study::report;
 use crate::study::slurm::{SlurmOptions, script};
-use crate::study::{Cell, Study, cells};
-
-/// The study file as a study folder keeps it.
-pub(super) const STUDY_FILE: &str = "study.toml";
+use crate::study::{Study, StudyFolder};
 
 /// `pitwall study`
 #[derive(Debug, Args)]
@@ -51,7 +48,7 @@ pub struct StudyRunArgs {
     /// The study.
     #[command(flatten)]
     pub source: StudySource,
-    /// Cells run at once, as separate processes sharing the cores (default: 1).
+    /// Cells run at once, as separate processes sharing the cores.
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
     /// Print progress and the results as JSON lines instead of progress bars.
@@ -102,29 +99,9 @@ pub enum StudyCommand {
     },
 }
 
-/// A study folder and the study it runs.
-pub(super) struct Opened {
-    pub(super) dir: PathBuf,
-    pub(super) study: Study,
-    pub(super) cells: Vec<Cell>,
-}
-
-/// Reads the study a folder holds.
-pub(super) fn open(dir: &Path) -> anyhow::Result<Opened> {
-    let file = dir.join(STUDY_FILE);
-    if !file.exists() {
-        bail!("{} is not a study folder (it has no {STUDY_FILE})", dir.display());
-    }
-    let study = Study::load(&file)?;
-    let track = Track::resolve(&study.track)
-        .with_context(|| format!("study file {}: `track`", file.display()))?;
-    let cells = cells(&study, track.length());
-    Ok(Opened { dir: dir.to_owned(), study, cells })
-}
-
 /// Writes the study `source` names into its folder (keeping the one there when none is
 /// named) and opens it.
-fn prepare(source: &StudySource) -> anyhow::Result<Opened> {
+fn prepare(source: &StudySource) -> anyhow::Result<StudyFolder> {
     let Some(dir) = &source.out else {
         bail!("give the study folder with --out DIR");
     };
@@ -150,7 +127,7 @@ fn prepare(source: &StudySource) -> anyhow::Result<Opened> {
         }
         None => {}
     }
-    open(&dir)
+    StudyFolder::open(&dir)
 }
 
 pub(super) fn study(args: &StudyArgs) -> anyhow::Result<()> {
@@ -161,7 +138,13 @@ pub(super) fn study(args: &StudyArgs) -> anyhow::Result<()> {
                 bail!("--jobs must be at least 1");
             }
             super::study_run::run_all(&opened, args.run.jobs, args.run.json)?;
-            let results = write_report(&opened)?;
+            let results = opened.write_report()?;
+            if args.run.json {
+                let rows = report::rows(&opened.study, &results);
+                println!("{}", serde_json::json!({"event": "results", "conditions": rows}));
+            } else {
+                eprintln!("results in {}", opened.dir.join("results.md").display());
+            }
             let unfinished = results.iter().filter(|r| !r.finished(&opened.study.train.judge));
             match unfinished.count() {
                 0 => Ok(()),
@@ -172,7 +155,7 @@ pub(super) fn study(args: &StudyArgs) -> anyhow::Result<()> {
             }
         }
         Some(StudyCommand::Cell { dir, id, progress }) => {
-            let opened = open(dir)?;
+            let opened = StudyFolder::open(dir)?;
             let Some(cell) = opened.cells.get(*id) else {
                 bail!(
                     "{} has cells 0 to {}; there is no cell {id}",
@@ -200,35 +183,12 @@ pub(super) fn study(args: &StudyArgs) -> anyhow::Result<()> {
             Ok(())
         }
         Some(StudyCommand::Report { dir }) => {
-            let opened = open(dir)?;
-            let results = write_report(&opened)?;
+            let opened = StudyFolder::open(dir)?;
+            let results = opened.write_report()?;
             let rows = report::rows(&opened.study, &results);
             let done = results.iter().filter(|r| r.finished(&opened.study.train.judge)).count();
             print!("{}", report::markdown(&opened.study, &rows, done, results.len()));
             Ok(())
         }
     }
-}
-
-/// Reads every cell and writes `results.md`, `results.csv` and `results.json`.
-pub(super) fn write_report(opened: &Opened) -> anyhow::Result<Vec<CellResult>> {
-    let judges = &opened.study.train.judge;
-    let results: Vec<CellResult> =
-        opened.cells.iter().map(|c| CellResult::load(&opened.dir, c, judges)).collect();
-    let rows = report::rows(&opened.study, &results);
-    let done = results.iter().filter(|r| r.finished(judges)).count();
-    let write = |name: &str, bytes: &[u8]| {
-        let path = opened.dir.join(name);
-        crate::files::write_atomic(&path, bytes)
-            .with_context(|| format!("cannot write {}", path.display()))
-    };
-    write("results.md", report::markdown(&opened.study, &rows, done, results.len()).as_bytes())?;
-    let mut csv = csv::Writer::from_writer(Vec::new());
-    for row in report::csv_rows(&results) {
-        csv.serialize(row)?;
-    }
-    write("results.csv", &csv.into_inner()?)?;
-    let json = serde_json::json!({ "study": opened.study, "conditions": rows, "cells": results });
-    write("results.json", serde_json::to_string_pretty(&json)?.as_bytes())?;
-    Ok(results)
 }

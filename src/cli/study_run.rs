@@ -16,8 +16,8 @@ use anyhow::Context as _;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::study_cell::{CellProgress, units};
-use super::study_cmd::Opened;
 use crate::model::threads::{THREADS_VAR, cores};
+use crate::study::StudyFolder;
 use crate::study::report::CellResult;
 
 enum Event {
@@ -49,7 +49,7 @@ fn bar_style(template: &str) -> ProgressStyle {
 }
 
 /// Runs every unfinished cell, `jobs` at a time; failures are logged and counted, not fatal.
-pub(super) fn run_all(opened: &Opened, jobs: usize, json: bool) -> anyhow::Result<()> {
+pub(super) fn run_all(opened: &StudyFolder, jobs: usize, json: bool) -> anyhow::Result<()> {
     let (study, dir) = (&opened.study, &opened.dir);
     let judges = &study.train.judge;
     let logs = dir.join("logs");
@@ -126,7 +126,7 @@ pub(super) fn run_all(opened: &Opened, jobs: usize, json: bool) -> anyhow::Resul
 
 /// Starts cell processes and follows them.
 struct Launcher<'a> {
-    opened: &'a Opened,
+    opened: &'a StudyFolder,
     exe: std::path::PathBuf,
     threads: usize,
     multi: &'a MultiProgress,

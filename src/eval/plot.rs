@@ -12,6 +12,15 @@ const PAD: f64 = 48.0;
 /// One panel: `values` (x, y) drawn as a polyline with points, axes labelled.
 fn panel(out: &mut String, top: f64, title: &str, unit: &str, values: &[(f64, f64)]) {
     let _ = writeln!(out, r#"<text x="{PAD}" y="{}" font-size="14">{title}</text>"#, top + 18.0);
+    if values.is_empty() {
+        // No bounds to draw axes between.
+        let _ = writeln!(
+            out,
+            r#"<text x="{PAD}" y="{}" font-size="12">no model has passed the protocol yet</text>"#,
+            top + H / 2.0
+        );
+        return;
+    }
     let (x0, x1) = bounds(values.iter().map(|v| v.0));
     let (_, y1) = bounds(values.iter().map(|v| v.1));
     let px = |x: f64| PAD + (x - x0) / (x1 - x0).max(1e-9) * (W - 2.0 * PAD);

@@ -5,11 +5,13 @@
 //! method's tables beside its own ([`method`]); [`slurm`] writes the array job that runs the
 //! cells on a cluster. Running cells is the command line's work (`pitwall study`).
 
+pub mod folder;
 pub mod method;
 pub mod plan;
 pub mod report;
 pub mod slurm;
 pub mod spec;
 
+pub use folder::StudyFolder;
 pub use plan::{Amount, Cell, cells};
 pub use spec::{Judge, SpecError, Study};
