@@ -11,6 +11,7 @@ pub mod files;
 pub mod input;
 pub mod link;
 pub mod model;
+pub mod plot;
 pub mod recording;
 pub mod sim;
 pub mod study;

@@ -123,13 +123,25 @@ fn the_history_plot_draws_one_point_per_passing_model() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg") && text.trim_end().ends_with("</svg>"));
-    assert_eq!(text.matches("<circle").count(), 4, "two passing models, two panels");
-    assert!(text.contains("50.0 mph") && text.contains("116.5 s"), "{text}");
+    // Two passing models in each of two panels, and each panel's legend dot.
+    assert_eq!(text.matches("<circle").count(), 6, "{text}");
+    // Models without training metadata: the x axis is the iteration.
+    assert!(text.contains("Max stable speed") && text.contains("iteration"), "{text}");
+    let png = dir.path().join("plot.png");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pitwall"))
+        .args(["history", "--workspace"])
+        .arg(&ws)
+        .arg("--plot")
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
     let bad = std::process::Command::new(env!("CARGO_BIN_EXE_pitwall"))
-        .args(["history", "--plot", "plot.png", "--workspace"])
+        .args(["history", "--plot", "plot.txt", "--workspace"])
         .arg(&ws)
         .output()
         .unwrap();
     assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("--plot writes SVG"));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("plots are written as .svg or .png"));
 }

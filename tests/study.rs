@@ -338,7 +338,33 @@ fn the_tiny_study_runs_end_to_end_and_resumes_after_sigkill() {
 
 #[test]
 fn a_history_plot_without_a_passing_model_says_so_instead_of_drawing_infinite_axes() {
-    let svg = pitwall::eval::plot::svg(&[]);
+    let svg = pitwall::plot::svg(&pitwall::eval::plot::figures(&[])).unwrap();
     assert_eq!(svg.matches("no model has passed the protocol yet").count(), 2, "{svg}");
-    assert!(!svg.contains("inf"), "{svg}");
+    assert!(!svg.contains("inf") && !svg.contains("NaN"), "{svg}");
+}
+
+#[test]
+fn the_study_plots_draw_each_seed_the_median_and_the_methods_points() {
+    let study = tiny_with(|s| {
+        s.train.judge = vec![Judge::Last];
+        s.data.speed_mph = Some(80.0);
+        s.compare = pitwall::study::spec::Compare::Table3;
+    });
+    let results = vec![
+        cell(0, 1, 1, vec![eval(30.0, true, 200.0, 0), eval(50.0, false, 0.0, 0)]),
+        cell(1, 2, 1, vec![eval(30.0, true, 190.0, 0), eval(50.0, true, 118.0, 0)]),
+    ];
+    let rows = report::rows(&study, &results);
+    let figures = pitwall::study::plots::figures(&study, &results, &rows);
+    let names: Vec<&str> = figures.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["speed-vs-laps", "alt-vs-laps"]);
+    let speed = &figures[0].1;
+    assert_eq!(speed.series[0].points, [(1.0, 30.0), (2.0, 50.0)], "one dot per seed");
+    assert_eq!(speed.series[1].points, [(1.0, 30.0), (2.0, 50.0)], "the median's line");
+    assert_eq!(speed.series[2].points.len(), 7, "the method's Table III");
+    assert_eq!(figures[1].1.series[0].points, [(1.0, 200.0), (2.0, 118.0)]);
+    let svg = pitwall::plot::svg(std::slice::from_ref(speed)).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("laps of expert data"), "{svg}");
+    let png = pitwall::plot::png(std::slice::from_ref(speed)).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
 }

@@ -54,7 +54,7 @@ pub struct HistoryArgs {
     /// Print JSON: the iterations table and every entry.
     #[arg(long)]
     pub json: bool,
-    /// Also draw max stable speed and ALT against training data into this SVG file.
+    /// Also draw max stable speed and ALT against training data into this file (.svg or .png).
     #[arg(long)]
     pub plot: Option<PathBuf>,
 }
@@ -160,11 +160,7 @@ pub(super) fn show_history(args: &HistoryArgs) -> anyhow::Result<()> {
     }
     let table = history::iterations(&entries);
     if let Some(path) = &args.plot {
-        if path.extension().is_none_or(|e| !e.eq_ignore_ascii_case("svg")) {
-            bail!("{}: --plot writes SVG; give a file ending in .svg", path.display());
-        }
-        crate::files::write_atomic(path, crate::eval::plot::svg(&table).as_bytes())
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        crate::plot::write(&crate::eval::plot::figures(&table), path)?;
     }
     if args.json {
         println!("{}", serde_json::json!({ "iterations": table, "entries": entries }));

@@ -1,5 +1,6 @@
 //! A study folder: `study.toml` (the study as last run) and the plan it expands to.
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, bail};
@@ -52,7 +53,21 @@ impl StudyFolder {
             crate::files::write_atomic(&path, bytes)
                 .with_context(|| format!("cannot write {}", path.display()))
         };
-        write("results.md", report::markdown(&self.study, &rows, done, results.len()).as_bytes())?;
+        let plots = self.dir.join("plots");
+        std::fs::create_dir_all(&plots)
+            .with_context(|| format!("cannot create {}", plots.display()))?;
+        let mut md = report::markdown(&self.study, &rows, done, results.len());
+        md.push_str("## Plots\n\n");
+        for (stem, figure) in super::plots::figures(&self.study, &results, &rows) {
+            for ext in ["svg", "png"] {
+                crate::plot::write(
+                    std::slice::from_ref(&figure),
+                    &plots.join(format!("{stem}.{ext}")),
+                )?;
+            }
+            let _ = write!(md, "![{}](plots/{stem}.svg)\n\n", figure.title);
+        }
+        write("results.md", md.as_bytes())?;
         let mut csv = csv::Writer::from_writer(Vec::new());
         for row in report::csv_rows(&results) {
             csv.serialize(row)?;

@@ -8,6 +8,7 @@
 pub mod folder;
 pub mod method;
 pub mod plan;
+pub mod plots;
 pub mod report;
 pub mod slurm;
 pub mod spec;

@@ -259,7 +259,14 @@ pub fn markdown(study: &Study, rows: &[ConditionRow], cells_done: usize, cells: 
                 Judge::Last => "final",
             }
         );
-        out.push_str("| Data | Frames | Speed (mph) | 5 laps | ALT (sec) | Edge | Seeds |\n");
+        let _ = writeln!(
+            out,
+            "| Data | Frames | Speed (mph) | {} | ALT (sec) | Edge | Seeds |",
+            match study.eval.laps {
+                1 => "1 lap".to_owned(),
+                n => format!("{n} laps"),
+            }
+        );
         out.push_str("|---|---:|---:|---|---:|---|---:|\n");
         for r in rows.iter().filter(|r| r.judge == judge) {
             let _ = writeln!(
