@@ -368,3 +368,69 @@ fn the_study_plots_draw_each_seed_the_median_and_the_methods_points() {
     let png = pitwall::plot::png(std::slice::from_ref(speed)).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
 }
+
+#[test]
+fn a_dagger_study_plans_rounds_and_the_expert_arm_at_equal_frames() {
+    let study = Study::parse(include_str!("fixtures/tiny-dagger.toml"), "tiny-dagger").unwrap();
+    let plan = cells(&study, 1700.0);
+    let amounts: Vec<Amount> = plan.iter().map(|c| c.amount).collect();
+    assert_eq!(
+        amounts,
+        [
+            Amount::Dagger { expert_laps: 1, round: 0 },
+            Amount::Dagger { expert_laps: 1, round: 1 },
+            Amount::ExpertMatching { round: 1 },
+        ]
+    );
+    // One expert recording, long enough for the expert arm to match every round's frames.
+    assert!(plan.iter().all(|c| c.data_key == plan[0].data_key && c.record_laps == 3));
+    let text = include_str!("fixtures/tiny-dagger.toml");
+    let message = parse_err(&text.replace("ride_along_laps = 1", "ride_along_laps = 2"));
+    assert!(message.contains("`dagger.ride_along_laps` is 2"), "{message}");
+    let message = parse_err(&text.replace("iterations = 1", "iterations = 0"));
+    assert!(message.contains("`dagger.iterations`"), "{message}");
+}
+
+#[test]
+fn a_dagger_study_rides_along_and_matches_frames_end_to_end() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("dagger");
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny-dagger.toml");
+    let out = pitwall()
+        .arg("study")
+        .arg(fixture)
+        .arg("--out")
+        .arg(&dir)
+        .args(["--jobs", "2", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let cells = dir.join("cells");
+    let folder = |prefix: &str| {
+        std::fs::read_dir(&cells)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.file_name().unwrap().to_string_lossy().starts_with(prefix))
+            .unwrap_or_else(|| panic!("no {prefix} cell"))
+    };
+    // Round 0's model drove the lap the expert labelled: that is round 1's new data.
+    let ride = folder("30mph-dagger1-round0").join("ride-along");
+    let frames = read(&ride.join("frames.csv"));
+    assert!(
+        frames.lines().skip(1).all(|l| l.contains(",dagger,") || l.contains(",intervention,")),
+        "{frames}"
+    );
+    let train = |prefix: &str| -> serde_json::Value {
+        serde_json::from_str(&read(&folder(prefix).join("train.json"))).unwrap()
+    };
+    let round1 = train("30mph-dagger1-round1");
+    assert_eq!(round1["report"]["sessions"].as_array().unwrap().len(), 2);
+    let expert = train("30mph-expert-round1");
+    assert_eq!(expert["report"]["sessions"].as_array().unwrap().len(), 1);
+    let (d, e) = (round1["frames"].as_u64().unwrap(), expert["frames"].as_u64().unwrap());
+    assert_eq!(d, e, "the expert arm trains on as many frames as the DAgger arm");
+    let md = read(&dir.join("results.md"));
+    assert!(md.contains("| DAgger: 1 lap + 1 rounds at 30 mph |"), "{md}");
+    assert!(md.contains("| expert, frames of DAgger round 1 at 30 mph |"), "{md}");
+    assert!(dir.join("plots/speed-vs-frames.png").exists());
+}

@@ -41,12 +41,24 @@ pub(super) fn units(study: &Study, cell: &Cell) -> u64 {
         StudyStage::Steering => 1,
         StudyStage::Both => 2,
     };
+    let ride_along = u64::from(rides_along(study, cell));
     1 + u64::from(study.train.epochs) * stages
         + (study.train.judge.len() * cell.sweep_mph.len()) as u64
+        + ride_along
+}
+
+/// Whether the cell ends by letting its model drive the next DAgger round's laps.
+fn rides_along(study: &Study, cell: &Cell) -> bool {
+    match (cell.amount, &study.dagger) {
+        (Amount::Dagger { round, .. }, Some(d)) => round < d.iterations,
+        _ => false,
+    }
 }
 
 struct Reporter {
     json: bool,
+    /// Steps of another cell run on this one's behalf go to stderr, not to the runner.
+    nested: bool,
     done: u64,
     total: u64,
 }
@@ -54,7 +66,9 @@ struct Reporter {
 impl Reporter {
     fn say(&mut self, add: u64, what: String) {
         self.done = (self.done + add).min(self.total);
-        if self.json {
+        if self.nested {
+            eprintln!("[{}/{}] {what}", self.done, self.total);
+        } else if self.json {
             let line = CellProgress::Step { done: self.done, total: self.total, what };
             println!("{}", serde_json::to_string(&line).unwrap_or_default());
         } else {
@@ -91,19 +105,33 @@ pub(super) fn run_cell(opened: &StudyFolder, cell: &Cell, progress: bool) -> any
     if progress {
         exit_with_parent();
     }
+    let total = units(&opened.study, cell);
+    run_steps(opened, cell, &mut Reporter { json: progress, nested: false, done: 0, total })?;
+    if progress {
+        println!("{}", serde_json::to_string(&CellProgress::Finished)?);
+    }
+    Ok(())
+}
+
+/// Runs what `cell` has not finished, under its lock.
+fn run_steps(opened: &StudyFolder, cell: &Cell, say: &mut Reporter) -> anyhow::Result<()> {
     let (dir, study) = (&opened.dir, &opened.study);
     let cell_dir = cell.dir(dir);
     std::fs::create_dir_all(&cell_dir)
         .with_context(|| format!("cannot create {}", cell_dir.display()))?;
     let _cell_lock = lock(&cell_dir.join(".lock"))?;
-    let mut say = Reporter { json: progress, done: 0, total: units(study, cell) };
     let data = ensure_recording(opened, cell)?;
     say.say(1, format!("{}: data recorded", cell.condition()));
-    let train_units =
-        units(study, cell) - 1 - (study.train.judge.len() * cell.sweep_mph.len()) as u64;
-    match read_json::<TrainDone>(&cell.train_done(dir)).filter(|t| t.key == cell.train_key) {
-        Some(_) => say.say(train_units, format!("{}: trained before", cell.condition())),
-        None => train(study, cell, dir, &data, &mut say)?,
+    let train_units = u64::from(study.train.epochs)
+        * match study.train.stage {
+            StudyStage::Steering => 1,
+            StudyStage::Both => 2,
+        };
+    if read_json::<TrainDone>(&cell.train_done(dir)).is_some_and(|t| t.key == cell.train_key) {
+        say.say(train_units, format!("{}: trained before", cell.condition()));
+    } else {
+        let (sessions, limit) = training_data(opened, cell, &data)?;
+        train(study, cell, dir, &sessions, limit, say)?;
     }
     let track = Track::resolve(&study.track)?;
     for &judge in &study.train.judge {
@@ -139,9 +167,115 @@ pub(super) fn run_cell(opened: &StudyFolder, cell: &Cell, progress: bool) -> any
         let result = SweepDone { key: cell.sweep_key.clone(), judge, sweep: report };
         write_json(&done, &result)?;
     }
-    if progress {
-        println!("{}", serde_json::to_string(&CellProgress::Finished)?);
+    if rides_along(study, cell) {
+        ride_along(opened, cell)?;
+        say.say(1, format!("{}: ride-along recorded", cell.condition()));
     }
+    Ok(())
+}
+
+/// How much of the data a training amount limits each session to.
+#[derive(Debug, Clone, Copy)]
+enum Limit {
+    Laps(u32),
+    Frames(usize),
+}
+
+/// The DAgger cell of the same seed and speed at `round`.
+fn dagger_cell<'a>(opened: &'a StudyFolder, cell: &Cell, round: u32) -> anyhow::Result<&'a Cell> {
+    opened
+        .cells
+        .iter()
+        .find(|c| {
+            c.seed == cell.seed
+                && c.speed_mph == cell.speed_mph
+                && matches!(c.amount, Amount::Dagger { round: r, .. } if r == round)
+        })
+        .with_context(|| format!("the study has no DAgger round {round} for {}", cell.condition()))
+}
+
+/// Runs another cell this one needs (an earlier DAgger round), unless it is finished; its
+/// lock makes a copy running elsewhere do the work while this one waits.
+fn ensure_cell(
+    opened: &StudyFolder,
+    needed: &Cell,
+    finished: impl Fn() -> bool,
+) -> anyhow::Result<()> {
+    if finished() {
+        return Ok(());
+    }
+    let total = units(&opened.study, needed);
+    run_steps(opened, needed, &mut Reporter { json: false, nested: true, done: 0, total })
+}
+
+/// The sessions a cell trains on and how much of each.
+fn training_data(
+    opened: &StudyFolder,
+    cell: &Cell,
+    data: &Path,
+) -> anyhow::Result<(Vec<PathBuf>, Limit)> {
+    let dir = &opened.dir;
+    Ok(match cell.amount {
+        Amount::Laps(n) => (vec![data.to_owned()], Limit::Laps(n)),
+        Amount::Frames(n) => (vec![data.to_owned()], Limit::Frames(n)),
+        Amount::Dagger { expert_laps, round } => {
+            let mut sessions = vec![data.to_owned()];
+            for earlier in 0..round {
+                let previous = dagger_cell(opened, cell, earlier)?;
+                let ride = previous.ride_along_dir(dir);
+                ensure_cell(opened, previous, || ride.join("recorded.json").exists())?;
+                sessions.push(ride);
+            }
+            (sessions, Limit::Laps(expert_laps))
+        }
+        Amount::ExpertMatching { round } => {
+            let matched = dagger_cell(opened, cell, round)?;
+            let trained = || {
+                read_json::<TrainDone>(&matched.train_done(dir))
+                    .filter(|t| t.key == matched.train_key)
+            };
+            ensure_cell(opened, matched, || trained().is_some())?;
+            let frames = trained().map(|t| t.frames).with_context(|| {
+                format!("DAgger round {round} left no training report to match")
+            })?;
+            (vec![data.to_owned()], Limit::Frames(frames))
+        }
+    })
+}
+
+/// The next DAgger round's data: this round's model drives while the scripted expert rides
+/// along, labels every frame and takes over when the car strays.
+fn ride_along(opened: &StudyFolder, cell: &Cell) -> anyhow::Result<()> {
+    let (study, dir) = (&opened.study, &opened.dir);
+    let (Amount::Dagger { round, .. }, Some(d)) = (cell.amount, &study.dagger) else {
+        return Ok(());
+    };
+    let final_dir = cell.ride_along_dir(dir);
+    if final_dir.join("recorded.json").exists() {
+        return Ok(());
+    }
+    let partial = final_dir.with_extension("partial");
+    if partial.exists() {
+        std::fs::remove_dir_all(&partial)
+            .with_context(|| format!("cannot remove {}", partial.display()))?;
+    }
+    let mut args = record_args(study, cell, d.ride_along_laps, &partial);
+    // Each round's drive makes its own choices of line.
+    args.drive.seed = cell.seed.wrapping_mul(1000).wrapping_add(u64::from(round) + 1);
+    args.model = Some(cell.model(dir, study.train.judge[0]));
+    args.beta = d.beta;
+    args.takeover_offset = d.takeover_offset;
+    let recorded = super::record_cmd::record_session(&args)?;
+    super::sim_cmd::require_completed(&recorded.report, d.ride_along_laps)?;
+    let done = Recorded {
+        key: cell.train_key.clone(),
+        laps: d.ride_along_laps,
+        frames: recorded.status.frames,
+    };
+    write_json(&partial.join("recorded.json"), &done)?;
+    std::fs::rename(&partial, &final_dir)?;
+    history::record_session(dir, &final_dir)
+        .with_context(|| format!("cannot append to {}", dir.join(history::HISTORY).display()))?;
     Ok(())
 }
 
@@ -173,8 +307,8 @@ fn ensure_recording(opened: &StudyFolder, cell: &Cell) -> anyhow::Result<PathBuf
         r.key == cell.data_key
             && r.laps >= cell.record_laps
             && match cell.amount {
-                Amount::Laps(_) => true,
                 Amount::Frames(n) => r.frames >= n as u64,
+                Amount::Laps(_) | Amount::Dagger { .. } | Amount::ExpertMatching { .. } => true,
             }
     };
     let existing = read_json::<Recorded>(&final_dir.join("recorded.json"));
@@ -253,14 +387,15 @@ fn train(
     study: &Study,
     cell: &Cell,
     dir: &Path,
-    data: &Path,
+    sessions: &[PathBuf],
+    limit: Limit,
     say: &mut Reporter,
 ) -> anyhow::Result<()> {
     let t = &study.train;
     let best = cell.model(dir, Judge::Best);
     let checkpoint = crate::train::checkpoint::default_path(&best);
     let args = |resume: bool| TrainArgs {
-        sessions: vec![data.to_owned()],
+        sessions: sessions.to_vec(),
         out: best.clone(),
         workspace: Some(dir.to_owned()),
         no_history: false,
@@ -281,13 +416,13 @@ fn train(
         val_fraction: t.val_fraction,
         no_augment: !t.augment,
         no_flip: !t.flip,
-        laps: match cell.amount {
-            Amount::Laps(n) => Some(n),
-            Amount::Frames(_) => None,
+        laps: match limit {
+            Limit::Laps(n) => Some(n),
+            Limit::Frames(_) => None,
         },
-        frames: match cell.amount {
-            Amount::Frames(n) => Some(n),
-            Amount::Laps(_) => None,
+        frames: match limit {
+            Limit::Frames(n) => Some(n),
+            Limit::Laps(_) => None,
         },
         last_epoch: Some(cell.model(dir, Judge::Last)),
         checkpoint: Some(checkpoint.clone()),

@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::spec::{Cameras, Judge, Line, Study, TrainSpec};
+use super::spec::{Cameras, DaggerSpec, Judge, Line, Study, TrainSpec};
 
 /// How much of a recording a condition trains on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -27,6 +27,20 @@ pub enum Amount {
     Laps(u32),
     /// The first N frames.
     Frames(usize),
+    /// The DAgger arm after `round` rounds: the first `expert_laps` expert laps and the
+    /// ride-along laps of rounds 1 to `round` (each driven by the previous round's model).
+    Dagger {
+        /// Expert laps.
+        expert_laps: u32,
+        /// Rounds so far (0: the expert laps alone).
+        round: u32,
+    },
+    /// The expert arm: the expert drive cut to the frames the DAgger arm had after `round`
+    /// rounds.
+    ExpertMatching {
+        /// The DAgger round whose frames it matches.
+        round: u32,
+    },
 }
 
 impl Amount {
@@ -36,6 +50,18 @@ impl Amount {
             Self::Laps(1) => "1 lap".into(),
             Self::Laps(n) => format!("{n} laps"),
             Self::Frames(n) => format!("{n} frames"),
+            Self::Dagger { expert_laps, round } => {
+                format!("DAgger: {} + {round} rounds", Self::Laps(expert_laps).label())
+            }
+            Self::ExpertMatching { round } => format!("expert, frames of DAgger round {round}"),
+        }
+    }
+
+    /// The arm it belongs to in plots: DAgger, or expert data alone.
+    pub fn arm(self) -> &'static str {
+        match self {
+            Self::Dagger { .. } => "DAgger",
+            _ => "expert",
         }
     }
 
@@ -43,6 +69,8 @@ impl Amount {
         match self {
             Self::Laps(n) => format!("{n}laps"),
             Self::Frames(n) => format!("{n}frames"),
+            Self::Dagger { expert_laps, round } => format!("dagger{expert_laps}-round{round}"),
+            Self::ExpertMatching { round } => format!("expert-round{round}"),
         }
     }
 }
@@ -126,6 +154,11 @@ impl Cell {
         self.dir(study).join("train.json")
     }
 
+    /// The ride-along session a DAgger round's model drove (the next round's new data).
+    pub fn ride_along_dir(&self, study: &Path) -> PathBuf {
+        self.dir(study).join("ride-along")
+    }
+
     /// The finished sweep of `judge`'s model.
     pub fn sweep_done(&self, study: &Path, judge: Judge) -> PathBuf {
         self.dir(study).join(format!("sweep-{}-{}.json", judge.name(), &self.sweep_key[..10]))
@@ -160,6 +193,8 @@ struct TrainKey<'a> {
     amount: Amount,
     recipe: &'a TrainSpec,
     seed: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dagger: Option<&'a DaggerSpec>,
 }
 
 #[derive(Serialize)]
@@ -174,20 +209,28 @@ fn frames_per_lap(length_m: f64, mph: f64) -> f64 {
     length_m / (mph * crate::sim::car::MPS_PER_MPH) * 10.0
 }
 
-/// Expands a study into its cells: for each seed, training speed and amount (laps first, then
-/// frame budgets), one cell. `track_length_m` sizes the recordings that frame budgets need.
+/// The amounts of a study, in plan order: lap counts, frame budgets, then the DAgger arm's
+/// rounds and the expert arm matching each round after the first.
+fn amounts(study: &Study) -> Vec<Amount> {
+    let mut out: Vec<Amount> = study.conditions.laps.iter().map(|&n| Amount::Laps(n)).collect();
+    out.extend(study.conditions.frames.iter().map(|&n| Amount::Frames(n)));
+    if let Some(d) = &study.dagger {
+        out.extend(
+            (0..=d.iterations).map(|round| Amount::Dagger { expert_laps: d.expert_laps, round }),
+        );
+        out.extend((1..=d.iterations).map(|round| Amount::ExpertMatching { round }));
+    }
+    out
+}
+
+/// Expands a study into its cells: for each seed, training speed and amount, one cell.
+/// `track_length_m` sizes the recordings that frame budgets need.
 pub fn cells(study: &Study, track_length_m: f64) -> Vec<Cell> {
     let mut out = Vec::new();
     let recipe = TrainSpec { judge: Vec::new(), ..study.train.clone() };
     for &seed in &study.seeds {
         for speed in study.speeds() {
-            let amounts = study
-                .conditions
-                .laps
-                .iter()
-                .map(|&n| Amount::Laps(n))
-                .chain(study.conditions.frames.iter().map(|&n| Amount::Frames(n)));
-            for amount in amounts {
+            for amount in amounts(study) {
                 let data = DataKey {
                     track: study.track.clone(),
                     speed_mph: speed,
@@ -196,8 +239,12 @@ pub fn cells(study: &Study, track_length_m: f64) -> Vec<Cell> {
                     seed,
                 };
                 let data_key = key_of(&data);
+                let dagger = match amount {
+                    Amount::Dagger { .. } | Amount::ExpertMatching { .. } => study.dagger.as_ref(),
+                    Amount::Laps(_) | Amount::Frames(_) => None,
+                };
                 let train_key =
-                    key_of(&TrainKey { data: &data_key, amount, recipe: &recipe, seed });
+                    key_of(&TrainKey { data: &data_key, amount, recipe: &recipe, seed, dagger });
                 let sweep_mph: Vec<f64> = study
                     .eval
                     .speeds_mph
@@ -210,12 +257,18 @@ pub fn cells(study: &Study, track_length_m: f64) -> Vec<Cell> {
                     laps: study.eval.laps,
                     speeds_mph: &sweep_mph,
                 });
-                let record_laps = match amount {
-                    Amount::Laps(n) => n,
+                let record_laps = match (amount, &study.dagger) {
+                    (Amount::Laps(n), _) => n,
                     // One lap more than the budget's estimate: the first lap starts from rest.
-                    Amount::Frames(n) => {
+                    (Amount::Frames(n), _) => {
                         (n as f64 / frames_per_lap(track_length_m, speed)).ceil() as u32 + 1
                     }
+                    // The expert arm matches the DAgger arm's frames with more expert laps.
+                    (Amount::Dagger { .. } | Amount::ExpertMatching { .. }, Some(d)) => {
+                        d.expert_laps + d.iterations * d.ride_along_laps + 1
+                    }
+                    (Amount::Dagger { expert_laps, .. }, None) => expert_laps,
+                    (Amount::ExpertMatching { round }, None) => round + 1,
                 };
                 out.push(Cell {
                     id: out.len(),

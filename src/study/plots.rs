@@ -38,7 +38,7 @@ fn x_of(amount: Amount, frames: Option<usize>, by_frames: bool) -> Option<f64> {
     match (amount, by_frames) {
         (Amount::Laps(n), false) => Some(f64::from(n)),
         (_, true) => frames.map(|f| f as f64),
-        (Amount::Frames(_), false) => None,
+        (Amount::Frames(_) | Amount::Dagger { .. } | Amount::ExpertMatching { .. }, false) => None,
     }
 }
 
@@ -51,10 +51,19 @@ fn figure(
 ) -> Figure {
     let judge = study.train.judge[0];
     let mut series = Vec::new();
-    for (color, speed) in study.speeds().into_iter().enumerate() {
+    // One colour per training speed and arm (DAgger or expert data alone), in plan order.
+    let mut groups: Vec<(f64, &str)> = Vec::new();
+    for r in results {
+        let group = (r.cell.speed_mph, r.cell.amount.arm());
+        if !groups.contains(&group) {
+            groups.push(group);
+        }
+    }
+    let dagger = study.dagger.is_some();
+    for (color, (speed, arm)) in groups.into_iter().enumerate() {
         let seeds = results
             .iter()
-            .filter(|r| r.cell.speed_mph == speed)
+            .filter(|r| r.cell.speed_mph == speed && r.cell.amount.arm() == arm)
             .filter_map(|r| {
                 let x = x_of(r.cell.amount, r.train.as_ref().map(|t| t.frames), by_frames)?;
                 let done = r.sweeps.get(judge.name())?;
@@ -63,19 +72,23 @@ fn figure(
             .collect();
         let mut median: Vec<(f64, f64)> = rows
             .iter()
-            .filter(|r| r.judge == judge && r.speed_mph == speed)
+            .filter(|r| r.judge == judge && r.speed_mph == speed && r.amount.arm() == arm)
             .filter_map(|r| Some((x_of(r.amount, r.frames, by_frames)?, q.of_row(r)?)))
             .collect();
         median.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let at = super::plan::fmt_mph(speed);
+        let at = if dagger {
+            format!("{arm}, data at {}", super::plan::fmt_mph(speed))
+        } else {
+            format!("data at {}", super::plan::fmt_mph(speed))
+        };
         series.push(Series {
-            label: format!("a seed, data at {at} mph"),
+            label: format!("a seed, {at} mph"),
             points: seeds,
             mark: Mark::Dot,
             color,
         });
         series.push(Series {
-            label: format!("median, data at {at} mph"),
+            label: format!("median, {at} mph"),
             points: median,
             mark: Mark::Line,
             color,
@@ -138,7 +151,7 @@ pub fn figures(
     if !study.conditions.laps.is_empty() {
         axes.push((false, "laps"));
     }
-    if !study.conditions.frames.is_empty() {
+    if !study.conditions.frames.is_empty() || study.dagger.is_some() {
         axes.push((true, "frames"));
     }
     for (by_frames, axis) in axes {

@@ -348,6 +348,8 @@ pub fn csv_rows(results: &[CellResult]) -> Vec<CsvRow> {
         let (kind, amount) = match r.cell.amount {
             Amount::Laps(n) => ("laps", n as usize),
             Amount::Frames(n) => ("frames", n),
+            Amount::Dagger { round, .. } => ("dagger_round", round as usize),
+            Amount::ExpertMatching { round } => ("expert_matching_round", round as usize),
         };
         for (judge, done) in &r.sweeps {
             for e in &done.sweep.rows {

@@ -29,6 +29,13 @@
 //! val_fraction = 0.2
 //! judge = ["best", "last"]      # which epochs' models are evaluated; the tables use the first
 //!
+//! # [dagger]                    # optional: DAgger against more expert laps, at equal frames
+//! # expert_laps = 1             # the expert laps both arms start from
+//! # iterations = 2              # rounds: the latest model drives while the expert labels
+//! # ride_along_laps = 1         # laps per round (at most expert_laps)
+//! # beta = 0.0                  # DAgger's mixing (pitwall record --beta)
+//! # takeover_offset = 1.0       # the expert takes over this far from its line, metres
+//!
 //! [eval]                        # the 5-lap protocol at each speed of the sweep
 //! laps = 5
 //! speeds_mph = [20, 30]
@@ -40,10 +47,11 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 /// The built-in presets, by name, with their TOML.
-pub const PRESETS: [(&str, &str); 3] = [
+pub const PRESETS: [(&str, &str); 4] = [
     ("table3", include_str!("../../studies/table3.toml")),
     ("table4", include_str!("../../studies/table4.toml")),
     ("insight2", include_str!("../../studies/insight2.toml")),
+    ("dagger", include_str!("../../studies/dagger.toml")),
 ];
 
 /// A study file that cannot be used, naming the file and the field.
@@ -76,7 +84,7 @@ pub enum SpecError {
         problem: String,
     },
     /// No preset of that name.
-    #[error("no study preset `{0}` (presets: table3, table4, insight2)")]
+    #[error("no study preset `{0}` (presets: table3, table4, insight2, dagger)")]
     UnknownPreset(String),
 }
 
@@ -217,6 +225,69 @@ fn default_eval_laps() -> u32 {
     5
 }
 
+fn one() -> u32 {
+    1
+}
+fn default_takeover_offset() -> f64 {
+    1.0
+}
+
+/// `[dagger]`: the DAgger arm (expert laps, then rounds in which the latest model drives with
+/// the scripted expert riding along and labelling every frame) against the expert arm (more
+/// expert laps, as many frames as the DAgger arm has at each round).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DaggerSpec {
+    /// Expert laps both arms start from.
+    #[serde(default = "one")]
+    pub expert_laps: u32,
+    /// Ride-along rounds.
+    pub iterations: u32,
+    /// Laps driven per round.
+    #[serde(default = "one")]
+    pub ride_along_laps: u32,
+    /// The probability that the expert's command is executed on a frame it has not taken.
+    #[serde(default)]
+    pub beta: f64,
+    /// The expert takes over this far from its line, metres.
+    #[serde(default = "default_takeover_offset")]
+    pub takeover_offset: f64,
+}
+
+impl DaggerSpec {
+    fn check(&self, origin: &str) -> Result<(), SpecError> {
+        let bad = |field: &'static str, problem: String| SpecError::Invalid {
+            path: origin.to_owned(),
+            field,
+            problem,
+        };
+        let d = self;
+        if d.expert_laps == 0 {
+            return Err(bad("dagger.expert_laps", "is 0".into()));
+        }
+        if d.iterations == 0 || d.iterations > 20 {
+            return Err(bad("dagger.iterations", format!("is {}; use 1 to 20", d.iterations)));
+        }
+        if d.ride_along_laps == 0 || d.ride_along_laps > d.expert_laps {
+            return Err(bad(
+                "dagger.ride_along_laps",
+                format!(
+                    "is {}; use 1 to `dagger.expert_laps` ({}): every session is trained \
+                     on up to that many laps",
+                    d.ride_along_laps, d.expert_laps
+                ),
+            ));
+        }
+        if !(0.0..=1.0).contains(&d.beta) {
+            return Err(bad("dagger.beta", format!("is {}; it must be in 0..1", d.beta)));
+        }
+        if !(d.takeover_offset.is_finite() && d.takeover_offset > 0.0) {
+            return Err(bad("dagger.takeover_offset", "must be a positive distance".into()));
+        }
+        Ok(())
+    }
+}
+
 /// `[train]`
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -283,7 +354,11 @@ pub struct Study {
     /// Recording.
     pub data: DataSpec,
     /// Amounts of data.
+    #[serde(default)]
     pub conditions: ConditionSpec,
+    /// The DAgger comparison, when the study makes it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dagger: Option<DaggerSpec>,
     /// Training.
     pub train: TrainSpec,
     /// Evaluation.
@@ -354,8 +429,17 @@ impl Study {
         for &v in &self.speeds() {
             mph("data.speeds_mph", v)?;
         }
-        if self.conditions.laps.is_empty() && self.conditions.frames.is_empty() {
-            return Err(bad("conditions.laps", "and `conditions.frames` are both empty".into()));
+        if self.conditions.laps.is_empty()
+            && self.conditions.frames.is_empty()
+            && self.dagger.is_none()
+        {
+            return Err(bad(
+                "conditions.laps",
+                "and `conditions.frames` are both empty, and there is no `[dagger]`".into(),
+            ));
+        }
+        if let Some(d) = &self.dagger {
+            d.check(origin)?;
         }
         if self.conditions.laps.contains(&0) {
             return Err(bad("conditions.laps", "has 0; a condition needs at least one lap".into()));
