@@ -254,7 +254,7 @@ fn ride_along(opened: &StudyFolder, cell: &Cell) -> anyhow::Result<()> {
     if final_dir.join("recorded.json").exists() {
         return Ok(());
     }
-    let partial = final_dir.with_extension("partial");
+    let partial = beside(&final_dir, "partial");
     if partial.exists() {
         std::fs::remove_dir_all(&partial)
             .with_context(|| format!("cannot remove {}", partial.display()))?;
@@ -277,6 +277,12 @@ fn ride_along(opened: &StudyFolder, cell: &Cell) -> anyhow::Result<()> {
     history::record_session(dir, &final_dir)
         .with_context(|| format!("cannot append to {}", dir.join(history::HISTORY).display()))?;
     Ok(())
+}
+
+/// `DIR.suffix` beside `DIR` (not `with_extension`: a folder named for 27.5 mph has a dot).
+fn beside(dir: &Path, suffix: &str) -> PathBuf {
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    dir.with_file_name(format!("{name}.{suffix}"))
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
@@ -302,7 +308,7 @@ fn ensure_recording(opened: &StudyFolder, cell: &Cell) -> anyhow::Result<PathBuf
     let parent = final_dir.parent().unwrap_or(&opened.dir);
     std::fs::create_dir_all(parent)
         .with_context(|| format!("cannot create {}", parent.display()))?;
-    let _lock = lock(&final_dir.with_extension("lock"))?;
+    let _lock = lock(&beside(&final_dir, "lock"))?;
     let enough = |r: &Recorded| {
         r.key == cell.data_key
             && r.laps >= cell.record_laps
@@ -318,7 +324,7 @@ fn ensure_recording(opened: &StudyFolder, cell: &Cell) -> anyhow::Result<PathBuf
     // The first laps of a longer drive are the laps a shorter one drove (the simulator and the
     // expert are deterministic), so a longer recording replaces a shorter one for every cell.
     let mut laps = cell.record_laps.max(existing.as_ref().map_or(0, |r| r.laps));
-    let partial = final_dir.with_extension("partial");
+    let partial = beside(&final_dir, "partial");
     loop {
         if partial.exists() {
             std::fs::remove_dir_all(&partial)
@@ -335,7 +341,7 @@ fn ensure_recording(opened: &StudyFolder, cell: &Cell) -> anyhow::Result<PathBuf
         laps += 1;
     }
     if final_dir.exists() {
-        let old = final_dir.with_extension("old");
+        let old = beside(&final_dir, "old");
         let _ = std::fs::remove_dir_all(&old);
         std::fs::rename(&final_dir, &old)?;
         std::fs::rename(&partial, &final_dir)?;
