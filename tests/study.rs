@@ -334,6 +334,37 @@ fn the_tiny_study_runs_end_to_end_and_resumes_after_sigkill() {
     }
     assert_eq!(read(&killed.join("results.csv")), read(&whole.join("results.csv")));
     assert_eq!(read(&killed.join("results.md")), read(&whole.join("results.md")));
+
+    // A sweep killed after its first speed goes on at the second: the first speed's run is
+    // read back from the partial file (marked here, so a re-run would show), not run again.
+    let sweep_file = finished_files(&whole)
+        .into_iter()
+        .find(|p| p.file_name().unwrap().to_string_lossy().starts_with("sweep-last-"))
+        .unwrap();
+    let done: serde_json::Value = serde_json::from_str(&read(&sweep_file)).unwrap();
+    let mut first = done["sweep"]["rows"][0].clone();
+    first["mean_abs_offset_m"] = serde_json::json!(12.345);
+    let name = sweep_file.file_name().unwrap().to_string_lossy().into_owned();
+    let partial = sweep_file.with_file_name(format!("{name}.partial"));
+    std::fs::write(&partial, format!("{first}\n{{\"torn\n")).unwrap();
+    std::fs::remove_file(&sweep_file).unwrap();
+    let again = pitwall().arg("study").arg("--out").arg(&whole).arg("--json").output().unwrap();
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    let redone: serde_json::Value = serde_json::from_str(&read(&sweep_file)).unwrap();
+    let rows = redone["sweep"]["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0]["mean_abs_offset_m"], 12.345, "the first speed was run again");
+    let without_wall = |v: &serde_json::Value| {
+        let mut v = v.clone();
+        v.as_object_mut().unwrap().remove("wall_s");
+        v
+    };
+    assert_eq!(
+        without_wall(&rows[1]),
+        without_wall(&done["sweep"]["rows"][1]),
+        "the second speed's run is the same run"
+    );
+    assert!(!partial.exists());
 }
 
 #[test]

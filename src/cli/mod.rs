@@ -13,6 +13,7 @@ mod sim_cmd;
 mod study_cell;
 mod study_cmd;
 mod study_run;
+mod study_steps;
 mod train_cmd;
 
 use std::path::PathBuf;
