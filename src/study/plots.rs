@@ -121,7 +121,7 @@ fn figure(
     Figure {
         title: format!("{what}: {} on {}, {} model", study.name, study.track, judge.name()),
         x_label: if by_frames {
-            "frames of expert data (center camera)"
+            "frames of training data (center camera)"
         } else {
             "laps of expert data"
         }
