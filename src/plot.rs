@@ -48,6 +48,8 @@ pub struct Figure {
     pub empty_note: String,
     /// The y axis reaches at least this high (the fastest speed tried, say).
     pub y_top: Option<f64>,
+    /// The legend in the lower right corner (where rising curves leave room), not the upper.
+    pub legend_low: bool,
 }
 
 const SIZE: (u32, u32) = (800, 480);
@@ -139,7 +141,11 @@ where
             .label_font(("sans-serif", 14))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
+            .position(if figure.legend_low {
+                SeriesLabelPosition::LowerRight
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
             .draw()
             .map_err(err)?;
     } else {

@@ -335,9 +335,13 @@ fn the_tiny_study_runs_end_to_end_and_resumes_after_sigkill() {
     assert_eq!(read(&killed.join("results.csv")), read(&whole.join("results.csv")));
     assert_eq!(read(&killed.join("results.md")), read(&whole.join("results.md")));
 
-    // A sweep killed after its first speed goes on at the second: the first speed's run is
-    // read back from the partial file (marked here, so a re-run would show), not run again.
-    let sweep_file = finished_files(&whole)
+    a_sweep_resumes_at_its_next_speed(&whole);
+}
+
+/// A sweep killed after its first speed goes on at the second: the first speed's run is read
+/// back from the partial file (marked here, so a re-run would show), not run again.
+fn a_sweep_resumes_at_its_next_speed(whole: &Path) {
+    let sweep_file = finished_files(whole)
         .into_iter()
         .find(|p| p.file_name().unwrap().to_string_lossy().starts_with("sweep-last-"))
         .unwrap();
@@ -348,7 +352,7 @@ fn the_tiny_study_runs_end_to_end_and_resumes_after_sigkill() {
     let partial = sweep_file.with_file_name(format!("{name}.partial"));
     std::fs::write(&partial, format!("{first}\n{{\"torn\n")).unwrap();
     std::fs::remove_file(&sweep_file).unwrap();
-    let again = pitwall().arg("study").arg("--out").arg(&whole).arg("--json").output().unwrap();
+    let again = pitwall().arg("study").arg("--out").arg(whole).arg("--json").output().unwrap();
     assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
     let redone: serde_json::Value = serde_json::from_str(&read(&sweep_file)).unwrap();
     let rows = redone["sweep"]["rows"].as_array().unwrap();

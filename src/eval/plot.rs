@@ -23,6 +23,7 @@ pub fn figures(table: &[Iteration]) -> Vec<Figure> {
         ],
         empty_note: "no model has passed the protocol yet".into(),
         y_top,
+        legend_low: false,
     };
     vec![
         panel("Max stable speed", "mph", speed, None),

@@ -133,6 +133,7 @@ fn figure(
             Quantity::Alt => "no finished cell has passed at any speed",
         }
         .into(),
+        legend_low: matches!(q, Quantity::Speed),
         y_top: match q {
             Quantity::Speed => study.eval.speeds_mph.iter().copied().reduce(f64::max),
             Quantity::Alt => None,
