@@ -263,7 +263,8 @@ fn the_tiny_study_runs_end_to_end_and_resumes_after_sigkill() {
         1,
         "one shared recording: {history}"
     );
-    assert_eq!(history.matches("\"kind\":\"train\"").count(), 2, "{history}");
+    // Each run's best and final-epoch models.
+    assert_eq!(history.matches("\"kind\":\"train\"").count(), 4, "{history}");
     assert_eq!(history.matches("\"kind\":\"eval\"").count(), 8, "{history}");
     // The 1-lap cell trained on the first lap of the 2-lap recording only.
     let trained: Vec<serde_json::Value> = finished_files(&whole)

@@ -157,9 +157,18 @@ fn record_in_history(
         (None, Some(_)) => None,
         (None, None) => crate::eval::history::laps_of(sessions),
     };
-    crate::eval::history::record_training(&workspace, &args.out, laps, report).with_context(|| {
-        format!("cannot append to {}", workspace.join(crate::eval::history::HISTORY).display())
-    })
+    // The final epoch's model is a model of the same run and data.
+    for model in std::iter::once(&args.out).chain(&args.last_epoch) {
+        crate::eval::history::record_training(&workspace, model, laps, report).with_context(
+            || {
+                format!(
+                    "cannot append to {}",
+                    workspace.join(crate::eval::history::HISTORY).display()
+                )
+            },
+        )?;
+    }
+    Ok(())
 }
 
 fn train_config(args: &TrainArgs) -> TrainConfig {
