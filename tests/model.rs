@@ -34,7 +34,7 @@ fn outputs_have_the_documented_shapes_and_the_seed_fixes_the_weights() {
     assert_eq!(s.dims(), [4]);
     assert_eq!(t.unwrap().dims(), [4]);
     let params: usize = variables().iter().map(|(_, s)| s.iter().product::<usize>()).sum();
-    // 386,619 for the steering network (CRATES.md), plus a second head of 255,271.
+    // 386,619 for the method's steering network, plus a second head of 255,271.
     assert_eq!(params, 386_619 + 255_271);
     let again = untrained(7);
     let other = untrained(8);

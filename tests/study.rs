@@ -470,3 +470,37 @@ fn a_dagger_study_rides_along_and_matches_frames_end_to_end() {
     assert!(md.contains("| expert, frames of DAgger round 1 at 30 mph |"), "{md}");
     assert!(dir.join("plots/speed-vs-frames.png").exists());
 }
+
+/// What the recording keys rest on: a longer drive's first laps are the shorter drive, frame for
+/// frame, so every amount of data can train on a prefix of one recording.
+#[test]
+fn a_longer_expert_drive_begins_with_the_shorter_one_frame_for_frame() {
+    let tmp = tempfile::tempdir().unwrap();
+    let record = |laps: &str, out: &Path| {
+        let status = pitwall()
+            .args(["record", "--expert", "--track", "lake", "--speed", "30", "--seed", "3"])
+            .args(["--cameras", "center", "--no-history", "--laps", laps, "--out"])
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+    };
+    let (short, long) = (tmp.path().join("one"), tmp.path().join("two"));
+    record("1", &short);
+    record("2", &long);
+    let rows =
+        |dir: &Path| read(&dir.join("frames.csv")).lines().map(str::to_owned).collect::<Vec<_>>();
+    let (a, b) = (rows(&short), rows(&long));
+    assert!(b.len() > a.len() + 1000, "{} and {} rows", a.len(), b.len());
+    assert_eq!(a[..], b[..a.len()], "the sidecars' common rows");
+    let images = |dir: &Path| {
+        let mut names: Vec<PathBuf> =
+            std::fs::read_dir(dir.join("IMG")).unwrap().map(|e| e.unwrap().path()).collect();
+        names.sort();
+        names
+    };
+    let (ia, ib) = (images(&short), images(&long));
+    for (x, y) in ia.iter().zip(&ib) {
+        assert_eq!(std::fs::read(x).unwrap(), std::fs::read(y).unwrap(), "{}", x.display());
+    }
+}

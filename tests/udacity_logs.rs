@@ -1,4 +1,4 @@
-//! Real Udacity-era `driving_log.csv` variants (udacity-protocol.md section 3), built as
+//! Real Udacity-era `driving_log.csv` variants (the README's "Reading old data"), built as
 //! fixtures with real JPEG files, and read the way a user bringing old data expects.
 
 mod common;

@@ -1,5 +1,5 @@
-//! `pitwall bench`: throughput of this machine, measured in this process, under the keys that
-//! ARCHITECTURE.md fixes (each capability adds its own as it lands).
+//! `pitwall bench`: throughput of this machine, measured in this process, under stable keys
+//! (the README's "Benchmarks" names each; each capability adds its own as it lands).
 
 pub mod conv;
 mod drive;

@@ -7,25 +7,21 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 
 use super::study_steps::{
-    Limit, Reporter, ensure_recording, lock, read_json, ride_along, sweep_judged, train,
+    Audience, Reporter, ensure_recording, lock, ride_along, sweep_judged, train,
 };
+use crate::files::read_json;
 use crate::study::plan::Amount;
 use crate::study::report::TrainDone;
-use crate::study::spec::StudyStage;
 use crate::study::{Cell, Study, StudyFolder};
+use crate::train::dataset::Limit;
 
 pub(super) use super::study_steps::CellProgress;
 
 /// A cell's units of work: its recording, each epoch, each sweep speed of each judged model.
 pub(super) fn units(study: &Study, cell: &Cell) -> u64 {
-    let stages = match study.train.stage {
-        StudyStage::Steering => 1,
-        StudyStage::Both => 2,
-    };
-    let ride_along = u64::from(rides_along(study, cell));
-    1 + u64::from(study.train.epochs) * stages
+    1 + u64::from(study.train.epochs_total())
         + (study.train.judge.len() * cell.sweep_mph.len()) as u64
-        + ride_along
+        + u64::from(rides_along(study, cell))
 }
 
 /// Whether the cell ends by letting its model drive the next DAgger round's laps.
@@ -49,8 +45,8 @@ pub(super) fn run_cell(opened: &StudyFolder, cell: &Cell, progress: bool) -> any
     if progress {
         exit_with_parent();
     }
-    let total = units(&opened.study, cell);
-    run_steps(opened, cell, &mut Reporter { json: progress, nested: false, done: 0, total })?;
+    let audience = if progress { Audience::Runner } else { Audience::Person };
+    run_steps(opened, cell, &mut Reporter::new(audience, units(&opened.study, cell)))?;
     if progress {
         println!("{}", serde_json::to_string(&CellProgress::Finished)?);
     }
@@ -66,13 +62,9 @@ fn run_steps(opened: &StudyFolder, cell: &Cell, say: &mut Reporter) -> anyhow::R
     let _cell_lock = lock(&cell_dir.join(".lock"))?;
     let data = ensure_recording(opened, cell)?;
     say.say(1, format!("{}: data recorded", cell.condition()));
-    let train_units = u64::from(study.train.epochs)
-        * match study.train.stage {
-            StudyStage::Steering => 1,
-            StudyStage::Both => 2,
-        };
     if read_json::<TrainDone>(&cell.train_done(dir)).is_some_and(|t| t.key == cell.train_key) {
-        say.say(train_units, format!("{}: trained before", cell.condition()));
+        let epochs = u64::from(study.train.epochs_total());
+        say.say(epochs, format!("{}: trained before", cell.condition()));
     } else {
         let (sessions, limit) = training_data(opened, cell, &data)?;
         train(study, cell, dir, &sessions, limit, say)?;
@@ -110,8 +102,7 @@ fn ensure_cell(
     if finished() {
         return Ok(());
     }
-    let total = units(&opened.study, needed);
-    run_steps(opened, needed, &mut Reporter { json: false, nested: true, done: 0, total })
+    run_steps(opened, needed, &mut Reporter::new(Audience::Nested, units(&opened.study, needed)))
 }
 
 /// The sessions a cell trains on and how much of each.

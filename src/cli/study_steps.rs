@@ -10,11 +10,13 @@ use anyhow::Context as _;
 
 use super::{ExpertArgs, LineArg, RecordArgs, RecordCamerasArg, StageArg, TrainArgs};
 use crate::eval::{EvalConfig, EvalReport, SweepReport, history, max_stable_speed, sweep};
+use crate::files::read_json;
 use crate::sim::track::Track;
 use crate::study::plan::Amount;
 use crate::study::report::{SweepDone, TrainDone};
 use crate::study::spec::{Cameras, Judge, Line, StudyStage};
 use crate::study::{Cell, Study, StudyFolder};
+use crate::train::dataset::Limit;
 
 /// What a cell tells `pitwall study` on stdout, one JSON object a line.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -33,24 +35,40 @@ pub(super) enum CellProgress {
     Finished,
 }
 
+/// Where a cell's progress goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Audience {
+    /// `pitwall study`, reading [`CellProgress`] lines on stdout.
+    Runner,
+    /// A person or a Slurm output file: plain lines on stdout.
+    Person,
+    /// Another cell that runs this one on its behalf: plain lines on stderr, so its runner
+    /// hears only about its own cell.
+    Nested,
+}
+
+/// A cell's progress, in its units of work.
 pub(super) struct Reporter {
-    pub(super) json: bool,
-    /// Steps of another cell run on this one's behalf go to stderr, not to the runner.
-    pub(super) nested: bool,
-    pub(super) done: u64,
-    pub(super) total: u64,
+    audience: Audience,
+    done: u64,
+    total: u64,
 }
 
 impl Reporter {
+    /// Nothing done yet of `total` units.
+    pub(super) fn new(audience: Audience, total: u64) -> Self {
+        Self { audience, done: 0, total }
+    }
+
     pub(super) fn say(&mut self, add: u64, what: String) {
         self.done = (self.done + add).min(self.total);
-        if self.nested {
-            eprintln!("[{}/{}] {what}", self.done, self.total);
-        } else if self.json {
-            let line = CellProgress::Step { done: self.done, total: self.total, what };
-            println!("{}", serde_json::to_string(&line).unwrap_or_default());
-        } else {
-            println!("[{}/{}] {what}", self.done, self.total);
+        match self.audience {
+            Audience::Runner => {
+                let line = CellProgress::Step { done: self.done, total: self.total, what };
+                println!("{}", serde_json::to_string(&line).unwrap_or_default());
+            }
+            Audience::Person => println!("[{}/{}] {what}", self.done, self.total),
+            Audience::Nested => eprintln!("[{}/{}] {what}", self.done, self.total),
         }
         let _ = std::io::stdout().flush();
     }
@@ -70,17 +88,6 @@ pub(super) fn lock(path: &Path) -> anyhow::Result<File> {
     Ok(file)
 }
 
-/// How much of the data a training amount limits each session to.
-#[derive(Debug, Clone, Copy)]
-pub(super) enum Limit {
-    /// The first N laps.
-    Laps(u32),
-    /// The first N frames.
-    Frames(usize),
-}
-
-/// The next DAgger round's data: this round's model drives while the scripted expert rides
-/// along, labels every frame and takes over when the car strays.
 /// Sweeps the model that kept `judge`'s epoch, speed by speed: each speed's run is appended
 /// to a partial file as it ends, so a killed sweep goes on at the next speed (each run is
 /// deterministic, so the result is the one an uninterrupted sweep gives).
@@ -162,6 +169,8 @@ fn append_line(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()>
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// The next DAgger round's data: this round's model drives while the scripted expert rides
+/// along, labels every frame and takes over when the car strays.
 pub(super) fn ride_along(opened: &StudyFolder, cell: &Cell) -> anyhow::Result<()> {
     let (study, dir) = (&opened.study, &opened.dir);
     let (Amount::Dagger { round, .. }, Some(d)) = (cell.amount, &study.dagger) else {
@@ -200,10 +209,6 @@ pub(super) fn ride_along(opened: &StudyFolder, cell: &Cell) -> anyhow::Result<()
 pub(super) fn beside(dir: &Path, suffix: &str) -> PathBuf {
     let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     dir.with_file_name(format!("{name}.{suffix}"))
-}
-
-pub(super) fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
-    serde_json::from_slice(&std::fs::read(path).ok()?).ok()
 }
 
 pub(super) fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> {

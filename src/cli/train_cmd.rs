@@ -102,8 +102,11 @@ pub(super) fn train_model(
                     args.epochs
                 );
             }
-            TrainEvent::Epoch(e) if talk => {
+            TrainEvent::Epoch(e) => {
                 on_epoch(&e);
+                if !talk {
+                    return;
+                }
                 let val = e.val_loss.map_or_else(|| "-".to_owned(), |v| format!("{v:.5}"));
                 eprintln!(
                     "\r{} epoch {}/{}: train {:.5}, validation {val}{}, {:.0} samples/s, {:.0} s elapsed",
@@ -116,7 +119,6 @@ pub(super) fn train_model(
                     started.elapsed().as_secs_f64()
                 );
             }
-            TrainEvent::Epoch(e) => on_epoch(&e),
             TrainEvent::Batch { .. } | TrainEvent::StageStarted { .. } => {}
         }
     })?;

@@ -1,4 +1,5 @@
-//! PilotNet at 160 x 80 with one convolutional backbone and two heads (METHOD.md, "Network").
+//! PilotNet at 160 x 80 with one convolutional backbone and two heads, as the method gives it
+//! (Wadekar et al. 2021; the README's "The model").
 //!
 //! ```text
 //! input   3 x 80 x 160, pixel values 0..255 (normalised here: x / 127.5 - 1, which the fast

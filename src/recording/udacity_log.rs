@@ -1,5 +1,5 @@
-//! Parsing one line of a `driving_log.csv` from any Udacity-era tool (see section 3 of
-//! udacity-protocol.md for the variants seen in real logs).
+//! Parsing one line of a `driving_log.csv` from any Udacity-era tool (the README's "Reading old
+//! data" lists the variants seen in real logs).
 //!
 //! The Unity sim writes unquoted fields, so a comma inside a save path or a comma decimal
 //! separator (a .NET culture such as de-DE) splits a field in two. Rather than give up on such

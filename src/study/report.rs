@@ -12,6 +12,7 @@ use super::method::{self, MethodRow};
 use super::plan::{Amount, Cell, fmt_mph};
 use super::spec::{Judge, Study};
 use crate::eval::SweepReport;
+use crate::files::read_json;
 use crate::train::TrainReport;
 
 /// What one finished training run of a cell left on disk (`train.json`).
@@ -91,14 +92,11 @@ impl CellResult {
     /// Reads what `cell` has finished in `study_dir`; a file of another key (a changed
     /// setting) or one that cannot be read counts as not finished.
     pub fn load(study_dir: &Path, cell: &Cell, judges: &[Judge]) -> Self {
-        let read = |path: &Path| std::fs::read(path).ok();
-        let train = read(&cell.train_done(study_dir))
-            .and_then(|b| serde_json::from_slice::<TrainDone>(&b).ok())
-            .filter(|t| t.key == cell.train_key);
+        let train =
+            read_json::<TrainDone>(&cell.train_done(study_dir)).filter(|t| t.key == cell.train_key);
         let mut sweeps = BTreeMap::new();
         for &judge in judges {
-            if let Some(done) = read(&cell.sweep_done(study_dir, judge))
-                .and_then(|b| serde_json::from_slice::<SweepDone>(&b).ok())
+            if let Some(done) = read_json::<SweepDone>(&cell.sweep_done(study_dir, judge))
                 .filter(|s| s.key == cell.sweep_key)
             {
                 sweeps.insert(judge.name().to_owned(), done);

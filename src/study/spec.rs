@@ -254,6 +254,16 @@ pub struct DaggerSpec {
     pub takeover_offset: f64,
 }
 
+impl TrainSpec {
+    /// Epochs over all stages: steering, then throttle when both are trained.
+    pub fn epochs_total(&self) -> u32 {
+        match self.stage {
+            StudyStage::Steering => self.epochs,
+            StudyStage::Both => 2 * self.epochs,
+        }
+    }
+}
+
 impl DaggerSpec {
     fn check(&self, origin: &str) -> Result<(), SpecError> {
         let bad = |field: &'static str, problem: String| SpecError::Invalid {

@@ -1,4 +1,4 @@
-//! Training-time augmentation (METHOD.md): random horizontal and vertical translation with a
+//! Training-time augmentation, as the method's reference code does it: random horizontal and vertical translation with a
 //! steering correction per pixel of horizontal shift (0.002, as the reference code), random
 //! horizontal flip that negates steering and leaves throttle, and brightness. Seeded, and each
 //! part switchable. Works on the 160 x 80 network input, so it costs microseconds a sample.

@@ -1,6 +1,6 @@
 //! The terminal UI: the drive screen, the train screen over the same loop, and review.
 //!
-//! Data flow (ARCHITECTURE.md): named threads (terminal input, tick, gamepad, simulator link,
+//! Data flow: named threads (terminal input, tick, gamepad, simulator link,
 //! recorder) send stamped [`Event`](event::Event)s into one channel; the loop in [`session`]
 //! blocks on it, drains what is pending, applies each event with the pure
 //! [`App::update`](app::App::update), executes the returned commands at once (so the control

@@ -1,5 +1,6 @@
-//! The Udacity Unity simulator's protocol (udacity-protocol.md): the wire format, the server
-//! the sim connects to, and the built-in simulator as a client of `drive.py`-style servers.
+//! The Udacity Unity simulator's protocol (Engine.IO 3 and Socket.IO 2 over a websocket): the
+//! wire format, the server the sim connects to, and the built-in simulator as a client of
+//! `drive.py`-style servers.
 
 pub mod client;
 pub mod server;

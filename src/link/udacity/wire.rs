@@ -1,6 +1,6 @@
 //! The Udacity simulator's wire format: Engine.IO v3 packets carrying Socket.IO v2 events, as
-//! the Unity client speaks them (udacity-protocol.md sections 1.3-2.3). Pure functions, so
-//! recorded traces replay through them in tests.
+//! the Unity client speaks them (the README's "The Udacity simulator" lists its quirks). Pure
+//! functions, so recorded traces replay through them in tests.
 
 use std::sync::Arc;
 
