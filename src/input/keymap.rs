@@ -42,6 +42,8 @@ pub struct DrivingConfig {
     pub steer_rate: f64,
     /// Steering change per second back toward center when no steer key is held.
     pub steer_return_rate: f64,
+    /// Without release events: the steering one tap of a steer key adds (full lock = 1).
+    pub tap_steer: f64,
     /// Throttle rise per second while held.
     pub throttle_rate: f64,
     /// Throttle fall per second once released.
@@ -63,8 +65,9 @@ pub struct DrivingConfig {
 impl Default for DrivingConfig {
     fn default() -> Self {
         Self {
-            steer_rate: 2.5,
-            steer_return_rate: 4.0,
+            steer_rate: 0.8,
+            steer_return_rate: 1.5,
+            tap_steer: 0.04,
             throttle_rate: 1.5,
             throttle_release_rate: 3.0,
             brake_rate: 5.0,

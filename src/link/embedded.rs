@@ -94,6 +94,7 @@ struct SimThread {
     pilot: Option<Pilot>,
     by: Driver,
     expert: Controls,
+    hold: super::speed_hold::SpeedHold,
     model: Option<Controls>,
     input_latency_s: Option<f64>,
     paused: bool,
@@ -113,6 +114,7 @@ impl SimThread {
             pilot: None,
             by: Driver::Expert,
             expert: Controls::default(),
+            hold: super::speed_hold::SpeedHold::default(),
             model: None,
             input_latency_s: None,
             paused: false,
@@ -151,7 +153,11 @@ impl SimThread {
 
     fn step(&mut self) {
         let executed = match self.by {
-            Driver::Expert => self.expert,
+            Driver::Expert => {
+                let car = self.sim.car();
+                let dt = self.sim.dt();
+                self.hold.apply(&car.params, self.expert, car.state.speed, dt)
+            }
             // Until the first decision arrives the car coasts with the brakes on.
             Driver::Pilot => self.model.unwrap_or(Controls { brake: 1.0, ..Controls::default() }),
         };
@@ -210,6 +216,7 @@ impl SimThread {
                 }
             }
             LinkCommand::SpeedCap(mph) => self.sim.set_speed_cap_mph(mph),
+            LinkCommand::HoldSpeed(mph) => self.hold.set(mph),
             LinkCommand::Pause(paused) => self.paused = paused,
             LinkCommand::ResetCar => {
                 let s = self.sim.track_point().s;

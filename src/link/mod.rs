@@ -11,6 +11,7 @@
 //! and applies its decision itself, so a slow redraw never delays the car. The TUI sees a copy.
 
 pub mod embedded;
+pub mod speed_hold;
 pub mod udacity;
 pub mod unity;
 
@@ -50,6 +51,9 @@ pub enum LinkCommand {
     SetSpeed(f64),
     /// The car's speed cap.
     SpeedCap(f64),
+    /// While the expert drives, hold this speed (mph) with the link's cruise control in place
+    /// of the expert's throttle and brake; `None` gives the pedals back.
+    HoldSpeed(Option<f64>),
     /// Freeze or resume the simulation.
     Pause(bool),
     /// Put the car back on the centerline at rest.

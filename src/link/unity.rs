@@ -13,11 +13,15 @@ use std::time::Instant;
 use super::udacity::{self, ServerConfig, Telemetry, UdacityServer};
 use super::{Driver, LinkCommand, LinkEvent, LinkFrame, LinkInfo, LinkSink, SimLink};
 use crate::model::pilot::{Policy, load_policy};
+use crate::sim::car::MPS_PER_MPH;
 use crate::sim::{CameraImage, Cameras, Controls, Frame};
 
 struct State {
     by: Driver,
     expert: Controls,
+    hold: super::speed_hold::SpeedHold,
+    /// When the previous telemetry arrived, for the speed hold's time step.
+    last_t: Option<f64>,
     input_latency_s: Option<f64>,
     policy: Option<Policy>,
     set_speed_mph: f64,
@@ -57,6 +61,8 @@ impl UnityLink {
         let state = Arc::new(Mutex::new(State {
             by: Driver::Expert,
             expert: Controls::default(),
+            hold: super::speed_hold::SpeedHold::default(),
+            last_t: None,
             input_latency_s: None,
             policy: None,
             set_speed_mph,
@@ -126,8 +132,19 @@ fn respond(state: &Mutex<State>, origin: Instant, telemetry: &Telemetry) -> Cont
                 }
             }
         }
-        _ => s.expert,
+        _ => {
+            let dt = s.last_t.map_or(0.1, |last| t - last);
+            let dt = if dt > 0.0 && dt < 1.0 { dt } else { 0.1 };
+            let expert = s.expert;
+            s.hold.apply(
+                &crate::sim::car::CarParams::default(),
+                expert,
+                telemetry.speed_mph * MPS_PER_MPH,
+                dt,
+            )
+        }
     };
+    s.last_t = Some(t);
     if telemetry.speed_mph > s.speed_cap_mph {
         controls.throttle = 0.0;
     }
@@ -189,6 +206,7 @@ impl SimLink for UnityLink {
                 }
             }
             LinkCommand::SpeedCap(mph) => s.speed_cap_mph = mph,
+            LinkCommand::HoldSpeed(mph) => s.hold.set(mph),
             LinkCommand::Pause(_) | LinkCommand::ResetCar => {
                 (s.sink)(LinkEvent::Error(
                     "the Unity sim cannot be paused or reset from pitwall".into(),

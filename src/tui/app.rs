@@ -254,6 +254,20 @@ impl App {
         self.log.push_back((self.now, message.into()));
     }
 
+    /// The car's speed in the latest frame, mph.
+    pub fn speed_mph(&self) -> f64 {
+        self.last_frame.as_ref().map_or(0.0, |f| f.frame.speed_mph)
+    }
+
+    /// The speed a takeover keeps: the cruise control's set speed when the model steers only
+    /// (the speed it was holding), else the speed the car has.
+    fn takeover_speed_mph(&self) -> f64 {
+        match &self.model {
+            Some(m) if m.heads == "steering" => self.set_speed_mph,
+            _ => self.speed_mph(),
+        }
+    }
+
     /// Applies one event that happened at `t`; returns what the loop must do.
     pub fn update(&mut self, t: f64, event: Event) -> Vec<Command> {
         self.now = self.now.max(t);
@@ -320,7 +334,8 @@ impl App {
     pub(super) fn refresh(&mut self, t: f64, key_pressed: bool, out: &mut Vec<Command>) {
         let executed = self.last_frame.as_ref().map(|f| f.executed).unwrap_or_default();
         let before = self.control.mode;
-        let commands = self.control.refresh(&self.keymap, t, key_pressed, executed);
+        let cruise = self.takeover_speed_mph();
+        let commands = self.control.refresh(&self.keymap, t, key_pressed, executed, cruise);
         match (before, self.control.mode) {
             (Mode::Autonomous, Mode::Intervening) => self.say("expert took over"),
             (Mode::Intervening, Mode::Autonomous) => self.say("handed back to the model"),

@@ -35,6 +35,14 @@ impl Mode {
     }
 }
 
+/// Below this a takeover leaves the pedals to the expert: holding a standstill would only
+/// brake.
+const MIN_HOLD_MPH: f64 = 2.0;
+
+fn speed_worth_holding(mph: f64) -> Option<f64> {
+    (mph >= MIN_HOLD_MPH).then_some(mph)
+}
+
 /// The expert's input devices and the mode.
 #[derive(Debug, Clone)]
 pub struct Control {
@@ -54,6 +62,9 @@ pub struct Control {
     pub intervention_t: Option<f64>,
     /// Interventions so far.
     pub interventions: u32,
+    /// The speed the link holds while the expert only steers (after a takeover or a hand-over
+    /// from an evaluation), until a pedal is touched.
+    pub hold_mph: Option<f64>,
     sent: Option<Controls>,
 }
 
@@ -69,6 +80,7 @@ impl Control {
             last_active_t: 0.0,
             intervention_t: None,
             interventions: 0,
+            hold_mph: None,
             sent: None,
         }
     }
@@ -86,13 +98,15 @@ impl Control {
 
     /// Recomputes the expert command at `now`; returns the commands to send (the command
     /// itself when it changed, and a takeover or hand-back when one happens).
-    /// `executed` is the command in effect, which a takeover starts the keyboard ramps from.
+    /// `executed` is the command in effect, which a takeover starts the keyboard ramps from;
+    /// `cruise_mph` is the speed a takeover keeps until the expert touches a pedal.
     pub fn refresh(
         &mut self,
         keymap: &Keymap,
         now: f64,
         key_pressed: bool,
         executed: Controls,
+        cruise_mph: f64,
     ) -> Vec<LinkCommand> {
         let pad = self.pad_controls(keymap);
         let threshold = keymap.driving.takeover_threshold;
@@ -114,6 +128,7 @@ impl Control {
         if active {
             self.last_active_t = now;
         }
+        let pedal = self.keyboard.pedal_held(now) || pad.throttle.max(pad.brake) > threshold;
         let mut out = Vec::new();
         match self.mode {
             Mode::Autonomous if active => {
@@ -121,6 +136,9 @@ impl Control {
                 self.intervention_t = Some(now);
                 self.interventions += 1;
                 out.push(LinkCommand::DriveBy(Driver::Expert));
+                if !pedal {
+                    out.extend(self.set_hold(speed_worth_holding(cruise_mph)));
+                }
             }
             Mode::Intervening
                 if keymap.driving.hand_back_quiet_s > 0.0
@@ -129,6 +147,9 @@ impl Control {
                 out.extend(self.hand_back(now));
             }
             _ => {}
+        }
+        if pedal && self.hold_mph.is_some() {
+            out.extend(self.set_hold(None));
         }
         if self.sent != Some(e) || !out.is_empty() || self.pending_input_t.is_some() {
             self.sent = Some(e);
@@ -147,14 +168,26 @@ impl Control {
         self.keyboard.release_all(now);
         self.mode = Mode::Autonomous;
         self.intervention_t = None;
-        vec![LinkCommand::DriveBy(Driver::Pilot)]
+        let mut out = vec![LinkCommand::DriveBy(Driver::Pilot)];
+        out.extend(self.set_hold(None));
+        out
     }
 
-    /// Back to manual.
-    pub fn disengage(&mut self) -> Vec<LinkCommand> {
+    /// Back to manual, holding `hold_mph` (the speed the car had) until a pedal is touched, so
+    /// that handing the car over never slows it by itself.
+    pub fn disengage(&mut self, hold_mph: Option<f64>) -> Vec<LinkCommand> {
         self.mode = Mode::Manual;
         self.intervention_t = None;
-        vec![LinkCommand::DriveBy(Driver::Expert)]
+        let mut out = vec![LinkCommand::DriveBy(Driver::Expert)];
+        out.extend(self.set_hold(hold_mph.and_then(speed_worth_holding)));
+        out
+    }
+
+    fn set_hold(&mut self, mph: Option<f64>) -> Option<LinkCommand> {
+        (self.hold_mph != mph).then(|| {
+            self.hold_mph = mph;
+            LinkCommand::HoldSpeed(mph)
+        })
     }
 
     /// Ends an intervention: the model drives again.

@@ -26,7 +26,8 @@ impl App {
                     self.say("autonomous: the model drives; any input takes over");
                 }
                 Mode::Autonomous | Mode::Intervening => {
-                    out.extend(self.control.disengage().into_iter().map(Command::Link));
+                    let speed = Some(self.speed_mph());
+                    out.extend(self.control.disengage(speed).into_iter().map(Command::Link));
                     self.say("manual");
                 }
             },
@@ -143,7 +144,7 @@ impl App {
                 self.camera = None;
                 self.say(format!("disconnected: {why}"));
                 if self.control.mode != Mode::Manual {
-                    out.extend(self.control.disengage().into_iter().map(Command::Link));
+                    out.extend(self.control.disengage(None).into_iter().map(Command::Link));
                 }
             }
             LinkEvent::Frame(frame) => self.frame(t, *frame, out),

@@ -34,6 +34,8 @@ pub struct LiveEval {
     pub recorded: bool,
     /// The recording's frame where a collision failed the run.
     pub failure_frame: Option<u64>,
+    /// Who drove before: the car goes back to them at the end.
+    pub driver_before: Mode,
 }
 
 impl App {
@@ -41,7 +43,7 @@ impl App {
     pub(super) fn toggle_evaluation(&mut self, t: f64, out: &mut Vec<Command>) {
         if let Some(e) = self.evaluation.take() {
             self.say("evaluation aborted");
-            out.extend(self.control.disengage().into_iter().map(Command::Link));
+            self.return_the_car(&e, out);
             self.stop_evaluation_recording(&e, out);
             return;
         }
@@ -49,6 +51,7 @@ impl App {
             self.say("no model loaded: nothing to evaluate (pitwall drive --model FILE)");
             return;
         }
+        let driver_before = self.control.mode;
         if self.control.mode == Mode::Manual {
             out.extend(self.control.engage(t).into_iter().map(Command::Link));
         }
@@ -67,6 +70,7 @@ impl App {
             offset_sum: 0.0,
             frames: 0,
             started_t: t,
+            driver_before,
         });
         self.say(format!(
             "evaluating: {LAPS} laps from the next start/finish crossing; press again to abort"
@@ -143,7 +147,7 @@ impl App {
             verdict,
         };
         out.push(Command::RecordEval(Box::new(report)));
-        out.extend(self.control.disengage().into_iter().map(Command::Link));
+        self.return_the_car(&e, out);
         self.stop_evaluation_recording(&e, out);
         if let Some((dir, frame)) = failed_at {
             self.say(format!(
@@ -151,6 +155,15 @@ impl App {
                 dir.display()
             ));
             self.failed_eval = Some((dir, frame));
+        }
+    }
+
+    /// Gives the car back to whoever drove before the evaluation: the expert at the speed the
+    /// car has (held until a pedal is touched), or the model, which goes on driving.
+    fn return_the_car(&mut self, e: &LiveEval, out: &mut Vec<Command>) {
+        if e.driver_before == Mode::Manual && self.control.mode != Mode::Manual {
+            let speed = Some(self.speed_mph());
+            out.extend(self.control.disengage(speed).into_iter().map(Command::Link));
         }
     }
 

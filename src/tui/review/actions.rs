@@ -201,7 +201,7 @@ impl ReviewApp {
 
     /// Records the expert's command for every frame the playhead has passed, up to `target`.
     pub(super) fn overdub_frames(&mut self, t: f64, target: usize) {
-        self.control.refresh(&self.keymap, t, false, crate::sim::Controls::default());
+        self.control.refresh(&self.keymap, t, false, crate::sim::Controls::default(), 0.0);
         let e = self.control.expert;
         let Some(o) = self.overdub.as_mut() else { return };
         while o.range.start + o.steering.len() <= target && o.steering.len() < o.range.len() {
