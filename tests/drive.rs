@@ -33,6 +33,8 @@ fn app() -> App {
             truth: true,
             controls_sim: true,
             cameras: "center, left, right",
+            side_cameras: true,
+            lap_length_m: Some(2400.0),
         })),
     );
     app.update(0.0, Event::KeyboardEnhancement(false));
@@ -242,7 +244,8 @@ fn recording_records_who_drove_discards_and_bookmarks_as_edits() {
     assert!(
         matches!(
             out.as_slice(),
-            [Command::Link(LinkCommand::AllCameras(true)), Command::StartRecording]
+            [Command::Link(LinkCommand::AllCameras(true)), Command::StartRecording(setup)]
+                if setup.cameras == ["center", "left", "right"] && setup.model.is_none()
         ),
         "{out:?}"
     );
@@ -308,6 +311,19 @@ fn screen(app: &App, width: u16, height: u16) -> TestBackend {
     let mut camera = CameraPane::halfblocks();
     terminal.draw(|f| drive::render(app, &mut camera, f.area(), f.buffer_mut())).unwrap();
     terminal.backend().clone()
+}
+
+/// The screen's text, row by row.
+fn text_of(backend: &TestBackend) -> String {
+    let buffer = backend.buffer();
+    let mut text = String::new();
+    for y in 0..buffer.area.height {
+        for x in 0..buffer.area.width {
+            text.push_str(buffer[(x, y)].symbol());
+        }
+        text.push('\n');
+    }
+    text
 }
 
 fn driving(app: &mut App, by: Driver) {
@@ -386,6 +402,23 @@ fn snapshot_help_and_calibration_overlays() {
     let mut app = app();
     app.update(1.0, char_key('?'));
     insta::assert_snapshot!("help_80x24", screen(&app, 80, 24));
+    // Every word of every description is on screen whole, on one page or the next.
+    let mut seen = String::new();
+    for page in 0..6 {
+        seen.push_str(&text_of(&screen(&app, 80, 24)));
+        seen.push('\n');
+        app.update(1.01 + f64::from(page) * 0.001, press(KeyCode::PageDown));
+    }
+    let words: std::collections::HashSet<&str> =
+        seen.split(|c: char| c.is_whitespace() || c == '│').collect();
+    for &action in pitwall::input::Action::ALL {
+        if app.keymap.bindings_of(action).0.is_empty() {
+            continue;
+        }
+        for word in action.describe().split_whitespace() {
+            assert!(words.contains(word), "`{word}` of {action} is not shown whole:\n{seen}");
+        }
+    }
     app.update(1.1, char_key('?'));
     app.update(
         1.2,
@@ -477,8 +510,10 @@ fn evaluate_runs_the_protocol_live_from_the_next_crossing() {
 
     // A collision in the second timed lap fails it at once. The run is recorded, so that the
     // failure can be reviewed where it happened.
+    assert!(matches!(&app.verdict, Some(v) if v.pass && v.text.contains("PASS")), "pinned");
     let out = app.update(20.0, char_key('e'));
-    assert!(out.iter().any(|c| matches!(c, Command::StartRecording)), "{out:?}");
+    assert!(out.iter().any(|c| matches!(c, Command::StartRecording(_))), "{out:?}");
+    assert!(app.verdict.is_none(), "a new evaluation clears the last verdict");
     app.update(20.05, Event::RecordingStarted(PathBuf::from("recordings/eval")));
     feed(&mut app, vec![lap_record(91.0, 0)]);
     feed(&mut app, vec![lap_record(91.0, 0)]);
@@ -492,6 +527,8 @@ fn evaluate_runs_the_protocol_live_from_the_next_crossing() {
         _ => None,
     });
     assert_eq!(report.unwrap().verdict.reason, "collision in lap 2");
+    assert!(matches!(&app.verdict, Some(v) if !v.pass && v.text.contains("collision in lap 2")));
+    assert!(app.log.iter().any(|(_, m)| m.starts_with("collision in lap")), "{:?}", app.log);
     assert!(out.iter().any(|c| matches!(c, Command::StopRecording)), "{out:?}");
     // Frames 0 and 1 were the warm-up and the first timed lap; the crash is frame 2.
     assert_eq!(app.failed_eval, Some((PathBuf::from("recordings/eval"), 2)));
@@ -573,4 +610,116 @@ fn edits_of(commands: &[Command]) -> Vec<Edit> {
             _ => None,
         })
         .collect()
+}
+
+#[test]
+fn an_evaluation_recording_says_which_model_drove_at_what_cap_with_which_camera() {
+    let mut app = app();
+    load_model(&mut app, 0.5);
+    // `L` loads the model the last training wrote: the link answers with ModelLoaded.
+    let out = app.update(1.0, char_key('L'));
+    assert!(!out.is_empty() || app.log.back().is_some());
+    app.update(
+        1.1,
+        Event::Link(LinkEvent::ModelLoaded {
+            path: PathBuf::from("/w/models/trained-2.safetensors"),
+            heads: "steering".into(),
+        }),
+    );
+    for i in 0..6 {
+        app.update(1.2 + f64::from(i) * 0.01, char_key('+'));
+    }
+    assert_eq!(app.speed_cap_mph, 60.0);
+    let out = app.update(2.0, char_key('e'));
+    let setup = out
+        .iter()
+        .find_map(|c| match c {
+            Command::StartRecording(setup) => Some(setup.clone()),
+            _ => None,
+        })
+        .expect("the evaluation records");
+    assert_eq!(setup.model.as_deref(), Some("/w/models/trained-2.safetensors"));
+    assert_eq!(setup.speed_cap_mph, 60.0);
+    assert_eq!(setup.set_speed_mph, Some(25.0), "a steering-only model holds the set speed");
+    assert_eq!(setup.cameras, ["center"], "evaluations record the center camera only");
+}
+
+#[test]
+fn a_takeover_keeps_the_cruise_speed_until_a_pedal_is_touched() {
+    let mut app = app();
+    load_model(&mut app, 0.5);
+    for i in 0..7 {
+        app.update(0.6 + f64::from(i) * 0.01, char_key(']'));
+    }
+    assert_eq!(app.set_speed_mph, 60.0);
+    app.update(1.0, char_key(' '));
+    let model = Controls { steering: 0.0, throttle: 0.6, brake: 0.0 };
+    let mut f = sim_frame(0.0, Driver::Pilot, model);
+    f.frame.speed_mph = 58.0;
+    app.update(1.1, Event::Link(LinkEvent::Frame(Box::new(f))));
+    // Steering takes over; the link holds the cruise control's 60 mph.
+    let out = link_commands(&app.update(1.2, press(KeyCode::Left)));
+    assert_eq!(app.control.mode, Mode::Intervening);
+    assert!(out.contains(&LinkCommand::HoldSpeed(Some(60.0))), "{out:?}");
+    // Throttle or brake gives the pedals back.
+    let out = link_commands(&app.update(1.5, press(KeyCode::Down)));
+    assert!(out.contains(&LinkCommand::HoldSpeed(None)), "{out:?}");
+}
+
+/// An evaluation started while the expert drove gives the car back to the expert, at the speed
+/// it had, when aborted.
+#[test]
+fn an_aborted_evaluation_returns_the_car_to_the_expert_at_speed() {
+    let model = Controls { steering: 0.0, throttle: 0.6, brake: 0.0 };
+    let mut app = app();
+    load_model(&mut app, 0.5);
+    app.update(1.0, char_key('e'));
+    let mut f = sim_frame(0.0, Driver::Pilot, model);
+    f.frame.speed_mph = 47.0;
+    app.update(1.1, Event::Link(LinkEvent::Frame(Box::new(f))));
+    let out = link_commands(&app.update(2.0, char_key('e')));
+    assert_eq!(app.control.mode, Mode::Manual);
+    assert_eq!(out, [LinkCommand::DriveBy(Driver::Expert), LinkCommand::HoldSpeed(Some(47.0))]);
+}
+
+#[test]
+fn the_event_log_logs_collisions_and_edges_and_scrolls_back_to_them() {
+    let mut app = app();
+    let mut crash = sim_frame(2.0, Driver::Expert, Controls::default());
+    if let Some(truth) = crash.frame.truth.as_mut() {
+        truth.collision = true;
+    }
+    app.update(1.0, Event::Link(LinkEvent::Frame(Box::new(crash))));
+    let mut edge = sim_frame(2.1, Driver::Expert, Controls::default());
+    if let Some(truth) = edge.frame.truth.as_mut() {
+        truth.off_edge = true;
+    }
+    app.update(1.1, Event::Link(LinkEvent::Frame(Box::new(edge))));
+    assert!(app.log.iter().any(|(_, m)| m.starts_with("collision in lap 1")), "{:?}", app.log);
+    assert!(app.log.iter().any(|(_, m)| m.starts_with("edge excursion")), "{:?}", app.log);
+    // The log is stamped on the simulator's clock.
+    let (at, _) = app.log.iter().find(|(_, m)| m.starts_with("collision")).unwrap();
+    assert!((at - 2.0).abs() < 0.05, "sim time {at}");
+    for i in 0..20 {
+        app.update(2.0 + f64::from(i) * 0.01, char_key('b'));
+    }
+    assert!(!text_of(&screen(&app, 80, 24)).contains("collision in lap"), "scrolled off");
+    let mut shown = false;
+    for i in 0..6 {
+        app.update(3.0 + f64::from(i) * 0.01, press(KeyCode::PageUp));
+        if text_of(&screen(&app, 80, 24)).contains("collision in lap 1") {
+            shown = true;
+            break;
+        }
+    }
+    assert!(shown && app.log_scroll > 0, "page up scrolls back to the collision");
+    assert!(text_of(&screen(&app, 80, 24)).contains("newer below"));
+    // A new line does not move a log scrolled back; page down returns to the latest.
+    let before = app.log_scroll;
+    app.update(4.0, char_key('b'));
+    assert_eq!(app.log_scroll, before + 1);
+    for i in 0..10 {
+        app.update(4.1 + f64::from(i) * 0.01, press(KeyCode::PageDown));
+    }
+    assert_eq!(app.log_scroll, 0);
 }

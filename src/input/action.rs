@@ -38,6 +38,7 @@ actions! {
     SteerRight = "steer_right", "Steer right while held.";
     ToggleAutonomous = "toggle_autonomous", "Switch between manual and autonomous (needs a model).";
     HandBack = "hand_back", "End an intervention now: give control back to the model.";
+    HoldSpeed = "hold_speed", "Hold the car's speed while you steer (a pedal, or again, lets go).";
     ToggleRecording = "toggle_recording", "Start or stop recording a session.";
     DiscardLast10s = "discard_last_10s", "Mark the last 10 seconds of the recording as deleted.";
     Bookmark = "bookmark", "Bookmark this moment in the recording.";
@@ -96,6 +97,9 @@ actions! {
     Redo = "redo", "Review: redo.";
     LargestDisagreement = "largest_disagreement", "Review: jump to where the model disagrees most.";
     Diagnostics = "diagnostics", "Review: show or hide the dataset diagnostics.";
+    LogOlder = "log_older", "Scroll the event log back.";
+    LogNewer = "log_newer", "Scroll the event log forward, to the latest line.";
+    Dismiss = "dismiss", "Dismiss the evaluation verdict pinned above the event log.";
     Help = "help", "Show or hide this help.";
     Quit = "quit", "Quit (stops recording cleanly).";
 }

@@ -63,6 +63,8 @@ impl EmbeddedLink {
                 truth: true,
                 controls_sim: true,
                 cameras: "center, left, right",
+                side_cameras: true,
+                lap_length_m: Some(config.track.length()),
             }));
             SimThread::new(config, sink, pilot_tx).run(&rx);
         })?;

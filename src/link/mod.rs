@@ -63,7 +63,7 @@ pub enum LinkCommand {
 }
 
 /// What a link says about itself.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct LinkInfo {
     /// "built-in speedway", "Unity (127.0.0.1:4567)".
     pub name: String,
@@ -73,6 +73,10 @@ pub struct LinkInfo {
     pub controls_sim: bool,
     /// Cameras it can deliver, for display.
     pub cameras: &'static str,
+    /// Whether it can deliver the left and right cameras too.
+    pub side_cameras: bool,
+    /// Length of a lap, metres, when the simulator knows the track.
+    pub lap_length_m: Option<f64>,
 }
 
 /// One frame as the link delivers it.

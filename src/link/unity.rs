@@ -57,6 +57,8 @@ impl UnityLink {
             truth: false,
             controls_sim: false,
             cameras: "center only, no ground truth",
+            side_cameras: false,
+            lap_length_m: None,
         }));
         let state = Arc::new(Mutex::new(State {
             by: Driver::Expert,

@@ -124,6 +124,10 @@ pub struct FrameRecord {
     /// had taken over from the model. Added after the first format: older files lack it.
     #[serde(default)]
     pub intervention: Option<u32>,
+    /// The model file that ran on this frame, when one did (a session can load another model
+    /// midway). Added after `intervention`: older files lack it.
+    #[serde(default)]
+    pub model_file: Option<String>,
 }
 
 impl FrameRecord {

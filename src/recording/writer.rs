@@ -54,6 +54,8 @@ pub struct RecordedFrame {
     pub collision: Option<bool>,
     /// The intervention the frame belongs to, while the expert has taken over.
     pub intervention: Option<u32>,
+    /// The file of the model that ran on the frame (a session can change models midway).
+    pub model_file: Option<Arc<str>>,
 }
 
 impl RecordedFrame {
@@ -88,6 +90,7 @@ impl RecordedFrame {
             off_edge: frame.truth.map(|t| t.off_edge),
             collision: frame.truth.map(|t| t.collision),
             intervention: None,
+            model_file: None,
         }
     }
 }
@@ -374,6 +377,7 @@ impl SessionFiles {
             off_edge: frame.off_edge,
             collision: frame.collision,
             intervention: frame.intervention,
+            model_file: frame.model_file.as_deref().map(str::to_owned),
         }
     }
 

@@ -23,8 +23,8 @@ use crate::recording::edits::Edit;
 pub enum Command {
     /// Send to the simulator link.
     Link(LinkCommand),
-    /// Start a new session in the workspace.
-    StartRecording,
+    /// Start a new session in the workspace, with what is true as it starts.
+    StartRecording(RecordingSetup),
     /// Hand a frame to the recorder.
     Record(Box<RecordedFrame>),
     /// Close the session cleanly.
@@ -57,6 +57,29 @@ pub enum Command {
     EnableKeyboardEnhancement,
     /// Leave.
     Quit,
+}
+
+/// What a recording's `session.toml` says about how it was driven, from the app's state at its
+/// first frame rather than the command line's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordingSetup {
+    /// The model loaded (it drives autonomous frames), if any.
+    pub model: Option<String>,
+    /// The speed cap in force, mph.
+    pub speed_cap_mph: f64,
+    /// The cruise control's set speed, when a steering-only model holds it.
+    pub set_speed_mph: Option<f64>,
+    /// The cameras that will be written.
+    pub cameras: Vec<String>,
+}
+
+/// The evaluation verdict pinned above the event log until dismissed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verdict {
+    /// Whether the model passed.
+    pub pass: bool,
+    /// The verdict line.
+    pub text: String,
 }
 
 /// The camera image on screen.
@@ -143,6 +166,8 @@ pub struct ModelState {
     pub heads: String,
     /// Its latest decision.
     pub decision: Option<Decision>,
+    /// Its path, shared with every recorded frame it ran on.
+    pub file: Arc<str>,
 }
 
 /// Everything the drive screen shows.
@@ -183,10 +208,16 @@ pub struct App {
     pub pad_error: Option<String>,
     /// Timing.
     pub timing: Timing,
-    /// Recent messages, newest last.
+    /// Recent messages with their time on [`App::clock`], newest last.
     pub log: VecDeque<(f64, String)>,
+    /// Lines the event log is scrolled back by (0: the latest are shown).
+    pub log_scroll: usize,
+    /// The last evaluation's verdict, until dismissed.
+    pub verdict: Option<Verdict>,
     /// Help overlay shown.
     pub show_help: bool,
+    /// Lines the help overlay is scrolled down by.
+    pub help_scroll: usize,
     /// Calibration view shown.
     pub show_calibration: bool,
     /// The intervention in progress while recording: its number and its first frame.
@@ -203,11 +234,15 @@ pub struct App {
     pub picker: Option<(Vec<crate::tui::workspace::SessionSummary>, usize)>,
     /// Time of the latest event.
     pub now: f64,
+    /// Simulation time of the latest frame.
+    pub frame_t: f64,
     /// Set when the app should exit.
     pub quitting: bool,
 }
 
-const LOG_LINES: usize = 50;
+const LOG_LINES: usize = 500;
+/// Lines one press of the log's scroll keys moves.
+pub const LOG_SCROLL_STEP: usize = 5;
 /// The most recent seconds that "discard" removes.
 pub const DISCARD_S: f64 = 10.0;
 
@@ -233,7 +268,10 @@ impl App {
             pad_error: None,
             timing: Timing::default(),
             log: VecDeque::new(),
+            log_scroll: 0,
+            verdict: None,
             show_help: false,
+            help_scroll: 0,
             show_calibration: false,
             picker: None,
             train: crate::tui::training::TrainScreen::default(),
@@ -242,16 +280,50 @@ impl App {
             failed_eval: None,
             intervention_from: None,
             now: 0.0,
+            frame_t: 0.0,
             quitting: false,
         }
     }
 
-    /// Adds a line to the event log.
+    /// Adds a line to the event log, stamped with [`App::clock`]. A log scrolled back stays
+    /// where it is.
     pub fn say(&mut self, message: impl Into<String>) {
         if self.log.len() == LOG_LINES {
             self.log.pop_front();
         }
-        self.log.push_back((self.now, message.into()));
+        let at = self.clock();
+        self.log.push_back((at, message.into()));
+        if self.log_scroll > 0 {
+            self.log_scroll = (self.log_scroll + 1).min(self.log.len() - 1);
+        }
+    }
+
+    /// The event log's one clock: simulation time when the simulator is pitwall's own (it
+    /// pauses with the sim, and lap times read on it), else wall time since pitwall started.
+    pub fn clock(&self) -> f64 {
+        match &self.link {
+            Some(link) if link.truth => self.frame_t,
+            _ => self.now,
+        }
+    }
+
+    /// Whether [`App::clock`] is simulation time.
+    pub fn clock_is_sim_time(&self) -> bool {
+        self.link.as_ref().is_some_and(|l| l.truth)
+    }
+
+    /// What the next recording's `session.toml` should say (`all_cameras`: whether the left
+    /// and right cameras are written too).
+    pub fn recording_setup(&self, all_cameras: bool) -> RecordingSetup {
+        let steering_only = self.model.as_ref().is_some_and(|m| m.heads == "steering");
+        let side = all_cameras && self.link.as_ref().is_some_and(|l| l.side_cameras);
+        let cameras: &[&str] = if side { &["center", "left", "right"] } else { &["center"] };
+        RecordingSetup {
+            model: self.model.as_ref().map(|m| m.path.clone()),
+            speed_cap_mph: self.speed_cap_mph,
+            set_speed_mph: steering_only.then_some(self.set_speed_mph),
+            cameras: cameras.iter().map(|c| (*c).to_owned()).collect(),
+        }
     }
 
     /// The car's speed in the latest frame, mph.

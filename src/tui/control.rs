@@ -183,6 +183,12 @@ impl Control {
         out
     }
 
+    /// The expert's own cruise: holds `mph` (or lets go when a speed is held already).
+    pub fn toggle_hold(&mut self, mph: f64) -> Option<LinkCommand> {
+        let next = if self.hold_mph.is_some() { None } else { speed_worth_holding(mph) };
+        self.set_hold(next)
+    }
+
     fn set_hold(&mut self, mph: Option<f64>) -> Option<LinkCommand> {
         (self.hold_mph != mph).then(|| {
             self.hold_mph = mph;

@@ -10,11 +10,17 @@ use crate::link::{LinkCommand, LinkEvent, LinkFrame};
 use crate::recording::edits::{Edit, FrameRange};
 use crate::recording::{RecordedFrame, RecorderEvent};
 use crate::sim::Controls;
+use std::sync::Arc;
 
 const SPEED_STEP_MPH: f64 = 5.0;
 const MAX_SPEED_MPH: f64 = 150.0;
 
 impl App {
+    /// Whether the link can pause and reset its simulator (the Unity sim cannot).
+    fn controls_sim(&self) -> bool {
+        self.link.as_ref().is_none_or(|l| l.controls_sim)
+    }
+
     pub(super) fn action(&mut self, t: f64, action: Action, out: &mut Vec<Command>) {
         match action {
             Action::ToggleAutonomous => match self.control.mode {
@@ -38,11 +44,20 @@ impl App {
                 }
                 out.extend(commands.into_iter().map(Command::Link));
             }
+            Action::HoldSpeed => {
+                let speed = self.speed_mph();
+                out.extend(self.control.toggle_hold(speed).map(Command::Link));
+                match self.control.hold_mph {
+                    Some(mph) => self.say(format!("holding {mph:.0} mph: steer; a pedal lets go")),
+                    None if speed < 2.0 => self.say("hold speed: get moving first"),
+                    None => self.say("speed hold off: the pedals drive"),
+                }
+            }
             Action::ToggleRecording => match self.recording {
                 Recording::Off => {
                     self.recording = Recording::Starting;
                     out.push(Command::Link(LinkCommand::AllCameras(true)));
-                    out.push(Command::StartRecording);
+                    out.push(Command::StartRecording(self.recording_setup(true)));
                 }
                 Recording::Starting => {}
                 Recording::On { .. } => {
@@ -63,11 +78,36 @@ impl App {
                 }
                 _ => self.say("bookmarks mark recorded frames: start recording first"),
             },
+            Action::Pause if !self.controls_sim() => {
+                self.say("the Unity sim cannot be paused from pitwall: pause it in the sim");
+            }
             Action::Pause => {
                 self.paused = !self.paused;
+                self.say(if self.paused { "paused" } else { "resumed" });
                 out.push(Command::Link(LinkCommand::Pause(self.paused)));
             }
-            Action::ResetCar => out.push(Command::Link(LinkCommand::ResetCar)),
+            Action::ResetCar if !self.controls_sim() => {
+                self.say("the Unity sim cannot reset the car from pitwall: reset it in the sim");
+            }
+            Action::ResetCar => {
+                self.say("car reset to the centerline, at rest");
+                out.push(Command::Link(LinkCommand::ResetCar));
+            }
+            Action::LogOlder if self.show_help => {
+                self.help_scroll = self.help_scroll.saturating_sub(super::app::LOG_SCROLL_STEP)
+            }
+            Action::LogNewer if self.show_help => self.help_scroll += super::app::LOG_SCROLL_STEP,
+            Action::LogOlder => {
+                self.log_scroll = (self.log_scroll + super::app::LOG_SCROLL_STEP)
+                    .min(self.log.len().saturating_sub(1));
+            }
+            Action::LogNewer => {
+                self.log_scroll = self.log_scroll.saturating_sub(super::app::LOG_SCROLL_STEP);
+            }
+            Action::Dismiss => {
+                self.verdict = None;
+                self.show_help = false;
+            }
             Action::SpeedCapUp | Action::SpeedCapDown => {
                 let step =
                     if action == Action::SpeedCapUp { SPEED_STEP_MPH } else { -SPEED_STEP_MPH };
@@ -160,9 +200,11 @@ impl App {
                     |n| n.to_string_lossy().into_owned(),
                 );
                 self.say(format!("model loaded: {name} ({heads})"));
+                let path = path.display().to_string();
                 self.model = Some(ModelState {
                     name,
-                    path: path.display().to_string(),
+                    file: Arc::from(path.as_str()),
+                    path,
                     heads,
                     decision: None,
                 });
@@ -173,6 +215,7 @@ impl App {
 
     fn frame(&mut self, t: f64, frame: LinkFrame, out: &mut Vec<Command>) {
         self.connected = true;
+        self.frame_t = frame.frame.t;
         self.timing.frames.push_back(t);
         while self.timing.frames.front().is_some_and(|&f| t - f > 2.0) {
             self.timing.frames.pop_front();
@@ -198,6 +241,7 @@ impl App {
                 if lap.is_clean() { "" } else { " (not clean)" }
             ));
         }
+        self.log_incidents(&frame);
         self.laps.update(&frame);
         if let Recording::On { submitted, start_t, .. } = &mut self.recording {
             let start = *start_t.get_or_insert(frame.frame.t);
@@ -215,6 +259,8 @@ impl App {
                 throttle: d.prediction.throttle.unwrap_or(d.controls.throttle),
                 brake: d.controls.brake,
             });
+            record.model_file =
+                self.model.as_ref().filter(|m| m.decision.is_some()).map(|m| m.file.clone());
             record.intervention = (self.control.mode == super::control::Mode::Intervening)
                 .then_some(self.control.interventions);
             *submitted += 1;
@@ -227,6 +273,21 @@ impl App {
         // After recording: a failing frame is then in the session, for review to jump to.
         self.evaluation_frame(t, &frame, out);
         self.last_frame = Some(frame);
+    }
+
+    /// Logs collisions, and edge excursions as they begin, with the lap they happened in.
+    fn log_incidents(&mut self, frame: &LinkFrame) {
+        let Some(truth) = frame.frame.truth else { return };
+        let was_off =
+            self.last_frame.as_ref().and_then(|f| f.frame.truth).is_some_and(|t| t.off_edge);
+        let lap = truth.lap + 1;
+        let speed = frame.frame.speed_mph;
+        if truth.collision {
+            self.say(format!("collision in lap {lap} at {speed:.0} mph"));
+        } else if truth.off_edge && !was_off {
+            let side = if truth.lateral_offset_m > 0.0 { "left" } else { "right" };
+            self.say(format!("edge excursion ({side}) in lap {lap} at {speed:.0} mph"));
+        }
     }
 
     pub(super) fn recorder_event(&mut self, event: RecorderEvent) {

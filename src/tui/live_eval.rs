@@ -7,7 +7,7 @@
 //! evaluation can be reviewed at the frame where it failed (`F`), and `r` goes straight back to
 //! driving with recording on.
 
-use super::app::{App, Command, Recording};
+use super::app::{App, Command, Recording, Verdict};
 use super::control::Mode;
 use crate::eval::{EvalReport, LapSummary, judge};
 use crate::link::LinkFrame;
@@ -38,7 +38,49 @@ pub struct LiveEval {
     pub driver_before: Mode,
 }
 
+/// Where a live evaluation is, for the header badge and the lap panel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EvalProgress {
+    /// Timing starts at the next start/finish crossing, this far ahead (when known).
+    WaitingForTheLine {
+        /// Metres to the line.
+        metres: Option<f64>,
+    },
+    /// Timing a lap (1-based) of [`LAPS`].
+    Lap(u32),
+}
+
+impl EvalProgress {
+    /// "waiting for the line, 120 m", "lap 2/5".
+    pub fn describe(self) -> String {
+        match self {
+            Self::WaitingForTheLine { metres: Some(m) } => {
+                format!("waiting for the line, {m:.0} m")
+            }
+            Self::WaitingForTheLine { metres: None } => "waiting for the line".into(),
+            Self::Lap(n) => format!("lap {n}/{LAPS}"),
+        }
+    }
+}
+
 impl App {
+    /// Where the evaluation in progress is, if one runs.
+    pub fn evaluation_progress(&self) -> Option<EvalProgress> {
+        let e = self.evaluation.as_ref()?;
+        Some(match e.first_lap {
+            None => {
+                let truth = self.last_frame.as_ref().and_then(|f| f.frame.truth);
+                let length = self.link.as_ref().and_then(|l| l.lap_length_m);
+                let metres = truth.zip(length).map(|(t, l)| (1.0 - t.lap_progress) * l);
+                EvalProgress::WaitingForTheLine { metres }
+            }
+            Some(first) => {
+                let done = self.laps.completed.len().saturating_sub(first);
+                EvalProgress::Lap((done as u32 + 1).min(LAPS))
+            }
+        })
+    }
+
     /// Starts or aborts an evaluation.
     pub(super) fn toggle_evaluation(&mut self, t: f64, out: &mut Vec<Command>) {
         if let Some(e) = self.evaluation.take() {
@@ -58,9 +100,10 @@ impl App {
         let recorded = matches!(self.recording, Recording::Off);
         if recorded {
             self.recording = Recording::Starting;
-            out.push(Command::StartRecording);
+            out.push(Command::StartRecording(self.recording_setup(false)));
         }
         self.failed_eval = None;
+        self.verdict = None;
         self.evaluation = Some(LiveEval {
             recorded,
             failure_frame: None,
@@ -120,13 +163,15 @@ impl App {
         };
         let summary = LapSummary::of(&laps);
         let interventions = self.control.interventions - e.interventions_at_start;
-        self.say(format!(
+        let text = format!(
             "evaluation {}: {}; ALT {}; {} edge excursions; {interventions} interventions",
             if verdict.pass { "PASS" } else { "FAIL" },
             verdict.reason,
             summary.alt_s.map_or_else(|| "-".into(), |a| format!("{a:.2} s")),
             summary.edge_excursions
-        ));
+        );
+        self.say(text.clone());
+        self.verdict = Some(Verdict { pass: verdict.pass, text });
         let steering_only = self.model.as_ref().is_some_and(|m| m.heads == "steering");
         let report = EvalReport {
             model: self.model.as_ref().map(|m| m.path.clone()).unwrap_or_default(),

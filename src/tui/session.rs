@@ -331,7 +331,7 @@ impl Loop {
                     worker.cancel();
                 }
             }
-            Command::StartRecording => self.start_recording(),
+            Command::StartRecording(setup) => self.start_recording(setup),
             Command::Record(frame) => {
                 if let Some(r) = &self.recorder {
                     match r.try_submit(*frame) {

@@ -41,3 +41,7 @@ pub fn mode(mode: super::control::Mode) -> Style {
     };
     Style::new().fg(Color::Black).bg(bg).add_modifier(Modifier::BOLD)
 }
+/// A passed evaluation's verdict.
+pub const PASS: Style = Style::new().fg(Color::Black).bg(Color::Green).add_modifier(Modifier::BOLD);
+/// A failed evaluation's verdict.
+pub const FAIL: Style = Style::new().fg(Color::White).bg(Color::Red).add_modifier(Modifier::BOLD);

@@ -19,20 +19,26 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
+use crate::input::Action;
 use crate::input::keyboard::KeyReporting;
 use crate::link::Driver;
 use crate::tui::app::{App, Recording};
 use crate::tui::control::Mode;
+use crate::tui::live_eval::EvalProgress;
 use crate::tui::theme;
 use crate::tui::widgets::camera::CameraPane;
 use crate::tui::widgets::gauge::DualGauge;
+use crate::tui::widgets::text::wrap;
 
 /// Draws the whole drive screen.
 pub fn render(app: &App, camera: &mut CameraPane, area: Rect, buf: &mut Buffer) {
+    // The side panel needs 16 rows; the event log takes what the camera does not need.
+    let rows = area.height.saturating_sub(2);
+    let body_height = (rows * 3 / 5).clamp(16, 24).min(rows.saturating_sub(4));
     let [title, body, log, status] = Layout::vertical([
         Constraint::Length(1),
-        Constraint::Min(8),
-        Constraint::Length(4),
+        Constraint::Length(body_height),
+        Constraint::Min(4),
         Constraint::Length(1),
     ])
     .areas(area);
@@ -62,14 +68,23 @@ fn mode_label(app: &App) -> &'static str {
 }
 
 fn render_title(app: &App, area: Rect, buf: &mut Buffer) {
+    let narrow = area.width < 100;
     let link = app.link.as_ref().map_or("connecting", |l| l.name.as_str());
+    let link = if narrow { link.trim_start_matches("built-in ") } else { link };
     let mut spans = vec![
         Span::styled(" pitwall ", theme::TITLE),
         Span::styled(format!("│ {link} │ "), theme::LABEL),
         Span::styled(format!(" {} ", mode_label(app)), theme::mode(app.control.mode)),
         Span::raw(" "),
     ];
+    if let Some(progress) = app.evaluation_progress() {
+        spans.push(Span::styled(format!(" EVAL {} ", progress.describe()), theme::WARN));
+        spans.push(Span::raw(" "));
+    }
     match &app.recording {
+        Recording::On { written, .. } if narrow => {
+            spans.push(Span::styled(format!(" ● REC {written} "), theme::REC));
+        }
         Recording::On { written, bytes, .. } => spans.push(Span::styled(
             format!(" ● REC {written} frames {:.1} MB ", *bytes as f64 / 1e6),
             theme::REC,
@@ -104,15 +119,20 @@ fn render_camera(app: &App, camera: &mut CameraPane, area: Rect, buf: &mut Buffe
 }
 
 fn render_side(app: &App, area: Rect, buf: &mut Buffer) {
+    let mode_rows = if area.height >= 20 { 3 } else { 1 };
     let [mode, drive, laps, model] = Layout::vertical([
-        Constraint::Length(3),
+        Constraint::Length(mode_rows),
         Constraint::Length(6),
         Constraint::Length(6),
         Constraint::Min(0),
     ])
     .areas(area);
     let style = theme::mode(app.control.mode);
-    let big = vec![Line::raw(""), Line::styled(mode_label(app), style), Line::raw("")];
+    let big = if mode_rows == 3 {
+        vec![Line::raw(""), Line::styled(mode_label(app), style), Line::raw("")]
+    } else {
+        vec![Line::styled(mode_label(app), style)]
+    };
     Paragraph::new(big).style(style).centered().render(mode, buf);
     render_drive(app, drive, buf);
     render_laps(app, laps, buf);
@@ -128,15 +148,18 @@ fn render_drive(app: &App, area: Rect, buf: &mut Buffer) {
     let executed = frame.map(|f| f.executed).unwrap_or_default();
     let expert = (app.control.mode != Mode::Autonomous).then_some(app.control.expert);
     let rows = Layout::vertical([Constraint::Length(1); 4]).split(inner);
-    Paragraph::new(Line::from(vec![
+    let mut speeds = vec![
         Span::styled(format!("{speed:5.1}"), theme::VALUE),
         Span::styled(" mph ", theme::LABEL),
         Span::styled(
             format!("cap {:.0} set {:.0}", app.speed_cap_mph, app.set_speed_mph),
             theme::LABEL,
         ),
-    ]))
-    .render(rows[0], buf);
+    ];
+    if let Some(hold) = app.control.hold_mph {
+        speeds.push(Span::styled(format!(" hold {hold:.0}"), theme::WARN));
+    }
+    Paragraph::new(Line::from(speeds)).render(rows[0], buf);
     let gauges = [
         ("steer", -1.0, executed.steering, expert.map(|e| e.steering)),
         ("thr  ", 0.0, executed.throttle, expert.map(|e| e.throttle)),
@@ -172,11 +195,22 @@ fn render_laps(app: &App, area: Rect, buf: &mut Buffer) {
     let kv = |k: &str, v: String| {
         [Span::styled(format!("{k} "), theme::LABEL), Span::styled(v, theme::VALUE)]
     };
-    let lines = vec![
-        Line::from(
+    let first = match app.evaluation_progress() {
+        Some(p @ EvalProgress::Lap(_)) => Line::from(
+            [
+                vec![Span::styled(format!("eval {} ", p.describe()), theme::WARN)],
+                kv("now", fmt_s(l.lap_time_s)).to_vec(),
+            ]
+            .concat(),
+        ),
+        Some(p) => Line::styled(format!("eval: {}", p.describe()), theme::WARN),
+        None => Line::from(
             [kv("lap", format!("{:<3}", l.completed.len() + 1)), kv(" now", fmt_s(l.lap_time_s))]
                 .concat(),
         ),
+    };
+    let lines = vec![
+        first,
         Line::from([kv("last", fmt_s(l.last())), kv(" best", fmt_s(l.best()))].concat()),
         Line::from(
             [
@@ -197,46 +231,79 @@ fn render_laps(app: &App, area: Rect, buf: &mut Buffer) {
 }
 
 fn render_model(app: &App, area: Rect, buf: &mut Buffer) {
-    let name = match &app.model {
-        None => Line::styled(" model: none loaded", theme::LABEL),
-        Some(m) => Line::from(vec![
-            Span::styled(" model: ", theme::LABEL),
-            Span::styled(format!("{} ({})", m.name, m.heads), theme::VALUE),
-        ]),
-    };
+    let width = usize::from(area.width.saturating_sub(1));
+    let model = app.model.as_ref().map_or_else(
+        || "model: none loaded".into(),
+        |m| format!("model: {} ({})", m.name, m.heads),
+    );
     let prediction = app
         .model
         .as_ref()
         .and_then(|m| m.decision)
-        .map_or_else(String::new, |d| format!(" predicts {:+.2} ·", d.prediction.steering));
+        .map_or_else(String::new, |d| format!("predicts {:+.2} · ", d.prediction.steering));
     let driving = match app.last_frame.as_ref().map(|f| f.by) {
-        Some(Driver::Pilot) => " the model drives",
-        Some(Driver::Expert) => " the expert drives",
+        Some(Driver::Pilot) => "the model drives",
+        Some(Driver::Expert) => "the expert drives",
         None => "",
     };
-    let interventions = format!(" interventions {}", app.control.interventions);
-    Paragraph::new(vec![
-        name,
-        Line::styled(format!("{prediction}{driving}"), theme::LABEL),
-        Line::styled(interventions, theme::LABEL),
-    ])
-    .render(area, buf);
+    let mut lines: Vec<Line> = wrap(&model, width)
+        .into_iter()
+        .map(|l| Line::styled(format!(" {l}"), theme::VALUE))
+        .collect();
+    for text in
+        [format!("{prediction}{driving}"), format!("interventions {}", app.control.interventions)]
+    {
+        lines.extend(
+            wrap(&text, width).into_iter().map(|l| Line::styled(format!(" {l}"), theme::LABEL)),
+        );
+    }
+    Paragraph::new(lines).render(area, buf);
 }
 
 fn render_log(app: &App, area: Rect, buf: &mut Buffer) {
-    let block = theme::panel("events");
-    let inner = block.inner(area);
+    let clock = if app.clock_is_sim_time() { "sim s" } else { "wall s" };
+    let scrolled = if app.log_scroll > 0 {
+        format!(" · {} newer below: {} ", app.log_scroll, key_of(app, Action::LogNewer))
+    } else {
+        String::new()
+    };
+    let block = Block::bordered()
+        .border_style(theme::BORDER)
+        .title(Span::styled(format!(" events ({clock}){scrolled} "), theme::TITLE));
+    let mut inner = block.inner(area);
     block.render(area, buf);
-    let n = usize::from(inner.height);
-    let lines: Vec<Line> = app
-        .log
-        .iter()
-        .skip(app.log.len().saturating_sub(n))
-        .map(|(t, m)| {
-            Line::from(vec![Span::styled(format!("{t:7.1} "), theme::LABEL), Span::raw(m.clone())])
-        })
-        .collect();
-    Paragraph::new(lines).render(inner, buf);
+    if let Some(verdict) = &app.verdict {
+        let style = if verdict.pass { theme::PASS } else { theme::FAIL };
+        let text = format!("{} · {} dismisses", verdict.text, key_of(app, Action::Dismiss));
+        let pinned = wrap(&text, usize::from(inner.width));
+        let rows = (pinned.len() as u16).min(inner.height.saturating_sub(1));
+        let lines: Vec<Line> = pinned.into_iter().map(|l| Line::styled(l, style)).collect();
+        Paragraph::new(lines).render(Rect { height: rows, ..inner }, buf);
+        inner.y += rows;
+        inner.height -= rows;
+    }
+    // Wrapped lines of the newest messages, bottom up, from the scroll position.
+    let width = usize::from(inner.width.saturating_sub(8)).max(10);
+    let mut lines: Vec<Line> = Vec::new();
+    let shown = app.log.len().saturating_sub(app.log_scroll);
+    for (t, message) in app.log.iter().take(shown).rev() {
+        let wrapped = wrap(message, width);
+        for (i, text) in wrapped.into_iter().enumerate().rev() {
+            let stamp = if i == 0 { format!("{t:7.1} ") } else { " ".repeat(8) };
+            lines.push(Line::from(vec![Span::styled(stamp, theme::LABEL), Span::raw(text)]));
+        }
+        if lines.len() >= usize::from(inner.height) {
+            break;
+        }
+    }
+    let skip = lines.len().saturating_sub(usize::from(inner.height));
+    lines.reverse();
+    Paragraph::new(lines.into_iter().skip(skip).collect::<Vec<_>>()).render(inner, buf);
+}
+
+/// The first key bound to `action` on the drive screen, for hints.
+fn key_of(app: &App, action: Action) -> String {
+    app.keymap.bindings_of(action).0.into_iter().next().unwrap_or_else(|| action.name().into())
 }
 
 fn ms(v: Option<f64>) -> String {

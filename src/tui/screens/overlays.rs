@@ -11,6 +11,7 @@ use crate::input::gamepad::PadAxis;
 use crate::tui::app::App;
 use crate::tui::theme;
 use crate::tui::widgets::gauge::DualGauge;
+use crate::tui::widgets::text::wrap;
 
 /// Clears a centered `width` x `height` box, frames it with `title`, and returns its inside.
 pub fn popup(area: Rect, width: u16, height: u16, title: &str, buf: &mut Buffer) -> Rect {
@@ -26,50 +27,70 @@ pub fn popup(area: Rect, width: u16, height: u16, title: &str, buf: &mut Buffer)
     inner
 }
 
-/// Every action with its keys and buttons, from the keymap itself: one column where it fits,
-/// else two (descriptions cut to the column), so a small terminal still shows every key.
+/// Every action with its keys and buttons, from the keymap itself, descriptions wrapped to the
+/// width; where the terminal is too short for them all, the log's scroll keys scroll it.
 pub fn help(app: &App, area: Rect, buf: &mut Buffer) {
-    let bindings: Vec<(Vec<String>, Vec<String>, &str)> = Action::ALL
-        .iter()
-        .filter_map(|&a| {
-            let (keys, buttons) = app.keymap.bindings_of(a);
-            (!keys.is_empty() || !buttons.is_empty()).then(|| (keys, buttons, a.describe()))
-        })
-        .collect();
-    // Rows inside the frame, less the keymap line.
-    let room = usize::from(area.height.saturating_sub(3));
-    let two = bindings.len() > room;
-    let rows = if two { bindings.len().div_ceil(2) } else { bindings.len() };
-    let width = if two { area.width } else { 78 };
-    let inner = popup(area, width, rows as u16 + 3, "help: keys and buttons", buf);
-    let [body, foot] = Layout::vertical([Constraint::Min(1), Constraint::Length(1)]).areas(inner);
-    // Two columns leave no room for the pad's buttons: the keys only, and a word about it.
-    let key_width = if two { 10 } else { 22 };
-    let lines: Vec<Line> = bindings
-        .iter()
-        .map(|(keys, buttons, describe)| {
-            let mut bound = keys.join(" ");
-            if !two && !buttons.is_empty() {
-                bound = format!("{bound}  pad {}", buttons.join(" ").to_lowercase());
-            }
-            Line::from(vec![
-                Span::styled(format!("{bound:<key_width$.key_width$} "), theme::VALUE),
-                Span::styled(*describe, theme::LABEL),
-            ])
-        })
-        .collect();
-    let columns = if two { 2 } else { 1 };
-    let cells = Layout::horizontal(vec![Constraint::Ratio(1, columns); columns as usize])
-        .spacing(2)
-        .split(body);
-    for (cell, chunk) in cells.iter().zip(lines.chunks(rows.max(1))) {
-        Paragraph::new(chunk.to_vec()).render(*cell, buf);
+    let width = area.width.min(100);
+    let with_pad = width >= 90;
+    let key_width = if with_pad { 26 } else { 14 };
+    let text_width = usize::from(width.saturating_sub(key_width + 3));
+    let mut lines: Vec<Line> = Vec::new();
+    for &action in Action::ALL {
+        let (keys, buttons) = app.keymap.bindings_of(action);
+        if keys.is_empty() && buttons.is_empty() {
+            continue;
+        }
+        let mut bound = keys.join(" ");
+        if with_pad && !buttons.is_empty() {
+            bound = format!("{bound}  pad {}", buttons.join(" ").to_lowercase());
+        }
+        let bound = wrap(&bound, usize::from(key_width));
+        let text = wrap(action.describe(), text_width);
+        for i in 0..bound.len().max(text.len()) {
+            let k = bound.get(i).map_or("", String::as_str);
+            let d = text.get(i).map_or("", String::as_str);
+            lines.push(Line::from(vec![
+                Span::styled(format!("{k:<w$} ", w = usize::from(key_width)), theme::VALUE),
+                Span::styled(d.to_owned(), theme::LABEL),
+            ]));
+        }
     }
-    let mut keymap = format!("keymap: {}", app.keymap.sources.join(" + "));
-    if two {
-        keymap.push_str(" · a taller terminal also lists the gamepad buttons");
+    let mut foot_text = format!("keymap: {}", app.keymap.sources.join(" + "));
+    if !with_pad {
+        foot_text.push_str(" · a wider terminal lists the pad's buttons");
     }
-    Line::styled(keymap, theme::LABEL).render(foot, buf);
+    let total = lines.len();
+    // Rows for the list once the frame and a footer of up to two lines are taken.
+    let room = usize::from(area.height.saturating_sub(4));
+    if total > room {
+        let keys = |a| app.keymap.bindings_of(a).0.join("/");
+        foot_text = format!(
+            "{} and {} scroll · {foot_text}",
+            keys(Action::LogOlder),
+            keys(Action::LogNewer)
+        );
+    }
+    let foot_lines = wrap(&foot_text, usize::from(width.saturating_sub(2)));
+    let foot_rows = foot_lines.len().min(2) as u16;
+    let height = (total as u16 + 2 + foot_rows).min(area.height);
+    let title = if total > room {
+        let first = app.help_scroll.min(total - room) + 1;
+        format!(
+            "help: keys and buttons, lines {first}-{} of {total}",
+            (first + room - 1).min(total)
+        )
+    } else {
+        "help: keys and buttons".to_owned()
+    };
+    let inner = popup(area, width, height, &title, buf);
+    let [body, foot] =
+        Layout::vertical([Constraint::Min(1), Constraint::Length(foot_rows)]).areas(inner);
+    let rows = usize::from(body.height);
+    let first = app.help_scroll.min(total.saturating_sub(rows));
+    Paragraph::new(lines.into_iter().skip(first).take(rows).collect::<Vec<_>>()).render(body, buf);
+    let foot_lines: Vec<Line> =
+        foot_lines.into_iter().take(2).map(|l| Line::styled(l, theme::LABEL)).collect();
+    Paragraph::new(foot_lines).render(foot, buf);
 }
 
 /// Raw and shaped values of the pad axes that drive.

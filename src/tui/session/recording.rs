@@ -7,11 +7,11 @@ use super::Loop;
 use crate::recording::clock::{self, Civil};
 use crate::recording::journal::Journal;
 use crate::recording::{Recorder, SessionInfo};
-use crate::tui::app::App;
+use crate::tui::app::{App, RecordingSetup};
 use crate::tui::event::Event;
 
 impl Loop {
-    pub(super) fn start_recording(&mut self) {
+    pub(super) fn start_recording(&mut self, setup: RecordingSetup) {
         let now = clock::now_unix_ms();
         let civil = Civil::from_unix_ms(now);
         let name = match &self.session_info.track {
@@ -22,6 +22,10 @@ impl Loop {
         let info = SessionInfo {
             started_at: civil.rfc3339(),
             started_unix_ms: now,
+            model: setup.model,
+            speed_cap_mph: Some(setup.speed_cap_mph),
+            set_speed_mph: setup.set_speed_mph,
+            cameras: setup.cameras,
             ..self.session_info.clone()
         };
         let sink_events = self.events.clone();
@@ -49,6 +53,12 @@ impl Loop {
         let dir = recorder.dir().to_owned();
         match recorder.finish() {
             Err(e) => app.say(format!("recording ended with an error: {e}")),
+            // Nothing arrived (no simulator connected, or stopped at once): leave no empty
+            // session behind for review, training and the history to trip over.
+            Ok(status) if status.frames == 0 => match std::fs::remove_dir_all(&dir) {
+                Ok(()) => app.say(format!("no frames recorded: removed {}", dir.display())),
+                Err(e) => app.say(format!("no frames recorded in {}: {e}", dir.display())),
+            },
             Ok(_) => {
                 if let Err(e) = crate::eval::history::record_session(&self.workspace, &dir) {
                     app.say(format!("{}: not recorded in the history: {e}", dir.display()));
