@@ -209,6 +209,14 @@ pub fn before_intervention_tag(id: u32) -> String {
     format!("before-intervention-{id}")
 }
 
+/// Whether `tag` is one the recorder writes for an intervention (training reads them, so
+/// review's undo leaves them alone).
+pub fn is_intervention_tag(tag: &str) -> bool {
+    let number =
+        tag.strip_prefix("before-intervention-").or_else(|| tag.strip_prefix("intervention-"));
+    number.is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+}
+
 /// The tags a recording's interventions get, as review and the TUI's recorder write them:
 /// `intervention-N` on the frames the expert drove, `before-intervention-N` on the
 /// [`PRE_INTERVENTION_S`] before the takeover (the states that led to the mistake). `frames`

@@ -206,11 +206,15 @@ fn a_sidecar_without_the_intervention_column_reads_and_resumes() {
     let path = dir.path().join("session");
     write_session(&path, 50);
     let fresh = Session::open(&path).unwrap();
-    // A sidecar of the first format, without the intervention column, still reads.
+    let model_of = |i: usize| fresh.frames[i].record.as_ref().unwrap().model_file.clone();
+    assert_eq!(model_of(3).as_deref(), Some("models/lap3.safetensors"), "the model per frame");
+    assert_eq!(model_of(4), None, "none where no model ran");
+    // A sidecar of the first format, without the intervention and model_file columns, still
+    // reads.
     let sidecar = std::fs::read_to_string(path.join(FRAMES)).unwrap();
     let old: String =
-        sidecar.lines().map(|l| l.rsplit_once(',').unwrap().0.to_owned() + "\n").collect();
-    assert!(sidecar.lines().next().unwrap().ends_with(",intervention"));
+        sidecar.lines().map(|l| l.rsplitn(3, ',').last().unwrap().to_owned() + "\n").collect();
+    assert!(sidecar.lines().next().unwrap().ends_with(",intervention,model_file"));
     std::fs::write(path.join(FRAMES), old).unwrap();
     let reread = Session::open(&path).unwrap();
     assert!(reread.warnings.is_empty(), "{:?}", reread.warnings);

@@ -63,6 +63,11 @@ pub(super) fn drive(args: &DriveArgs) -> anyhow::Result<()> {
             bail!("{name} {mph} is out of range (0 to 150 mph)");
         }
     }
+    // A model that cannot load refuses to start, as a bad keymap or track does, rather than
+    // opening a screen whose one line about it scrolls away.
+    if let Some(model) = &args.model {
+        crate::model::Model::load(model).map_err(|e| anyhow::anyhow!("--model: {e}"))?;
+    }
     crate::tui::run(&DriveOptions {
         sim: args.sim,
         track: args.track.clone(),

@@ -29,11 +29,15 @@ pub use drive_cmd::{DriveArgs, ReviewArgs};
 
 /// pitwall: train end-to-end driving networks with an expert in the loop.
 #[derive(Debug, Parser)]
-#[command(name = "pitwall", version, about)]
+#[command(name = "pitwall", version, about, args_conflicts_with_subcommands = true)]
 pub struct Cli {
-    /// What to do; without one, the drive screen on the built-in simulator.
+    /// What to do; without one, the drive screen (`pitwall --track technical` is
+    /// `pitwall drive --track technical`).
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// The drive screen's options, when no subcommand is given.
+    #[command(flatten)]
+    pub drive: DriveArgs,
 }
 
 /// The subcommands.
@@ -158,7 +162,7 @@ pub fn one_line(e: &anyhow::Error) -> String {
 
 /// Runs a parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command.unwrap_or_else(|| Command::Drive(DriveArgs::default())) {
+    match cli.command.unwrap_or(Command::Drive(cli.drive)) {
         Command::Drive(args) => drive_cmd::drive(&args),
         Command::Review(args) => drive_cmd::review(&args),
         Command::Eval(args) => eval_cmd::eval(&args),

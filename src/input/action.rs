@@ -71,6 +71,8 @@ actions! {
     Forward1s = "forward_1s", "Review: forward one second.";
     Back10s = "back_10s", "Review: back ten seconds.";
     Forward10s = "forward_10s", "Review: forward ten seconds.";
+    FirstFrame = "first_frame", "Review: go to the first frame.";
+    LastFrame = "last_frame", "Review: go to the last frame.";
     PlayPause = "play_pause", "Review: play or pause.";
     PlayFaster = "play_faster", "Review: play faster (1x, 2x, 4x).";
     PlaySlower = "play_slower", "Review: play slower.";

@@ -235,7 +235,12 @@ fn read_layer(path: &Path) -> Result<Layer, KeymapError> {
     let text = std::fs::read_to_string(path).map_err(|e| KeymapError {
         origin: origin.clone(),
         line: None,
-        message: e.to_string(),
+        message: if e.kind() == std::io::ErrorKind::NotFound {
+            let presets: Vec<&str> = PRESETS.iter().map(|(n, _)| *n).collect();
+            format!("no such file, and not a preset ({})", presets.join(", "))
+        } else {
+            e.to_string()
+        },
     })?;
     Layer::parse(&text, origin)
 }

@@ -61,6 +61,12 @@ pub enum RecordingError {
         /// The OS error.
         source: std::io::Error,
     },
+    /// The folder does not exist.
+    #[error("{}: no such folder", path.display())]
+    NoSuchFolder {
+        /// The folder.
+        path: PathBuf,
+    },
     /// The folder has no `driving_log.csv`.
     #[error("{}: not a recording (no {DRIVING_LOG} in it)", path.display())]
     NotASession {

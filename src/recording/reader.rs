@@ -136,10 +136,7 @@ impl Session {
             return Err(if dir.is_dir() {
                 RecordingError::NotASession { path: dir }
             } else {
-                RecordingError::Io {
-                    path: dir,
-                    source: std::io::Error::from(std::io::ErrorKind::NotFound),
-                }
+                RecordingError::NoSuchFolder { path: dir }
             });
         }
         let info = read_toml::<SessionInfo>(&dir.join(SESSION))?;

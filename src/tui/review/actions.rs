@@ -9,6 +9,15 @@ use crate::recording::edits::{Edit, Labels, Smoothing};
 
 impl ReviewApp {
     pub(super) fn action(&mut self, t: f64, action: Action, out: &mut Vec<ReviewCommand>) {
+        // While the help is shown, page up and down scroll it.
+        if self.show_help && matches!(action, Action::Forward10s | Action::Back10s) {
+            self.help_scroll = if action == Action::Forward10s {
+                self.help_scroll.saturating_sub(5)
+            } else {
+                (self.help_scroll + 5).min(Action::ALL.len())
+            };
+            return;
+        }
         if is_navigation(action) {
             self.playback = None;
             let seconds = match action {
@@ -21,6 +30,8 @@ impl ReviewApp {
             let target = match action {
                 Action::StepBack => self.cursor.saturating_sub(1),
                 Action::StepForward => self.cursor + 1,
+                Action::FirstFrame => 0,
+                Action::LastFrame => self.len().saturating_sub(1),
                 _ => self.frame_at(self.time_of(self.cursor) + seconds + 1e-6),
             };
             self.seek(target, out);
@@ -295,5 +306,7 @@ fn is_navigation(action: Action) -> bool {
             | Action::Forward1s
             | Action::Back10s
             | Action::Forward10s
+            | Action::FirstFrame
+            | Action::LastFrame
     )
 }

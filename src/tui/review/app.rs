@@ -139,6 +139,8 @@ pub struct ReviewApp {
     pub frame_marks: Vec<char>,
     /// Panels.
     pub show_help: bool,
+    /// Lines the help is scrolled down by.
+    pub help_scroll: usize,
     /// Diagnostics panel.
     pub show_diagnostics: bool,
     /// Recent messages, newest last.
@@ -182,6 +184,7 @@ impl ReviewApp {
             diagnostics,
             frame_marks: Vec::new(),
             show_help: false,
+            help_scroll: 0,
             show_diagnostics: false,
             log: VecDeque::new(),
             now: 0.0,

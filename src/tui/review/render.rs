@@ -23,9 +23,10 @@ use super::app::{PromptKind, ReviewApp};
 use super::loader::ImageSlot;
 use super::timeline;
 use crate::input::Action;
-use crate::tui::screens::overlays::popup;
+use crate::tui::screens::overlays::HelpList;
 use crate::tui::theme;
 use crate::tui::widgets::camera::CameraPane;
+use crate::tui::widgets::text::wrap;
 
 /// The render-side image caches, one per camera.
 #[derive(Debug)]
@@ -53,7 +54,7 @@ pub fn render(app: &ReviewApp, panes: &mut ReviewPanes, area: Rect, buf: &mut Bu
         Constraint::Min(6),
         Constraint::Length(7),
         Constraint::Length(4),
-        Constraint::Length(1),
+        Constraint::Length(2),
     ])
     .areas(area);
     render_title(app, title, buf);
@@ -162,7 +163,7 @@ fn render_info(app: &ReviewApp, area: Rect, buf: &mut Buffer) {
     let v = &app.view.frames[app.cursor];
     let kv = |k: &str, val: String| {
         Line::from(vec![
-            Span::styled(format!("{k:<8}"), theme::LABEL),
+            Span::styled(format!("{k:<9}"), theme::LABEL),
             Span::styled(val, theme::VALUE),
         ])
     };
@@ -190,6 +191,13 @@ fn render_info(app: &ReviewApp, area: Rect, buf: &mut Buffer) {
         let opt = |v: Option<f64>| v.map_or_else(|| "-".into(), |v| format!("{v:+.2}"));
         lines.push(kv("expert", opt(r.expert_steering)));
         lines.push(kv("model", opt(r.model_steering)));
+    }
+    if let Some(o) = &app.overdub {
+        lines.push(Line::from(vec![
+            Span::styled("overdub  ", theme::WARN),
+            Span::styled(format!("steer {:+.3}", app.control.expert.steering), theme::VALUE),
+            Span::styled(format!(" · {}/{} frames", o.steering.len(), o.range.len()), theme::LABEL),
+        ]));
     }
     if let Some(p) = app.predictions.get(app.cursor).copied().flatten() {
         lines.push(kv("predicts", format!("{p:+.3} (off by {:+.3})", p - v.steering)));
@@ -230,32 +238,40 @@ fn render_status(app: &ReviewApp, area: Rect, buf: &mut Buffer) {
         || "no selection".into(),
         |r| format!("sel {}..{} ({})", r.start, r.end, r.len()),
     );
-    let last = app.log.back().map_or("", |(_, m)| m.as_str());
     let text = format!(
-        " {} │ {} │ {selection} │ undo: {} │ {last}",
+        " {} │ {} │ {selection} │ undo: {}",
         app.event_kind.name(),
         labels_name(app.labels),
         app.undo.as_deref().unwrap_or("-")
     );
-    Paragraph::new(Span::styled(text, theme::LABEL)).render(area, buf);
+    let [status, message] =
+        Layout::vertical([Constraint::Length(1), Constraint::Length(1)]).areas(area);
+    Paragraph::new(Span::styled(text, theme::LABEL)).render(status, buf);
+    // The latest message on a line of its own, abbreviated only when longer than the line.
+    if let Some((_, said)) = app.log.back() {
+        let width = usize::from(message.width.saturating_sub(2));
+        let first = wrap(said, width).swap_remove(0);
+        let line =
+            if first.len() < said.len() { format!(" {first}…") } else { format!(" {first}") };
+        Line::styled(line, theme::WARN).render(message, buf);
+    }
 }
 
 fn help(app: &ReviewApp, area: Rect, buf: &mut Buffer) {
-    let actions: Vec<Action> = Action::ALL
+    let entries: Vec<(String, &str)> = Action::ALL
         .iter()
-        .copied()
-        .filter(|a| !app.keymap.review_bindings_of(*a).is_empty())
-        .collect();
-    let inner = popup(area, 78, actions.len() as u16 + 2, "review keys", buf);
-    let lines: Vec<Line> = actions
-        .into_iter()
-        .map(|a| {
-            let keys = app.keymap.review_bindings_of(a).join(" ");
-            Line::from(vec![
-                Span::styled(format!("{keys:<14.14} "), theme::VALUE),
-                Span::styled(a.describe().trim_start_matches("Review: "), theme::LABEL),
-            ])
+        .filter_map(|&a| {
+            let keys = app.keymap.review_bindings_of(a);
+            (!keys.is_empty())
+                .then(|| (keys.join(" "), a.describe().trim_start_matches("Review: ")))
         })
         .collect();
-    Paragraph::new(lines).render(inner, buf);
+    let keys = |a| app.keymap.review_bindings_of(a).join("/");
+    HelpList {
+        title: "review keys",
+        entries,
+        foot: format!("keymap: {}", app.keymap.sources.join(" + ")),
+        scroll_keys: format!("{} and {} scroll", keys(Action::Forward10s), keys(Action::Back10s)),
+    }
+    .render(app.help_scroll, 14, area, buf);
 }

@@ -97,6 +97,18 @@ impl Executor {
                     }
                 }
             }
+            ReviewCommand::Undo
+                if matches!(
+                    self.journal.undoable(),
+                    Some(Edit::Tag { tag, .. }) if crate::dagger::is_intervention_tag(tag)
+                ) =>
+            {
+                self.events.send(Event::RecordingError(
+                    "nothing more to undo: the edits before are the recorder's intervention \
+                     tags, which training uses (delete or retag frames to change them)"
+                        .into(),
+                ));
+            }
             ReviewCommand::Undo | ReviewCommand::Redo => {
                 let undo = command == ReviewCommand::Undo;
                 let what = if undo { self.journal.undoable() } else { self.journal.redoable() }

@@ -30,67 +30,89 @@ pub fn popup(area: Rect, width: u16, height: u16, title: &str, buf: &mut Buffer)
 /// Every action with its keys and buttons, from the keymap itself, descriptions wrapped to the
 /// width; where the terminal is too short for them all, the log's scroll keys scroll it.
 pub fn help(app: &App, area: Rect, buf: &mut Buffer) {
-    let width = area.width.min(100);
-    let with_pad = width >= 90;
-    let key_width = if with_pad { 26 } else { 14 };
-    let text_width = usize::from(width.saturating_sub(key_width + 3));
-    let mut lines: Vec<Line> = Vec::new();
-    for &action in Action::ALL {
-        let (keys, buttons) = app.keymap.bindings_of(action);
-        if keys.is_empty() && buttons.is_empty() {
-            continue;
-        }
-        let mut bound = keys.join(" ");
-        if with_pad && !buttons.is_empty() {
-            bound = format!("{bound}  pad {}", buttons.join(" ").to_lowercase());
-        }
-        let bound = wrap(&bound, usize::from(key_width));
-        let text = wrap(action.describe(), text_width);
-        for i in 0..bound.len().max(text.len()) {
-            let k = bound.get(i).map_or("", String::as_str);
-            let d = text.get(i).map_or("", String::as_str);
-            lines.push(Line::from(vec![
-                Span::styled(format!("{k:<w$} ", w = usize::from(key_width)), theme::VALUE),
-                Span::styled(d.to_owned(), theme::LABEL),
-            ]));
-        }
-    }
-    let mut foot_text = format!("keymap: {}", app.keymap.sources.join(" + "));
+    let with_pad = area.width >= 90;
+    let entries: Vec<(String, &str)> = Action::ALL
+        .iter()
+        .filter_map(|&action| {
+            let (keys, buttons) = app.keymap.bindings_of(action);
+            if keys.is_empty() && buttons.is_empty() {
+                return None;
+            }
+            let mut bound = keys.join(" ");
+            if with_pad && !buttons.is_empty() {
+                bound = format!("{bound}  pad {}", buttons.join(" ").to_lowercase());
+            }
+            Some((bound, action.describe()))
+        })
+        .collect();
+    let mut foot = format!("keymap: {}", app.keymap.sources.join(" + "));
     if !with_pad {
-        foot_text.push_str(" · a wider terminal lists the pad's buttons");
+        foot.push_str(" · a wider terminal lists the pad's buttons");
     }
-    let total = lines.len();
-    // Rows for the list once the frame and a footer of up to two lines are taken.
-    let room = usize::from(area.height.saturating_sub(4));
-    if total > room {
-        let keys = |a| app.keymap.bindings_of(a).0.join("/");
-        foot_text = format!(
-            "{} and {} scroll · {foot_text}",
-            keys(Action::LogOlder),
-            keys(Action::LogNewer)
-        );
+    let keys = |a| app.keymap.bindings_of(a).0.join("/");
+    let scroll_keys = format!("{} and {} scroll", keys(Action::LogOlder), keys(Action::LogNewer));
+    let help = HelpList { title: "help: keys and buttons", entries, foot, scroll_keys };
+    help.render(app.help_scroll, if with_pad { 26 } else { 14 }, area, buf);
+}
+
+/// A help popup: bindings and their descriptions, wrapped, scrolled by `scroll` lines when the
+/// terminal is too short for all of them.
+pub struct HelpList<'a> {
+    /// The popup's title.
+    pub title: &'a str,
+    /// Keys (and buttons) with what they do.
+    pub entries: Vec<(String, &'a str)>,
+    /// The footer (the keymap's layers).
+    pub foot: String,
+    /// Which keys scroll, for the footer when it does not fit.
+    pub scroll_keys: String,
+}
+
+impl HelpList<'_> {
+    /// Draws it centered in `area`, `key_width` columns for the keys.
+    pub fn render(self, scroll: usize, key_width: u16, area: Rect, buf: &mut Buffer) {
+        let width = area.width.min(100);
+        let text_width = usize::from(width.saturating_sub(key_width + 3));
+        let mut lines: Vec<Line> = Vec::new();
+        for (bound, describe) in &self.entries {
+            let bound = wrap(bound, usize::from(key_width));
+            let text = wrap(describe, text_width);
+            for i in 0..bound.len().max(text.len()) {
+                let k = bound.get(i).map_or("", String::as_str);
+                let d = text.get(i).map_or("", String::as_str);
+                lines.push(Line::from(vec![
+                    Span::styled(format!("{k:<w$} ", w = usize::from(key_width)), theme::VALUE),
+                    Span::styled(d.to_owned(), theme::LABEL),
+                ]));
+            }
+        }
+        let total = lines.len();
+        // Rows for the list once the frame and a footer of up to two lines are taken.
+        let room = usize::from(area.height.saturating_sub(4)).max(1);
+        let mut foot = self.foot;
+        if total > room {
+            foot = format!("{} · {foot}", self.scroll_keys);
+        }
+        let foot_lines = wrap(&foot, usize::from(width.saturating_sub(2)));
+        let foot_rows = foot_lines.len().min(2) as u16;
+        let height = (total as u16 + 2 + foot_rows).min(area.height);
+        let title = if total > room {
+            let first = scroll.min(total - room) + 1;
+            format!("{}, lines {first}-{} of {total}", self.title, (first + room - 1).min(total))
+        } else {
+            self.title.to_owned()
+        };
+        let inner = popup(area, width, height, &title, buf);
+        let [body, foot_area] =
+            Layout::vertical([Constraint::Min(1), Constraint::Length(foot_rows)]).areas(inner);
+        let rows = usize::from(body.height);
+        let first = scroll.min(total.saturating_sub(rows));
+        Paragraph::new(lines.into_iter().skip(first).take(rows).collect::<Vec<_>>())
+            .render(body, buf);
+        let foot_lines: Vec<Line> =
+            foot_lines.into_iter().take(2).map(|l| Line::styled(l, theme::LABEL)).collect();
+        Paragraph::new(foot_lines).render(foot_area, buf);
     }
-    let foot_lines = wrap(&foot_text, usize::from(width.saturating_sub(2)));
-    let foot_rows = foot_lines.len().min(2) as u16;
-    let height = (total as u16 + 2 + foot_rows).min(area.height);
-    let title = if total > room {
-        let first = app.help_scroll.min(total - room) + 1;
-        format!(
-            "help: keys and buttons, lines {first}-{} of {total}",
-            (first + room - 1).min(total)
-        )
-    } else {
-        "help: keys and buttons".to_owned()
-    };
-    let inner = popup(area, width, height, &title, buf);
-    let [body, foot] =
-        Layout::vertical([Constraint::Min(1), Constraint::Length(foot_rows)]).areas(inner);
-    let rows = usize::from(body.height);
-    let first = app.help_scroll.min(total.saturating_sub(rows));
-    Paragraph::new(lines.into_iter().skip(first).take(rows).collect::<Vec<_>>()).render(body, buf);
-    let foot_lines: Vec<Line> =
-        foot_lines.into_iter().take(2).map(|l| Line::styled(l, theme::LABEL)).collect();
-    Paragraph::new(foot_lines).render(foot, buf);
 }
 
 /// Raw and shaped values of the pad axes that drive.

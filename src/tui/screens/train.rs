@@ -13,7 +13,10 @@
 //! ```
 //!
 //! Losses are drawn on a log scale: they fall by orders of magnitude, and a linear axis would
-//! flatten everything after the first epoch.
+//! flatten everything after the first epoch. The training loss is measured on augmented images
+//! with dropout on, so it can sit above the validation loss and even above the line of always
+//! predicting the mean label; the legend says so, since it otherwise reads as a model worse
+//! than the mean.
 
 use std::fmt::Write as _;
 
@@ -29,6 +32,7 @@ use crate::tui::app::App;
 use crate::tui::theme;
 use crate::tui::training::handlers::stage_name;
 use crate::tui::training::state::{Curves, Phase, TrainRun};
+use crate::tui::widgets::text::wrap;
 
 /// Draws the whole train screen.
 pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
@@ -36,7 +40,7 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
         Constraint::Length(1),
         Constraint::Length(8),
         Constraint::Min(8),
-        Constraint::Length(3),
+        Constraint::Length(4),
         Constraint::Length(1),
     ])
     .areas(area);
@@ -203,13 +207,13 @@ fn loss_chart(curves: &Curves, epochs: u32, area: Rect, buf: &mut Buffer) {
             .style(Style::new().fg(Color::DarkGray))
             .data(&batches),
         Dataset::default()
-            .name("mean")
+            .name("mean label (val)")
             .marker(Marker::Braille)
             .graph_type(GraphType::Line)
             .style(Style::new().fg(Color::Red))
             .data(&baseline),
         Dataset::default()
-            .name("train")
+            .name("train (aug+dropout)")
             .marker(Marker::Braille)
             .graph_type(GraphType::Line)
             .style(Style::new().fg(Color::Cyan))
@@ -244,6 +248,15 @@ fn render_progress(app: &App, area: Rect, buf: &mut Buffer) {
     let block = theme::panel("progress");
     let inner = block.inner(area);
     block.render(area, buf);
+    let [gauge, message] =
+        Layout::vertical([Constraint::Length(1), Constraint::Length(1)]).areas(inner);
+    // The latest word from the screen's actions ("choose at least one session"), which the
+    // drive screen's event log would otherwise keep out of sight.
+    if let Some((_, said)) = app.log.back() {
+        let line = wrap(said, usize::from(message.width.saturating_sub(1))).swap_remove(0);
+        let line = if line.len() < said.len() { format!("{line}…") } else { line };
+        Line::styled(line, theme::WARN).render(message, buf);
+    }
     let Some(run) = &app.train.run else { return };
     let mut label = match run.at {
         Some((head, epoch, batch, batches)) => {
@@ -261,7 +274,7 @@ fn render_progress(app: &App, area: Rect, buf: &mut Buffer) {
         .gauge_style(Style::new().fg(Color::Cyan).bg(Color::Black))
         .ratio(run.fraction_done())
         .label(label)
-        .render(inner, buf);
+        .render(gauge, buf);
 }
 
 fn render_keys(app: &App, area: Rect, buf: &mut Buffer) {
