@@ -212,3 +212,26 @@ fn serve_records_what_sim_connect_sends() {
         );
     }
 }
+
+#[test]
+fn bad_drive_and_review_arguments_refuse_to_start_and_say_why() {
+    let fail = |args: &[&str]| {
+        let out = pitwall(args);
+        assert!(!out.status.success(), "{args:?} started");
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    // Bare `pitwall` takes the drive screen's options.
+    let err =
+        fail(&["--workspace", "ws-that-is-never-made", "--model", "no-such-model.safetensors"]);
+    assert!(err.contains("--model") && err.contains("no-such-model.safetensors"), "{err}");
+    let err = fail(&["--keymap", "foo"]);
+    assert!(
+        err.contains("foo") && err.contains("not a preset (default, wasd, xbox, playstation)"),
+        "{err}"
+    );
+    let err = fail(&["--track", "no-such-track"]);
+    assert!(err.contains("no-such-track"), "{err}");
+    let err = fail(&["review", "/no/such/session"]);
+    assert!(err.contains("/no/such/session: no such folder"), "{err}");
+    assert!(!std::path::Path::new("ws-that-is-never-made").exists());
+}

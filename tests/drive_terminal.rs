@@ -118,7 +118,7 @@ fn drive_record_and_quit_in_a_real_terminal() {
     tmux.keys(&["r"]);
     tmux.wait_for("recording to start", wait, |p| p.contains("● REC"));
     tmux.hold("Up", 20);
-    tmux.hold("Left", 15);
+    tmux.hold("Left", 30);
     tmux.wait_for("30 frames on disk", wait, |p| recorded_frames(p) >= 30);
     tmux.keys(&["?"]);
     tmux.wait_for("the help overlay", wait, |p| {
@@ -278,4 +278,69 @@ fn train_from_the_drive_screen_and_load_the_model_in_a_real_terminal() {
         .collect();
     assert_eq!(models.len(), 1, "one model and no checkpoint left: {models:?}");
     assert!(models[0].starts_with("model-") && models[0].ends_with(".safetensors"));
+}
+
+/// The executed steering of every recorded frame, with its time.
+fn recorded_steering(workspace: &Path) -> Vec<(f64, f64)> {
+    let session = std::fs::read_dir(workspace)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.join("frames.csv").exists())
+        .expect("a session");
+    let text = std::fs::read_to_string(session.join("frames.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (t, steering) = (col("t"), col("steering"));
+    lines
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            (cells[t].parse().unwrap(), cells[steering].parse().unwrap())
+        })
+        .collect()
+}
+
+/// In tmux (presses and auto-repeats only) one tap of Left is one nudge of `tap_steer`, and a
+/// key held the way a keyboard repeats it (a press, the 500 ms repeat delay, repeats every
+/// 30 ms) reaches full lock after the delay plus `(1 - 2 tap_steer) / steer_rate`.
+#[test]
+fn a_tap_nudges_and_a_held_key_reaches_full_lock_in_the_documented_time_in_tmux() {
+    let driving = pitwall::input::keymap::DrivingConfig::default();
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_pitwall");
+    let tmux = Tmux::start(dir.path(), &format!("'{bin}' --workspace ws; sleep 30"), "keys");
+    let wait = Duration::from_secs(30);
+    tmux.wait_for("the drive screen", wait, |p| p.contains("fps") && p.contains("keys: repeat"));
+    tmux.keys(&["r"]);
+    tmux.wait_for("recording", wait, |p| recorded_frames(p) >= 5);
+    tmux.keys(&["Left"]);
+    let recorded = recorded_frames(&tmux.pane());
+    tmux.wait_for("the tap to play out", wait, |p| recorded_frames(p) >= recorded + 20);
+    let tap = recorded_steering(&dir.path().join("ws"));
+    let peak = tap.iter().map(|(_, s)| s.abs()).fold(0.0, f64::max);
+    assert!(
+        peak > 0.0 && peak <= driving.tap_steer + 1e-6,
+        "one tap moves the steering by at most tap_steer ({}): peak {peak}",
+        driving.tap_steer
+    );
+    assert_eq!(tap.last().unwrap().1, 0.0, "and it lets go");
+
+    tmux.keys(&["Left"]);
+    std::thread::sleep(Duration::from_millis(500));
+    tmux.hold("Left", 110);
+    let recorded = recorded_frames(&tmux.pane());
+    tmux.wait_for("the hold to be on disk", wait, |p| recorded_frames(p) >= recorded + 5);
+    let hold: Vec<(f64, f64)> =
+        recorded_steering(&dir.path().join("ws")).into_iter().skip(tap.len()).collect();
+    let start = hold.iter().find(|(_, s)| *s < 0.0).expect("the press shows").0;
+    let full = hold.iter().find(|(_, s)| *s <= -1.0 + 1e-9).expect("full lock is reached").0;
+    let expected = 0.5 + (1.0 - 2.0 * driving.tap_steer) / driving.steer_rate;
+    // Frames are 0.1 s apart, and tmux and a loaded machine add their own delays.
+    assert!(
+        (full - start - expected).abs() < 0.45,
+        "full lock {:.2} s after the press, documented {expected:.2} s",
+        full - start
+    );
+    tmux.keys(&["r"]);
+    tmux.keys(&["q"]);
 }

@@ -238,9 +238,57 @@ fn bad_edits_and_bad_journals_are_clear_errors() {
     assert!(s.warnings.is_empty(), "{:?}", s.warnings);
     assert_eq!(s.effective().kept().count(), 6);
 
-    // A damaged line in the middle is an error naming it: skipping it would change labels.
+    // A damaged line is skipped with a warning naming it; the session opens with the rest.
     let text = std::fs::read_to_string(&journal).unwrap().replacen("delete", "obliterate", 1);
     std::fs::write(&journal, text).unwrap();
-    let err = Session::open(dir.path()).unwrap_err().to_string();
-    assert!(err.contains("edits.jsonl") && err.contains("line 1"), "{err}");
+    let s = Session::open(dir.path()).unwrap();
+    assert!(
+        s.warnings.iter().any(|w| w.starts_with("edits.jsonl line 1: skipped")),
+        "{:?}",
+        s.warnings
+    );
+    assert_eq!(s.effective().kept().count(), 8, "the edit on line 2 still applies");
+}
+
+/// Hand-edited journal lines with bad values, one per edit kind: each is skipped with a
+/// warning naming its line, nothing panics, and the good lines around them apply.
+#[test]
+fn a_journal_read_checks_every_line_as_a_written_one_is_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    write_session(dir.path(), 100);
+    let at = "\"at\":\"2026-12-13T10:00:00.000Z\"";
+    let bad = [
+        r#"{"op":"delete","range":{"start":50,"end":10}}"#,
+        r#"{"op":"restore","range":{"start":90,"end":120}}"#,
+        r#"{"op":"set","range":{"start":0,"end":5},"labels":"sideways","value":0.1}"#,
+        r#"{"op":"smooth","range":{"start":0,"end":5},"labels":"steering","smoothing":{"kind":"moving_average","window":1000000000000}}"#,
+        r#"{"op":"smooth","range":{"start":0,"end":5},"labels":"steering","smoothing":{"kind":"gaussian","sigma":1e300}}"#,
+        r#"{"op":"shift","range":{"start":0,"end":5},"labels":"steering","frames":-9223372036854775808}"#,
+        r#"{"op":"tag","range":{"start":0,"end":5},"tag":"  "}"#,
+        r#"{"op":"overdub","range":{"start":0,"end":5},"steering":[0.1,0.2]}"#,
+    ];
+    let mut lines: Vec<String> = bad
+        .iter()
+        .enumerate()
+        .map(|(i, edit)| format!("{{\"rev\":{},{at},\"edit\":{edit}}}", i + 1))
+        .collect();
+    // A good edit, an undo of a skipped line, and a line that is not JSON at all.
+    lines.push(format!(
+        "{{\"rev\":9,{at},\"edit\":{{\"op\":\"delete\",\"range\":{{\"start\":0,\"end\":3}}}}}}"
+    ));
+    lines.push(format!("{{\"rev\":10,{at},\"undo\":2}}"));
+    lines.push("not json".into());
+    std::fs::write(dir.path().join("edits.jsonl"), lines.join("\n") + "\n").unwrap();
+    let mut s = Session::open(dir.path()).unwrap();
+    for line in (1..=8).chain([10, 11]) {
+        let prefix = format!("edits.jsonl line {line}: skipped");
+        assert!(s.warnings.iter().any(|w| w.starts_with(&prefix)), "line {line}: {:?}", s.warnings);
+    }
+    assert_eq!(s.warnings.len(), 10, "{:?}", s.warnings);
+    assert_eq!(s.effective().kept().count(), 97, "only the good delete applies");
+    // A new edit takes a revision above every line in the file, skipped ones included.
+    let rev = s.edit(Edit::Delete { range: r(10, 12) }).unwrap();
+    assert_eq!(rev, 11);
+    let s = Session::open(dir.path()).unwrap();
+    assert_eq!(s.effective().kept().count(), 95);
 }

@@ -112,6 +112,9 @@ fn the_history_screen_opens_draws_the_iterations_and_closes() {
     assert!(text.contains("history: 3 models"), "{text}");
     assert!(text.contains("m2.safetensors") && text.contains("79.40"), "{text}");
     insta::assert_snapshot!("history_100x30", terminal.backend());
+    let mut narrow = Terminal::new(TestBackend::new(80, 24)).unwrap();
+    narrow.draw(|f| render(&app, f.area(), f.buffer_mut())).unwrap();
+    insta::assert_snapshot!("history_80x24", narrow.backend());
 
     let out = app.update(2.0, key(KeyCode::Esc));
     assert!(app.history.is_none());

@@ -183,6 +183,7 @@ fn the_train_screen_starts_a_run_follows_it_and_loads_the_result_into_the_drive_
     let eta = run.eta_s(13.6).unwrap();
     assert!((eta - 9.1 * (40.0 - 2.25) / 2.25).abs() < 1e-6, "{eta}");
     insta::assert_snapshot!("train_100x30", screen(&app, 100, 30));
+    insta::assert_snapshot!("train_80x24", screen(&app, 80, 24));
 
     // Leaving the screen: the sim resumes, the run goes on.
     let out = app.update(14.0, key(KeyCode::Esc));

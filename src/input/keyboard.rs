@@ -148,8 +148,9 @@ impl KeyboardDriver {
         }
         if !was_held {
             hold.repeating = false;
-            // From center, or from the lock already on this side: a tap never pulls back.
-            hold.tap_level = dir * (dir * s).max(0.0);
+            // From center, or from the lock already on this side: a tap never pulls back. When
+            // the steering does not return by itself, taps trim it from where it is.
+            hold.tap_level = if c.steer_return_rate > 0.0 { dir * (dir * s).max(0.0) } else { s };
         }
         if !hold.repeating {
             hold.tap_level = (hold.tap_level + dir * c.tap_steer).clamp(-1.0, 1.0);

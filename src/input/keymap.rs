@@ -65,9 +65,9 @@ pub struct DrivingConfig {
 impl Default for DrivingConfig {
     fn default() -> Self {
         Self {
-            steer_rate: 0.8,
-            steer_return_rate: 1.5,
-            tap_steer: 0.04,
+            steer_rate: 0.5,
+            steer_return_rate: 1.0,
+            tap_steer: 0.02,
             throttle_rate: 1.5,
             throttle_release_rate: 3.0,
             brake_rate: 5.0,

@@ -202,6 +202,9 @@ impl Edit {
 
     /// Checks the edit against a session of `frames` frames.
     pub fn validate(&self, frames: usize) -> Result<(), RecordingError> {
+        // The widest smoothing window, bounded as the Gaussian's sigma is: wider ones only
+        // flatten a session to its mean, and the kernel is built in memory.
+        const MAX_WINDOW: usize = 6000;
         let bad = |m: String| Err(RecordingError::BadEdit(m));
         let r = self.range();
         if r.is_empty() {
@@ -220,8 +223,10 @@ impl Edit {
             Self::Set { value, .. } => finite("value", *value),
             Self::Scale { factor, .. } => finite("factor", *factor),
             Self::Offset { delta, .. } => finite("delta", *delta),
-            Self::Smooth { smoothing: Smoothing::MovingAverage { window }, .. } if *window == 0 => {
-                bad("the moving-average window must be at least 1 frame".into())
+            Self::Smooth { smoothing: Smoothing::MovingAverage { window }, .. }
+                if *window == 0 || *window > MAX_WINDOW =>
+            {
+                bad(format!("the moving-average window {window} must be 1 to {MAX_WINDOW} frames"))
             }
             Self::Smooth { smoothing: Smoothing::Gaussian { sigma }, .. }
                 if !(sigma.is_finite() && *sigma > 0.0 && *sigma <= 1000.0) =>

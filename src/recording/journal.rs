@@ -44,13 +44,28 @@ pub struct Journal {
     undone: Vec<u64>,
     /// A torn last line was found; it is cut off before the next append.
     torn_at: Option<u64>,
+    /// The highest revision on any line, skipped ones included, so that a new line never
+    /// reuses a number already in the file.
+    highest_rev: u64,
 }
 
 impl Journal {
-    /// Reads `edits.jsonl` in `dir` (an absent file is an empty journal). A torn last line is
-    /// dropped with a warning; any other bad line is an error naming it, because silently
-    /// skipping an edit would change the labels the user made.
+    /// Reads `edits.jsonl` in `dir` (an absent file is an empty journal), checking each edit's
+    /// own values (see [`Journal::load_for`]).
     pub fn load(dir: &Path, warnings: &mut Vec<String>) -> Result<Self, RecordingError> {
+        Self::load_for(dir, None, warnings)
+    }
+
+    /// Reads `edits.jsonl` in `dir`, checking every line with the rules a line is written under
+    /// ([`Edit::validate`]: ordered, non-empty ranges inside the session's `frames` when known,
+    /// bounded windows, sigmas and shifts, finite values). A line that fails, that is not JSON,
+    /// or whose undo or redo does not follow, is skipped with a warning naming its line, so the
+    /// session still opens with every other edit; a torn last line is dropped the same way.
+    pub fn load_for(
+        dir: &Path,
+        frames: Option<usize>,
+        warnings: &mut Vec<String>,
+    ) -> Result<Self, RecordingError> {
         let path = dir.join(EDITS);
         let mut journal = Self { path: path.clone(), ..Self::default() };
         let text = match std::fs::read_to_string(&path) {
@@ -68,12 +83,17 @@ impl Journal {
             if line.trim().is_empty() {
                 continue;
             }
-            let invalid = |message: String| RecordingError::Invalid {
-                path: path.clone(),
-                message: format!("line {}: {message}", i + 1),
-            };
-            let entry: Entry = serde_json::from_str(line).map_err(|e| invalid(e.to_string()))?;
-            journal.replay(entry).map_err(invalid)?;
+            let checked =
+                serde_json::from_str::<Entry>(line).map_err(|e| e.to_string()).and_then(|entry| {
+                    journal.highest_rev = journal.highest_rev.max(entry.rev);
+                    if let Change::Edit(edit) = &entry.change {
+                        edit.validate(frames.unwrap_or(usize::MAX)).map_err(|e| e.to_string())?;
+                    }
+                    journal.replay(entry)
+                });
+            if let Err(message) = checked {
+                warnings.push(format!("{EDITS} line {}: skipped: {message}", i + 1));
+            }
         }
         Ok(journal)
     }
@@ -166,7 +186,8 @@ impl Journal {
     }
 
     fn append(&mut self, change: Change) -> Result<u64, RecordingError> {
-        let entry = Entry { rev: self.revision() + 1, at: clock::now_rfc3339(), change };
+        let rev = self.revision().max(self.highest_rev) + 1;
+        let entry = Entry { rev, at: clock::now_rfc3339(), change };
         let mut line = serde_json::to_string(&entry).map_err(|e| RecordingError::Invalid {
             path: self.path.clone(),
             message: e.to_string(),

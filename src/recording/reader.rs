@@ -189,7 +189,7 @@ impl Session {
                 first.line
             ));
         }
-        let journal = Journal::load(&dir, &mut warnings)?;
+        let journal = Journal::load_for(&dir, Some(frames.len()), &mut warnings)?;
         Ok(Self { dir, info, frames, times, journal, lock, warnings })
     }
 

@@ -73,6 +73,10 @@ impl EffectiveView {
         let range = edit.range();
         let range =
             FrameRange::new(range.start.min(self.frames.len()), range.end.min(self.frames.len()));
+        // A reversed or empty range (hand-edited) changes nothing rather than slicing backwards.
+        if range.is_empty() {
+            return;
+        }
         match edit {
             Edit::Delete { .. } => {
                 self.frames[range.iter()].iter_mut().for_each(|f| f.deleted = true);
@@ -84,7 +88,7 @@ impl EffectiveView {
             Edit::Scale { labels, factor, .. } => self.map(range, *labels, |_, v| v * factor),
             Edit::Offset { labels, delta, .. } => self.map(range, *labels, |_, v| v + delta),
             Edit::Smooth { labels, smoothing, .. } => {
-                let kernel = kernel(*smoothing);
+                let kernel = kernel(*smoothing, self.frames.len());
                 self.relabel_from_column(range, *labels, |column, i| convolve(column, i, &kernel));
             }
             Edit::Interpolate { labels, .. } => {
@@ -96,7 +100,7 @@ impl EffectiveView {
             }
             Edit::Shift { labels, frames, .. } => {
                 self.relabel_from_column(range, *labels, |column, i| {
-                    let from = (i as i64 + frames).clamp(0, column.len() as i64 - 1);
+                    let from = (i as i64).saturating_add(*frames).clamp(0, column.len() as i64 - 1);
                     column[from as usize]
                 });
             }
@@ -174,20 +178,22 @@ fn clamp_throttle(v: f64) -> f64 {
 
 /// `column` smoothed as a whole (ends renormalised): the training set's label smoothing.
 pub fn smoothed(column: &[f64], smoothing: Smoothing) -> Vec<f64> {
-    let kernel = kernel(smoothing);
+    let kernel = kernel(smoothing, column.len());
     (0..column.len()).map(|i| convolve(column, i, &kernel)).collect()
 }
 
-/// Symmetric weights, centre at index `len / 2`.
-fn kernel(smoothing: Smoothing) -> Vec<f64> {
+/// Symmetric weights, centre at index `len / 2`, no wider than twice a column of `frames`
+/// (weights beyond that never meet a frame).
+fn kernel(smoothing: Smoothing, frames: usize) -> Vec<f64> {
     match smoothing {
         Smoothing::MovingAverage { window } => {
             // An even window is widened by one so that it stays centred.
-            let half = window.max(1) / 2;
+            let half = (window.max(1) / 2).min(frames);
             vec![1.0; 2 * half + 1]
         }
         Smoothing::Gaussian { sigma } => {
-            let half = (3.0 * sigma).ceil().max(1.0) as usize;
+            let sigma = if sigma.is_finite() && sigma > 0.0 { sigma } else { 1.0 };
+            let half = ((3.0 * sigma).ceil().max(1.0) as usize).min(frames.max(1));
             (0..=2 * half)
                 .map(|k| {
                     let x = k as f64 - half as f64;

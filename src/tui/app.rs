@@ -9,7 +9,10 @@ use crossterm::event::{KeyEvent, KeyEventKind};
 
 use super::control::{Control, Mode};
 use super::event::Event;
+use super::event_log::Verdict;
 use super::laps::LapPanel;
+pub use super::timing::Timing;
+use super::timing::push_sample;
 use crate::input::Keymap;
 use crate::input::keyboard::KeyReporting;
 use crate::input::keys::KeyChord;
@@ -24,7 +27,7 @@ pub enum Command {
     /// Send to the simulator link.
     Link(LinkCommand),
     /// Start a new session in the workspace, with what is true as it starts.
-    StartRecording(RecordingSetup),
+    StartRecording(super::event_log::RecordingSetup),
     /// Hand a frame to the recorder.
     Record(Box<RecordedFrame>),
     /// Close the session cleanly.
@@ -57,29 +60,6 @@ pub enum Command {
     EnableKeyboardEnhancement,
     /// Leave.
     Quit,
-}
-
-/// What a recording's `session.toml` says about how it was driven, from the app's state at its
-/// first frame rather than the command line's.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RecordingSetup {
-    /// The model loaded (it drives autonomous frames), if any.
-    pub model: Option<String>,
-    /// The speed cap in force, mph.
-    pub speed_cap_mph: f64,
-    /// The cruise control's set speed, when a steering-only model holds it.
-    pub set_speed_mph: Option<f64>,
-    /// The cameras that will be written.
-    pub cameras: Vec<String>,
-}
-
-/// The evaluation verdict pinned above the event log until dismissed.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Verdict {
-    /// Whether the model passed.
-    pub pass: bool,
-    /// The verdict line.
-    pub text: String,
 }
 
 /// The camera image on screen.
@@ -115,44 +95,6 @@ pub enum Recording {
         /// Simulation time of the first frame.
         start_t: Option<f64>,
     },
-}
-
-/// Frame timing and latencies for the status bar.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Timing {
-    /// Arrival times of recent frames.
-    pub frames: VecDeque<f64>,
-    /// Key (or stick) to simulator, seconds.
-    pub input_latency_s: Option<f64>,
-    /// Frame to model decision, seconds.
-    pub model_latency_s: Option<f64>,
-    /// The last redraw, seconds.
-    pub redraw_s: Option<f64>,
-    /// Recent key-to-simulator latencies, for benchmarks.
-    pub input_latency_samples: VecDeque<f64>,
-    /// Recent redraw times, for benchmarks.
-    pub redraw_samples: VecDeque<f64>,
-    /// Frames received.
-    pub frames_received: u64,
-}
-
-/// Samples kept for [`Timing`]'s percentiles.
-const SAMPLES: usize = 4096;
-
-pub(super) fn push_sample(samples: &mut VecDeque<f64>, v: f64) {
-    if samples.len() == SAMPLES {
-        samples.pop_front();
-    }
-    samples.push_back(v);
-}
-
-impl Timing {
-    /// Frames per second over the last two seconds.
-    pub fn fps(&self) -> Option<f64> {
-        let (first, last) = (self.frames.front()?, self.frames.back()?);
-        (self.frames.len() >= 2 && last > first)
-            .then(|| (self.frames.len() - 1) as f64 / (last - first))
-    }
 }
 
 /// The loaded model.
@@ -240,9 +182,6 @@ pub struct App {
     pub quitting: bool,
 }
 
-const LOG_LINES: usize = 500;
-/// Lines one press of the log's scroll keys moves.
-pub const LOG_SCROLL_STEP: usize = 5;
 /// The most recent seconds that "discard" removes.
 pub const DISCARD_S: f64 = 10.0;
 
@@ -282,47 +221,6 @@ impl App {
             now: 0.0,
             frame_t: 0.0,
             quitting: false,
-        }
-    }
-
-    /// Adds a line to the event log, stamped with [`App::clock`]. A log scrolled back stays
-    /// where it is.
-    pub fn say(&mut self, message: impl Into<String>) {
-        if self.log.len() == LOG_LINES {
-            self.log.pop_front();
-        }
-        let at = self.clock();
-        self.log.push_back((at, message.into()));
-        if self.log_scroll > 0 {
-            self.log_scroll = (self.log_scroll + 1).min(self.log.len() - 1);
-        }
-    }
-
-    /// The event log's one clock: simulation time when the simulator is pitwall's own (it
-    /// pauses with the sim, and lap times read on it), else wall time since pitwall started.
-    pub fn clock(&self) -> f64 {
-        match &self.link {
-            Some(link) if link.truth => self.frame_t,
-            _ => self.now,
-        }
-    }
-
-    /// Whether [`App::clock`] is simulation time.
-    pub fn clock_is_sim_time(&self) -> bool {
-        self.link.as_ref().is_some_and(|l| l.truth)
-    }
-
-    /// What the next recording's `session.toml` should say (`all_cameras`: whether the left
-    /// and right cameras are written too).
-    pub fn recording_setup(&self, all_cameras: bool) -> RecordingSetup {
-        let steering_only = self.model.as_ref().is_some_and(|m| m.heads == "steering");
-        let side = all_cameras && self.link.as_ref().is_some_and(|l| l.side_cameras);
-        let cameras: &[&str] = if side { &["center", "left", "right"] } else { &["center"] };
-        RecordingSetup {
-            model: self.model.as_ref().map(|m| m.path.clone()),
-            speed_cap_mph: self.speed_cap_mph,
-            set_speed_mph: steering_only.then_some(self.set_speed_mph),
-            cameras: cameras.iter().map(|c| (*c).to_owned()).collect(),
         }
     }
 

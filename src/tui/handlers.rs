@@ -3,6 +3,7 @@
 
 use super::app::{App, CameraView, Command, DISCARD_S, ModelState, Recording};
 use super::control::Mode;
+use super::event_log::LOG_SCROLL_STEP;
 use crate::dagger::{PRE_INTERVENTION_S, before_intervention_tag, intervention_tag};
 use crate::input::Action;
 use crate::input::gamepad::PadEvent;
@@ -44,15 +45,6 @@ impl App {
                 }
                 out.extend(commands.into_iter().map(Command::Link));
             }
-            Action::HoldSpeed => {
-                let speed = self.speed_mph();
-                out.extend(self.control.toggle_hold(speed).map(Command::Link));
-                match self.control.hold_mph {
-                    Some(mph) => self.say(format!("holding {mph:.0} mph: steer; a pedal lets go")),
-                    None if speed < 2.0 => self.say("hold speed: get moving first"),
-                    None => self.say("speed hold off: the pedals drive"),
-                }
-            }
             Action::ToggleRecording => match self.recording {
                 Recording::Off => {
                     self.recording = Recording::Starting;
@@ -78,36 +70,12 @@ impl App {
                 }
                 _ => self.say("bookmarks mark recorded frames: start recording first"),
             },
-            Action::Pause if !self.controls_sim() => {
-                self.say("the Unity sim cannot be paused from pitwall: pause it in the sim");
-            }
-            Action::Pause => {
-                self.paused = !self.paused;
-                self.say(if self.paused { "paused" } else { "resumed" });
-                out.push(Command::Link(LinkCommand::Pause(self.paused)));
-            }
-            Action::ResetCar if !self.controls_sim() => {
-                self.say("the Unity sim cannot reset the car from pitwall: reset it in the sim");
-            }
-            Action::ResetCar => {
-                self.say("car reset to the centerline, at rest");
-                out.push(Command::Link(LinkCommand::ResetCar));
-            }
-            Action::LogOlder if self.show_help => {
-                self.help_scroll = self.help_scroll.saturating_sub(super::app::LOG_SCROLL_STEP)
-            }
-            Action::LogNewer if self.show_help => self.help_scroll += super::app::LOG_SCROLL_STEP,
-            Action::LogOlder => {
-                self.log_scroll = (self.log_scroll + super::app::LOG_SCROLL_STEP)
-                    .min(self.log.len().saturating_sub(1));
-            }
-            Action::LogNewer => {
-                self.log_scroll = self.log_scroll.saturating_sub(super::app::LOG_SCROLL_STEP);
-            }
-            Action::Dismiss => {
-                self.verdict = None;
-                self.show_help = false;
-            }
+            Action::HoldSpeed
+            | Action::Pause
+            | Action::ResetCar
+            | Action::LogOlder
+            | Action::LogNewer
+            | Action::Dismiss => self.aid_action(action, out),
             Action::SpeedCapUp | Action::SpeedCapDown => {
                 let step =
                     if action == Action::SpeedCapUp { SPEED_STEP_MPH } else { -SPEED_STEP_MPH };
@@ -144,6 +112,49 @@ impl App {
                 out.push(Command::Quit);
             }
             // Driving keys act through the keyboard ramps; review's actions mean nothing here.
+            _ => {}
+        }
+    }
+
+    /// The speed hold, pause and reset, and the event log's keys.
+    fn aid_action(&mut self, action: Action, out: &mut Vec<Command>) {
+        match action {
+            Action::HoldSpeed => {
+                let speed = self.speed_mph();
+                out.extend(self.control.toggle_hold(speed).map(Command::Link));
+                match self.control.hold_mph {
+                    Some(mph) => self.say(format!("holding {mph:.0} mph: steer; a pedal lets go")),
+                    None if speed < 2.0 => self.say("hold speed: get moving first"),
+                    None => self.say("speed hold off: the pedals drive"),
+                }
+            }
+            Action::Pause if !self.controls_sim() => {
+                self.say("the Unity sim cannot be paused from pitwall: pause it in the sim");
+            }
+            Action::Pause => {
+                self.paused = !self.paused;
+                self.say(if self.paused { "paused" } else { "resumed" });
+                out.push(Command::Link(LinkCommand::Pause(self.paused)));
+            }
+            Action::ResetCar if !self.controls_sim() => {
+                self.say("the Unity sim cannot reset the car from pitwall: reset it in the sim");
+            }
+            Action::ResetCar => {
+                self.say("car reset to the centerline, at rest");
+                out.push(Command::Link(LinkCommand::ResetCar));
+            }
+            // While the help is shown the log's keys scroll it instead.
+            Action::LogOlder if self.show_help => {
+                self.help_scroll = self.help_scroll.saturating_sub(LOG_SCROLL_STEP);
+            }
+            Action::LogNewer if self.show_help => {
+                self.help_scroll = (self.help_scroll + LOG_SCROLL_STEP).min(Action::ALL.len());
+            }
+            Action::LogOlder | Action::LogNewer => self.scroll_log(action == Action::LogOlder),
+            Action::Dismiss => {
+                self.verdict = None;
+                self.show_help = false;
+            }
             _ => {}
         }
     }
@@ -223,7 +234,7 @@ impl App {
         self.timing.frames_received += 1;
         if let Some(latency) = frame.input_latency_s {
             self.timing.input_latency_s = Some(latency);
-            super::app::push_sample(&mut self.timing.input_latency_samples, latency);
+            super::timing::push_sample(&mut self.timing.input_latency_samples, latency);
         }
         if let Some(c) = &frame.frame.cameras.center {
             self.camera = Some(CameraView {

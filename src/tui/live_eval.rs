@@ -7,8 +7,9 @@
 //! evaluation can be reviewed at the frame where it failed (`F`), and `r` goes straight back to
 //! driving with recording on.
 
-use super::app::{App, Command, Recording, Verdict};
+use super::app::{App, Command, Recording};
 use super::control::Mode;
+use super::event_log::Verdict;
 use crate::eval::{EvalReport, LapSummary, judge};
 use crate::link::LinkFrame;
 

@@ -9,6 +9,7 @@
 pub mod app;
 pub mod control;
 pub mod event;
+pub mod event_log;
 mod handlers;
 pub mod history;
 pub mod laps;
@@ -18,6 +19,7 @@ pub mod screens;
 pub mod session;
 pub mod terminal;
 pub mod theme;
+pub mod timing;
 pub mod training;
 pub mod widgets;
 pub mod workspace;

@@ -65,14 +65,15 @@ const MAX_FPS: f64 = 30.0;
 
 /// Runs the drive screen until the user quits.
 pub fn run(options: &DriveOptions) -> anyhow::Result<()> {
+    // Everything that can fail on bad input fails here, before the screen changes, and with
+    // or without a terminal.
+    let keymap = Keymap::for_user(options.keymap.clone())?;
+    let track = Track::resolve(&options.track)?;
     if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
         bail!(
             "the drive screen needs a terminal; headless work has `pitwall record`, `serve` and `train`"
         );
     }
-    // Everything that can fail on bad input fails here, before the screen changes.
-    let keymap = Keymap::for_user(options.keymap.clone())?;
-    let track = Track::resolve(&options.track)?;
     let camera = camera_pane(options.graphics);
     let mut terminal = super::terminal::enter().context("cannot set up the terminal")?;
     let result = drive(&mut terminal, options, keymap, &track, camera, Inputs::Devices).map(drop);

@@ -9,32 +9,11 @@ use crate::recording::edits::{Edit, Labels, Smoothing};
 
 impl ReviewApp {
     pub(super) fn action(&mut self, t: f64, action: Action, out: &mut Vec<ReviewCommand>) {
-        // While the help is shown, page up and down scroll it.
-        if self.show_help && matches!(action, Action::Forward10s | Action::Back10s) {
-            self.help_scroll = if action == Action::Forward10s {
-                self.help_scroll.saturating_sub(5)
-            } else {
-                (self.help_scroll + 5).min(Action::ALL.len())
-            };
+        if self.scroll_help(action) {
             return;
         }
         if is_navigation(action) {
-            self.playback = None;
-            let seconds = match action {
-                Action::Back1s => -1.0,
-                Action::Forward1s => 1.0,
-                Action::Back10s => -10.0,
-                Action::Forward10s => 10.0,
-                _ => 0.0,
-            };
-            let target = match action {
-                Action::StepBack => self.cursor.saturating_sub(1),
-                Action::StepForward => self.cursor + 1,
-                Action::FirstFrame => 0,
-                Action::LastFrame => self.len().saturating_sub(1),
-                _ => self.frame_at(self.time_of(self.cursor) + seconds + 1e-6),
-            };
-            self.seek(target, out);
+            self.navigate(action, out);
             return;
         }
         match action {
@@ -117,6 +96,39 @@ impl ReviewApp {
             }
             _ => {}
         }
+    }
+
+    /// Moves the cursor by a navigation action (and stops playback).
+    fn navigate(&mut self, action: Action, out: &mut Vec<ReviewCommand>) {
+        self.playback = None;
+        let seconds = match action {
+            Action::Back1s => -1.0,
+            Action::Forward1s => 1.0,
+            Action::Back10s => -10.0,
+            Action::Forward10s => 10.0,
+            _ => 0.0,
+        };
+        let target = match action {
+            Action::StepBack => self.cursor.saturating_sub(1),
+            Action::StepForward => self.cursor + 1,
+            Action::FirstFrame => 0,
+            Action::LastFrame => self.len().saturating_sub(1),
+            _ => self.frame_at(self.time_of(self.cursor) + seconds + 1e-6),
+        };
+        self.seek(target, out);
+    }
+
+    /// While the help is shown, page up and down scroll it; whether `action` did.
+    fn scroll_help(&mut self, action: Action) -> bool {
+        if !self.show_help || !matches!(action, Action::Forward10s | Action::Back10s) {
+            return false;
+        }
+        self.help_scroll = if action == Action::Forward10s {
+            self.help_scroll.saturating_sub(5)
+        } else {
+            (self.help_scroll + 5).min(Action::ALL.len())
+        };
+        true
     }
 
     fn playback_action(&mut self, t: f64, action: Action) {

@@ -56,15 +56,16 @@ pub fn describe(edit: &Edit) -> String {
 
 /// Runs the review screen until the user quits.
 pub fn run(options: &ReviewOptions) -> anyhow::Result<()> {
-    if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
-        bail!(
-            "the review screen needs a terminal; `pitwall info` and `pitwall export` work headless"
-        );
-    }
+    // Bad input is reported first, with or without a terminal.
     let keymap = Keymap::for_user(options.keymap.clone())?;
     let session = Session::open(&options.session)?;
     if session.frames.is_empty() {
         bail!("{}: the session has no frames", options.session.display());
+    }
+    if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
+        bail!(
+            "the review screen needs a terminal; `pitwall info` and `pitwall export` work headless"
+        );
     }
     let mut terminal = crate::tui::terminal::enter().context("cannot set up the terminal")?;
     let result =

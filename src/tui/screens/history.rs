@@ -117,7 +117,11 @@ fn model_name(path: &str) -> String {
 }
 
 fn plot(title: &str, points: &[(f64, f64)], area: Rect, buf: &mut Buffer) {
-    let title = format!("{title} vs training frames");
+    let title = if area.width < 50 {
+        format!("{title} vs frames")
+    } else {
+        format!("{title} vs training frames")
+    };
     if points.is_empty() {
         Paragraph::new("no model has passed the protocol yet")
             .style(theme::LABEL)

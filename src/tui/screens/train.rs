@@ -36,12 +36,13 @@ use crate::tui::widgets::text::wrap;
 
 /// Draws the whole train screen.
 pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
+    let narrow = area.width < 100;
     let [title, top, middle, progress, keys] = Layout::vertical([
         Constraint::Length(1),
-        Constraint::Length(8),
+        Constraint::Length(if narrow { 9 } else { 8 }),
         Constraint::Min(8),
         Constraint::Length(4),
-        Constraint::Length(1),
+        Constraint::Length(if narrow { 2 } else { 1 }),
     ])
     .areas(area);
     render_title(app, title, buf);
@@ -78,7 +79,14 @@ fn render_title(app: &App, area: Rect, buf: &mut Buffer) {
         Span::styled(" pitwall ", theme::TITLE),
         Span::styled("│ train │ ", theme::LABEL),
         Span::styled(phase, style),
-        Span::styled("   (the simulator is paused while this screen is open)", theme::LABEL),
+        Span::styled(
+            if area.width < 100 {
+                "   (the sim is paused here)"
+            } else {
+                "   (the simulator is paused while this screen is open)"
+            },
+            theme::LABEL,
+        ),
     ]))
     .render(area, buf);
 }
@@ -135,22 +143,32 @@ fn render_settings(app: &App, area: Rect, buf: &mut Buffer) {
         (None, crate::train::Stage::Throttle) => "load a model first".into(),
         _ => "fresh weights".into(),
     };
-    let row = |label: &str, value: String| {
-        Line::from(vec![
-            Span::styled(format!("{label:<11}"), theme::LABEL),
-            Span::styled(value, theme::VALUE),
-        ])
+    let label_width = if inner.width < 36 { 7 } else { 11 };
+    let value_width = usize::from(inner.width.saturating_sub(label_width as u16));
+    let row = |label: &str, value: String| -> Vec<Line<'static>> {
+        wrap(&value, value_width)
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let label = if i == 0 { label } else { "" };
+                Line::from(vec![
+                    Span::styled(format!("{label:<label_width$}"), theme::LABEL),
+                    Span::styled(v, theme::VALUE),
+                ])
+            })
+            .collect()
     };
-    let mut lines = vec![
+    let mut lines = [
         row("stage", stage_name(screen.stage).into()),
         row("epochs", format!("{} per stage", screen.epochs)),
         row("data", format!("{chosen} session(s), {frames} frames")),
-        row("start from", start),
+        row(if label_width < 11 { "from" } else { "start from" }, start),
         row("recipe", recipe()),
-    ];
+    ]
+    .concat();
     if let Some(Phase::Finished { path, .. }) = app.train.run.as_ref().map(|r| &r.phase) {
         let name = path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-        lines.push(row("model", name));
+        lines.extend(row("model", name));
     }
     Paragraph::new(lines).render(inner, buf);
 }
@@ -302,5 +320,5 @@ fn render_keys(app: &App, area: Rect, buf: &mut Buffer) {
         spans.push(Span::styled(format!(" {} ", key(action)), theme::VALUE));
         spans.push(Span::styled(format!("{what} "), theme::LABEL));
     }
-    Paragraph::new(Line::from(spans)).render(area, buf);
+    Paragraph::new(Line::from(spans)).wrap(ratatui::widgets::Wrap { trim: true }).render(area, buf);
 }

@@ -70,7 +70,7 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
             Span::styled(format!("lap {} ", i + 1), theme::LABEL),
             Span::styled(format!("{:6.2} s", lap.time_s), theme::VALUE),
             Span::styled(
-                format!("  edge {}  crash {}", lap.edge_excursions, lap.collisions),
+                format!(" edge {} crash {}", lap.edge_excursions, lap.collisions),
                 theme::LABEL,
             ),
         ]));

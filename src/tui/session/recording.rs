@@ -7,8 +7,9 @@ use super::Loop;
 use crate::recording::clock::{self, Civil};
 use crate::recording::journal::Journal;
 use crate::recording::{Recorder, SessionInfo};
-use crate::tui::app::{App, RecordingSetup};
+use crate::tui::app::App;
 use crate::tui::event::Event;
+use crate::tui::event_log::RecordingSetup;
 
 impl Loop {
     pub(super) fn start_recording(&mut self, setup: RecordingSetup) {
