@@ -131,14 +131,17 @@ fn a_held_key_ramps_the_command_sent_to_the_sim_and_a_released_one_lets_go() {
 fn with_release_events_a_key_is_held_exactly_until_released() {
     let mut app = app();
     app.update(0.0, Event::KeyboardEnhancement(true));
+    let driving = app.keymap.driving;
+    let full_lock_s = 1.0 / driving.steer_rate;
     app.update(1.0, press(KeyCode::Left));
-    app.update(2.0, Event::Tick);
-    assert_eq!(app.control.expert.steering, -1.0, "held for a second with no repeats");
-    app.update(2.0, release(KeyCode::Left));
-    app.update(2.1, Event::Tick);
+    app.update(1.0 + full_lock_s, Event::Tick);
+    assert_eq!(app.control.expert.steering, -1.0, "held to full lock with no repeats");
+    app.update(1.0 + full_lock_s, release(KeyCode::Left));
+    app.update(1.1 + full_lock_s, Event::Tick);
+    let expected = -1.0 + 0.1 * driving.steer_return_rate;
     assert!(
-        (app.control.expert.steering + 0.6).abs() < 1e-9,
-        "returns at 4/s: {}",
+        (app.control.expert.steering - expected).abs() < 1e-6,
+        "returns at steer_return_rate: {}",
         app.control.expert.steering
     );
 }

@@ -23,7 +23,7 @@ impl Tmux {
             .arg(command)
             .env_remove("TMUX")
             .status()
-            .expect("tmux must be installed (.ci/run installs it)");
+            .expect("tmux must be installed (bash scripts/test.sh installs it)");
         assert!(status.success(), "tmux new-session failed");
         Self { name }
     }
@@ -267,7 +267,7 @@ fn train_from_the_drive_screen_and_load_the_model_in_a_real_terminal() {
     tmux.keys(&["L"]);
     tmux.keys(&["Escape"]);
     let pane = tmux.wait_for("the model on the drive screen", wait, |p| {
-        p.contains("model loaded: model-") && p.contains("built-in speedway")
+        p.contains("model loaded: model-") && p.contains("│ speedway │")
     });
     assert!(!pane.contains("│ train │"), "{pane}");
     tmux.keys(&["q"]);

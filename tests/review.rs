@@ -246,9 +246,11 @@ fn overdub_records_the_drivers_new_steering_frame_by_frame() {
     };
     assert_eq!(*range, FrameRange::new(10, 20));
     assert_eq!(values.len(), 10);
+    // Ten frames, 0.9 s of holding after the first: a steer_rate ramp.
+    let ramp = 0.9 * app.keymap.driving.steer_rate;
     assert!(
-        values.windows(2).all(|w| w[1] >= w[0]) && values[9] > 0.9,
-        "the held key ramps: {values:?}"
+        values.windows(2).all(|w| w[1] >= w[0]) && values[9] - values[0] > 0.9 * ramp,
+        "the held key ramps at steer_rate: {values:?}"
     );
 }
 

@@ -2,8 +2,9 @@
 //! here on localhost (as root, every path under a scratch folder), the tiny study's two cells
 //! submitted as an array job with sbatch, run by slurmd, and reported.
 //!
-//! `.ci/run` installs Debian's `slurm-wlm` and `munge`. Without them (or without root) the
-//! test says so on stderr and passes on a developer's machine; under `CI=true` it fails.
+//! `bash scripts/test.sh` (the README's test command) installs Debian's `slurm-wlm` and
+//! `munge`. Without them (or without root) the test says so on stderr and passes on a
+//! developer's machine; under `CI=true` it fails.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -137,7 +138,7 @@ fn a_study_runs_as_a_slurm_array_job() {
             std::env::var("CI").as_deref() != Ok("true"),
             "{why}: under CI=true that is a failure"
         );
-        eprintln!("SKIPPED: {why}; `.ci/run` installs them");
+        eprintln!("SKIPPED: {why}; `bash scripts/test.sh` installs them");
         return;
     }
     let scratch = tempfile::tempdir().unwrap();

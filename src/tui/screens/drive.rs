@@ -326,15 +326,23 @@ fn render_status(app: &App, area: Rect, buf: &mut Buffer) {
         (None, Some(_)) => "pad: unavailable".into(),
         (None, None) => "pad: none".into(),
     };
-    let model = if app.model.is_some() {
-        format!(" │ model {}", ms(t.model_latency_s))
-    } else {
-        String::new()
+    // In screen order, each with its rank: where the width is short the lowest ranks go first,
+    // so a narrow terminal keeps the frame rate, the keyboard mode and the way to help.
+    let mut parts: Vec<(u8, String)> =
+        vec![(0, link), (3, format!("key→sim {}", ms(t.input_latency_s)))];
+    if app.model.is_some() {
+        parts.push((4, format!("model {}", ms(t.model_latency_s))));
+    }
+    parts.extend([(5, format!("draw {}", ms(t.redraw_s))), (1, keys.to_owned()), (6, pad)]);
+    parts.push((2, "? help".to_owned()));
+    let joined = |parts: &[(u8, String)]| {
+        let texts: Vec<&str> = parts.iter().map(|(_, p)| p.as_str()).collect();
+        format!(" {}", texts.join(" │ "))
     };
-    let text = format!(
-        " {link} │ key→sim {}{model} │ draw {} │ {keys} │ {pad} │ ? help",
-        ms(t.input_latency_s),
-        ms(t.redraw_s)
-    );
+    while parts.len() > 1 && joined(&parts).chars().count() > usize::from(area.width) {
+        let lowest = parts.iter().enumerate().max_by_key(|(_, (rank, _))| *rank).map(|(i, _)| i);
+        parts.remove(lowest.unwrap_or(0));
+    }
+    let text = joined(&parts);
     Paragraph::new(Span::styled(text, theme::LABEL)).render(area, buf);
 }
