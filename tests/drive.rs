@@ -513,10 +513,10 @@ fn evaluate_runs_the_protocol_live_from_the_next_crossing() {
 
     // A collision in the second timed lap fails it at once. The run is recorded, so that the
     // failure can be reviewed where it happened.
-    assert!(matches!(&app.verdict, Some(v) if v.pass && v.text.contains("PASS")), "pinned");
+    assert!(matches!(&app.log.verdict, Some(v) if v.pass && v.text.contains("PASS")), "pinned");
     let out = app.update(20.0, char_key('e'));
     assert!(out.iter().any(|c| matches!(c, Command::StartRecording(_))), "{out:?}");
-    assert!(app.verdict.is_none(), "a new evaluation clears the last verdict");
+    assert!(app.log.verdict.is_none(), "a new evaluation clears the last verdict");
     app.update(20.05, Event::RecordingStarted(PathBuf::from("recordings/eval")));
     feed(&mut app, vec![lap_record(91.0, 0)]);
     feed(&mut app, vec![lap_record(91.0, 0)]);
@@ -530,7 +530,9 @@ fn evaluate_runs_the_protocol_live_from_the_next_crossing() {
         _ => None,
     });
     assert_eq!(report.unwrap().verdict.reason, "collision in lap 2");
-    assert!(matches!(&app.verdict, Some(v) if !v.pass && v.text.contains("collision in lap 2")));
+    assert!(
+        matches!(&app.log.verdict, Some(v) if !v.pass && v.text.contains("collision in lap 2"))
+    );
     assert!(app.log.iter().any(|(_, m)| m.starts_with("collision in lap")), "{:?}", app.log);
     assert!(out.iter().any(|c| matches!(c, Command::StopRecording)), "{out:?}");
     // Frames 0 and 1 were the warm-up and the first timed lap; the crash is frame 2.
@@ -715,14 +717,14 @@ fn the_event_log_logs_collisions_and_edges_and_scrolls_back_to_them() {
             break;
         }
     }
-    assert!(shown && app.log_scroll > 0, "page up scrolls back to the collision");
+    assert!(shown && app.log.scroll > 0, "page up scrolls back to the collision");
     assert!(text_of(&screen(&app, 80, 24)).contains("newer below"));
     // A new line does not move a log scrolled back; page down returns to the latest.
-    let before = app.log_scroll;
+    let before = app.log.scroll;
     app.update(4.0, char_key('b'));
-    assert_eq!(app.log_scroll, before + 1);
+    assert_eq!(app.log.scroll, before + 1);
     for i in 0..10 {
         app.update(4.1 + f64::from(i) * 0.01, press(KeyCode::PageDown));
     }
-    assert_eq!(app.log_scroll, 0);
+    assert_eq!(app.log.scroll, 0);
 }

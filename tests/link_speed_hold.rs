@@ -16,9 +16,8 @@ fn next_speed(rx: &Receiver<LinkEvent>) -> f64 {
     let deadline = Instant::now() + Duration::from_secs(10);
     loop {
         let left = deadline.saturating_duration_since(Instant::now());
-        match rx.recv_timeout(left).expect("frames keep coming") {
-            LinkEvent::Frame(f) => return f.frame.speed_mph,
-            _ => continue,
+        if let LinkEvent::Frame(f) = rx.recv_timeout(left).expect("frames keep coming") {
+            return f.frame.speed_mph;
         }
     }
 }

@@ -9,7 +9,7 @@ use crossterm::event::{KeyEvent, KeyEventKind};
 
 use super::control::{Control, Mode};
 use super::event::Event;
-use super::event_log::Verdict;
+use super::event_log::EventLog;
 use super::laps::LapPanel;
 pub use super::timing::Timing;
 use super::timing::push_sample;
@@ -27,7 +27,7 @@ pub enum Command {
     /// Send to the simulator link.
     Link(LinkCommand),
     /// Start a new session in the workspace, with what is true as it starts.
-    StartRecording(super::event_log::RecordingSetup),
+    StartRecording(super::recording_setup::RecordingSetup),
     /// Hand a frame to the recorder.
     Record(Box<RecordedFrame>),
     /// Close the session cleanly.
@@ -150,12 +150,8 @@ pub struct App {
     pub pad_error: Option<String>,
     /// Timing.
     pub timing: Timing,
-    /// Recent messages with their time on [`App::clock`], newest last.
-    pub log: VecDeque<(f64, String)>,
-    /// Lines the event log is scrolled back by (0: the latest are shown).
-    pub log_scroll: usize,
-    /// The last evaluation's verdict, until dismissed.
-    pub verdict: Option<Verdict>,
+    /// The event log, stamped on [`App::clock`].
+    pub log: EventLog,
     /// Help overlay shown.
     pub show_help: bool,
     /// Lines the help overlay is scrolled down by.
@@ -206,9 +202,7 @@ impl App {
             pads: Vec::new(),
             pad_error: None,
             timing: Timing::default(),
-            log: VecDeque::new(),
-            log_scroll: 0,
-            verdict: None,
+            log: EventLog::default(),
             show_help: false,
             help_scroll: 0,
             show_calibration: false,
@@ -222,6 +216,23 @@ impl App {
             frame_t: 0.0,
             quitting: false,
         }
+    }
+
+    /// Adds a line to the event log, stamped with [`App::clock`].
+    pub fn say(&mut self, message: impl Into<String>) {
+        let at = self.clock();
+        self.log.push(at, message.into());
+    }
+
+    /// The event log's one clock: simulation time when the simulator is pitwall's own (it
+    /// pauses with the sim, and lap times read on it), else wall time since pitwall started.
+    pub fn clock(&self) -> f64 {
+        if self.clock_is_sim_time() { self.frame_t } else { self.now }
+    }
+
+    /// Whether [`App::clock`] is simulation time.
+    pub fn clock_is_sim_time(&self) -> bool {
+        self.link.as_ref().is_some_and(|l| l.truth)
     }
 
     /// The car's speed in the latest frame, mph.

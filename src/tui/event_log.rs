@@ -1,22 +1,13 @@
-//! The drive screen's event log and what the screen says about a recording as it starts: lines
-//! stamped on one clock, scrolled back and forth, the last verdict pinned until dismissed; and
-//! the `session.toml` facts taken from the app's state rather than the command line's.
+//! The drive screen's event log: lines stamped on one clock (the app decides which), scrolled
+//! back and forth by the reader, and the last evaluation's verdict pinned above them until
+//! dismissed. Plain data: the app pushes, the screen reads.
 
-use super::app::App;
+use std::collections::VecDeque;
 
-/// What a recording's `session.toml` says about how it was driven, from the app's state at its
-/// first frame rather than the command line's.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RecordingSetup {
-    /// The model loaded (it drives autonomous frames), if any.
-    pub model: Option<String>,
-    /// The speed cap in force, mph.
-    pub speed_cap_mph: f64,
-    /// The cruise control's set speed, when a steering-only model holds it.
-    pub set_speed_mph: Option<f64>,
-    /// The cameras that will be written.
-    pub cameras: Vec<String>,
-}
+/// Lines kept; older ones are dropped.
+const LINES: usize = 500;
+/// Lines one press of the log's scroll keys moves.
+pub const SCROLL_STEP: usize = 5;
 
 /// The evaluation verdict pinned above the event log until dismissed.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,58 +18,85 @@ pub struct Verdict {
     pub text: String,
 }
 
-const LOG_LINES: usize = 500;
-/// Lines one press of the log's scroll keys moves.
-pub const LOG_SCROLL_STEP: usize = 5;
+/// Recent messages with their times, newest last.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct EventLog {
+    lines: VecDeque<(f64, String)>,
+    /// Lines the view is scrolled back by (0: the latest are shown).
+    pub scroll: usize,
+    /// The last evaluation's verdict, until dismissed.
+    pub verdict: Option<Verdict>,
+}
 
-impl App {
-    /// Adds a line to the event log, stamped with [`App::clock`]. A log scrolled back stays
-    /// where it is.
-    pub fn say(&mut self, message: impl Into<String>) {
-        if self.log.len() == LOG_LINES {
-            self.log.pop_front();
+impl EventLog {
+    /// Adds a line at time `at`. A view scrolled back stays on the lines it shows.
+    pub fn push(&mut self, at: f64, message: String) {
+        if self.lines.len() == LINES {
+            self.lines.pop_front();
         }
-        let at = self.clock();
-        self.log.push_back((at, message.into()));
-        if self.log_scroll > 0 {
-            self.log_scroll = (self.log_scroll + 1).min(self.log.len() - 1);
-        }
-    }
-
-    /// The event log's one clock: simulation time when the simulator is pitwall's own (it
-    /// pauses with the sim, and lap times read on it), else wall time since pitwall started.
-    pub fn clock(&self) -> f64 {
-        match &self.link {
-            Some(link) if link.truth => self.frame_t,
-            _ => self.now,
+        self.lines.push_back((at, message));
+        if self.scroll > 0 {
+            self.scroll = (self.scroll + 1).min(self.lines.len() - 1);
         }
     }
 
-    /// Whether [`App::clock`] is simulation time.
-    pub fn clock_is_sim_time(&self) -> bool {
-        self.link.as_ref().is_some_and(|l| l.truth)
-    }
-
-    /// What the next recording's `session.toml` should say (`all_cameras`: whether the left
-    /// and right cameras are written too).
-    pub fn recording_setup(&self, all_cameras: bool) -> RecordingSetup {
-        let steering_only = self.model.as_ref().is_some_and(|m| m.heads == "steering");
-        let side = all_cameras && self.link.as_ref().is_some_and(|l| l.side_cameras);
-        let cameras: &[&str] = if side { &["center", "left", "right"] } else { &["center"] };
-        RecordingSetup {
-            model: self.model.as_ref().map(|m| m.path.clone()),
-            speed_cap_mph: self.speed_cap_mph,
-            set_speed_mph: steering_only.then_some(self.set_speed_mph),
-            cameras: cameras.iter().map(|c| (*c).to_owned()).collect(),
-        }
-    }
-
-    /// Scrolls the log back (`older`) or forward by [`LOG_SCROLL_STEP`] lines.
-    pub(super) fn scroll_log(&mut self, older: bool) {
-        self.log_scroll = if older {
-            (self.log_scroll + LOG_SCROLL_STEP).min(self.log.len().saturating_sub(1))
+    /// Scrolls back (`older`) or forward by [`SCROLL_STEP`] lines.
+    pub fn scroll_by(&mut self, older: bool) {
+        self.scroll = if older {
+            (self.scroll + SCROLL_STEP).min(self.lines.len().saturating_sub(1))
         } else {
-            self.log_scroll.saturating_sub(LOG_SCROLL_STEP)
+            self.scroll.saturating_sub(SCROLL_STEP)
         };
+    }
+
+    /// Every line kept, oldest first.
+    pub fn iter(&self) -> std::collections::vec_deque::Iter<'_, (f64, String)> {
+        self.lines.iter()
+    }
+
+    /// The newest line.
+    pub fn back(&self) -> Option<&(f64, String)> {
+        self.lines.back()
+    }
+
+    /// Lines kept.
+    pub fn len(&self) -> usize {
+        self.lines.len()
+    }
+
+    /// True before the first line.
+    pub fn is_empty(&self) -> bool {
+        self.lines.is_empty()
+    }
+}
+
+impl<'a> IntoIterator for &'a EventLog {
+    type Item = &'a (f64, String);
+    type IntoIter = std::collections::vec_deque::Iter<'a, (f64, String)>;
+
+    fn into_iter(self) -> Self::IntoIter {
+        self.lines.iter()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_scrolled_view_stays_put_and_the_oldest_lines_go() {
+        let mut log = EventLog::default();
+        for i in 0..LINES + 3 {
+            log.push(i as f64, format!("line {i}"));
+        }
+        assert_eq!(log.len(), LINES);
+        assert_eq!(log.iter().next().unwrap().1, "line 3");
+        log.scroll_by(true);
+        assert_eq!(log.scroll, SCROLL_STEP);
+        log.push(0.0, "new".into());
+        assert_eq!(log.scroll, SCROLL_STEP + 1, "the view keeps its lines");
+        log.scroll_by(false);
+        log.scroll_by(false);
+        assert_eq!(log.scroll, 0);
     }
 }

@@ -3,7 +3,7 @@
 
 use super::app::{App, CameraView, Command, DISCARD_S, ModelState, Recording};
 use super::control::Mode;
-use super::event_log::LOG_SCROLL_STEP;
+use super::event_log::SCROLL_STEP;
 use crate::dagger::{PRE_INTERVENTION_S, before_intervention_tag, intervention_tag};
 use crate::input::Action;
 use crate::input::gamepad::PadEvent;
@@ -145,14 +145,14 @@ impl App {
             }
             // While the help is shown the log's keys scroll it instead.
             Action::LogOlder if self.show_help => {
-                self.help_scroll = self.help_scroll.saturating_sub(LOG_SCROLL_STEP);
+                self.help_scroll = self.help_scroll.saturating_sub(SCROLL_STEP);
             }
             Action::LogNewer if self.show_help => {
-                self.help_scroll = (self.help_scroll + LOG_SCROLL_STEP).min(Action::ALL.len());
+                self.help_scroll = (self.help_scroll + SCROLL_STEP).min(Action::ALL.len());
             }
-            Action::LogOlder | Action::LogNewer => self.scroll_log(action == Action::LogOlder),
+            Action::LogOlder | Action::LogNewer => self.log.scroll_by(action == Action::LogOlder),
             Action::Dismiss => {
-                self.verdict = None;
+                self.log.verdict = None;
                 self.show_help = false;
             }
             _ => {}

@@ -5,7 +5,9 @@
 //!
 //! The run is recorded (center camera) unless a recording is already on, so that a failed
 //! evaluation can be reviewed at the frame where it failed (`F`), and `r` goes straight back to
-//! driving with recording on.
+//! driving with recording on. What such a recording's `session.toml` says, for this run and for
+//! `r`, comes from [`App::recording_setup`]: the model and speeds in force, and the cameras
+//! actually written.
 
 use super::app::{App, Command, Recording};
 use super::control::Mode;
@@ -104,7 +106,7 @@ impl App {
             out.push(Command::StartRecording(self.recording_setup(false)));
         }
         self.failed_eval = None;
-        self.verdict = None;
+        self.log.verdict = None;
         self.evaluation = Some(LiveEval {
             recorded,
             failure_frame: None,
@@ -172,7 +174,7 @@ impl App {
             summary.edge_excursions
         );
         self.say(text.clone());
-        self.verdict = Some(Verdict { pass: verdict.pass, text });
+        self.log.verdict = Some(Verdict { pass: verdict.pass, text });
         let steering_only = self.model.as_ref().is_some_and(|m| m.heads == "steering");
         let report = EvalReport {
             model: self.model.as_ref().map(|m| m.path.clone()).unwrap_or_default(),
@@ -211,6 +213,22 @@ impl App {
             let speed = Some(self.speed_mph());
             out.extend(self.control.disengage(speed).into_iter().map(Command::Link));
         }
+    }
+
+    /// What the next recording's `session.toml` should say (`all_cameras`: whether the left
+    /// and right cameras are to be written too, where the simulator has them).
+    pub(super) fn recording_setup(
+        &self,
+        all_cameras: bool,
+    ) -> super::recording_setup::RecordingSetup {
+        let model = self.model.as_ref().map(|m| (m.path.clone(), m.heads == "steering"));
+        let side = all_cameras && self.link.as_ref().is_some_and(|l| l.side_cameras);
+        super::recording_setup::RecordingSetup::new(
+            model,
+            self.speed_cap_mph,
+            self.set_speed_mph,
+            side,
+        )
     }
 
     /// Closes the recording the evaluation started.

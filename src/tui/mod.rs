@@ -14,6 +14,7 @@ mod handlers;
 pub mod history;
 pub mod laps;
 pub mod live_eval;
+pub mod recording_setup;
 pub mod review;
 pub mod screens;
 pub mod session;

@@ -262,8 +262,8 @@ fn render_model(app: &App, area: Rect, buf: &mut Buffer) {
 
 fn render_log(app: &App, area: Rect, buf: &mut Buffer) {
     let clock = if app.clock_is_sim_time() { "sim s" } else { "wall s" };
-    let scrolled = if app.log_scroll > 0 {
-        format!(" · {} newer below: {} ", app.log_scroll, key_of(app, Action::LogNewer))
+    let scrolled = if app.log.scroll > 0 {
+        format!(" · {} newer below: {} ", app.log.scroll, key_of(app, Action::LogNewer))
     } else {
         String::new()
     };
@@ -272,7 +272,7 @@ fn render_log(app: &App, area: Rect, buf: &mut Buffer) {
         .title(Span::styled(format!(" events ({clock}){scrolled} "), theme::TITLE));
     let mut inner = block.inner(area);
     block.render(area, buf);
-    if let Some(verdict) = &app.verdict {
+    if let Some(verdict) = &app.log.verdict {
         let style = if verdict.pass { theme::PASS } else { theme::FAIL };
         let text = format!("{} · {} dismisses", verdict.text, key_of(app, Action::Dismiss));
         let pinned = wrap(&text, usize::from(inner.width));
@@ -285,7 +285,7 @@ fn render_log(app: &App, area: Rect, buf: &mut Buffer) {
     // Wrapped lines of the newest messages, bottom up, from the scroll position.
     let width = usize::from(inner.width.saturating_sub(8)).max(10);
     let mut lines: Vec<Line> = Vec::new();
-    let shown = app.log.len().saturating_sub(app.log_scroll);
+    let shown = app.log.len().saturating_sub(app.log.scroll);
     for (t, message) in app.log.iter().take(shown).rev() {
         let wrapped = wrap(message, width);
         for (i, text) in wrapped.into_iter().enumerate().rev() {

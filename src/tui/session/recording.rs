@@ -9,7 +9,7 @@ use crate::recording::journal::Journal;
 use crate::recording::{Recorder, SessionInfo};
 use crate::tui::app::App;
 use crate::tui::event::Event;
-use crate::tui::event_log::RecordingSetup;
+use crate::tui::recording_setup::RecordingSetup;
 
 impl Loop {
     pub(super) fn start_recording(&mut self, setup: RecordingSetup) {
