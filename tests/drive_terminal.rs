@@ -344,3 +344,33 @@ fn a_tap_nudges_and_a_held_key_reaches_full_lock_in_the_documented_time_in_tmux(
     tmux.keys(&["r"]);
     tmux.keys(&["q"]);
 }
+
+/// With the Unity sim and nothing connected: `p` says the sim cannot be paused from here (no
+/// PAUSED badge), and a recording started and stopped with no frame leaves no session behind.
+#[test]
+fn with_no_unity_sim_connected_a_recording_leaves_nothing_and_pause_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_pitwall");
+    let script = format!(
+        "'{bin}' --sim udacity --listen 127.0.0.1:0 --workspace ws; echo \"exit=$?\"; sleep 30"
+    );
+    let tmux = Tmux::start(dir.path(), &script, "unity");
+    let wait = Duration::from_secs(30);
+    tmux.wait_for("the drive screen", wait, |p| p.contains("Unity (127.0.0.1"));
+    tmux.keys(&["p"]);
+    let pane = tmux.wait_for("the pause answer", wait, |p| p.contains("cannot be paused"));
+    assert!(!pane.contains("PAUSED"), "{pane}");
+    tmux.keys(&["r"]);
+    tmux.wait_for("the recording", wait, |p| p.contains("recording into"));
+    tmux.keys(&["r"]);
+    tmux.wait_for("the empty session removed", wait, |p| p.contains("no frames recorded"));
+    tmux.keys(&["q"]);
+    tmux.wait_for("pitwall to exit", wait, |p| p.contains("exit=0"));
+    let left: Vec<_> = std::fs::read_dir(dir.path().join("ws"))
+        .map(|entries| entries.map(|e| e.unwrap().file_name()).collect())
+        .unwrap_or_default();
+    assert!(
+        left.iter().all(|name| !name.to_string_lossy().ends_with("_udacity")),
+        "no 0-frame session is left: {left:?}"
+    );
+}
