@@ -1,8 +1,10 @@
 //! Interop with the real Python stack that Udacity-era users run: python-socketio 4.6.1 with
 //! python-engineio 3.13.2 from PyPI, in a virtualenv this test creates (and keeps under the
 //! target directory). A Unity-like Python client drives `pitwall serve`, and a drive.py-style
-//! Python server drives `pitwall sim connect`. Skipped, with the reason printed, only when the
-//! package registry cannot be reached.
+//! Python server drives `pitwall sim connect`. When the package registry cannot be reached it
+//! fails under `CI=true` and elsewhere says it skipped, past the harness's capture.
+
+mod common;
 
 use std::io::{BufRead as _, BufReader};
 use std::net::{TcpListener, TcpStream, ToSocketAddrs};
@@ -50,9 +52,9 @@ fn make_venv() -> Option<PathBuf> {
         return Some(python);
     }
     if let Err(reason) = registry_reachable() {
-        println!(
-            "skipping the Python interop test: the package registry is unreachable ({reason})"
-        );
+        common::skip_or_fail(&format!(
+            "the Python interop test needs the package registry to build its venv ({reason})"
+        ));
         return None;
     }
     let _ = std::fs::remove_dir_all(&venv);

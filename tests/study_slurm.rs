@@ -6,6 +6,8 @@
 //! `munge`. Without them (or without root) the test says so on stderr and passes on a
 //! developer's machine; under `CI=true` it fails.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -134,11 +136,7 @@ fn a_study_runs_as_a_slurm_array_job() {
             if missing.is_empty() { "none".into() } else { missing.join(", ") },
             if root { "yes" } else { "no" }
         );
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "{why}: under CI=true that is a failure"
-        );
-        eprintln!("SKIPPED: {why}; `bash scripts/test.sh` installs them");
+        common::skip_or_fail(&format!("{why}; `bash scripts/test.sh` installs them"));
         return;
     }
     let scratch = tempfile::tempdir().unwrap();

@@ -91,3 +91,12 @@ pub fn write_session(dir: &Path, frames: u64) {
     }
     recorder.finish().unwrap();
 }
+
+/// A test's prerequisite is missing: under `CI=true` that fails the test with `why`; elsewhere
+/// the skip is written straight to the terminal's stderr, past the harness's capture, so that
+/// `cargo test` shows it beside the test's `ok`.
+pub fn skip_or_fail(why: &str) {
+    use std::io::Write as _;
+    assert!(std::env::var("CI").as_deref() != Ok("true"), "{why} (under CI=true this fails)");
+    let _ = writeln!(std::io::stderr(), "SKIPPED: {why}");
+}

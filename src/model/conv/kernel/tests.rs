@@ -9,6 +9,11 @@ use super::*;
 #[test]
 fn the_registers_elu_matches_libm() {
     if !simd() {
+        use std::io::Write as _;
+        // Past the harness's capture, so `cargo test` shows the skip; CI's machines have AVX2.
+        let why = "this CPU has no AVX2 and FMA: the registers' ELU is not used here";
+        assert!(std::env::var("CI").as_deref() != Ok("true"), "{why} (under CI=true this fails)");
+        let _ = writeln!(std::io::stderr(), "SKIPPED: {why}");
         return;
     }
     let mut worst: f64 = 0.0;
