@@ -728,3 +728,22 @@ fn the_event_log_logs_collisions_and_edges_and_scrolls_back_to_them() {
     }
     assert_eq!(app.log.scroll, 0);
 }
+
+/// `k` right after letting go of Up (which a repeat-only terminal still counts as held for a
+/// moment) holds the speed, and a later pedal gives it back, saying so.
+#[test]
+fn hold_speed_takes_the_feet_off_the_pedals_until_one_is_pressed() {
+    let mut app = app();
+    let mut f = sim_frame(0.0, Driver::Expert, Controls::default());
+    f.frame.speed_mph = 30.0;
+    app.update(0.5, Event::Link(LinkEvent::Frame(Box::new(f))));
+    app.update(1.0, press(KeyCode::Up));
+    let out = link_commands(&app.update(1.05, char_key('k')));
+    assert!(out.contains(&LinkCommand::HoldSpeed(Some(30.0))), "{out:?}");
+    let out = link_commands(&app.update(1.1, Event::Tick));
+    assert!(!out.contains(&LinkCommand::HoldSpeed(None)), "the released Up key lets it be");
+    assert_eq!(app.control.hold_mph, Some(30.0));
+    let out = link_commands(&app.update(3.0, press(KeyCode::Down)));
+    assert!(out.contains(&LinkCommand::HoldSpeed(None)), "{out:?}");
+    assert!(app.log.back().unwrap().1.contains("speed hold off"), "{:?}", app.log);
+}

@@ -253,6 +253,14 @@ impl KeyboardDriver {
         self.controls
     }
 
+    /// Lets go of throttle and brake (holding the speed means the foot is off the pedals, even
+    /// while a repeat-only terminal still counts a key just released as held).
+    pub fn release_pedals(&mut self, now: f64) {
+        self.advance(now);
+        self.holds[0] = Hold::default();
+        self.holds[1] = Hold::default();
+    }
+
     /// Whether the throttle or brake key is held at `now` (a takeover then stops holding the
     /// speed).
     pub fn pedal_held(&self, now: f64) -> bool {

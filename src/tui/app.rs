@@ -235,20 +235,6 @@ impl App {
         self.link.as_ref().is_some_and(|l| l.truth)
     }
 
-    /// The car's speed in the latest frame, mph.
-    pub fn speed_mph(&self) -> f64 {
-        self.last_frame.as_ref().map_or(0.0, |f| f.frame.speed_mph)
-    }
-
-    /// The speed a takeover keeps: the cruise control's set speed when the model steers only
-    /// (the speed it was holding), else the speed the car has.
-    fn takeover_speed_mph(&self) -> f64 {
-        match &self.model {
-            Some(m) if m.heads == "steering" => self.set_speed_mph,
-            _ => self.speed_mph(),
-        }
-    }
-
     /// Applies one event that happened at `t`; returns what the loop must do.
     pub fn update(&mut self, t: f64, event: Event) -> Vec<Command> {
         self.now = self.now.max(t);
@@ -321,6 +307,17 @@ impl App {
             (Mode::Autonomous, Mode::Intervening) => self.say("expert took over"),
             (Mode::Intervening, Mode::Autonomous) => self.say("handed back to the model"),
             _ => {}
+        }
+        for c in &commands {
+            match c {
+                LinkCommand::HoldSpeed(Some(mph)) => {
+                    self.say(format!("holding {mph:.0} mph until a pedal is touched"));
+                }
+                LinkCommand::HoldSpeed(None) if self.control.mode != Mode::Autonomous => {
+                    self.say("speed hold off: the pedals drive");
+                }
+                _ => {}
+            }
         }
         out.extend(commands.into_iter().map(Command::Link));
     }

@@ -183,9 +183,13 @@ impl Control {
         out
     }
 
-    /// The expert's own cruise: holds `mph` (or lets go when a speed is held already).
-    pub fn toggle_hold(&mut self, mph: f64) -> Option<LinkCommand> {
+    /// The expert's own cruise at `now`: holds `mph` (or lets go when a speed is held already).
+    /// Holding takes the feet off the pedals.
+    pub fn toggle_hold(&mut self, mph: f64, now: f64) -> Option<LinkCommand> {
         let next = if self.hold_mph.is_some() { None } else { speed_worth_holding(mph) };
+        if next.is_some() {
+            self.keyboard.release_pedals(now);
+        }
         self.set_hold(next)
     }
 

@@ -121,7 +121,7 @@ impl App {
         match action {
             Action::HoldSpeed => {
                 let speed = self.speed_mph();
-                out.extend(self.control.toggle_hold(speed).map(Command::Link));
+                out.extend(self.control.toggle_hold(speed, self.now).map(Command::Link));
                 match self.control.hold_mph {
                     Some(mph) => self.say(format!("holding {mph:.0} mph: steer; a pedal lets go")),
                     None if speed < 2.0 => self.say("hold speed: get moving first"),

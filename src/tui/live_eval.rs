@@ -206,6 +206,20 @@ impl App {
         }
     }
 
+    /// The car's speed in the latest frame, mph.
+    pub fn speed_mph(&self) -> f64 {
+        self.last_frame.as_ref().map_or(0.0, |f| f.frame.speed_mph)
+    }
+
+    /// The speed a takeover keeps: the cruise control's set speed when the model steers only
+    /// (the speed it was holding), else the speed the car has.
+    pub(super) fn takeover_speed_mph(&self) -> f64 {
+        match &self.model {
+            Some(m) if m.heads == "steering" => self.set_speed_mph,
+            _ => self.speed_mph(),
+        }
+    }
+
     /// Gives the car back to whoever drove before the evaluation: the expert at the speed the
     /// car has (held until a pedal is touched), or the model, which goes on driving.
     fn return_the_car(&mut self, e: &LiveEval, out: &mut Vec<Command>) {

@@ -148,16 +148,15 @@ fn render_drive(app: &App, area: Rect, buf: &mut Buffer) {
     let executed = frame.map(|f| f.executed).unwrap_or_default();
     let expert = (app.control.mode != Mode::Autonomous).then_some(app.control.expert);
     let rows = Layout::vertical([Constraint::Length(1); 4]).split(inner);
+    // While the expert's speed is held, that speed replaces the model's set speed (which only
+    // matters while the model drives), so the line fits the narrow panel.
     let mut speeds = vec![
         Span::styled(format!("{speed:5.1}"), theme::VALUE),
-        Span::styled(" mph ", theme::LABEL),
-        Span::styled(
-            format!("cap {:.0} set {:.0}", app.speed_cap_mph, app.set_speed_mph),
-            theme::LABEL,
-        ),
+        Span::styled(format!(" mph cap {:.0} ", app.speed_cap_mph), theme::LABEL),
     ];
-    if let Some(hold) = app.control.hold_mph {
-        speeds.push(Span::styled(format!(" hold {hold:.0}"), theme::WARN));
+    match app.control.hold_mph {
+        Some(hold) => speeds.push(Span::styled(format!("hold {hold:.0}"), theme::WARN)),
+        None => speeds.push(Span::styled(format!("set {:.0}", app.set_speed_mph), theme::LABEL)),
     }
     Paragraph::new(Line::from(speeds)).render(rows[0], buf);
     let gauges = [
