@@ -621,9 +621,7 @@ fn edits_of(commands: &[Command]) -> Vec<Edit> {
 fn an_evaluation_recording_says_which_model_drove_at_what_cap_with_which_camera() {
     let mut app = app();
     load_model(&mut app, 0.5);
-    // `L` loads the model the last training wrote: the link answers with ModelLoaded.
-    let out = app.update(1.0, char_key('L'));
-    assert!(!out.is_empty() || app.log.back().is_some());
+    // `L` loads the model the last training wrote; the link answers with ModelLoaded.
     app.update(
         1.1,
         Event::Link(LinkEvent::ModelLoaded {

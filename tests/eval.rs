@@ -112,31 +112,25 @@ fn the_history_plot_draws_one_point_per_passing_model() {
     record_eval(&ws, &report("a.safetensors", 30.0, true, 195.8)).unwrap();
     record_eval(&ws, &report("b.safetensors", 50.0, true, 116.5)).unwrap();
     record_eval(&ws, &report("c.safetensors", 40.0, false, 150.0)).unwrap();
-    let svg = dir.path().join("plot.svg");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pitwall"))
-        .args(["history", "--workspace"])
-        .arg(&ws)
-        .arg("--plot")
-        .arg(&svg)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let text = std::fs::read_to_string(&svg).unwrap();
+    let plot = |name: &str| {
+        let path = dir.path().join(name);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_pitwall"))
+            .args(["history", "--workspace"])
+            .arg(&ws)
+            .arg("--plot")
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        std::fs::read(&path).unwrap()
+    };
+    let text = String::from_utf8(plot("plot.svg")).unwrap();
     assert!(text.starts_with("<svg") && text.trim_end().ends_with("</svg>"));
     // Two passing models in each of two panels, and each panel's legend dot.
     assert_eq!(text.matches("<circle").count(), 6, "{text}");
     // Models without training metadata: the x axis is the iteration.
     assert!(text.contains("Max stable speed") && text.contains("iteration"), "{text}");
-    let png = dir.path().join("plot.png");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pitwall"))
-        .args(["history", "--workspace"])
-        .arg(&ws)
-        .arg("--plot")
-        .arg(&png)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
+    assert_eq!(&plot("plot.png")[..4], b"\x89PNG");
     let bad = std::process::Command::new(env!("CARGO_BIN_EXE_pitwall"))
         .args(["history", "--plot", "plot.txt", "--workspace"])
         .arg(&ws)

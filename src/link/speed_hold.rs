@@ -23,11 +23,6 @@ impl SpeedHold {
         self.mph = mph;
     }
 
-    /// The held speed, if one is held.
-    pub fn mph(&self) -> Option<f64> {
-        self.mph
-    }
-
     /// What the car executes: `expert`'s steering, and the cruise control's throttle and brake
     /// toward the held speed (or `expert` unchanged when none is held). `dt` is the time since
     /// the previous call.

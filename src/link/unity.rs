@@ -117,6 +117,8 @@ fn respond(state: &Mutex<State>, origin: Instant, telemetry: &Telemetry) -> Cont
     let mut s = lock(state);
     s.seq += 1;
     let seq = s.seq;
+    // Every message moves the hold's clock on, so a hold after the model drove starts afresh.
+    let dt = crate::sim::car::frame_step_s(&mut s.last_t, t);
     let mut controls = if let (Driver::Pilot, Some(policy)) = (s.by, s.policy.as_mut()) {
         match policy.decide_jpeg(seq, t, &telemetry.jpeg, telemetry.speed_mph) {
             Ok(decision) => {
@@ -133,15 +135,12 @@ fn respond(state: &Mutex<State>, origin: Instant, telemetry: &Telemetry) -> Cont
             }
         }
     } else {
-        let dt = s.last_t.map_or(0.1, |last| t - last);
-        let dt = if dt > 0.0 && dt < 1.0 { dt } else { 0.1 };
         let expert = s.expert;
         // The Unity car's dynamics are unknown here: the built-in car's feed-forward with the
         // PI loop on the measured speed, as the pilot's cruise control does.
         let car = crate::sim::car::CarParams::default();
         s.hold.apply(&car, expert, telemetry.speed_mph * MPS_PER_MPH, dt)
     };
-    s.last_t = Some(t);
     if telemetry.speed_mph > s.speed_cap_mph {
         controls.throttle = 0.0;
     }

@@ -153,11 +153,7 @@ impl Policy {
 
     fn decide(&mut self, t: f64, input: &Input, speed_mph: f64) -> Result<Decision, PolicyError> {
         let prediction = self.predict(input)?;
-        // The cruise control integrates over the time between frames (0.1 s at 10 Hz); a
-        // first frame or a gap after a pause counts as one nominal frame.
-        let dt = self.last_t.map_or(0.1, |last| t - last);
-        let dt = if dt > 0.0 && dt < 1.0 { dt } else { 0.1 };
-        self.last_t = Some(t);
+        let dt = crate::sim::car::frame_step_s(&mut self.last_t, t);
         let controls = match prediction.throttle {
             Some(throttle) => Controls { steering: prediction.steering, throttle, brake: 0.0 },
             None => self.cruise.update_from_speed(

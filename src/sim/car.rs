@@ -152,6 +152,15 @@ impl CarParams {
     }
 }
 
+/// The time step for a cruise control fed once per frame at `t`, after the frame at `last_t`
+/// (which becomes `t`): a first frame, or a gap of a second or more (a pause), counts as one
+/// nominal 10 Hz frame, so the integral neither stalls nor jumps.
+pub fn frame_step_s(last_t: &mut Option<f64>, t: f64) -> f64 {
+    let dt = last_t.map_or(0.1, |last| t - last);
+    *last_t = Some(t);
+    if dt > 0.0 && dt < 1.0 { dt } else { 0.1 }
+}
+
 /// A PI cruise control that holds a set speed with throttle and brake (what steering-only models
 /// drive with, and the expert's constant-speed mode).
 #[derive(Debug, Clone, Default)]

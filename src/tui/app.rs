@@ -102,14 +102,20 @@ pub enum Recording {
 pub struct ModelState {
     /// Its file name.
     pub name: String,
-    /// Its path, as loaded.
-    pub path: String,
+    /// Its path, as loaded (shared with every recorded frame it ran on).
+    pub path: Arc<str>,
     /// "steering" or "steering+throttle".
     pub heads: String,
     /// Its latest decision.
     pub decision: Option<Decision>,
-    /// Its path, shared with every recorded frame it ran on.
-    pub file: Arc<str>,
+}
+
+impl ModelState {
+    /// Whether it steers only (its throttle head untrained): the cruise control holds its
+    /// set speed.
+    pub fn steers_only(&self) -> bool {
+        self.heads == "steering"
+    }
 }
 
 /// Everything the drive screen shows.
@@ -235,6 +241,27 @@ impl App {
         self.link.as_ref().is_some_and(|l| l.truth)
     }
 
+    /// Passes `Control`'s link commands on, saying in the log when a speed hold starts or ends,
+    /// whichever way it came about (a takeover, a pedal, `k`, an evaluation's end).
+    pub(super) fn send_control(
+        &mut self,
+        commands: impl IntoIterator<Item = LinkCommand>,
+        out: &mut Vec<Command>,
+    ) {
+        for command in commands {
+            match command {
+                LinkCommand::HoldSpeed(Some(mph)) => {
+                    self.say(format!("holding {mph:.0} mph until a pedal is touched"));
+                }
+                LinkCommand::HoldSpeed(None) if self.control.mode != Mode::Autonomous => {
+                    self.say("speed hold off: the pedals drive");
+                }
+                _ => {}
+            }
+            out.push(Command::Link(command));
+        }
+    }
+
     /// Applies one event that happened at `t`; returns what the loop must do.
     pub fn update(&mut self, t: f64, event: Event) -> Vec<Command> {
         self.now = self.now.max(t);
@@ -308,18 +335,7 @@ impl App {
             (Mode::Intervening, Mode::Autonomous) => self.say("handed back to the model"),
             _ => {}
         }
-        for c in &commands {
-            match c {
-                LinkCommand::HoldSpeed(Some(mph)) => {
-                    self.say(format!("holding {mph:.0} mph until a pedal is touched"));
-                }
-                LinkCommand::HoldSpeed(None) if self.control.mode != Mode::Autonomous => {
-                    self.say("speed hold off: the pedals drive");
-                }
-                _ => {}
-            }
-        }
-        out.extend(commands.into_iter().map(Command::Link));
+        self.send_control(commands, out);
     }
 
     fn key(&mut self, t: f64, key: &KeyEvent, out: &mut Vec<Command>) {

@@ -29,12 +29,13 @@ impl App {
                     self.say("no model loaded: staying manual (pitwall drive --model FILE)");
                 }
                 Mode::Manual => {
-                    out.extend(self.control.engage(t).into_iter().map(Command::Link));
+                    let commands = self.control.engage(t);
+                    self.send_control(commands, out);
                     self.say("autonomous: the model drives; any input takes over");
                 }
                 Mode::Autonomous | Mode::Intervening => {
-                    let speed = Some(self.speed_mph());
-                    out.extend(self.control.disengage(speed).into_iter().map(Command::Link));
+                    let commands = self.control.disengage(Some(self.speed_mph()));
+                    self.send_control(commands, out);
                     self.say("manual");
                 }
             },
@@ -43,7 +44,7 @@ impl App {
                 if !commands.is_empty() {
                     self.say("handed back to the model");
                 }
-                out.extend(commands.into_iter().map(Command::Link));
+                self.send_control(commands, out);
             }
             Action::ToggleRecording => match self.recording {
                 Recording::Off => {
@@ -119,15 +120,10 @@ impl App {
     /// The speed hold, pause and reset, and the event log's keys.
     fn aid_action(&mut self, action: Action, out: &mut Vec<Command>) {
         match action {
-            Action::HoldSpeed => {
-                let speed = self.speed_mph();
-                out.extend(self.control.toggle_hold(speed, self.now).map(Command::Link));
-                match self.control.hold_mph {
-                    Some(mph) => self.say(format!("holding {mph:.0} mph: steer; a pedal lets go")),
-                    None if speed < 2.0 => self.say("hold speed: get moving first"),
-                    None => self.say("speed hold off: the pedals drive"),
-                }
-            }
+            Action::HoldSpeed => match self.control.toggle_hold(self.speed_mph(), self.now) {
+                Some(command) => self.send_control([command], out),
+                None => self.say("hold speed: get moving first"),
+            },
             Action::Pause if !self.controls_sim() => {
                 self.say("the Unity sim cannot be paused from pitwall: pause it in the sim");
             }
@@ -195,7 +191,8 @@ impl App {
                 self.camera = None;
                 self.say(format!("disconnected: {why}"));
                 if self.control.mode != Mode::Manual {
-                    out.extend(self.control.disengage(None).into_iter().map(Command::Link));
+                    let commands = self.control.disengage(None);
+                    self.send_control(commands, out);
                 }
             }
             LinkEvent::Frame(frame) => self.frame(t, *frame, out),
@@ -211,11 +208,9 @@ impl App {
                     |n| n.to_string_lossy().into_owned(),
                 );
                 self.say(format!("model loaded: {name} ({heads})"));
-                let path = path.display().to_string();
                 self.model = Some(ModelState {
                     name,
-                    file: Arc::from(path.as_str()),
-                    path,
+                    path: Arc::from(path.display().to_string()),
                     heads,
                     decision: None,
                 });
@@ -271,7 +266,7 @@ impl App {
                 brake: d.controls.brake,
             });
             record.model_file =
-                self.model.as_ref().filter(|m| m.decision.is_some()).map(|m| m.file.clone());
+                self.model.as_ref().filter(|m| m.decision.is_some()).map(|m| m.path.clone());
             record.intervention = (self.control.mode == super::control::Mode::Intervening)
                 .then_some(self.control.interventions);
             *submitted += 1;

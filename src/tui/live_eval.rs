@@ -9,9 +9,10 @@
 //! `r`, comes from [`App::recording_setup`]: the model and speeds in force, and the cameras
 //! actually written.
 
-use super::app::{App, Command, Recording};
+use super::app::{App, Command, ModelState, Recording};
 use super::control::Mode;
 use super::event_log::Verdict;
+use super::recording_setup::RecordingSetup;
 use crate::eval::{EvalReport, LapSummary, judge};
 use crate::link::LinkFrame;
 
@@ -98,7 +99,8 @@ impl App {
         }
         let driver_before = self.control.mode;
         if self.control.mode == Mode::Manual {
-            out.extend(self.control.engage(t).into_iter().map(Command::Link));
+            let commands = self.control.engage(t);
+            self.send_control(commands, out);
         }
         let recorded = matches!(self.recording, Recording::Off);
         if recorded {
@@ -175,9 +177,9 @@ impl App {
         );
         self.say(text.clone());
         self.log.verdict = Some(Verdict { pass: verdict.pass, text });
-        let steering_only = self.model.as_ref().is_some_and(|m| m.heads == "steering");
+        let steering_only = self.model.as_ref().is_some_and(ModelState::steers_only);
         let report = EvalReport {
-            model: self.model.as_ref().map(|m| m.path.clone()).unwrap_or_default(),
+            model: self.model.as_ref().map(|m| m.path.to_string()).unwrap_or_default(),
             track: self.link.as_ref().map(|l| l.name.clone()).unwrap_or_default(),
             laps_requested: LAPS,
             set_speed_mph: steering_only.then_some(self.set_speed_mph),
@@ -215,7 +217,7 @@ impl App {
     /// (the speed it was holding), else the speed the car has.
     pub(super) fn takeover_speed_mph(&self) -> f64 {
         match &self.model {
-            Some(m) if m.heads == "steering" => self.set_speed_mph,
+            Some(m) if m.steers_only() => self.set_speed_mph,
             _ => self.speed_mph(),
         }
     }
@@ -224,25 +226,26 @@ impl App {
     /// car has (held until a pedal is touched), or the model, which goes on driving.
     fn return_the_car(&mut self, e: &LiveEval, out: &mut Vec<Command>) {
         if e.driver_before == Mode::Manual && self.control.mode != Mode::Manual {
-            let speed = Some(self.speed_mph());
-            out.extend(self.control.disengage(speed).into_iter().map(Command::Link));
+            let commands = self.control.disengage(Some(self.speed_mph()));
+            self.send_control(commands, out);
         }
     }
 
     /// What the next recording's `session.toml` should say (`all_cameras`: whether the left
     /// and right cameras are to be written too, where the simulator has them).
-    pub(super) fn recording_setup(
-        &self,
-        all_cameras: bool,
-    ) -> super::recording_setup::RecordingSetup {
-        let model = self.model.as_ref().map(|m| (m.path.clone(), m.heads == "steering"));
+    pub(super) fn recording_setup(&self, all_cameras: bool) -> RecordingSetup {
         let side = all_cameras && self.link.as_ref().is_some_and(|l| l.side_cameras);
-        super::recording_setup::RecordingSetup::new(
-            model,
-            self.speed_cap_mph,
-            self.set_speed_mph,
-            side,
-        )
+        let cameras: &[&str] = if side { &["center", "left", "right"] } else { &["center"] };
+        RecordingSetup {
+            model: self.model.as_ref().map(|m| m.path.to_string()),
+            speed_cap_mph: self.speed_cap_mph,
+            set_speed_mph: self
+                .model
+                .as_ref()
+                .is_some_and(ModelState::steers_only)
+                .then_some(self.set_speed_mph),
+            cameras: cameras.iter().map(|c| (*c).to_owned()).collect(),
+        }
     }
 
     /// Closes the recording the evaluation started.

@@ -6,6 +6,7 @@ use super::app::{Overdub, PromptKind, ReviewApp, ReviewCommand};
 use super::marks;
 use crate::input::Action;
 use crate::recording::edits::{Edit, Labels, Smoothing};
+use crate::tui::event_log::SCROLL_STEP;
 
 impl ReviewApp {
     pub(super) fn action(&mut self, t: f64, action: Action, out: &mut Vec<ReviewCommand>) {
@@ -124,9 +125,9 @@ impl ReviewApp {
             return false;
         }
         self.help_scroll = if action == Action::Forward10s {
-            self.help_scroll.saturating_sub(5)
+            self.help_scroll.saturating_sub(SCROLL_STEP)
         } else {
-            (self.help_scroll + 5).min(Action::ALL.len())
+            (self.help_scroll + SCROLL_STEP).min(Action::ALL.len())
         };
         true
     }

@@ -26,7 +26,7 @@ use crate::input::Action;
 use crate::tui::screens::overlays::HelpList;
 use crate::tui::theme;
 use crate::tui::widgets::camera::CameraPane;
-use crate::tui::widgets::text::wrap;
+use crate::tui::widgets::text::abbreviate;
 
 /// The render-side image caches, one per camera.
 #[derive(Debug)]
@@ -249,11 +249,8 @@ fn render_status(app: &ReviewApp, area: Rect, buf: &mut Buffer) {
     Paragraph::new(Span::styled(text, theme::LABEL)).render(status, buf);
     // The latest message on a line of its own, abbreviated only when longer than the line.
     if let Some((_, said)) = app.log.back() {
-        let width = usize::from(message.width.saturating_sub(2));
-        let first = wrap(said, width).swap_remove(0);
-        let line =
-            if first.len() < said.len() { format!(" {first}…") } else { format!(" {first}") };
-        Line::styled(line, theme::WARN).render(message, buf);
+        let line = abbreviate(said, usize::from(message.width.saturating_sub(1)));
+        Line::styled(format!(" {line}"), theme::WARN).render(message, buf);
     }
 }
 

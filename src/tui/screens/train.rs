@@ -32,7 +32,7 @@ use crate::tui::app::App;
 use crate::tui::theme;
 use crate::tui::training::handlers::stage_name;
 use crate::tui::training::state::{Curves, Phase, TrainRun};
-use crate::tui::widgets::text::wrap;
+use crate::tui::widgets::text::{abbreviate, wrap};
 
 /// Draws the whole train screen.
 pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
@@ -271,9 +271,8 @@ fn render_progress(app: &App, area: Rect, buf: &mut Buffer) {
     // The latest word from the screen's actions ("choose at least one session"), which the
     // drive screen's event log would otherwise keep out of sight.
     if let Some((_, said)) = app.log.back() {
-        let line = wrap(said, usize::from(message.width.saturating_sub(1))).swap_remove(0);
-        let line = if line.len() < said.len() { format!("{line}…") } else { line };
-        Line::styled(line, theme::WARN).render(message, buf);
+        Line::styled(abbreviate(said, usize::from(message.width)), theme::WARN)
+            .render(message, buf);
     }
     let Some(run) = &app.train.run else { return };
     let mut label = match run.at {

@@ -28,7 +28,7 @@ impl App {
         }
         self.train.open = true;
         out.push(Command::Link(LinkCommand::Pause(true)));
-        out.push(Command::OpenTrain { model: self.model.as_ref().map(|m| m.path.clone()) });
+        out.push(Command::OpenTrain { model: self.model.as_ref().map(|m| m.path.to_string()) });
     }
 
     /// The loop's answer to [`Command::OpenTrain`].
@@ -108,7 +108,7 @@ impl App {
         }
         let stage = self.train.stage;
         let init = match (stage, &self.model) {
-            (Stage::Throttle, Some(m)) if m.heads.contains("steering") => Some(m.path.clone()),
+            (Stage::Throttle, Some(m)) if m.heads.contains("steering") => Some(m.path.to_string()),
             (Stage::Throttle, _) => {
                 self.say("throttle trains on the loaded model's frozen backbone: load one first");
                 return;

@@ -33,9 +33,17 @@ pub fn wrap(text: &str, width: usize) -> Vec<String> {
     lines
 }
 
+/// The first line of `text` wrapped to `width`, ending in `…` when more was cut (the ellipsis
+/// takes the last column), for a one-line slot.
+pub fn abbreviate(text: &str, width: usize) -> String {
+    let mut lines = wrap(text, width.saturating_sub(1).max(1)).into_iter();
+    let first = lines.next().unwrap_or_default();
+    if lines.next().is_some() { format!("{first}…") } else { first }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::wrap;
+    use super::{abbreviate, wrap};
 
     #[test]
     fn wraps_at_spaces_and_breaks_only_overlong_words() {
@@ -45,6 +53,8 @@ mod tests {
         );
         assert_eq!(wrap("abcdefghij xy", 4), ["abcd", "efgh", "ij", "xy"]);
         assert_eq!(wrap("", 5), [""]);
+        assert_eq!(abbreviate("choose at least one session", 12), "choose at…");
+        assert_eq!(abbreviate("choose", 12), "choose");
         for line in wrap("End an intervention now: give control back to the model.", 20) {
             assert!(line.chars().count() <= 20, "{line}");
         }
