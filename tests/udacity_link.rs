@@ -143,6 +143,32 @@ fn handshake_manual_watchdog_and_ping() {
 }
 
 #[test]
+fn telemetry_in_fragments_written_as_the_unity_sim_writes_them_is_answered() {
+    let (server, _events) = server_on(0);
+    let stream = TcpStream::connect(server.local_addr()).unwrap();
+    // websocket-sharp leaves Nagle's algorithm on and writes each fragment on its own.
+    stream.set_nodelay(false).unwrap();
+    let config = tungstenite::protocol::WebSocketConfig::default().write_buffer_size(0);
+    let url = format!("ws://{}/socket.io/?EIO=4&transport=websocket", server.local_addr());
+    let (mut ws, _) = tungstenite::client::client_with_config(url, stream, Some(config)).unwrap();
+    let jpeg: Arc<[u8]> = (0..15_000u32).map(|i| (i % 251) as u8).collect();
+    let message = wire::telemetry(&Telemetry { steering_deg: 2.0, throttle: 0.4, speed_mph: 31.0, jpeg });
+    assert!(message.len() > 10 * pitwall::bench::unity_link::FRAGMENT_BYTES);
+    for _ in 0..3 {
+        pitwall::bench::unity_link::send_fragmented(&mut ws, &message).unwrap();
+        let steer = loop {
+            if let Message::Text(t) = ws.read().unwrap()
+                && let Ok(Packet::Steer(c)) = wire::parse(t.as_str())
+            {
+                break c;
+            }
+        };
+        assert!((steer.steering - COMMAND.steering).abs() < 1e-3, "{steer:?}");
+        assert!((steer.throttle - COMMAND.throttle).abs() < 1e-3, "{steer:?}");
+    }
+}
+
+#[test]
 fn hostile_clients_do_not_stop_the_server() {
     let (server, events) = server_with(ServerConfig {
         listen: SocketAddr::from(([127, 0, 0, 1], 0)),

@@ -7,9 +7,11 @@ mod link;
 mod model;
 mod recording;
 mod review;
+pub mod unity_link;
 
 use std::fmt::Write as _;
 use std::ops::ControlFlow;
+use std::sync::Arc;
 use std::time::Instant;
 
 use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
@@ -19,66 +21,104 @@ use crate::sim::run::{Pacing, RunOptions, run_expert};
 use crate::sim::simulator::{CameraRequest, SimConfig};
 use crate::sim::track::{Track, TrackPoint};
 
-/// Measured numbers; rates per second, times in milliseconds.
-#[derive(Debug, Clone, serde::Serialize)]
+/// The parts of `pitwall bench`, each run on its own with `--only`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
+pub enum BenchPart {
+    /// The renderer and the JPEG encoder.
+    Render,
+    /// A headless expert lap.
+    Sim,
+    /// The session writer and opening a large session.
+    Recording,
+    /// Inference, preprocessing and training.
+    Model,
+    /// The Udacity link: pitwall's own client, and a client writing as the Unity sim does.
+    Link,
+    /// The drive screen's loop.
+    Drive,
+    /// The review screen's loop.
+    Review,
+}
+
+impl BenchPart {
+    /// Every part, in the order run.
+    pub const ALL: [Self; 7] = [
+        Self::Render,
+        Self::Sim,
+        Self::Recording,
+        Self::Model,
+        Self::Link,
+        Self::Drive,
+        Self::Review,
+    ];
+}
+
+/// Measured numbers; rates per second, times in milliseconds. A number is `None` (JSON `null`)
+/// when its part was not asked for, or could not be measured (the run says why on stderr).
+#[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct BenchReport {
     /// Three-camera frames rendered per second (raw RGB).
-    pub render_fps_3cam: f64,
+    pub render_fps_3cam: Option<f64>,
     /// Three-camera frames rendered and JPEG-encoded per second.
-    pub render_fps_3cam_jpeg: f64,
+    pub render_fps_3cam_jpeg: Option<f64>,
     /// Median time to render one camera.
-    pub render_1cam_ms_p50: f64,
+    pub render_1cam_ms_p50: Option<f64>,
     /// Median time to JPEG-encode one camera image.
-    pub jpeg_1cam_ms_p50: f64,
+    pub jpeg_1cam_ms_p50: Option<f64>,
     /// Simulated seconds per wall second: headless expert lap, speedway, 80 mph, center camera
     /// rendered and encoded every frame.
-    pub sim_realtime_factor: f64,
+    pub sim_realtime_factor: Option<f64>,
     /// Percent of one core the session writer is busy recording three cameras at 10 Hz.
-    pub recorder_busy_pct_3cam_10hz: f64,
+    pub recorder_busy_pct_3cam_10hz: Option<f64>,
     /// Median time to open a 50,000-frame session (index only).
-    pub session_open_50k_ms: f64,
+    pub session_open_50k_ms: Option<f64>,
     /// Median PilotNet forward time for one frame.
-    pub infer_1_ms_p50: f64,
+    pub infer_1_ms_p50: Option<f64>,
     /// 99th percentile PilotNet forward time for one frame.
-    pub infer_1_ms_p99: f64,
+    pub infer_1_ms_p99: Option<f64>,
     /// PilotNet forward images per second at batch 100.
-    pub infer_100_images_per_s: f64,
+    pub infer_100_images_per_s: Option<f64>,
     /// JPEG frames to network input per second, one thread.
-    pub preprocess_images_per_s: f64,
+    pub preprocess_images_per_s: Option<f64>,
     /// Training samples per second (batch 100, Adam, full steps).
-    pub train_samples_per_s: f64,
+    pub train_samples_per_s: Option<f64>,
     /// Median Udacity-link round trip over loopback (telemetry out, steer back), trivial policy.
-    pub link_roundtrip_ms_p50: f64,
+    pub link_roundtrip_ms_p50: Option<f64>,
     /// 99th percentile of the same.
-    pub link_roundtrip_ms_p99: f64,
+    pub link_roundtrip_ms_p99: Option<f64>,
     /// Telemetry messages per second one request chain sustains.
-    pub link_messages_per_s: f64,
+    pub link_messages_per_s: Option<f64>,
+    /// Median round trip of a client writing as the Unity simulator does (Nagle on, 1016-byte
+    /// fragments, one write each) to `pitwall serve` with a model answering.
+    pub link_unity_roundtrip_ms_p50: Option<f64>,
+    /// 99th percentile of the same.
+    pub link_unity_roundtrip_ms_p99: Option<f64>,
     /// Drive screen: key event to the simulator thread receiving the command, median.
-    pub drive_key_to_sim_ms_p50: f64,
+    pub drive_key_to_sim_ms_p50: Option<f64>,
     /// The same, 99th percentile.
-    pub drive_key_to_sim_ms_p99: f64,
+    pub drive_key_to_sim_ms_p99: Option<f64>,
     /// Drive screen: one full redraw at 80x24 (into a test buffer, no terminal write), median.
-    pub drive_redraw_ms_p50: f64,
+    pub drive_redraw_ms_p50: Option<f64>,
     /// The same, 99th percentile.
-    pub drive_redraw_ms_p99: f64,
+    pub drive_redraw_ms_p99: Option<f64>,
     /// Percent of one core the whole process uses while driving at 10 Hz with recording on.
-    pub drive_cpu_pct_10hz_recording: f64,
+    pub drive_cpu_pct_10hz_recording: Option<f64>,
     /// Frames per second the drive screen received meanwhile (the target is 10).
-    pub drive_frames_per_s: f64,
+    pub drive_frames_per_s: Option<f64>,
     /// Review: open a 50,000-frame three-camera session (index, effective view, marks).
-    pub review_open_50k_ms: f64,
+    pub review_open_50k_ms: Option<f64>,
     /// Review: one frame step, key to the new frame's image drawn, median.
-    pub review_step_ms_p50: f64,
+    pub review_step_ms_p50: Option<f64>,
     /// The same, 99th percentile.
-    pub review_step_ms_p99: f64,
+    pub review_step_ms_p99: Option<f64>,
     /// Review: frames drawn with their image per second at 4x (every frame is 40).
-    pub review_play_4x_fps: f64,
+    pub review_play_4x_fps: Option<f64>,
     /// Review: frames the 4x playhead passed without drawing them with their image.
-    pub review_play_4x_dropped: f64,
+    pub review_play_4x_dropped: Option<f64>,
 }
 
 impl BenchReport {
-    /// A human-readable table.
+    /// A human-readable table; numbers not measured show as `-`.
     pub fn table(&self) -> String {
         let mut out = String::new();
         let rows = [
@@ -97,6 +137,8 @@ impl BenchReport {
             ("link_roundtrip_ms_p50", self.link_roundtrip_ms_p50, "ms"),
             ("link_roundtrip_ms_p99", self.link_roundtrip_ms_p99, "ms"),
             ("link_messages_per_s", self.link_messages_per_s, "messages/s"),
+            ("link_unity_roundtrip_ms_p50", self.link_unity_roundtrip_ms_p50, "ms"),
+            ("link_unity_roundtrip_ms_p99", self.link_unity_roundtrip_ms_p99, "ms"),
             ("drive_key_to_sim_ms_p50", self.drive_key_to_sim_ms_p50, "ms"),
             ("drive_key_to_sim_ms_p99", self.drive_key_to_sim_ms_p99, "ms"),
             ("drive_redraw_ms_p50", self.drive_redraw_ms_p50, "ms"),
@@ -110,26 +152,99 @@ impl BenchReport {
             ("review_play_4x_dropped", self.review_play_4x_dropped, "frames"),
         ];
         for (k, v, unit) in rows {
-            let _ = writeln!(out, "{k:<28} {v:>10.2} {unit}");
+            let _ = match v {
+                Some(v) => writeln!(out, "{k:<28} {v:>10.2} {unit}"),
+                None => writeln!(out, "{k:<28} {:>10} {unit}", "-"),
+            };
         }
         out
     }
 }
 
-/// Runs every benchmark (about a minute and a half).
+/// A number that could not be taken: says so on stderr, and leaves it out.
+fn measured(what: &str, value: f64) -> Option<f64> {
+    if value.is_finite() {
+        Some(value)
+    } else {
+        eprintln!("pitwall bench: {what} could not be measured");
+        None
+    }
+}
+
+/// Runs the parts asked for (all of them: about two minutes).
 ///
 /// # Panics
 /// If a built-in track fails to parse (a build defect the tests catch).
-pub fn run() -> BenchReport {
+pub fn run(parts: &[BenchPart]) -> BenchReport {
     let track = Track::builtin("speedway").expect("built-in tracks parse");
-    // Poses spread around the lap, drawn in turn so caches see a moving car.
-    let poses: Vec<Pose> = (0..64)
+    let mut report = BenchReport::default();
+    for part in BenchPart::ALL.into_iter().filter(|p| parts.contains(p)) {
+        match part {
+            BenchPart::Render => render(&track, &mut report),
+            BenchPart::Sim => {
+                let lap = run_expert(&expert_lap(&track), |f, _| {
+                    std::hint::black_box(f);
+                    ControlFlow::Continue(())
+                });
+                report.sim_realtime_factor = measured("sim_realtime_factor", lap.realtime_factor());
+            }
+            BenchPart::Recording => {
+                let busy = recording::writer_busy_pct_3cam_10hz(&track);
+                report.recorder_busy_pct_3cam_10hz = measured("recorder_busy_pct_3cam_10hz", busy);
+                report.session_open_50k_ms =
+                    measured("session_open_50k_ms", recording::session_open_ms());
+            }
+            BenchPart::Model => {
+                let m = model::run(&track);
+                report.infer_1_ms_p50 = measured("infer_1_ms_p50", m.infer_1_ms_p50);
+                report.infer_1_ms_p99 = measured("infer_1_ms_p99", m.infer_1_ms_p99);
+                report.infer_100_images_per_s =
+                    measured("infer_100_images_per_s", m.infer_100_images_per_s);
+                report.preprocess_images_per_s =
+                    measured("preprocess_images_per_s", m.preprocess_images_per_s);
+                report.train_samples_per_s = measured("train_samples_per_s", m.train_samples_per_s);
+            }
+            BenchPart::Link => link_parts(&track, &mut report),
+            BenchPart::Drive => match drive::measure(10.0) {
+                Some(d) => {
+                    report.drive_key_to_sim_ms_p50 = Some(d.key_to_sim_ms_p50);
+                    report.drive_key_to_sim_ms_p99 = Some(d.key_to_sim_ms_p99);
+                    report.drive_redraw_ms_p50 = Some(d.redraw_ms_p50);
+                    report.drive_redraw_ms_p99 = Some(d.redraw_ms_p99);
+                    report.drive_cpu_pct_10hz_recording =
+                        measured("drive_cpu_pct_10hz_recording", d.cpu_pct);
+                    report.drive_frames_per_s = Some(d.frames_per_s);
+                }
+                None => eprintln!("pitwall bench: the drive screen's loop failed; drive_* left out"),
+            },
+            BenchPart::Review => match review::measure(&track) {
+                Some(r) => {
+                    report.review_open_50k_ms = Some(r.open_ms);
+                    report.review_step_ms_p50 = Some(r.step_ms_p50);
+                    report.review_step_ms_p99 = Some(r.step_ms_p99);
+                    report.review_play_4x_fps = Some(r.play_4x_fps);
+                    report.review_play_4x_dropped = Some(r.play_4x_dropped);
+                }
+                None => eprintln!("pitwall bench: the review session could not be made; review_* left out"),
+            },
+        }
+    }
+    report
+}
+
+/// Poses spread around the lap, drawn in turn so caches see a moving car.
+fn lap_poses(track: &Track) -> Vec<Pose> {
+    (0..64)
         .map(|i| {
             let s = f64::from(i) * track.length() / 64.0;
             let p = track.line.world(TrackPoint { s, d: -3.5 });
             Pose { x: p[0], y: p[1], heading: track.line.heading_at(s) }
         })
-        .collect();
+        .collect()
+}
+
+fn render(track: &Track, report: &mut BenchReport) {
+    let poses = lap_poses(track);
     let mut renderer = Renderer::new();
     let _ = track.field();
     let mut rgb = vec![0u8; WIDTH * HEIGHT * 3];
@@ -141,29 +256,34 @@ pub fn run() -> BenchReport {
     while started.elapsed().as_secs_f64() < 3.0 {
         for spec in &specs {
             let t = Instant::now();
-            renderer.render_into(&track, poses[frames % poses.len()], spec, &mut rgb);
+            renderer.render_into(track, poses[frames % poses.len()], spec, &mut rgb);
             per_camera.push(t.elapsed().as_secs_f64() * 1e3);
         }
         frames += 1;
     }
-    let render_fps_3cam = frames as f64 / started.elapsed().as_secs_f64();
+    report.render_fps_3cam = Some(frames as f64 / started.elapsed().as_secs_f64());
 
     let mut per_jpeg = Vec::new();
     let started = Instant::now();
     let mut frames = 0usize;
     while started.elapsed().as_secs_f64() < 3.0 {
         for spec in &specs {
-            renderer.render_into(&track, poses[frames % poses.len()], spec, &mut rgb);
+            renderer.render_into(track, poses[frames % poses.len()], spec, &mut rgb);
             let t = Instant::now();
             std::hint::black_box(encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32));
             per_jpeg.push(t.elapsed().as_secs_f64() * 1e3);
         }
         frames += 1;
     }
-    let render_fps_3cam_jpeg = frames as f64 / started.elapsed().as_secs_f64();
+    report.render_fps_3cam_jpeg = Some(frames as f64 / started.elapsed().as_secs_f64());
+    report.render_1cam_ms_p50 = Some(median(&mut per_camera));
+    report.jpeg_1cam_ms_p50 = Some(median(&mut per_jpeg));
+}
 
-    let options = RunOptions {
-        track,
+/// The headless expert lap `sim_realtime_factor` times.
+fn expert_lap(track: &Arc<Track>) -> RunOptions {
+    RunOptions {
+        track: track.clone(),
         sim: SimConfig { speed_cap_mph: 80.0, ..SimConfig::default() },
         expert: ExpertConfig {
             speed: SpeedMode::Cruise { set_mps: 80.0 * MPS_PER_MPH },
@@ -173,46 +293,35 @@ pub fn run() -> BenchReport {
         laps: 1,
         cameras: CameraRequest::CENTER_JPEG,
         pacing: Pacing::Headless,
-    };
-    let recorder_busy_pct_3cam_10hz = recording::writer_busy_pct_3cam_10hz(&options.track);
-    let model = model::run(&options.track);
-    renderer.render_into(&options.track, poses[0], &specs[0], &mut rgb);
-    let (link_p50, link_p99, link_rate) = link::run(encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32))
-        .unwrap_or((f64::NAN, f64::NAN, f64::NAN));
-    let drive = drive::measure(10.0);
-    let review = review::measure(&options.track);
-    let lap = run_expert(&options, |f, _| {
-        std::hint::black_box(f);
-        ControlFlow::Continue(())
-    });
+    }
+}
 
-    BenchReport {
-        render_fps_3cam,
-        render_fps_3cam_jpeg,
-        render_1cam_ms_p50: median(&mut per_camera),
-        jpeg_1cam_ms_p50: median(&mut per_jpeg),
-        sim_realtime_factor: lap.realtime_factor(),
-        recorder_busy_pct_3cam_10hz,
-        session_open_50k_ms: recording::session_open_ms(),
-        infer_1_ms_p50: model.infer_1_ms_p50,
-        infer_1_ms_p99: model.infer_1_ms_p99,
-        infer_100_images_per_s: model.infer_100_images_per_s,
-        preprocess_images_per_s: model.preprocess_images_per_s,
-        train_samples_per_s: model.train_samples_per_s,
-        link_roundtrip_ms_p50: link_p50,
-        link_roundtrip_ms_p99: link_p99,
-        link_messages_per_s: link_rate,
-        drive_key_to_sim_ms_p50: drive.map_or(f64::NAN, |d| d.key_to_sim_ms_p50),
-        drive_key_to_sim_ms_p99: drive.map_or(f64::NAN, |d| d.key_to_sim_ms_p99),
-        drive_redraw_ms_p50: drive.map_or(f64::NAN, |d| d.redraw_ms_p50),
-        drive_redraw_ms_p99: drive.map_or(f64::NAN, |d| d.redraw_ms_p99),
-        drive_cpu_pct_10hz_recording: drive.map_or(f64::NAN, |d| d.cpu_pct),
-        drive_frames_per_s: drive.map_or(f64::NAN, |d| d.frames_per_s),
-        review_open_50k_ms: review.map_or(f64::NAN, |r| r.open_ms),
-        review_step_ms_p50: review.map_or(f64::NAN, |r| r.step_ms_p50),
-        review_step_ms_p99: review.map_or(f64::NAN, |r| r.step_ms_p99),
-        review_play_4x_fps: review.map_or(f64::NAN, |r| r.play_4x_fps),
-        review_play_4x_dropped: review.map_or(f64::NAN, |r| r.play_4x_dropped),
+fn link_parts(track: &Track, report: &mut BenchReport) {
+    let mut renderer = Renderer::new();
+    let mut rgb = vec![0u8; WIDTH * HEIGHT * 3];
+    renderer.render_into(track, lap_poses(track)[0], &CameraSpec::dashboard(CameraId::Center), &mut rgb);
+    let jpeg = encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32);
+    match link::run(jpeg.clone()) {
+        Some((p50, p99, rate)) => {
+            report.link_roundtrip_ms_p50 = Some(p50);
+            report.link_roundtrip_ms_p99 = Some(p99);
+            report.link_messages_per_s = Some(rate);
+        }
+        None => eprintln!("pitwall bench: the loopback link failed; link_roundtrip_* left out"),
+    }
+    let scratch = recording::Scratch::new("unity");
+    let unity = std::env::current_exe()
+        .map_err(anyhow::Error::from)
+        .and_then(|exe| {
+            std::fs::create_dir_all(&scratch.0)?;
+            unity_link::measure(&exe, &scratch.0, jpeg)
+        });
+    match unity {
+        Ok(r) => {
+            report.link_unity_roundtrip_ms_p50 = Some(r.p50_ms);
+            report.link_unity_roundtrip_ms_p99 = Some(r.p99_ms);
+        }
+        Err(e) => eprintln!("pitwall bench: link_unity_roundtrip_* left out: {e:#}"),
     }
 }
 

@@ -18,6 +18,7 @@ pub const OPEN_FRAMES: u64 = 50_000;
 const WRITER_FRAMES: u64 = 300;
 
 /// A scratch folder removed on drop.
+/// A scratch folder under the system's temporary folder, removed when dropped.
 pub(super) struct Scratch(pub(super) PathBuf);
 
 impl Scratch {

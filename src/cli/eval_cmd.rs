@@ -34,6 +34,10 @@ pub struct EvalArgs {
     /// 30,40,50,60,70,80) and report the highest that passes.
     #[arg(long, value_delimiter = ',')]
     pub sweep: Vec<f64>,
+    /// With --sweep: speeds run at a time, sharing the cores (default: one per core; 1 runs
+    /// them one after the other). The rows are the same either way.
+    #[arg(long, requires = "sweep", value_parser = clap::value_parser!(u32).range(1..))]
+    pub jobs: Option<u32>,
     /// The workspace whose history.jsonl records the result.
     #[arg(long, default_value = "recordings")]
     pub workspace: PathBuf,
@@ -125,7 +129,8 @@ pub(super) fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         eprintln!("{HEADER}");
     }
     let mut failed_record = None;
-    let report = sweep(&args.model, &config, &args.sweep, |r| {
+    let jobs = args.jobs.map_or_else(crate::model::threads::cores, |j| j as usize);
+    let report = sweep(&args.model, &config, &args.sweep, jobs, |r| {
         if tty {
             eprintln!("{}", row(r));
         }

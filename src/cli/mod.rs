@@ -38,6 +38,10 @@ pub struct Cli {
     /// The drive screen's options, when no subcommand is given.
     #[command(flatten)]
     pub drive: DriveArgs,
+    /// Threads for the network's kernels and the sweeps (default: every core this process may
+    /// use), for fair comparisons and shared machines; also read from PITWALL_THREADS.
+    #[arg(long, global = true, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
 }
 
 /// The subcommands.
@@ -96,6 +100,9 @@ pub enum Command {
         /// --no-stock: short enough to alternate with the PyTorch reference's `train` mode).
         #[arg(long, requires = "conv")]
         net_only: bool,
+        /// Only these parts (comma-separated); the others print as `-` (JSON `null`).
+        #[arg(long, value_delimiter = ',', conflicts_with = "conv")]
+        only: Vec<crate::bench::BenchPart>,
     },
 }
 
@@ -124,6 +131,9 @@ pub enum ModelCommand {
 /// Parses the command line and runs it; errors become one line on stderr and exit status 1.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        crate::model::threads::set_process_threads(n as usize);
+    }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -179,7 +189,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Info(args) => record_cmd::info(&args),
         Command::Model(ModelCommand::Info { file, json }) => model_cmd::info(&file, json),
         Command::Model(ModelCommand::Init { out, seed }) => model_cmd::init(&out, seed),
-        Command::Bench { json, conv: true, no_stock, net_only } => {
+        Command::Bench { json, conv: true, no_stock, net_only, .. } => {
             let report = crate::bench::conv::run(!no_stock, !net_only)?;
             if json {
                 println!("{}", serde_json::to_string(&report)?);
@@ -188,8 +198,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Bench { json, conv: false, .. } => {
-            let report = crate::bench::run();
+        Command::Bench { json, conv: false, only, .. } => {
+            let parts = if only.is_empty() { crate::bench::BenchPart::ALL.to_vec() } else { only };
+            let report = crate::bench::run(&parts);
             if json {
                 println!("{}", serde_json::to_string(&report)?);
             } else {

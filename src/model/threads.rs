@@ -1,4 +1,5 @@
-//! Fixes candle's matrix-multiply thread count once, at start-up.
+//! How many threads the kernels use: candle's matrix-multiply count fixed once at start-up,
+//! `--threads` for the whole process, and a cap per thread for jobs run side by side.
 //!
 //! candle 0.11 asks for its thread count on every matrix multiply: unless `RAYON_NUM_THREADS` is
 //! set, that count is the number of physical cores, which the `num_cpus` crate finds by parsing
@@ -28,17 +29,54 @@ pub fn fix_matmul_threads() {
 /// share the machine's cores instead of each taking them all.
 pub const THREADS_VAR: &str = "PITWALL_THREADS";
 
-/// The cores pitwall's kernels may use: `PITWALL_THREADS` when set to a positive number, else
-/// what the OS makes available to this process (its affinity and CPU quota included).
+/// The cores pitwall's kernels may use: the cap of [`with_cores`] on this thread, else
+/// `PITWALL_THREADS` when set to a positive number (what `--threads` sets), else what the OS
+/// makes available to this process (its affinity and CPU quota included).
 pub fn cores() -> usize {
     static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    *CORES.get_or_init(|| {
-        std::env::var(THREADS_VAR)
-            .ok()
-            .and_then(|v| v.trim().parse::<usize>().ok())
-            .filter(|n| *n > 0)
-            .unwrap_or_else(|| {
-                std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
-            })
-    })
+    let process = || {
+        *CORES.get_or_init(|| {
+            std::env::var(THREADS_VAR)
+                .ok()
+                .and_then(|v| v.trim().parse::<usize>().ok())
+                .filter(|n| *n > 0)
+                .unwrap_or_else(|| {
+                    std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+                })
+        })
+    };
+    THREAD_CAP.with(std::cell::Cell::get).unwrap_or_else(process)
+}
+
+thread_local! {
+    static THREAD_CAP: std::cell::Cell<Option<usize>> = const { std::cell::Cell::new(None) };
+}
+
+/// Runs `work` with [`cores`] answering `n` (at least 1) on this thread: for jobs that run side
+/// by side in one process (a sweep's speeds), so that together they use the cores once.
+pub fn with_cores<R>(n: usize, work: impl FnOnce() -> R) -> R {
+    let before = THREAD_CAP.with(|cap| cap.replace(Some(n.max(1))));
+    // Restored on unwind too, so a panicking job cannot leave its cap on a pooled thread.
+    struct Restore(Option<usize>);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            THREAD_CAP.with(|cap| cap.set(self.0));
+        }
+    }
+    let _restore = Restore(before);
+    work()
+}
+
+/// Fixes the thread count of every kernel for the whole process (`--threads N`): pitwall's own
+/// and candle's matrix multiplies. Call it before any thread starts, as
+/// [`fix_matmul_threads`].
+pub fn set_process_threads(n: usize) {
+    let n = n.max(1).to_string();
+    // SAFETY: called from `cli::main` right after the arguments are parsed, before the program
+    // starts any thread, so nothing reads the environment concurrently.
+    #[expect(unsafe_code, reason = "std::env::set_var is unsafe since the 2024 edition")]
+    unsafe {
+        std::env::set_var(THREADS_VAR, &n);
+        std::env::set_var("RAYON_NUM_THREADS", &n);
+    }
 }

@@ -3,6 +3,7 @@
 //! `drive.py`-style servers.
 
 pub mod client;
+pub mod quick_ack;
 pub mod server;
 pub mod wire;
 

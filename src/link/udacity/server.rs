@@ -19,6 +19,7 @@ use std::time::{Duration, Instant};
 use tungstenite::protocol::WebSocketConfig;
 use tungstenite::{Message, WebSocket};
 
+use super::quick_ack::QuickAckStream;
 use super::wire::{self, Packet, Telemetry};
 use crate::sim::Controls;
 
@@ -198,7 +199,7 @@ fn serve(stream: TcpStream, peer: SocketAddr, generation: u64, shared: &Shared) 
     shared.report(LinkEvent::Disconnected(format!("{peer}: {reason}")));
 }
 
-fn handshake(stream: TcpStream, shared: &Shared) -> Result<WebSocket<TcpStream>, String> {
+fn handshake(stream: TcpStream, shared: &Shared) -> Result<WebSocket<QuickAckStream>, String> {
     stream.set_nonblocking(false).map_err(|e| e.to_string())?;
     stream.set_nodelay(true).map_err(|e| e.to_string())?;
     // A client that connects and says nothing must not hold the thread forever.
@@ -206,21 +207,23 @@ fn handshake(stream: TcpStream, shared: &Shared) -> Result<WebSocket<TcpStream>,
     let config = WebSocketConfig::default()
         .max_message_size(Some(shared.config.max_message_bytes))
         .max_frame_size(Some(shared.config.max_message_bytes));
+    // The Unity sim writes with Nagle's algorithm on: acknowledge at once (see `quick_ack`).
+    let stream = QuickAckStream::new(stream);
     // Any path and query is accepted; no subprotocol or extension is offered.
     let mut ws = tungstenite::accept_with_config(stream, Some(config))
         .map_err(|e| format!("WebSocket handshake failed: {e}"))?;
-    ws.get_mut().set_read_timeout(Some(POLL)).map_err(|e| e.to_string())?;
+    ws.get_ref().get_ref().set_read_timeout(Some(POLL)).map_err(|e| e.to_string())?;
     let sid = format!("{:016x}{:016x}", crate::recording::clock::now_unix_ms(), std::process::id());
     send(&mut ws, wire::open_packet(&sid)).map_err(|e| e.to_string())?;
     send(&mut ws, wire::CONNECT.to_owned()).map_err(|e| e.to_string())?;
     Ok(ws)
 }
 
-fn send(ws: &mut WebSocket<TcpStream>, text: String) -> tungstenite::Result<()> {
+fn send(ws: &mut WebSocket<QuickAckStream>, text: String) -> tungstenite::Result<()> {
     ws.send(Message::text(text))
 }
 
-fn session(ws: &mut WebSocket<TcpStream>, generation: u64, shared: &Shared) -> String {
+fn session(ws: &mut WebSocket<QuickAckStream>, generation: u64, shared: &Shared) -> String {
     let mut last_heard = Instant::now();
     loop {
         if shared.stop.load(Ordering::SeqCst) {
