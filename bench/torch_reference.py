@@ -1,11 +1,14 @@
 """PyTorch on the CPU running pitwall's network, to read `pitwall bench --conv` as a ratio.
 
-    python bench/torch_reference.py [--mode all|infer1|infer100|train] [--threads 2]
+    python bench/torch_reference.py [--mode all|infer1|infer100|train] [--threads N]
 
 The network is the one `src/model/pilotnet.rs` builds: input 3 x 80 x 160 in 0..255, scaled to
 -1..1 inside the network; five convolutions (24, 36, 48 filters 5x5 stride 2; 64 and 64
-filters 3x3) with ELU; a steering head of dense 100, 50, 10, 1 with ELU between. No dropout, so
-the training step is the plain convolutional work that pitwall's is compared with.
+filters 3x3) with ELU; dropout 0.5 on the 2,496 features while training; a steering head of
+dense 100, 50, 10, 1 with ELU between. That is what pitwall's first training stage trains (the
+throttle head comes in a second stage, on the frozen backbone), with the same batch (100),
+optimiser (Adam, learning rate 1e-4) and loss (MSE). `--threads` defaults to the cores this
+process may use, as pitwall's does; give both the same `--threads` to compare.
 
 What it times, each as a median after a warm-up, as `pitwall bench --conv` does:
 - infer1: one frame, 200 runs after 20;
@@ -16,6 +19,7 @@ Torch lives in its own virtualenv (about 5 GB); run it beside pitwall's benchmar
 so that both see the machine in the same state."""
 
 import argparse
+import os
 import resource
 import statistics
 import time
@@ -37,6 +41,7 @@ def pilotnet() -> nn.Module:
     )
     head = nn.Sequential(
         nn.Flatten(),
+        nn.Dropout(0.5),
         nn.Linear(64 * 3 * 13, 100), nn.ELU(),
         nn.Linear(100, 50), nn.ELU(),
         nn.Linear(50, 10), nn.ELU(),
@@ -100,7 +105,7 @@ def train_step(net: nn.Module) -> tuple[float, float, float]:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--mode", choices=["all", "infer1", "infer100", "train"], default="all")
-    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=len(os.sched_getaffinity(0)))
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(1)

@@ -2,8 +2,11 @@
 //! history's round trip (including a torn last line).
 
 use pitwall::eval::history::{self, Entry, iterations, record_eval};
-use pitwall::eval::{EvalReport, judge, max_stable_speed};
+use pitwall::eval::{EvalConfig, EvalReport, judge, max_stable_speed, sweep};
+use pitwall::model::file::{Model, ModelMeta};
+use pitwall::model::pilotnet::PilotNet;
 use pitwall::sim::race::LapRecord;
+use pitwall::sim::track::Track;
 
 fn lap(time_s: f64, edges: u32, collisions: u32) -> LapRecord {
     LapRecord {
@@ -138,4 +141,36 @@ fn the_history_plot_draws_one_point_per_passing_model() {
         .unwrap();
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("plots are written as .svg or .png"));
+}
+
+#[test]
+fn a_sweep_with_its_speeds_side_by_side_gives_the_rows_of_one_speed_after_the_other() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("seeded.safetensors");
+    let (varmap, _) = PilotNet::seeded(1).unwrap();
+    Model::from_varmap(&varmap, ModelMeta::untrained()).unwrap().save(&path).unwrap();
+    let config = EvalConfig {
+        track: Track::builtin("speedway").unwrap(),
+        laps: 1,
+        set_speed_mph: None,
+        speed_cap_mph: 0.0,
+    };
+    let speeds = [20.0, 30.0, 40.0, 50.0];
+    let mut seen = Vec::new();
+    let serial = sweep(&path, &config, &speeds, 1, |r| seen.push(r.set_speed_mph)).unwrap();
+    assert_eq!(seen, speeds.map(Some), "one after the other, in order");
+    let mut seen = Vec::new();
+    let side_by_side = sweep(&path, &config, &speeds, 4, |r| seen.push(r.set_speed_mph)).unwrap();
+    seen.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    assert_eq!(seen, speeds.map(Some), "every speed reported once");
+    assert_eq!(serial.rows.len(), speeds.len());
+    for (a, b) in serial.rows.iter().zip(&side_by_side.rows) {
+        assert_eq!(a.set_speed_mph, b.set_speed_mph, "rows in the order of the speeds");
+        assert_eq!(a.verdict, b.verdict);
+        assert_eq!(a.laps, b.laps);
+        assert_eq!(a.sim_s, b.sim_s, "the same run, to the frame");
+        assert_eq!(a.mean_abs_offset_m, b.mean_abs_offset_m);
+        assert!(a.sim_s > 1.0, "the model drove: {a:?}");
+    }
+    assert_eq!(serial.max_stable_speed_mph, side_by_side.max_stable_speed_mph);
 }

@@ -74,9 +74,15 @@ fn the_fast_backbone_matches_stock_candle_in_training_and_inference() {
         assert_close(&format!("{name} gradient"), got.unwrap(), want.unwrap());
     }
     drop(data);
-    // Inference, as a loaded model runs (weights without gradients): layer by layer.
+    // Inference, as a loaded model runs (weights without gradients): layer by layer, the
+    // weights packed on the first pass and reused, the same kernels on the same panels.
     let frozen = Model::from_varmap(&varmap, ModelMeta::untrained()).unwrap().net;
-    assert_close("frozen features", &frozen.features(&x, None).unwrap(), &f_stock);
+    let first = frozen.features(&x, None).unwrap();
+    assert_close("frozen features", &first, &f_stock);
+    let values = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    assert_eq!(values(&first), values(&f_fast), "the training path's numbers, bit for bit");
+    let again = frozen.clone().features(&x, None).unwrap();
+    assert_eq!(values(&again), values(&first), "packed once, the same every frame");
 }
 
 #[test]

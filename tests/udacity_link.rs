@@ -152,7 +152,8 @@ fn telemetry_in_fragments_written_as_the_unity_sim_writes_them_is_answered() {
     let url = format!("ws://{}/socket.io/?EIO=4&transport=websocket", server.local_addr());
     let (mut ws, _) = tungstenite::client::client_with_config(url, stream, Some(config)).unwrap();
     let jpeg: Arc<[u8]> = (0..15_000u32).map(|i| (i % 251) as u8).collect();
-    let message = wire::telemetry(&Telemetry { steering_deg: 2.0, throttle: 0.4, speed_mph: 31.0, jpeg });
+    let message =
+        wire::telemetry(&Telemetry { steering_deg: 2.0, throttle: 0.4, speed_mph: 31.0, jpeg });
     assert!(message.len() > 10 * pitwall::bench::unity_link::FRAGMENT_BYTES);
     for _ in 0..3 {
         pitwall::bench::unity_link::send_fragmented(&mut ws, &message).unwrap();

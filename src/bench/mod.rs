@@ -3,6 +3,7 @@
 
 pub mod conv;
 mod drive;
+mod eval;
 mod link;
 mod model;
 mod recording;
@@ -38,11 +39,13 @@ pub enum BenchPart {
     Drive,
     /// The review screen's loop.
     Review,
+    /// Evaluation and sweeps with a model trained for the purpose (about two minutes).
+    Eval,
 }
 
 impl BenchPart {
     /// Every part, in the order run.
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 8] = [
         Self::Render,
         Self::Sim,
         Self::Recording,
@@ -50,6 +53,7 @@ impl BenchPart {
         Self::Link,
         Self::Drive,
         Self::Review,
+        Self::Eval,
     ];
 }
 
@@ -115,6 +119,13 @@ pub struct BenchReport {
     pub review_play_4x_fps: Option<f64>,
     /// Review: frames the 4x playhead passed without drawing them with their image.
     pub review_play_4x_dropped: Option<f64>,
+    /// Simulated seconds per wall second of `pitwall eval` (speedway, 40 mph, center camera, a
+    /// trained model at 10 Hz).
+    pub eval_realtime_factor: Option<f64>,
+    /// Wall seconds of a six-speed sweep (30 to 80 mph, two laps each), speeds side by side.
+    pub sweep_6_speeds_s: Option<f64>,
+    /// The same sweep one speed after the other (`eval --jobs 1`).
+    pub sweep_6_speeds_serial_s: Option<f64>,
 }
 
 impl BenchReport {
@@ -150,6 +161,9 @@ impl BenchReport {
             ("review_step_ms_p99", self.review_step_ms_p99, "ms"),
             ("review_play_4x_fps", self.review_play_4x_fps, "frames/s"),
             ("review_play_4x_dropped", self.review_play_4x_dropped, "frames"),
+            ("eval_realtime_factor", self.eval_realtime_factor, "x"),
+            ("sweep_6_speeds_s", self.sweep_6_speeds_s, "s"),
+            ("sweep_6_speeds_serial_s", self.sweep_6_speeds_serial_s, "s"),
         ];
         for (k, v, unit) in rows {
             let _ = match v {
@@ -215,7 +229,9 @@ pub fn run(parts: &[BenchPart]) -> BenchReport {
                         measured("drive_cpu_pct_10hz_recording", d.cpu_pct);
                     report.drive_frames_per_s = Some(d.frames_per_s);
                 }
-                None => eprintln!("pitwall bench: the drive screen's loop failed; drive_* left out"),
+                None => {
+                    eprintln!("pitwall bench: the drive screen's loop failed; drive_* left out");
+                }
             },
             BenchPart::Review => match review::measure(&track) {
                 Some(r) => {
@@ -225,8 +241,26 @@ pub fn run(parts: &[BenchPart]) -> BenchReport {
                     report.review_play_4x_fps = Some(r.play_4x_fps);
                     report.review_play_4x_dropped = Some(r.play_4x_dropped);
                 }
-                None => eprintln!("pitwall bench: the review session could not be made; review_* left out"),
+                None => eprintln!(
+                    "pitwall bench: the review session could not be made; review_* left out"
+                ),
             },
+            BenchPart::Eval => {
+                let scratch = recording::Scratch::new("eval");
+                let measured =
+                    std::env::current_exe().map_err(anyhow::Error::from).and_then(|exe| {
+                        std::fs::create_dir_all(&scratch.0)?;
+                        eval::measure(&exe, &scratch.0)
+                    });
+                match measured {
+                    Ok(e) => {
+                        report.eval_realtime_factor = Some(e.realtime_factor);
+                        report.sweep_6_speeds_s = Some(e.sweep_s);
+                        report.sweep_6_speeds_serial_s = Some(e.sweep_serial_s);
+                    }
+                    Err(e) => eprintln!("pitwall bench: eval_* and sweep_* left out: {e:#}"),
+                }
+            }
         }
     }
     report
@@ -299,7 +333,12 @@ fn expert_lap(track: &Arc<Track>) -> RunOptions {
 fn link_parts(track: &Track, report: &mut BenchReport) {
     let mut renderer = Renderer::new();
     let mut rgb = vec![0u8; WIDTH * HEIGHT * 3];
-    renderer.render_into(track, lap_poses(track)[0], &CameraSpec::dashboard(CameraId::Center), &mut rgb);
+    renderer.render_into(
+        track,
+        lap_poses(track)[0],
+        &CameraSpec::dashboard(CameraId::Center),
+        &mut rgb,
+    );
     let jpeg = encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32);
     match link::run(jpeg.clone()) {
         Some((p50, p99, rate)) => {
@@ -310,12 +349,10 @@ fn link_parts(track: &Track, report: &mut BenchReport) {
         None => eprintln!("pitwall bench: the loopback link failed; link_roundtrip_* left out"),
     }
     let scratch = recording::Scratch::new("unity");
-    let unity = std::env::current_exe()
-        .map_err(anyhow::Error::from)
-        .and_then(|exe| {
-            std::fs::create_dir_all(&scratch.0)?;
-            unity_link::measure(&exe, &scratch.0, jpeg)
-        });
+    let unity = std::env::current_exe().map_err(anyhow::Error::from).and_then(|exe| {
+        std::fs::create_dir_all(&scratch.0)?;
+        unity_link::measure(&exe, &scratch.0, &jpeg)
+    });
     match unity {
         Ok(r) => {
             report.link_unity_roundtrip_ms_p50 = Some(r.p50_ms);

@@ -12,9 +12,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
+use tungstenite::protocol::WebSocketConfig;
 use tungstenite::protocol::frame::Frame;
 use tungstenite::protocol::frame::coding::{Data, OpCode};
-use tungstenite::protocol::WebSocketConfig;
 use tungstenite::{Message, WebSocket};
 
 use crate::link::udacity::wire::{self, Telemetry};
@@ -39,12 +39,16 @@ pub struct UnityRoundTrip {
 
 /// Starts `exe serve` with a seeded model in `dir`, drives it with the Unity-like client sending
 /// `jpeg` in every telemetry message, and times the round trips.
-pub fn measure(exe: &Path, dir: &Path, jpeg: std::sync::Arc<[u8]>) -> anyhow::Result<UnityRoundTrip> {
+pub fn measure(
+    exe: &Path,
+    dir: &Path,
+    jpeg: &std::sync::Arc<[u8]>,
+) -> anyhow::Result<UnityRoundTrip> {
     let model_path = dir.join("unity-bench.safetensors");
     let (varmap, _) = PilotNet::seeded(7)?;
     Model::from_varmap(&varmap, ModelMeta::untrained())?.save(&model_path)?;
     let mut server = Server::start(exe, &model_path)?;
-    let result = drive(server.addr, &jpeg);
+    let result = drive(server.addr, jpeg);
     server.stop();
     result
 }
@@ -68,13 +72,10 @@ impl Server {
         let stderr = child.stderr.take().context("no stderr from pitwall serve")?;
         let mut lines = BufReader::new(stderr).lines();
         // `serve` says "pitwall: listening on ADDR; ..." once it is bound.
-        let addr = lines
-            .by_ref()
-            .map_while(Result::ok)
-            .find_map(|line| {
-                let rest = line.strip_prefix("pitwall: listening on ")?;
-                rest.split(';').next()?.trim().parse::<SocketAddr>().ok()
-            });
+        let addr = lines.by_ref().map_while(Result::ok).find_map(|line| {
+            let rest = line.strip_prefix("pitwall: listening on ")?;
+            rest.split(';').next()?.trim().parse::<SocketAddr>().ok()
+        });
         // Keep draining its stderr so the child never blocks on a full pipe.
         std::thread::Builder::new()
             .name("bench-serve-log".into())
@@ -108,7 +109,8 @@ fn drive(addr: SocketAddr, jpeg: &std::sync::Arc<[u8]>) -> anyhow::Result<UnityR
     let url = format!("ws://{addr}/socket.io/?EIO=4&transport=websocket");
     let (mut ws, _) = tungstenite::client::client_with_config(url, stream, Some(config))
         .map_err(|e| anyhow::anyhow!("websocket handshake with pitwall serve failed: {e}"))?;
-    let telemetry = Telemetry { steering_deg: 1.0, throttle: 0.3, speed_mph: 30.0, jpeg: jpeg.clone() };
+    let telemetry =
+        Telemetry { steering_deg: 1.0, throttle: 0.3, speed_mph: 30.0, jpeg: jpeg.clone() };
     let message = wire::telemetry(&telemetry);
     let mut times = Vec::with_capacity(ROUND_TRIPS);
     for _ in 0..WARM_UP + ROUND_TRIPS {

@@ -39,7 +39,7 @@ pub struct Cli {
     #[command(flatten)]
     pub drive: DriveArgs,
     /// Threads for the network's kernels and the sweeps (default: every core this process may
-    /// use), for fair comparisons and shared machines; also read from PITWALL_THREADS.
+    /// use), for fair comparisons and shared machines; also read from `PITWALL_THREADS`.
     #[arg(long, global = true, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub threads: Option<u32>,
 }

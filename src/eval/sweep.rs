@@ -46,19 +46,25 @@ pub fn sweep(
     std::thread::scope(|scope| -> anyhow::Result<()> {
         for job in 0..jobs {
             let (next, failed, done) = (&next, &failed, done.clone());
-            std::thread::Builder::new().name(format!("sweep-{job}")).spawn_scoped(scope, move || {
-                while !failed.load(Ordering::SeqCst) {
-                    let i = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(&mph) = speeds.get(i) else { break };
-                    let at =
-                        EvalConfig { set_speed_mph: Some(mph), speed_cap_mph: mph, ..config.clone() };
-                    let result = with_cores(threads, || evaluate(path, &at));
-                    failed.fetch_or(result.is_err(), Ordering::SeqCst);
-                    if done.send((i, result)).is_err() {
-                        break;
+            std::thread::Builder::new().name(format!("sweep-{job}")).spawn_scoped(
+                scope,
+                move || {
+                    while !failed.load(Ordering::SeqCst) {
+                        let i = next.fetch_add(1, Ordering::SeqCst);
+                        let Some(&mph) = speeds.get(i) else { break };
+                        let at = EvalConfig {
+                            set_speed_mph: Some(mph),
+                            speed_cap_mph: mph,
+                            ..config.clone()
+                        };
+                        let result = with_cores(threads, || evaluate(path, &at));
+                        failed.fetch_or(result.is_err(), Ordering::SeqCst);
+                        if done.send((i, result)).is_err() {
+                            break;
+                        }
                     }
-                }
-            })?;
+                },
+            )?;
         }
         drop(done);
         for (i, result) in finished {

@@ -21,7 +21,9 @@
 use candle_core::{DType, Module, Tensor};
 use candle_nn::{Conv2d, Conv2dConfig, Linear, VarBuilder, VarMap};
 
-use super::conv::{InputLayout, conv2d_nhwc, conv2d_stack};
+use std::sync::{Arc, OnceLock};
+
+use super::conv::{FrozenConv, InputLayout, conv2d_stack};
 use crate::sim::rng::SplitMix64;
 
 /// Input height.
@@ -125,6 +127,9 @@ pub struct PilotNet {
     steering: Head,
     throttle: Head,
     conv_impl: ConvImpl,
+    /// The backbone packed for inference, made on the first forward pass of weights that take
+    /// no gradient (they never change then); clones share it.
+    frozen: Arc<OnceLock<Result<Vec<FrozenConv>, String>>>,
 }
 
 impl PilotNet {
@@ -144,6 +149,7 @@ impl PilotNet {
             steering: Head::new(&vb.pp(HeadKind::Steering.name()))?,
             throttle: Head::new(&vb.pp(HeadKind::Throttle.name()))?,
             conv_impl: ConvImpl::default(),
+            frozen: Arc::default(),
         })
     }
 
@@ -191,40 +197,61 @@ impl PilotNet {
 
     /// The backbone on pitwall's convolution: raw pixels to (n, 64, 3, 13).
     fn fast_backbone(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        let mut biases = Vec::with_capacity(self.convs.len());
-        for conv in &self.convs {
+        let trains = self
+            .convs
+            .iter()
+            .any(|c| c.weight().track_op() || c.bias().is_some_and(candle_core::Tensor::track_op));
+        // The camera image comes in NCHW and needs no gradient; the op writes NHWC. When the
+        // weights take gradients (training), the five layers are one op, which keeps autograd's
+        // bookkeeping out from between them; otherwise (a loaded model) layer by layer with
+        // the weights packed once, each activation freed as the next is made.
+        let x = if trains {
+            let layers = self.folded_layers()?;
+            let refs: Vec<_> = layers.iter().map(|(w, b, s)| (w, b, *s)).collect();
+            conv2d_stack(x, &refs, InputLayout::Nchw, false, true)?
+        } else {
+            let frozen = self.frozen.get_or_init(|| {
+                let layers = self.folded_layers().map_err(|e| e.to_string())?;
+                layers
+                    .iter()
+                    .enumerate()
+                    .map(|(i, (w, b, stride))| {
+                        let layout = if i == 0 { InputLayout::Nchw } else { InputLayout::Nhwc };
+                        FrozenConv::new(w, b, *stride, layout, true).map_err(|e| e.to_string())
+                    })
+                    .collect()
+            });
+            let frozen = frozen.as_ref().map_err(|e| candle_core::Error::Msg(e.clone()))?;
+            let mut x = x.clone();
+            for layer in frozen {
+                x = layer.forward(&x)?;
+            }
+            x
+        };
+        // Back to (N, C, H, W), the order the dense head's weights were trained in.
+        x.permute((0, 3, 1, 2))?.contiguous()
+    }
+
+    /// Each layer's weight, bias and stride, the input's normalisation folded into the first
+    /// layer, which then reads the pixels as they are: `w·(a·x + c) + b = (a·w)·x + (b + c·Σw)`.
+    /// That saves a single-threaded pass over the batch (2.4 ms at batch 100) and its 15 MB;
+    /// autograd takes the gradient through the two small tensors.
+    fn folded_layers(&self) -> candle_core::Result<Vec<(Tensor, Tensor, usize)>> {
+        let mut layers = Vec::with_capacity(self.convs.len());
+        for (i, conv) in self.convs.iter().enumerate() {
             let Some(bias) = conv.bias() else {
                 candle_core::bail!("pilotnet: a convolution without its bias");
             };
-            biases.push(bias);
-        }
-        // The normalisation folded into the first layer, which then reads the pixels as they
-        // are: `w·(a·x + c) + b = (a·w)·x + (b + c·Σw)`. That saves a single-threaded pass over
-        // the batch (2.4 ms at batch 100) and its 15 MB; autograd takes the gradient through
-        // the two small tensors.
-        let first = &self.convs[0];
-        let first_weight = first.weight().affine(INPUT_SCALE, 0.0)?;
-        let first_bias = (biases[0] + first.weight().sum((1, 2, 3))?.affine(INPUT_SHIFT, 0.0)?)?;
-        let mut layers = Vec::with_capacity(self.convs.len());
-        layers.push((&first_weight, &first_bias, first.config().stride));
-        for (conv, bias) in self.convs.iter().zip(&biases).skip(1) {
-            layers.push((conv.weight(), *bias, conv.config().stride));
-        }
-        // The camera image comes in NCHW and needs no gradient; the op writes NHWC. When the
-        // weights take gradients (training), the five layers are one op, which keeps autograd's
-        // bookkeeping out from between them; otherwise (a loaded model) layer by layer, each
-        // activation freed as the next is made, and the parameters not packed.
-        let mut x = x.clone();
-        if layers.iter().any(|(w, b, _)| w.track_op() || b.track_op()) {
-            x = conv2d_stack(&x, &layers, InputLayout::Nchw, false, true)?;
-        } else {
-            for (i, (weight, bias, stride)) in layers.into_iter().enumerate() {
-                let layout = if i == 0 { InputLayout::Nchw } else { InputLayout::Nhwc };
-                x = conv2d_nhwc(&x, weight, bias, stride, layout, i > 0, true)?;
+            let stride = conv.config().stride;
+            if i == 0 {
+                let weight = conv.weight().affine(INPUT_SCALE, 0.0)?;
+                let shift = conv.weight().sum((1, 2, 3))?.affine(INPUT_SHIFT, 0.0)?;
+                layers.push((weight, (bias + shift)?, stride));
+            } else {
+                layers.push((conv.weight().clone(), bias.clone(), stride));
             }
         }
-        // Back to (N, C, H, W), the order the dense head's weights were trained in.
-        x.permute((0, 3, 1, 2))?.contiguous()
+        Ok(layers)
     }
 
     /// A head.

@@ -55,7 +55,6 @@ thread_local! {
 /// Runs `work` with [`cores`] answering `n` (at least 1) on this thread: for jobs that run side
 /// by side in one process (a sweep's speeds), so that together they use the cores once.
 pub fn with_cores<R>(n: usize, work: impl FnOnce() -> R) -> R {
-    let before = THREAD_CAP.with(|cap| cap.replace(Some(n.max(1))));
     // Restored on unwind too, so a panicking job cannot leave its cap on a pooled thread.
     struct Restore(Option<usize>);
     impl Drop for Restore {
@@ -63,6 +62,7 @@ pub fn with_cores<R>(n: usize, work: impl FnOnce() -> R) -> R {
             THREAD_CAP.with(|cap| cap.set(self.0));
         }
     }
+    let before = THREAD_CAP.with(|cap| cap.replace(Some(n.max(1))));
     let _restore = Restore(before);
     work()
 }

@@ -105,23 +105,34 @@ pub(super) fn units_per_piece(unit_len: usize) -> usize {
 }
 
 /// One block of output channels with its packed weights and its bias as the initial sum.
-struct Panel {
+#[derive(Debug, Clone)]
+pub(super) struct Panel {
     block: Block,
     weights: Vec<f32>,
     bias: [f32; LANES],
 }
 
-pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Dims) -> Vec<f32> {
-    let o = d.o;
-    let taps = Offsets::new(d.tap_offsets());
-    let panels: Vec<Panel> = mixed_blocks(0, o)
+/// The weights of a layer packed for [`forward_packed`]: they depend on the weight's sizes and
+/// the input's layout, not on the batch or the image size.
+pub(super) fn pack_panels(weight: &[f32], bias: &[f32], d: &Dims) -> Vec<Panel> {
+    mixed_blocks(0, d.o)
         .into_iter()
         .map(|block| {
             let mut init = [0.0f32; LANES];
             init[..block.valid].copy_from_slice(&bias[block.start..block.start + block.valid]);
             Panel { block, weights: pack_weights(weight, d, block), bias: init }
         })
-        .collect();
+        .collect()
+}
+
+pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Dims) -> Vec<f32> {
+    forward_packed(x, &pack_panels(weight, bias, d), elu, d)
+}
+
+/// [`forward`] with the weights packed once by [`pack_panels`] (a loaded model's frozen layers).
+pub(super) fn forward_packed(x: &[f32], panels: &[Panel], elu: bool, d: &Dims) -> Vec<f32> {
+    let o = d.o;
+    let taps = Offsets::new(d.tap_offsets());
     let threads = threads_for(d.rows() * d.patch() * o, d.rows().div_ceil(MR));
     // Whole tiles per piece, so that only the last piece has a short tile.
     let piece = (units_per_piece(o) / MR).max(1) * MR;
@@ -135,7 +146,7 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
                 *row = bases.next().unwrap_or(0);
             }
             let out: [usize; MR] = std::array::from_fn(|i| (start + i) * o);
-            for panel in &panels {
+            for panel in panels {
                 let b = panel.block;
                 rows_tile_write(
                     b.width,

@@ -31,6 +31,7 @@
 
 mod backward;
 mod forward;
+mod frozen;
 mod geometry;
 mod input_grad;
 mod kernel;
@@ -38,6 +39,7 @@ mod stack;
 
 use backward::{EluGrad, InputGrad, WeightGrad};
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
+pub use frozen::FrozenConv;
 use geometry::Dims;
 pub use geometry::InputLayout;
 pub use kernel::simd_name;
