@@ -15,5 +15,6 @@ pub mod plot;
 pub mod recording;
 pub mod sim;
 pub mod study;
+pub mod threads;
 pub mod train;
 pub mod tui;

@@ -2,7 +2,7 @@
 
 fn main() -> std::process::ExitCode {
     // Both before any thread starts.
-    pitwall::model::threads::fix_matmul_threads();
+    pitwall::threads::fix_matmul_threads();
     pitwall::model::memory::keep_large_buffers();
     pitwall::cli::main()
 }

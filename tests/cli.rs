@@ -235,3 +235,42 @@ fn bad_drive_and_review_arguments_refuse_to_start_and_say_why() {
     assert!(err.contains("/no/such/session: no such folder"), "{err}");
     assert!(!std::path::Path::new("ws-that-is-never-made").exists());
 }
+
+#[test]
+fn threads_is_a_global_option_that_training_honours_and_records() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = dir.path().join("lap");
+    let model = dir.path().join("m.safetensors");
+    let (s, m) = (session.to_str().unwrap(), model.to_str().unwrap());
+    let out = pitwall(&[
+        "record",
+        "--expert",
+        "--track",
+        "speedway",
+        "--laps",
+        "1",
+        "--speed",
+        "80",
+        "--cameras",
+        "center",
+        "--no-history",
+        "--out",
+        s,
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Anywhere after the subcommand, as any global option.
+    for (args, threads) in
+        [(vec!["train", "--threads", "1", s], "1"), (vec!["train", s, "--threads", "3"], "3")]
+    {
+        let mut args = args;
+        args.extend(["--out", m, "--epochs", "1", "--frames", "300", "--no-history"]);
+        let out = pitwall(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let info = pitwall(&["model", "info", "--json", m]);
+        let meta: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+        assert_eq!(meta["training"]["settings"]["threads"], threads, "{meta}");
+    }
+    let zero = pitwall(&["tracks", "--threads", "0"]);
+    assert!(!zero.status.success());
+    assert!(String::from_utf8_lossy(&zero.stderr).contains("--threads"));
+}

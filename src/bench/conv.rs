@@ -212,7 +212,7 @@ pub fn run(with_stock: bool, with_layers: bool) -> candle_core::Result<ConvBench
         Vec::new()
     };
     Ok(ConvBench {
-        threads: crate::model::threads::cores(),
+        threads: crate::threads::cores(),
         kernel: simd_name(),
         layers,
         fast: net(ConvImpl::Fast)?,

@@ -64,7 +64,7 @@ pub fn measure(exe: &Path, dir: &Path) -> anyhow::Result<EvalBench> {
         Ok((started.elapsed().as_secs_f64(), report.rows))
     };
     let (sweep_serial_s, serial) = timed(1)?;
-    let (sweep_s, side_by_side) = timed(crate::model::threads::cores())?;
+    let (sweep_s, side_by_side) = timed(crate::threads::cores())?;
     let outcome = |rows: &[EvalReport]| -> Vec<(Verdict, Vec<LapRecord>, f64)> {
         rows.iter().map(|r| (r.verdict.clone(), r.laps.clone(), r.mean_abs_offset_m)).collect()
     };

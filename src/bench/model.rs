@@ -1,11 +1,13 @@
-//! Model benchmarks: PilotNet forward latency for one frame (p50, p99), batch-100 throughput,
-//! and preprocessing throughput (JPEG bytes to input, one thread). The network has seeded
-//! random weights: speed does not depend on their values.
+//! Model benchmarks: PilotNet forward latency for one frame (p50, p99) and batch-100 throughput
+//! as a loaded model runs, preprocessing throughput (JPEG bytes to input, one thread), and
+//! training throughput. The network has seeded random weights: speed does not depend on their
+//! values.
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+use crate::model::file::{Model, ModelMeta};
 use crate::model::pilotnet::PilotNet;
 use crate::model::preprocess::{Input, PreprocessSpec, Preprocessor, batch_tensor};
 use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
@@ -52,7 +54,12 @@ pub fn run(track: &Track) -> ModelBench {
     }
     let preprocess_images_per_s = done as f64 / started.elapsed().as_secs_f64();
 
-    let Ok((_, net)) = PilotNet::seeded(1) else {
+    // A loaded model's network (weights that take no gradient), as `bench --conv` times it and
+    // as evaluation, the drive screen and `serve` run it.
+    let loaded = PilotNet::seeded(1).and_then(|(varmap, _)| {
+        Model::from_varmap(&varmap, ModelMeta::untrained()).map_err(candle_core::Error::wrap)
+    });
+    let Ok(Model { net, .. }) = loaded else {
         return ModelBench {
             infer_1_ms_p50: f64::NAN,
             infer_1_ms_p99: f64::NAN,

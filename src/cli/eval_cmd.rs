@@ -129,7 +129,7 @@ pub(super) fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         eprintln!("{HEADER}");
     }
     let mut failed_record = None;
-    let jobs = args.jobs.map_or_else(crate::model::threads::cores, |j| j as usize);
+    let jobs = args.jobs.map_or_else(crate::threads::cores, |j| j as usize);
     let report = sweep(&args.model, &config, &args.sweep, jobs, |r| {
         if tty {
             eprintln!("{}", row(r));

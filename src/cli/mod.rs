@@ -132,7 +132,7 @@ pub enum ModelCommand {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     if let Some(n) = cli.threads {
-        crate::model::threads::set_process_threads(n as usize);
+        crate::threads::set_process_threads(n as usize);
     }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,

@@ -16,9 +16,9 @@ use anyhow::Context as _;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::study_cell::{CellProgress, units};
-use crate::model::threads::{THREADS_VAR, cores};
 use crate::study::StudyFolder;
 use crate::study::report::CellResult;
+use crate::threads::{THREADS_VAR, cores};
 
 enum Event {
     Line(usize, String),

@@ -124,7 +124,7 @@ pub(super) fn sweep_judged(
         speed_cap_mph: 0.0,
     };
     let mut failed_write = None;
-    let jobs = crate::model::threads::cores();
+    let jobs = crate::threads::cores();
     let report = sweep(&cell.model(dir, judge), &config, &todo, jobs, |r| {
         if let Err(e) = append_line(&partial, r) {
             failed_write.get_or_insert(e);

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 
 use super::protocol::{EvalConfig, EvalReport, evaluate};
-use crate::model::threads::{cores, with_cores};
+use crate::threads::{cores, with_cores};
 
 /// The sweep's rows and its answer.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -1,8 +1,8 @@
 //! The model: PilotNet with one convolutional backbone and two heads ([`pilotnet`]), the
 //! preprocessing shared by training and inference ([`preprocess`]), self-describing model files
 //! ([`file`]), driving with a model ([`pilot`]), the backbone's CPU convolution ([`conv`]) and
-//! the allocator setting that keeps its buffers between batches ([`memory`]) and the thread
-//! count fixed for candle's matrix multiplies ([`threads`]).
+//! the allocator setting that keeps its buffers between batches ([`memory`]); how many threads
+//! its kernels use is [`crate::threads`].
 
 pub mod conv;
 pub mod file;
@@ -10,7 +10,6 @@ pub mod memory;
 pub mod pilot;
 pub mod pilotnet;
 pub mod preprocess;
-pub mod threads;
 
 pub use file::{Model, ModelError, ModelMeta};
 

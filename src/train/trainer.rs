@@ -255,7 +255,13 @@ fn training_info(data: &Dataset, config: &TrainConfig) -> TrainingInfo {
         seed: config.seed,
         batch_size: config.batch,
         learning_rate: config.lr,
-        settings: [("augment".to_owned(), format!("{:?}", config.augment))].into(),
+        // The weight gradient sums per-thread partial sums, so the thread count is part of what
+        // makes a seeded run repeat.
+        settings: [
+            ("augment".to_owned(), format!("{:?}", config.augment)),
+            ("threads".to_owned(), crate::threads::cores().to_string()),
+        ]
+        .into(),
     }
 }
 

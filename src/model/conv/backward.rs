@@ -40,10 +40,10 @@ pub(super) fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dim
     let per_sum = (patch + 1) * o;
     let mut partial = vec![0.0f32; threads * per_sum];
     let taps = d.tap_offsets();
-    std::thread::scope(|scope| {
+    rayon::in_place_scope(|scope| {
         for (t, sum) in partial.chunks_mut(per_sum).enumerate() {
             let (out_blocks, taps) = (&out_blocks, &taps);
-            scope.spawn(move || {
+            scope.spawn(move |_| {
                 let mut block_g =
                     vec![0.0f32; if direct { 0 } else { POSITIONS_PER_BLOCK * padded }];
                 let mut tile: Tile = [[0.0; LANES]; MR];
@@ -142,14 +142,14 @@ pub(super) fn elu_grad_in_place(g: &mut [f32], y: &[f32]) {
         }
     };
     let per_thread = g.len().div_ceil(threads_for(g.len() * 4, g.len())).max(1);
-    std::thread::scope(|scope| {
+    rayon::in_place_scope(|scope| {
         let mut pieces = g.chunks_mut(per_thread).zip(y.chunks(per_thread)).peekable();
         while let Some((g, y)) = pieces.next() {
             // The last piece on the calling thread.
             if pieces.peek().is_none() {
                 apply(g, y);
             } else {
-                scope.spawn(move || apply(g, y));
+                scope.spawn(move |_| apply(g, y));
             }
         }
     });

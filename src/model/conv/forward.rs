@@ -8,13 +8,17 @@ use std::mem::MaybeUninit;
 use super::geometry::{Block, Dims, mixed_blocks, pack_weights};
 use super::kernel::{LANES, MR, Offsets, rows_tile_write};
 
-/// Multiply-adds below which one more thread costs more than it saves (a thread's start and
-/// join is tens of microseconds; a core does about 20 million multiply-adds per millisecond).
-const MACS_PER_THREAD: usize = 1 << 20;
+/// Multiply-adds below which one more thread costs more than it saves: handing work to a
+/// helper and waiting for it costs tens of microseconds, and a core does about 20 million
+/// multiply-adds per millisecond. At a quarter of that (this constant's earlier value) one
+/// frame's forward pass took 1.28 ms on two threads against 1.18 ms on one (`bench --conv
+/// --net-only`, 2-core Xeon); at 8 million every layer of one frame stays on one thread and a
+/// batch of 100 (hundreds of millions) still uses every core.
+const MACS_PER_THREAD: usize = 1 << 23;
 
 /// Threads for `macs` multiply-adds over `units` independent pieces of work.
 pub(super) fn threads_for(macs: usize, units: usize) -> usize {
-    crate::model::threads::cores().min(units).min(macs / MACS_PER_THREAD).max(1)
+    crate::threads::cores().min(units).min(macs / MACS_PER_THREAD).max(1)
 }
 
 /// Bytes of output a thread hands to the work at a time. Where the work needs zeros
@@ -73,7 +77,7 @@ pub(super) unsafe fn filled_split(
     let units = len / unit_len;
     let per_thread = units.div_ceil(threads.max(1)).max(1);
     let piece_len = units_per_piece.max(1) * unit_len;
-    std::thread::scope(|scope| {
+    rayon::in_place_scope(|scope| {
         let spare = &mut out.spare_capacity_mut()[..len];
         let mut chunks = spare.chunks_mut(per_thread * unit_len).enumerate().peekable();
         while let Some((t, chunk)) = chunks.next() {
@@ -86,7 +90,7 @@ pub(super) unsafe fn filled_split(
             if chunks.peek().is_none() {
                 run();
             } else {
-                scope.spawn(run);
+                scope.spawn(move |_| run());
             }
         }
     });

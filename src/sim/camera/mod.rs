@@ -203,10 +203,10 @@ impl Renderer {
         let view = View::new(pose, spec);
         let _ = track.field();
         let visible = scene::visible_objects(track, &view);
-        // Vertical strips, taken from a shared queue by this thread and one scoped helper (the
-        // machines this runs on have two cores). Strips need nothing from each other, so there
-        // is no barrier but the end; and because they are small, a thread that the OS pre-empts
-        // (for the JPEG encoder, say) just takes fewer of them.
+        // Vertical strips, taken from a shared queue by this thread and one scoped helper.
+        // Strips need nothing from each other, so there is no barrier but the end; and because
+        // they are small, a thread that the OS pre-empts (for the JPEG encoder, say) just takes
+        // fewer of them.
         let mut rows: Vec<Vec<&mut [u8]>> =
             (0..STRIPS).map(|_| Vec::with_capacity(HEIGHT)).collect();
         for row in rgb.chunks_exact_mut(WIDTH * 3) {
@@ -225,13 +225,15 @@ impl Renderer {
                 paint_strip(textures, track, &view, spec, &visible, cols, strip, out);
             }
         };
-        std::thread::scope(|scope| {
-            let helper = std::thread::Builder::new()
-                .name("render-strips".into())
-                .spawn_scoped(scope, work)
-                .expect("the OS refused a render thread");
+        // One core (`--threads 1`, or a sweep's share) renders on this thread alone.
+        if crate::threads::cores() < 2 {
             work();
-            helper.join().expect("render thread panicked");
+            return;
+        }
+        // The helper is a thread of rayon's pool, started once, not one per frame.
+        rayon::in_place_scope(|scope| {
+            scope.spawn(|_| work());
+            work();
         });
     }
 
