@@ -278,6 +278,7 @@ fn recording_records_who_drove_discards_and_bookmarks_as_edits() {
             frames: 150,
             bytes: 2_500_000,
             busy_s: 0.1,
+            durable_frames: 140,
         })),
     );
 
@@ -390,6 +391,7 @@ fn snapshot_recording_and_disconnected() {
             frames: 11,
             bytes: 187_000,
             busy_s: 0.01,
+            durable_frames: 11,
         })),
     );
     insta::assert_snapshot!("recording_80x24", screen(&app, 80, 24));

@@ -239,3 +239,32 @@ fn a_sidecar_without_the_intervention_column_reads_and_resumes() {
     assert_eq!(upgraded.frames[50].record.as_ref().unwrap().intervention, Some(2));
     assert_eq!(upgraded.frames[21].record.as_ref().unwrap().intervention, None);
 }
+
+#[test]
+fn the_writer_makes_frames_durable_every_second_and_all_of_them_on_close() {
+    let dir = tempfile::tempdir().unwrap();
+    let (recorder, events) = recorder(&dir.path().join("session"));
+    // Frames at 10 Hz for longer than the sync interval.
+    let frames = 16;
+    let paced = Instant::now();
+    for i in 0..frames {
+        recorder.submit(frame(i)).unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(paced.elapsed() > pitwall::recording::writer::SYNC_EVERY);
+    let status = recorder.finish().unwrap();
+    assert_eq!((status.frames, status.durable_frames), (frames, frames), "{status:?}");
+    let progress: Vec<_> = events
+        .try_iter()
+        .filter_map(|e| match e {
+            RecorderEvent::Progress(s) => Some(s),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(progress.len() as u64, frames);
+    assert_eq!(progress[0].durable_frames, 0, "the first frame is not synced at once");
+    let synced = progress.iter().find(|s| s.durable_frames > 0).expect("a sync while recording");
+    assert_eq!(synced.durable_frames, synced.frames, "a sync covers every frame written");
+    assert!(synced.frames < frames, "synced before the session closed: {synced:?}");
+    assert!(progress.windows(2).all(|w| w[0].durable_frames <= w[1].durable_frames));
+}

@@ -150,8 +150,11 @@ fn telemetry_in_fragments_written_as_the_unity_sim_writes_them_is_answered() {
     stream.set_nodelay(false).unwrap();
     let config = tungstenite::protocol::WebSocketConfig::default().write_buffer_size(0);
     let url = format!("ws://{}/socket.io/?EIO=4&transport=websocket", server.local_addr());
+    // A message that gets no answer fails the test instead of hanging it.
+    stream.set_read_timeout(Some(std::time::Duration::from_secs(10))).unwrap();
     let (mut ws, _) = tungstenite::client::client_with_config(url, stream, Some(config)).unwrap();
-    let jpeg: Arc<[u8]> = (0..15_000u32).map(|i| (i % 251) as u8).collect();
+    let pixels: Vec<u8> = (0..320 * 160 * 3u32).map(|i| (i * 7 % 251) as u8).collect();
+    let jpeg = pitwall::sim::camera::encode_jpeg(&pixels, 320, 160);
     let message =
         wire::telemetry(&Telemetry { steering_deg: 2.0, throttle: 0.4, speed_mph: 31.0, jpeg });
     assert!(message.len() > 10 * pitwall::bench::unity_link::FRAGMENT_BYTES);

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use super::clock::Civil;
 use super::reader::Session;
@@ -25,6 +25,14 @@ use crate::sim::{CameraImage, Controls, Frame};
 
 /// Frames queued for the writer before [`Recorder::submit`] waits (3.2 s at 10 Hz).
 pub const QUEUE_FRAMES: usize = 32;
+
+/// How often the writer makes what it wrote durable, so that a power cut or a kernel panic loses
+/// at most this much driving instead of everything the page cache held. On Linux one `syncfs`
+/// flushes the images, the rows and the new directory entries together, one call whatever the
+/// number of files (an fsync per image would cost an SD card's latency thirty times a second);
+/// elsewhere the two row files are synced (images written since may be missing after a crash,
+/// which readers report per frame).
+pub const SYNC_EVERY: Duration = Duration::from_secs(1);
 
 /// One frame to record.
 #[derive(Debug, Clone, Default)]
@@ -104,6 +112,9 @@ pub struct RecorderStatus {
     pub bytes: u64,
     /// Seconds the writer thread spent writing (its load: busy seconds per recorded second).
     pub busy_s: f64,
+    /// Frames known to be on disk: written and synced ([`SYNC_EVERY`]). The frames after them
+    /// survive a killed process but not a power cut or a kernel panic.
+    pub durable_frames: u64,
 }
 
 /// Reports from the writer thread.
@@ -252,6 +263,8 @@ struct SessionFiles {
     lap_offset: u32,
     last_ms: i64,
     status: RecorderStatus,
+    /// When the files were last made durable.
+    last_sync: Instant,
 }
 
 impl SessionFiles {
@@ -283,7 +296,8 @@ impl SessionFiles {
             t_offset,
             lap_offset: 0,
             last_ms: i64::MIN,
-            status: RecorderStatus { frames, ..RecorderStatus::default() },
+            status: RecorderStatus { frames, durable_frames: frames, ..RecorderStatus::default() },
+            last_sync: Instant::now(),
         })
     }
 
@@ -381,9 +395,29 @@ impl SessionFiles {
         }
     }
 
+    /// Makes every frame written so far durable once [`SYNC_EVERY`] has passed since the last
+    /// time.
+    fn sync_when_due(&mut self) -> Result<(), RecordingError> {
+        if self.last_sync.elapsed() < SYNC_EVERY {
+            return Ok(());
+        }
+        #[cfg(any(target_os = "linux", target_os = "android"))]
+        rustix::fs::syncfs(&self.log)
+            .map_err(|e| RecordingError::Io { path: self.dir.clone(), source: e.into() })?;
+        #[cfg(not(any(target_os = "linux", target_os = "android")))]
+        {
+            self.log.sync_data().map_err(RecordingError::io(self.dir.join(DRIVING_LOG)))?;
+            self.sidecar.sync_data().map_err(RecordingError::io(self.dir.join(FRAMES)))?;
+        }
+        self.status.durable_frames = self.status.frames;
+        self.last_sync = Instant::now();
+        Ok(())
+    }
+
     fn close(&mut self) -> Result<(), RecordingError> {
         self.log.sync_all().map_err(RecordingError::io(self.dir.join(DRIVING_LOG)))?;
         self.sidecar.sync_all().map_err(RecordingError::io(self.dir.join(FRAMES)))?;
+        self.status.durable_frames = self.status.frames;
         match std::fs::remove_file(self.dir.join(LOCK)) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
                 Err(RecordingError::Io { path: self.dir.join(LOCK), source: e })
@@ -400,7 +434,7 @@ fn write_loop(
 ) -> Result<RecorderStatus, RecordingError> {
     for frame in rx {
         let started = Instant::now();
-        let result = files.write(&frame);
+        let result = files.write(&frame).and_then(|()| files.sync_when_due());
         files.status.busy_s += started.elapsed().as_secs_f64();
         if let Err(e) = result {
             sink(RecorderEvent::Failed(format!("recording stopped: {e}")));
