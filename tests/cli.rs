@@ -274,3 +274,69 @@ fn threads_is_a_global_option_that_training_honours_and_records() {
     assert!(!zero.status.success());
     assert!(String::from_utf8_lossy(&zero.stderr).contains("--threads"));
 }
+
+#[test]
+fn eval_exits_non_zero_when_criterion_1_fails_and_a_sweep_reports_every_speed() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("seeded.safetensors");
+    let (m, ws) = (model.to_str().unwrap(), dir.path().join("ws"));
+    assert!(pitwall(&["model", "init", "--seed", "1", "--out", m]).status.success());
+    // An untrained network drives into the first wall it meets.
+    let one = pitwall(&["eval", "--model", m, "--set-speed", "30", "--laps", "1", "--no-history"]);
+    assert!(!one.status.success());
+    let stderr = String::from_utf8_lossy(&one.stderr);
+    assert!(stderr.contains("the model failed the protocol: collision in lap 1"), "{stderr}");
+    let ws = ws.to_str().unwrap();
+    let sweep = |jobs: &str| {
+        let out = pitwall(&[
+            "eval",
+            "--model",
+            m,
+            "--laps",
+            "1",
+            "--sweep",
+            "20,30",
+            "--jobs",
+            jobs,
+            "--json",
+            "--workspace",
+            ws,
+        ]);
+        // A sweep answers the question, whatever it is: it succeeds with no speed passing.
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let (serial, side_by_side) = (sweep("1"), sweep("2"));
+    assert_eq!(serial["max_stable_speed_mph"], serde_json::Value::Null);
+    let rows = serial["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0]["set_speed_mph"], 20.0);
+    assert_eq!(rows[1]["verdict"]["reason"], "collision in lap 1");
+    for (a, b) in rows.iter().zip(side_by_side["rows"].as_array().unwrap()) {
+        assert_eq!((&a["laps"], &a["sim_s"]), (&b["laps"], &b["sim_s"]));
+    }
+    let history = std::fs::read_to_string(dir.path().join("ws/history.jsonl")).unwrap();
+    assert_eq!(history.lines().count(), 4, "every run of both sweeps recorded");
+    let zero = pitwall(&["eval", "--model", m, "--sweep", "20", "--jobs", "0"]);
+    assert!(!zero.status.success());
+}
+
+#[test]
+fn bench_runs_the_parts_asked_for_and_leaves_the_others_null() {
+    let out = pitwall(&["bench", "--only", "render", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(report["render_fps_3cam"].as_f64().unwrap() > 0.0, "{report}");
+    assert!(report["jpeg_1cam_ms_p50"].as_f64().unwrap() > 0.0, "{report}");
+    for key in [
+        "sim_realtime_factor",
+        "infer_1_ms_p50",
+        "link_unity_roundtrip_ms_p50",
+        "eval_realtime_factor",
+    ] {
+        assert_eq!(report[key], serde_json::Value::Null, "{key} was not asked for");
+    }
+    let bad = pitwall(&["bench", "--only", "warp"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("warp"));
+}
