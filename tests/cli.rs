@@ -237,11 +237,10 @@ fn bad_drive_and_review_arguments_refuse_to_start_and_say_why() {
 }
 
 #[test]
-fn threads_is_a_global_option_that_training_honours_and_records() {
+fn threads_is_a_global_option_that_training_honours_records_and_does_not_change_the_result() {
     let dir = tempfile::tempdir().unwrap();
     let session = dir.path().join("lap");
-    let model = dir.path().join("m.safetensors");
-    let (s, m) = (session.to_str().unwrap(), model.to_str().unwrap());
+    let s = session.to_str().unwrap();
     let out = pitwall(&[
         "record",
         "--expert",
@@ -259,9 +258,12 @@ fn threads_is_a_global_option_that_training_honours_and_records() {
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     // Anywhere after the subcommand, as any global option.
+    let mut models = Vec::new();
     for (args, threads) in
         [(vec!["train", "--threads", "1", s], "1"), (vec!["train", s, "--threads", "3"], "3")]
     {
+        let model = dir.path().join(format!("m{threads}.safetensors"));
+        let m = model.to_str().unwrap();
         let mut args = args;
         args.extend(["--out", m, "--epochs", "1", "--frames", "300", "--no-history"]);
         let out = pitwall(&args);
@@ -269,7 +271,19 @@ fn threads_is_a_global_option_that_training_honours_and_records() {
         let info = pitwall(&["model", "info", "--json", m]);
         let meta: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
         assert_eq!(meta["training"]["settings"]["threads"], threads, "{meta}");
+        models.push(pitwall::model::Model::load(&model).unwrap());
     }
+    // The same seeded run on one thread and on three: the same weights, bit for bit.
+    let weights = |m: &pitwall::model::Model| {
+        let mut all: Vec<(String, Vec<f32>)> = m
+            .tensors()
+            .iter()
+            .map(|(k, t)| (k.clone(), t.flatten_all().unwrap().to_vec1::<f32>().unwrap()))
+            .collect();
+        all.sort_by(|a, b| a.0.cmp(&b.0));
+        all
+    };
+    assert!(weights(&models[0]) == weights(&models[1]), "training depends on the thread count");
     let zero = pitwall(&["tracks", "--threads", "0"]);
     assert!(!zero.status.success());
     assert!(String::from_utf8_lossy(&zero.stderr).contains("--threads"));

@@ -6,8 +6,9 @@
 //! With `g` the output gradient after the ELU's, NHWC (`g[q][o]`),
 //! `dW[o][r] = Σ_q x[row_base(q) + tap_offset(r)] · g[q][o]`: tiles of 6 reduction indices by
 //! 8, 12 or 16 channels (or 3 by 24), summed over blocks of 512 positions into running sums in
-//! place; each thread sums its share of the batch's positions and the shares are added at the
-//! end.
+//! place; the batch's positions are split into parts fixed by their number (not by the thread
+//! count), each part summed on its own and the parts added in order at the end, so the result
+//! is the same bit for bit on any number of threads.
 
 use candle_core::{CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape};
 
@@ -22,6 +23,11 @@ use super::slice;
 /// slower, 1024 mixed.
 const POSITIONS_PER_BLOCK: usize = 512;
 
+/// The most parts the weight gradient's positions are split into, each summed on its own (and
+/// so the most threads it uses). A fixed split keeps a seeded training run the same on any
+/// core count; each part costs one (patch + 1) x O buffer, at most 110 kB for PilotNet.
+const PARTS: usize = 16;
+
 /// `dW` (O, C, K, K) followed by `db` (O), in one vector: the bias gradient is summed from
 /// each block's gradient rows while they are in cache for the weight gradient (a pass over
 /// them saved).
@@ -34,75 +40,82 @@ pub(super) fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dim
     let out_blocks = mixed_blocks(0, o);
     let padded = out_blocks.last().map_or(0, |b| b.start + b.width);
     let direct = elu_out.is_none() && padded == o;
-    let threads = threads_for(rows * patch * o, rows.div_ceil(POSITIONS_PER_BLOCK));
-    let per_thread = rows.div_ceil(threads);
-    // One (patch + 1) x o partial sum per thread: row r holding dW[..][r], then db.
+    // The positions are split into parts by their number alone, each part summed on its own
+    // and the parts added in order, so the sums do not depend on how many threads share them.
+    let parts = rows.div_ceil(POSITIONS_PER_BLOCK).clamp(1, PARTS);
+    let per_part = rows.div_ceil(parts);
+    let threads = threads_for(rows * patch * o, parts);
+    let parts_per_thread = parts.div_ceil(threads);
+    // One (patch + 1) x o partial sum per part: row r holding dW[..][r], then db.
     let per_sum = (patch + 1) * o;
-    let mut partial = vec![0.0f32; threads * per_sum];
+    let mut partial = vec![0.0f32; parts * per_sum];
     let taps = d.tap_offsets();
     rayon::in_place_scope(|scope| {
-        for (t, sum) in partial.chunks_mut(per_sum).enumerate() {
+        for (t, sums) in partial.chunks_mut(parts_per_thread * per_sum).enumerate() {
             let (out_blocks, taps) = (&out_blocks, &taps);
             scope.spawn(move |_| {
                 let mut block_g =
                     vec![0.0f32; if direct { 0 } else { POSITIONS_PER_BLOCK * padded }];
                 let mut tile: Tile = [[0.0; LANES]; MR];
-                let end = ((t + 1) * per_thread).min(rows);
-                for first in (t * per_thread..end).step_by(POSITIONS_PER_BLOCK) {
-                    let last = (first + POSITIONS_PER_BLOCK).min(end);
-                    let bases = d.row_bases(first).take(last - first).map(|b| b as u32);
-                    let bases = Offsets::new(bases.collect());
-                    // The gradient rows the tiles read: `g` itself where its rows need no
-                    // padding and no ELU (a copy of every row saved), else padded rows, so a
-                    // block's last lanes read zeros, not the next row.
-                    let (gb, g_stride) = if direct {
-                        (&g[first * o..last * o], o)
-                    } else {
-                        for (q, row) in (first..last).zip(block_g.chunks_mut(padded)) {
-                            let g_row = &g[q * o..(q + 1) * o];
-                            match elu_out {
-                                Some(y) => {
-                                    let y_row = &y[q * o..(q + 1) * o];
-                                    for ((v, dy), y) in row.iter_mut().zip(g_row).zip(y_row) {
-                                        *v = elu_grad(*dy, *y);
+                for (k, sum) in sums.chunks_mut(per_sum).enumerate() {
+                    let part = t * parts_per_thread + k;
+                    let end = ((part + 1) * per_part).min(rows);
+                    for first in (part * per_part..end).step_by(POSITIONS_PER_BLOCK) {
+                        let last = (first + POSITIONS_PER_BLOCK).min(end);
+                        let bases = d.row_bases(first).take(last - first).map(|b| b as u32);
+                        let bases = Offsets::new(bases.collect());
+                        // The gradient rows the tiles read: `g` itself where its rows need no
+                        // padding and no ELU (a copy of every row saved), else padded rows, so a
+                        // block's last lanes read zeros, not the next row.
+                        let (gb, g_stride) = if direct {
+                            (&g[first * o..last * o], o)
+                        } else {
+                            for (q, row) in (first..last).zip(block_g.chunks_mut(padded)) {
+                                let g_row = &g[q * o..(q + 1) * o];
+                                match elu_out {
+                                    Some(y) => {
+                                        let y_row = &y[q * o..(q + 1) * o];
+                                        for ((v, dy), y) in row.iter_mut().zip(g_row).zip(y_row) {
+                                            *v = elu_grad(*dy, *y);
+                                        }
+                                    }
+                                    None => row[..o].copy_from_slice(g_row),
+                                }
+                            }
+                            (&block_g[..(last - first) * padded], padded)
+                        };
+                        // The bias gradient, from the rows the tiles are about to read.
+                        for row in gb.chunks_exact(g_stride) {
+                            for (db, v) in sum[patch * o..].iter_mut().zip(&row[..o]) {
+                                *db += *v;
+                            }
+                        }
+                        for b in out_blocks {
+                            let mr = rows_per_tile(b.width);
+                            for r0 in (0..patch).step_by(mr) {
+                                let valid = (patch - r0).min(mr);
+                                let offs =
+                                    std::array::from_fn(|i| taps[r0 + i.min(valid - 1)] as usize);
+                                let gb = (&gb[b.start..], g_stride);
+                                if valid == mr && b.valid == b.width {
+                                    // Whole rows of whole lanes: accumulated in the sums in place.
+                                    let rows =
+                                        std::array::from_fn(|i| (r0 + i.min(mr - 1)) * o + b.start);
+                                    cols_rows(b.width, x, &bases, &offs, gb, (&mut sum[..], &rows));
+                                    continue;
+                                }
+                                for (i, values) in tile.iter_mut().enumerate() {
+                                    values.fill(0.0);
+                                    if i < valid {
+                                        let at = (r0 + i) * o + b.start;
+                                        values[..b.valid].copy_from_slice(&sum[at..at + b.valid]);
                                     }
                                 }
-                                None => row[..o].copy_from_slice(g_row),
-                            }
-                        }
-                        (&block_g[..(last - first) * padded], padded)
-                    };
-                    // The bias gradient, from the rows the tiles are about to read.
-                    for row in gb.chunks_exact(g_stride) {
-                        for (db, v) in sum[patch * o..].iter_mut().zip(&row[..o]) {
-                            *db += *v;
-                        }
-                    }
-                    for b in out_blocks {
-                        let mr = rows_per_tile(b.width);
-                        for r0 in (0..patch).step_by(mr) {
-                            let valid = (patch - r0).min(mr);
-                            let offs =
-                                std::array::from_fn(|i| taps[r0 + i.min(valid - 1)] as usize);
-                            let gb = (&gb[b.start..], g_stride);
-                            if valid == mr && b.valid == b.width {
-                                // Whole rows of whole lanes: accumulated in the sums in place.
-                                let rows =
-                                    std::array::from_fn(|i| (r0 + i.min(mr - 1)) * o + b.start);
-                                cols_rows(b.width, x, &bases, &offs, gb, (&mut sum[..], &rows));
-                                continue;
-                            }
-                            for (i, values) in tile.iter_mut().enumerate() {
-                                values.fill(0.0);
-                                if i < valid {
+                                cols_tile(b.width, x, &bases, &offs, gb, &mut tile);
+                                for (i, values) in tile.iter().take(valid).enumerate() {
                                     let at = (r0 + i) * o + b.start;
-                                    values[..b.valid].copy_from_slice(&sum[at..at + b.valid]);
+                                    sum[at..at + b.valid].copy_from_slice(&values[..b.valid]);
                                 }
-                            }
-                            cols_tile(b.width, x, &bases, &offs, gb, &mut tile);
-                            for (i, values) in tile.iter().take(valid).enumerate() {
-                                let at = (r0 + i) * o + b.start;
-                                sum[at..at + b.valid].copy_from_slice(&values[..b.valid]);
                             }
                         }
                     }

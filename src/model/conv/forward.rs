@@ -10,11 +10,11 @@ use super::kernel::{LANES, MR, Offsets, rows_tile_write};
 
 /// Multiply-adds below which one more thread costs more than it saves: handing work to a
 /// helper and waiting for it costs tens of microseconds, and a core does about 20 million
-/// multiply-adds per millisecond. At a quarter of that (this constant's earlier value) one
-/// frame's forward pass took 1.28 ms on two threads against 1.18 ms on one (`bench --conv
-/// --net-only`, 2-core Xeon); at 8 million every layer of one frame stays on one thread and a
-/// batch of 100 (hundreds of millions) still uses every core.
-const MACS_PER_THREAD: usize = 1 << 23;
+/// multiply-adds per millisecond. One frame's forward pass (`bench --conv --net-only`, 2-core
+/// Xeon, medians of three alternating runs) took 1.06 ms at 2 million (its first three layers on
+/// two threads, the last two on one) against 1.11 ms at 8 million (only the second layer on
+/// two); at 1 million, every layer on two threads was slower than one thread for all five.
+const MACS_PER_THREAD: usize = 1 << 21;
 
 /// Threads for `macs` multiply-adds over `units` independent pieces of work.
 pub(super) fn threads_for(macs: usize, units: usize) -> usize {
