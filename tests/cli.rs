@@ -259,9 +259,11 @@ fn threads_is_a_global_option_that_training_honours_records_and_does_not_change_
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     // Anywhere after the subcommand, as any global option.
     let mut models = Vec::new();
-    for (args, threads) in
-        [(vec!["train", "--threads", "1", s], "1"), (vec!["train", s, "--threads", "3"], "3")]
-    {
+    for (args, threads) in [
+        (vec!["train", "--threads", "1", s], "1"),
+        (vec!["train", s, "--threads", "2"], "2"),
+        (vec!["train", s, "--threads", "4"], "4"),
+    ] {
         let model = dir.path().join(format!("m{threads}.safetensors"));
         let m = model.to_str().unwrap();
         let mut args = args;
@@ -273,7 +275,7 @@ fn threads_is_a_global_option_that_training_honours_records_and_does_not_change_
         assert_eq!(meta["training"]["settings"]["threads"], threads, "{meta}");
         models.push(pitwall::model::Model::load(&model).unwrap());
     }
-    // The same seeded run on one thread and on three: the same weights, bit for bit.
+    // The same seeded run on one, two and four threads: the same weights, bit for bit.
     let weights = |m: &pitwall::model::Model| {
         let mut all: Vec<(String, Vec<f32>)> = m
             .tensors()
@@ -283,7 +285,9 @@ fn threads_is_a_global_option_that_training_honours_records_and_does_not_change_
         all.sort_by(|a, b| a.0.cmp(&b.0));
         all
     };
-    assert!(weights(&models[0]) == weights(&models[1]), "training depends on the thread count");
+    for other in &models[1..] {
+        assert!(weights(&models[0]) == weights(other), "training depends on the thread count");
+    }
     let zero = pitwall(&["tracks", "--threads", "0"]);
     assert!(!zero.status.success());
     assert!(String::from_utf8_lossy(&zero.stderr).contains("--threads"));

@@ -9,7 +9,7 @@
 //! step 1e-2 on a quadratic loss) agree to 2 %.
 
 use candle_core::{DType, Device, Tensor, Var};
-use pitwall::model::conv::{InputLayout, conv2d, conv2d_nhwc};
+use pitwall::model::conv::{InputLayout, KERNELS_VAR, conv2d, conv2d_nhwc, simd_name};
 
 struct Case {
     n: usize,
@@ -90,6 +90,33 @@ fn check_one(case: &Case, seed: u64, elu: bool) {
 
 #[test]
 fn every_pilotnet_layer_matches_stock_candle_forward_and_backward() {
+    every_pilotnet_layer();
+}
+
+/// The kernels are chosen once per process, so the portable ones run in a child process of this
+/// test binary: [`portable_kernels_child`], with `PITWALL_KERNELS=portable`.
+#[test]
+fn the_portable_kernels_match_stock_candle_on_every_machine() {
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", "portable_kernels_child", "--ignored", "--nocapture"])
+        .env(KERNELS_VAR, "portable")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("1 passed"), "the child ran no test: {text}");
+}
+
+#[test]
+#[ignore = "run by the_portable_kernels_match_stock_candle_on_every_machine, in its own process"]
+fn portable_kernels_child() {
+    assert_eq!(simd_name(), "portable", "{KERNELS_VAR} was not honoured");
+    every_pilotnet_layer();
+    check(&Case { n: 3, c: 36, h: 17, w: 39, o: 10, k: 5, s: 2 }, 7);
+    check(&Case { n: 5, c: 3, h: 13, w: 10, o: 7, k: 5, s: 3 }, 8);
+}
+
+fn every_pilotnet_layer() {
     // The backbone at 160 x 80, batch 2.
     let layers = [
         (3, 80, 160, 24, 5, 2),

@@ -42,7 +42,7 @@ use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 pub use frozen::FrozenConv;
 use geometry::Dims;
 pub use geometry::InputLayout;
-pub use kernel::simd_name;
+pub use kernel::{KERNELS_VAR, simd_name};
 pub use stack::conv2d_stack;
 
 /// A convolution without padding or dilation, with its bias, and ELU (alpha 1) when asked.

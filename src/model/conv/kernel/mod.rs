@@ -106,9 +106,16 @@ impl Offsets {
     }
 }
 
+/// Set to `portable` to run the portable kernels on a CPU that has AVX2 (to compare the two, or
+/// to rule the SIMD kernels out when something looks wrong).
+pub const KERNELS_VAR: &str = "PITWALL_KERNELS";
+
 pub(super) fn simd() -> bool {
     static SIMD: OnceLock<bool> = OnceLock::new();
     *SIMD.get_or_init(|| {
+        if std::env::var(KERNELS_VAR).is_ok_and(|v| v.trim() == "portable") {
+            return false;
+        }
         #[cfg(target_arch = "x86_64")]
         {
             std::arch::is_x86_feature_detected!("avx2")
