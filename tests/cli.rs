@@ -288,6 +288,35 @@ fn threads_is_a_global_option_that_training_honours_records_and_does_not_change_
     for other in &models[1..] {
         assert!(weights(&models[0]) == weights(other), "training depends on the thread count");
     }
+    // What shaped the data is recorded beside the threads.
+    let flagged = dir.path().join("flagged.safetensors");
+    let f = flagged.to_str().unwrap();
+    let out = pitwall(&[
+        "train",
+        s,
+        "--out",
+        f,
+        "--epochs",
+        "1",
+        "--frames",
+        "300",
+        "--no-history",
+        "--smooth",
+        "2",
+        "--no-flip",
+        "--side-correction",
+        "0.1",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let info = pitwall(&["model", "info", "--json", f]);
+    let meta: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    let settings = &meta["training"]["settings"];
+    assert_eq!(settings["smooth_sigma_frames"], "2", "{meta}");
+    assert_eq!(settings["side_correction"], "0.1", "{meta}");
+    assert_eq!(settings["limit"], "300 frames", "{meta}");
+    assert!(settings["augment"].as_str().unwrap().contains("flip: false"), "{meta}");
+    let unflagged = weights(&pitwall::model::Model::load(&flagged).unwrap());
+    assert!(unflagged != weights(&models[0]), "the flags changed nothing");
     let zero = pitwall(&["tracks", "--threads", "0"]);
     assert!(!zero.status.success());
     assert!(String::from_utf8_lossy(&zero.stderr).contains("--threads"));
@@ -357,4 +386,53 @@ fn bench_runs_the_parts_asked_for_and_leaves_the_others_null() {
     let bad = pitwall(&["bench", "--only", "warp"]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("warp"));
+}
+
+#[test]
+fn serve_answers_the_unity_sim_with_numbers_under_numeric_json_and_stops_at_its_limit() {
+    use std::io::{BufRead, BufReader};
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("seeded.safetensors");
+    let m = model.to_str().unwrap();
+    assert!(pitwall(&["model", "init", "--seed", "2", "--out", m]).status.success());
+    let mut serve = Command::new(env!("CARGO_BIN_EXE_pitwall"))
+        .args(["serve", "--model", m, "--listen", "127.0.0.1:0", "--numeric-json"])
+        .args(["--max-telemetry", "2"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(serve.stderr.take().unwrap()).lines();
+    let addr = lines
+        .by_ref()
+        .map_while(Result::ok)
+        .find_map(|l| Some(l.strip_prefix("pitwall: listening on ")?.split(';').next()?.to_owned()))
+        .expect("serve says where it listens");
+    let (mut ws, _) =
+        tungstenite::connect(format!("ws://{addr}/socket.io/?EIO=4&transport=websocket")).unwrap();
+    let pixels: Vec<u8> = (0..320 * 160 * 3u32).map(|i| (i * 5 % 253) as u8).collect();
+    let jpeg = pitwall::sim::camera::encode_jpeg(&pixels, 320, 160);
+    let telemetry = pitwall::link::udacity::wire::telemetry(&pitwall::link::udacity::Telemetry {
+        steering_deg: 0.0,
+        throttle: 0.2,
+        speed_mph: 12.0,
+        jpeg,
+    });
+    for _ in 0..2 {
+        ws.send(tungstenite::Message::text(telemetry.clone())).unwrap();
+        let steer = loop {
+            if let tungstenite::Message::Text(t) = ws.read().unwrap()
+                && t.starts_with("42[\"steer\"")
+            {
+                break t.as_str().to_owned();
+            }
+        };
+        // Numbers, not the strings the Term 1 sims take.
+        let value: serde_json::Value = serde_json::from_str(&steer[2..]).unwrap();
+        assert!(value[1]["steering_angle"].is_number(), "{steer}");
+        assert!(value[1]["throttle"].is_number(), "{steer}");
+    }
+    let out = serve.wait_with_output().unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("answered 2 telemetry messages"));
 }

@@ -58,6 +58,28 @@ impl Limit {
     }
 }
 
+impl DatasetConfig {
+    /// The settings that change what the set holds, by name, as a model file records them.
+    pub fn settings(&self) -> Vec<(String, String)> {
+        let side = if self.side_cameras { self.side_correction.to_string() } else { "off".into() };
+        let smooth = self.smooth_sigma.map_or_else(|| "off".into(), |s| s.to_string());
+        let limit = match self.limit {
+            Some(Limit::Laps(n)) => format!("{n} laps"),
+            Some(Limit::Frames(n)) => format!("{n} frames"),
+            None => "all".into(),
+        };
+        [
+            ("side_correction", side),
+            ("smooth_sigma_frames", smooth),
+            ("val_fraction", self.val_fraction.to_string()),
+            ("limit", limit),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_owned(), v))
+        .collect()
+    }
+}
+
 impl Default for DatasetConfig {
     fn default() -> Self {
         Self {
@@ -121,6 +143,8 @@ pub struct Dataset {
     pub sessions: Vec<SessionUse>,
     /// Images that could not be read, with the reason.
     pub skipped: Vec<String>,
+    /// How the set was built (recorded in the model file with the training settings).
+    pub config: DatasetConfig,
 }
 
 /// Which of a session's stretches are held out: exactly `round(n * fraction)` of the `n` (at
@@ -149,7 +173,7 @@ fn held_out_stretches(turning: &[f64], session: usize, config: &DatasetConfig) -
 impl Dataset {
     /// Builds the set from opened sessions.
     pub fn build(sessions: &[Session], config: &DatasetConfig, spec: PreprocessSpec) -> Self {
-        let mut out = Self::default();
+        let mut out = Self { config: config.clone(), ..Self::default() };
         let mut pre = Preprocessor::new(spec);
         for (s_index, session) in sessions.iter().enumerate() {
             let view = session.effective();

@@ -261,7 +261,9 @@ fn training_info(data: &Dataset, config: &TrainConfig) -> TrainingInfo {
             ("augment".to_owned(), format!("{:?}", config.augment)),
             ("threads".to_owned(), crate::threads::cores().to_string()),
         ]
-        .into(),
+        .into_iter()
+        .chain(data.config.settings())
+        .collect(),
     }
 }
 
