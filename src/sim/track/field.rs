@@ -4,8 +4,9 @@
 //! camera), far too often for a centerline search. The grid stores, for each 2 m cell within
 //! [`FIELD_BAND_M`] of the centerline, the exact `(s, d)` of the cell corner; lookups interpolate
 //! bilinearly. That is exact to a few millimetres: `s` and `d` are smooth, and the interpolation
-//! error is about `cell^2 / 8` times the curvature (under 7 mm on a 94 m hairpin). 2 m cells
-//! keep a whole track's grid in a megabyte or two, so lookups hit the cache.
+//! error is about `cell^2 / 8` times the curvature (under 7 mm on a 94 m hairpin). Each cell
+//! keeps its four corners together (32 bytes), so a lookup reads one cache line; with 2 m cells a
+//! whole track's grid is a few megabytes.
 //! Cells farther out are empty, and so are cells that straddle the medial axis between two parts
 //! of the track (where `d` jumps): the renderer draws both as plain far-field ground.
 
@@ -24,10 +25,23 @@ pub struct TrackField {
     height: usize,
     inv_cell: f64,
     lap_length: f32,
-    /// The most `d` can change across one cell (its diagonal, with a margin).
-    jump_limit: f32,
-    /// `(s, d)` per cell, `NaN` where the track is out of reach.
-    cells: Vec<[f32; 2]>,
+    /// Per cell, its four corners' `(s, d)` as the lookup interpolates them.
+    quads: Vec<Quad>,
+}
+
+/// A cell's corners (its own, the next in x, the next in y, the diagonal): `s` unwrapped around
+/// the start/finish line to be continuous, and `d`. `s[0]` is `NaN` where the cell cannot be
+/// interpolated (a corner out of reach, or corners across a jump between two parts of the
+/// track). The lookup reads one of these per pixel instead of four cells from two rows, and
+/// everything that depends only on the corners is decided here, once per cell.
+#[derive(Debug, Clone, Copy)]
+struct Quad {
+    s: [f32; 4],
+    d: [f32; 4],
+}
+
+impl Quad {
+    const EMPTY: Self = Self { s: [f32::NAN; 4], d: [f32::NAN; 4] };
 }
 
 impl TrackField {
@@ -80,14 +94,16 @@ impl TrackField {
                 }
             }
         }
+        let lap_length = line.length as f32;
+        // The most `d` can change across one cell (its diagonal, with a margin).
+        let jump_limit = (CELL_M * std::f64::consts::SQRT_2 * 1.1) as f32;
         Self {
             origin,
             width,
             height,
             inv_cell: 1.0 / CELL_M,
-            lap_length: line.length as f32,
-            jump_limit: (CELL_M * std::f64::consts::SQRT_2 * 1.1) as f32,
-            cells,
+            lap_length,
+            quads: Self::quads(&cells, width, jump_limit, lap_length),
         }
     }
 
@@ -104,43 +120,14 @@ impl TrackField {
             return None;
         }
         let (tx, ty) = ((fx - ix as f64) as f32, (fy - iy as f64) as f32);
-        let i00 = iy * self.width + ix;
-        let c = [
-            self.cells[i00],
-            self.cells[i00 + 1],
-            self.cells[i00 + self.width],
-            self.cells[i00 + self.width + 1],
-        ];
-        if c.iter().any(|v| v[1].is_nan()) {
+        let q = self.quads[iy * self.width + ix];
+        if q.s[0].is_nan() {
             return None;
         }
-        // `d` changes at most one metre per metre (it is a distance): corners further apart
-        // than that straddle a jump from one part of the track to another.
-        let limit = self.jump_limit;
-        let (lo, hi) =
-            c.iter().fold((f32::MAX, f32::MIN), |(lo, hi), v| (lo.min(v[1]), hi.max(v[1])));
-        if hi - lo > limit {
-            return None;
-        }
-        // Unwrap s around the start/finish line so the four corners interpolate continuously.
-        let base = c[0][0];
-        let half = self.lap_length * 0.5;
-        let un = |s: f32| {
-            if s - base > half {
-                s - self.lap_length
-            } else if base - s > half {
-                s + self.lap_length
-            } else {
-                s
-            }
-        };
-        let s = (un(c[0][0]) * (1.0 - tx) + un(c[1][0]) * tx) * (1.0 - ty)
-            + (un(c[2][0]) * (1.0 - tx) + un(c[3][0]) * tx) * ty;
-        let d = (c[0][1] * (1.0 - tx) + c[1][1] * tx) * (1.0 - ty)
-            + (c[2][1] * (1.0 - tx) + c[3][1] * tx) * ty;
-        if [un(c[1][0]), un(c[2][0]), un(c[3][0])].iter().any(|&s| (s - base).abs() > 2.0 * limit) {
-            return None;
-        }
+        let s = (q.s[0] * (1.0 - tx) + q.s[1] * tx) * (1.0 - ty)
+            + (q.s[2] * (1.0 - tx) + q.s[3] * tx) * ty;
+        let d = (q.d[0] * (1.0 - tx) + q.d[1] * tx) * (1.0 - ty)
+            + (q.d[2] * (1.0 - tx) + q.d[3] * tx) * ty;
         // The unwrapped corners lie within a lap of each other: one step wraps s back.
         let s = if s < 0.0 {
             s + self.lap_length
@@ -150,6 +137,47 @@ impl TrackField {
             s
         };
         Some((s, d))
+    }
+
+    /// The four corners of every cell, ready to interpolate (see [`Quad`]).
+    fn quads(cells: &[[f32; 2]], width: usize, jump_limit: f32, lap_length: f32) -> Vec<Quad> {
+        let height = cells.len() / width.max(1);
+        let mut quads = vec![Quad::EMPTY; cells.len()];
+        for iy in 0..height.saturating_sub(1) {
+            for ix in 0..width - 1 {
+                let i00 = iy * width + ix;
+                let c = [cells[i00], cells[i00 + 1], cells[i00 + width], cells[i00 + width + 1]];
+                if c.iter().any(|v| v[1].is_nan()) {
+                    continue;
+                }
+                // `d` changes at most one metre per metre (it is a distance): corners further
+                // apart than that straddle a jump from one part of the track to another.
+                let (lo, hi) =
+                    c.iter().fold((f32::MAX, f32::MIN), |(lo, hi), v| (lo.min(v[1]), hi.max(v[1])));
+                if hi - lo > jump_limit {
+                    continue;
+                }
+                // Unwrap s around the start/finish line so the four corners interpolate
+                // continuously.
+                let base = c[0][0];
+                let half = lap_length * 0.5;
+                let un = |s: f32| {
+                    if s - base > half {
+                        s - lap_length
+                    } else if base - s > half {
+                        s + lap_length
+                    } else {
+                        s
+                    }
+                };
+                let s = c.map(|v| un(v[0]));
+                if s[1..].iter().any(|&v| (v - base).abs() > 2.0 * jump_limit) {
+                    continue;
+                }
+                quads[i00] = Quad { s, d: c.map(|v| v[1]) };
+            }
+        }
+        quads
     }
 
     /// The lap length the grid was built for.
