@@ -268,3 +268,43 @@ fn the_writer_makes_frames_durable_every_second_and_all_of_them_on_close() {
     assert!(synced.frames < frames, "synced before the session closed: {synced:?}");
     assert!(progress.windows(2).all(|w| w[0].durable_frames <= w[1].durable_frames));
 }
+
+#[test]
+fn a_kill_between_a_frames_images_and_its_rows_resumes_without_a_name_clash() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("session");
+    // A session held by a writer that was killed: whole frames, the lock left behind.
+    let (recorder, _events) = recorder(&path);
+    for i in 0..5 {
+        recorder.submit(frame(i)).unwrap();
+    }
+    let status = recorder.finish().unwrap();
+    assert_eq!(status.frames, 5);
+    pitwall::recording::Session::open(&path).unwrap();
+    std::fs::write(path.join(LOCK), "pid = 4000000000\nstarted_at = \"2026-12-13T10:00:00Z\"\n")
+        .unwrap();
+    // ...after writing the next frame's images and before its rows: the names the resumed
+    // writer's first frame takes (0.1 s after the last).
+    let session = Session::open(&path).unwrap();
+    let last = session.frames[4].images[0].as_ref().unwrap().path.clone();
+    let name = last.file_name().unwrap().to_str().unwrap();
+    let stamp = name.trim_start_matches("center_").trim_end_matches(".jpg");
+    let next = Civil::from_unix_ms(Civil::parse_stamp(stamp).unwrap().unix_ms() + 100).stamp();
+    for camera in ["center", "left"] {
+        std::fs::write(path.join(IMG).join(format!("{camera}_{next}.jpg")), b"\xff\xd8torn")
+            .unwrap();
+    }
+    let (tx, rx) = std::sync::mpsc::channel();
+    let resumed = Recorder::resume(&path, Box::new(move |e| drop(tx.send(e)))).unwrap();
+    for i in 0..3 {
+        resumed.submit(frame(i)).unwrap();
+    }
+    let status = resumed.finish().unwrap();
+    assert_eq!(status.frames, 8, "{:?}", rx.try_iter().collect::<Vec<_>>());
+    let session = Session::open(&path).unwrap();
+    assert_eq!(session.len(), 8);
+    for (i, f) in session.frames.iter().enumerate() {
+        let center = std::fs::read(&f.images[0].as_ref().unwrap().path).unwrap();
+        image::load_from_memory(&center).unwrap_or_else(|e| panic!("frame {i}: {e}"));
+    }
+}

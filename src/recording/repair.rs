@@ -1,11 +1,13 @@
-//! Keeping a session folder resumable: the writer's lock file, and cutting a torn tail left by
-//! a killed writer back to the frames that `driving_log.csv` and `frames.csv` both hold whole.
+//! Keeping a session folder resumable: the writer's lock file, cutting a torn tail left by a
+//! killed writer back to the frames that `driving_log.csv` and `frames.csv` both hold whole,
+//! and removing the images of the frame it was writing.
 
-use std::path::Path;
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
 
-use super::reader::WriterLock;
+use super::reader::{FrameEntry, WriterLock};
 use super::schema::frames_header;
-use super::{DRIVING_LOG, FRAMES, LOCK, RecordingError, clock, write_atomic};
+use super::{DRIVING_LOG, FRAMES, IMG, LOCK, RecordingError, clock, write_atomic};
 
 /// Writes the lock that marks the session as being written by this process.
 pub(super) fn write_lock(dir: &Path) -> Result<(), RecordingError> {
@@ -63,4 +65,33 @@ pub(super) fn upgrade_sidecar(dir: &Path) -> Result<(), RecordingError> {
 /// Byte offsets just past each `\n`.
 fn newline_ends(bytes: &[u8]) -> Vec<usize> {
     bytes.iter().enumerate().filter(|(_, b)| **b == b'\n').map(|(i, _)| i + 1).collect()
+}
+
+/// Removes the images a killed writer wrote for a frame whose rows it never wrote: files in
+/// `IMG/` that no kept frame names and whose time stamp is after the last kept frame's. The
+/// writer writes a frame's images before its rows, so a kill in between leaves them, and the
+/// resumed writer would take the same names for its first frame. Returns how many were removed.
+pub(super) fn remove_torn_images(dir: &Path, kept: &[FrameEntry]) -> Result<usize, RecordingError> {
+    let img = dir.join(IMG);
+    let Ok(entries) = std::fs::read_dir(&img) else { return Ok(0) };
+    let referenced: HashSet<PathBuf> =
+        kept.iter().flat_map(|f| f.images.iter().flatten().map(|i| i.path.clone())).collect();
+    // Names are `{camera}_{stamp}.jpg` with a fixed-width stamp, so stamps sort as text.
+    let stamp = |path: &Path| -> Option<String> {
+        let name = path.file_name()?.to_str()?;
+        Some(name.split_once('_')?.1.to_owned())
+    };
+    let last =
+        kept.iter().rev().flat_map(|f| f.images.iter().flatten()).find_map(|i| stamp(&i.path));
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let torn = !referenced.contains(&path)
+            && stamp(&path).is_some_and(|s| last.as_ref().is_none_or(|last| s > *last));
+        if torn {
+            std::fs::remove_file(&path).map_err(RecordingError::io(&path))?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
 }

@@ -185,6 +185,7 @@ impl Recorder {
             return Err(RecordingError::Busy { path: dir, pid: lock.pid });
         }
         let rows = repair::cut_to_whole_frames(&dir)?;
+        repair::remove_torn_images(&dir, &session.frames[..rows.min(session.frames.len())])?;
         repair::upgrade_sidecar(&dir)?;
         let period = 1.0 / info.frame_rate_hz.max(1e-3);
         let last = rows.checked_sub(1).and_then(|i| session.frames.get(i));
