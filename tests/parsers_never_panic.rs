@@ -4,6 +4,8 @@
 //! does not control: the simulator's messages, hand-edited tracks, keymaps, studies and
 //! journals, Udacity-era logs, foreign model files.)
 
+mod common;
+
 use std::sync::Arc;
 
 use pitwall::input::{Keymap, KeymapChoice};
@@ -138,7 +140,7 @@ proptest! {
     fn hand_edited_journals_never_stop_a_session_from_opening(lines in proptest::collection::vec(damaged(r#"{"rev":1,"at":"2026-12-13T10:00:00.000Z","edit":{"op":"delete","range":{"start":5,"end":10}}}"#), 1..6)) {
         let dir = tempfile::tempdir().unwrap();
         let session = dir.path().join("s");
-        session_with_frames(&session, 20);
+        common::write_session(&session, 20);
         std::fs::write(session.join("edits.jsonl"), lines.join("\n")).unwrap();
         let _ = pitwall::recording::Session::open(&session);
     }
@@ -153,10 +155,4 @@ fn seeded_model_bytes() -> &'static [u8] {
         Model::from_varmap(&varmap, ModelMeta::untrained()).unwrap().save(&path).unwrap();
         std::fs::read(&path).unwrap()
     })
-}
-
-mod common;
-
-fn session_with_frames(dir: &std::path::Path, frames: u64) {
-    common::write_session(dir, frames);
 }

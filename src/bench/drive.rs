@@ -36,12 +36,6 @@ pub struct DriveBench {
     pub frames_per_s: f64,
 }
 
-fn percentile(samples: &[f64], q: f64) -> f64 {
-    let mut v = samples.to_vec();
-    v.sort_by(f64::total_cmp);
-    v.get(((v.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN)
-}
-
 /// User plus system CPU seconds of this process (Linux), from /proc/self/stat.
 fn cpu_seconds() -> Option<f64> {
     let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
@@ -95,13 +89,13 @@ pub fn measure(seconds: f64) -> Option<DriveBench> {
     let _ = std::fs::remove_dir_all(&workspace);
     let app = app.ok()?;
     let t = &app.timing;
-    let latency: Vec<f64> = t.input_latency_samples.iter().map(|s| s * 1e3).collect();
-    let redraw: Vec<f64> = t.redraw_samples.iter().map(|s| s * 1e3).collect();
+    let mut latency: Vec<f64> = t.input_latency_samples.iter().map(|s| s * 1e3).collect();
+    let mut redraw: Vec<f64> = t.redraw_samples.iter().map(|s| s * 1e3).collect();
     Some(DriveBench {
-        key_to_sim_ms_p50: percentile(&latency, 0.5),
-        key_to_sim_ms_p99: percentile(&latency, 0.99),
-        redraw_ms_p50: percentile(&redraw, 0.5),
-        redraw_ms_p99: percentile(&redraw, 0.99),
+        key_to_sim_ms_p50: super::percentile(&mut latency, 0.5),
+        key_to_sim_ms_p99: super::percentile(&mut latency, 0.99),
+        redraw_ms_p50: super::percentile(&mut redraw, 0.5),
+        redraw_ms_p99: super::percentile(&mut redraw, 0.99),
         cpu_pct: cpu,
         frames_per_s: t.frames_received as f64 / wall,
     })

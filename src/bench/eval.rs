@@ -33,25 +33,14 @@ pub struct EvalBench {
 pub fn measure(exe: &Path, dir: &Path) -> anyhow::Result<EvalBench> {
     let session = dir.join("lap1");
     let model = dir.join("lap1.safetensors");
-    let lap = [
-        "record",
-        "--expert",
-        "--track",
-        "speedway",
-        "--laps",
-        "1",
-        "--speed",
-        "60",
-        "--no-history",
-    ];
-    run(exe, &lap, &["--out"], &session)?;
-    let train = ["train", "--epochs", "4", "--no-history"];
-    run(
-        exe,
-        &train,
-        &[session.to_str().context("a scratch path that is not UTF-8")?, "--out"],
-        &model,
-    )?;
+    run(exe, "record", |c| {
+        c.args(["--expert", "--track", "speedway", "--laps", "1", "--speed", "60"])
+            .args(["--no-history", "--out"])
+            .arg(&session)
+    })?;
+    run(exe, "train", |c| {
+        c.arg(&session).args(["--epochs", "4", "--no-history", "--out"]).arg(&model)
+    })?;
 
     let track = Track::builtin("speedway")?;
     let config = EvalConfig { track, laps: 2, set_speed_mph: Some(40.0), speed_cap_mph: 40.0 };
@@ -74,17 +63,18 @@ pub fn measure(exe: &Path, dir: &Path) -> anyhow::Result<EvalBench> {
     Ok(EvalBench { realtime_factor, sweep_s, sweep_serial_s })
 }
 
-fn run(exe: &Path, args: &[&str], more: &[&str], out: &Path) -> anyhow::Result<()> {
-    let status = Command::new(exe)
-        .args(args)
-        .args(more)
-        .arg(out)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .status()
-        .with_context(|| format!("cannot start {}", exe.display()))?;
+/// Runs `pitwall COMMAND` with the arguments `args` adds, its output discarded.
+fn run(
+    exe: &Path,
+    command: &str,
+    args: impl FnOnce(&mut Command) -> &mut Command,
+) -> anyhow::Result<()> {
+    let mut pitwall = Command::new(exe);
+    pitwall.arg(command).stdin(Stdio::null()).stdout(Stdio::null());
+    let status =
+        args(&mut pitwall).status().with_context(|| format!("cannot start {}", exe.display()))?;
     if !status.success() {
-        bail!("pitwall {} failed ({status})", args[0]);
+        bail!("pitwall {command} failed ({status})");
     }
     Ok(())
 }

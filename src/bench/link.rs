@@ -44,7 +44,5 @@ pub fn run(jpeg: std::sync::Arc<[u8]>) -> Option<(f64, f64, f64)> {
     }
     let rate = times.len() as f64 / started.elapsed().as_secs_f64();
     let mut times = times.split_off(20);
-    times.sort_by(f64::total_cmp);
-    let p = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
-    Some((p(0.5), p(0.99), rate))
+    Some((super::median(&mut times), super::percentile(&mut times, 0.99), rate))
 }

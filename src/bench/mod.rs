@@ -15,6 +15,8 @@ use std::ops::ControlFlow;
 use std::sync::Arc;
 use std::time::Instant;
 
+use clap::ValueEnum as _;
+
 use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
 use crate::sim::car::MPS_PER_MPH;
 use crate::sim::expert::{ExpertConfig, LinePolicy, SpeedMode};
@@ -22,7 +24,8 @@ use crate::sim::run::{Pacing, RunOptions, run_expert};
 use crate::sim::simulator::{CameraRequest, SimConfig};
 use crate::sim::track::{Track, TrackPoint};
 
-/// The parts of `pitwall bench`, each run on its own with `--only`.
+/// The parts of `pitwall bench`, each run on its own with `--only`; all of them run in the
+/// order declared here.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
 pub enum BenchPart {
     /// The renderer and the JPEG encoder.
@@ -41,20 +44,6 @@ pub enum BenchPart {
     Review,
     /// Evaluation and sweeps with a model trained for the purpose (about two minutes).
     Eval,
-}
-
-impl BenchPart {
-    /// Every part, in the order run.
-    pub const ALL: [Self; 8] = [
-        Self::Render,
-        Self::Sim,
-        Self::Recording,
-        Self::Model,
-        Self::Link,
-        Self::Drive,
-        Self::Review,
-        Self::Eval,
-    ];
 }
 
 /// Measured numbers; rates per second, times in milliseconds. A number is `None` (JSON `null`)
@@ -185,14 +174,15 @@ fn measured(what: &str, value: f64) -> Option<f64> {
     }
 }
 
-/// Runs the parts asked for (all of them: about two minutes).
+/// Runs the parts asked for, or every part when `parts` is empty (about four minutes).
 ///
 /// # Panics
 /// If a built-in track fails to parse (a build defect the tests catch).
 pub fn run(parts: &[BenchPart]) -> BenchReport {
     let track = Track::builtin("speedway").expect("built-in tracks parse");
     let mut report = BenchReport::default();
-    for part in BenchPart::ALL.into_iter().filter(|p| parts.contains(p)) {
+    let asked = |p: &BenchPart| parts.is_empty() || parts.contains(p);
+    for part in BenchPart::value_variants().iter().copied().filter(asked) {
         match part {
             BenchPart::Render => render(&track, &mut report),
             BenchPart::Sim => {
@@ -245,22 +235,14 @@ pub fn run(parts: &[BenchPart]) -> BenchReport {
                     "pitwall bench: the review session could not be made; review_* left out"
                 ),
             },
-            BenchPart::Eval => {
-                let scratch = recording::Scratch::new("eval");
-                let measured =
-                    std::env::current_exe().map_err(anyhow::Error::from).and_then(|exe| {
-                        std::fs::create_dir_all(&scratch.0)?;
-                        eval::measure(&exe, &scratch.0)
-                    });
-                match measured {
-                    Ok(e) => {
-                        report.eval_realtime_factor = Some(e.realtime_factor);
-                        report.sweep_6_speeds_s = Some(e.sweep_s);
-                        report.sweep_6_speeds_serial_s = Some(e.sweep_serial_s);
-                    }
-                    Err(e) => eprintln!("pitwall bench: eval_* and sweep_* left out: {e:#}"),
+            BenchPart::Eval => match with_own_binary("eval", eval::measure) {
+                Ok(e) => {
+                    report.eval_realtime_factor = Some(e.realtime_factor);
+                    report.sweep_6_speeds_s = Some(e.sweep_s);
+                    report.sweep_6_speeds_serial_s = Some(e.sweep_serial_s);
                 }
-            }
+                Err(e) => eprintln!("pitwall bench: eval_* and sweep_* left out: {e:#}"),
+            },
         }
     }
     report
@@ -348,12 +330,7 @@ fn link_parts(track: &Track, report: &mut BenchReport) {
         }
         None => eprintln!("pitwall bench: the loopback link failed; link_roundtrip_* left out"),
     }
-    let scratch = recording::Scratch::new("unity");
-    let unity = std::env::current_exe().map_err(anyhow::Error::from).and_then(|exe| {
-        std::fs::create_dir_all(&scratch.0)?;
-        unity_link::measure(&exe, &scratch.0, &jpeg)
-    });
-    match unity {
+    match with_own_binary("unity", |exe, dir| unity_link::measure(exe, dir, &jpeg)) {
         Ok(r) => {
             report.link_unity_roundtrip_ms_p50 = Some(r.p50_ms);
             report.link_unity_roundtrip_ms_p99 = Some(r.p99_ms);
@@ -362,10 +339,24 @@ fn link_parts(track: &Track, report: &mut BenchReport) {
     }
 }
 
-fn median(values: &mut [f64]) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
+/// Runs `measure` with this binary (the parts that run `pitwall serve`, `record` and `train`
+/// as a user does) and a scratch folder, removed afterwards.
+fn with_own_binary<T>(
+    what: &str,
+    measure: impl FnOnce(&std::path::Path, &std::path::Path) -> anyhow::Result<T>,
+) -> anyhow::Result<T> {
+    let scratch = recording::Scratch::new(what);
+    let exe = std::env::current_exe()?;
+    std::fs::create_dir_all(&scratch.0)?;
+    measure(&exe, &scratch.0)
+}
+
+/// The value at quantile `q` (0.5: the median) of `values`, which it sorts; `NaN` when empty.
+fn percentile(values: &mut [f64], q: f64) -> f64 {
     values.sort_by(f64::total_cmp);
-    values[values.len() / 2]
+    values.get(((values.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN)
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    percentile(values, 0.5)
 }

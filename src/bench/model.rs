@@ -30,13 +30,6 @@ pub struct ModelBench {
     pub train_samples_per_s: f64,
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
-}
-
 /// Runs the model benchmarks (about 10 seconds). `NaN` marks a number that could not be taken.
 pub fn run(track: &Track) -> ModelBench {
     let jpegs = center_jpegs(track, 32);
@@ -88,13 +81,12 @@ pub fn run(track: &Track) -> ModelBench {
             None => break,
         }
     }
-    single.sort_by(f64::total_cmp);
     let batch: Vec<&Input> = (0..100).map(|i| &inputs[i % inputs.len()]).collect();
     let _ = forward(&batch);
     let mut rates: Vec<f64> = (0..5).filter_map(|_| forward(&batch)).map(|s| 100.0 / s).collect();
     ModelBench {
-        infer_1_ms_p50: percentile(&single, 0.5),
-        infer_1_ms_p99: percentile(&single, 0.99),
+        infer_1_ms_p50: super::percentile(&mut single, 0.5),
+        infer_1_ms_p99: super::percentile(&mut single, 0.99),
         infer_100_images_per_s: super::median(&mut rates),
         preprocess_images_per_s,
         train_samples_per_s: train_rate(&inputs),

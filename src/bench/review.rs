@@ -37,11 +37,6 @@ pub struct ReviewBench {
 
 const STEPS: usize = 200;
 
-fn percentile(v: &mut [f64], q: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v.get(((v.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN)
-}
-
 fn real_images(track: &Track, dir: &std::path::Path) -> Option<Vec<std::path::PathBuf>> {
     let mut renderer = Renderer::new();
     let mut rgb = vec![0u8; WIDTH * HEIGHT * 3];
@@ -85,7 +80,7 @@ pub fn measure(track: &Track) -> Option<ReviewBench> {
             if app.is_ok_and(|a| a.len() as u64 == OPEN_FRAMES) { ms } else { f64::NAN }
         })
         .collect();
-    let open_ms = percentile(&mut opens, 0.5);
+    let open_ms = super::median(&mut opens);
 
     let script = Box::new(|events: EventSender| {
         let key = |c| Event::Key(KeyEvent::new(c, KeyModifiers::NONE));
@@ -134,8 +129,8 @@ pub fn measure(track: &Track) -> Option<ReviewBench> {
     let passed = last.saturating_sub(first) + 1;
     Some(ReviewBench {
         open_ms,
-        step_ms_p50: percentile(&mut steps.clone(), 0.5),
-        step_ms_p99: percentile(&mut steps, 0.99),
+        step_ms_p50: super::median(&mut steps),
+        step_ms_p99: super::percentile(&mut steps, 0.99),
         play_4x_fps: shown.len() as f64 / (play_to - play_from),
         play_4x_dropped: passed.saturating_sub(shown.len()) as f64,
     })

@@ -47,10 +47,9 @@ pub fn measure(
     let model_path = dir.join("unity-bench.safetensors");
     let (varmap, _) = PilotNet::seeded(7)?;
     Model::from_varmap(&varmap, ModelMeta::untrained())?.save(&model_path)?;
-    let mut server = Server::start(exe, &model_path)?;
-    let result = drive(server.addr, jpeg);
-    server.stop();
-    result
+    // The server is stopped when dropped, whatever the drive returned.
+    let server = Server::start(exe, &model_path)?;
+    drive(server.addr, jpeg)
 }
 
 /// A `pitwall serve` child process, killed when dropped.
@@ -87,16 +86,12 @@ impl Server {
         };
         Ok(Self { child, addr })
     }
-
-    fn stop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
 }
 
 impl Drop for Server {
     fn drop(&mut self) {
-        self.stop();
+        let _ = self.child.kill();
+        let _ = self.child.wait();
     }
 }
 
@@ -121,9 +116,8 @@ fn drive(addr: SocketAddr, jpeg: &std::sync::Arc<[u8]>) -> anyhow::Result<UnityR
     }
     let _ = ws.close(None);
     let mut times = times.split_off(WARM_UP);
-    times.sort_by(f64::total_cmp);
-    let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
-    Ok(UnityRoundTrip { p50_ms: at(0.5), p99_ms: at(0.99) })
+    let p50_ms = super::median(&mut times);
+    Ok(UnityRoundTrip { p50_ms, p99_ms: super::percentile(&mut times, 0.99) })
 }
 
 /// Writes `text` as websocket-sharp does: a text frame and continuation frames of

@@ -199,8 +199,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Bench { json, conv: false, only, .. } => {
-            let parts = if only.is_empty() { crate::bench::BenchPart::ALL.to_vec() } else { only };
-            let report = crate::bench::run(&parts);
+            let report = crate::bench::run(&only);
             if json {
                 println!("{}", serde_json::to_string(&report)?);
             } else {

@@ -103,7 +103,7 @@ impl TrackField {
             height,
             inv_cell: 1.0 / CELL_M,
             lap_length,
-            quads: Self::quads(&cells, width, jump_limit, lap_length),
+            quads: Self::quads(&cells, (width, height), jump_limit, lap_length),
         }
     }
 
@@ -140,8 +140,12 @@ impl TrackField {
     }
 
     /// The four corners of every cell, ready to interpolate (see [`Quad`]).
-    fn quads(cells: &[[f32; 2]], width: usize, jump_limit: f32, lap_length: f32) -> Vec<Quad> {
-        let height = cells.len() / width.max(1);
+    fn quads(
+        cells: &[[f32; 2]],
+        (width, height): (usize, usize),
+        jump_limit: f32,
+        lap_length: f32,
+    ) -> Vec<Quad> {
         let mut quads = vec![Quad::EMPTY; cells.len()];
         for iy in 0..height.saturating_sub(1) {
             for ix in 0..width - 1 {
