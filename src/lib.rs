@@ -6,9 +6,11 @@
 pub mod bench;
 pub mod cli;
 pub mod dagger;
+pub mod errors;
 pub mod eval;
 pub mod files;
 pub mod input;
+pub mod jobs;
 pub mod link;
 pub mod model;
 pub mod plot;
@@ -18,3 +20,4 @@ pub mod study;
 pub mod threads;
 pub mod train;
 pub mod tui;
+pub mod workspace;

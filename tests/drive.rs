@@ -7,7 +7,8 @@ use std::path::PathBuf;
 use crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use pitwall::input::Keymap;
 use pitwall::input::gamepad::{PadAxis, PadButton, PadEvent};
-use pitwall::link::{Driver, LinkCommand, LinkEvent, LinkFrame, LinkInfo};
+use pitwall::link::{DrivenBy, LinkCommand, LinkEvent, LinkFrame, LinkInfo};
+use pitwall::model::TrainedHeads;
 use pitwall::model::pilot::{Decision, Prediction};
 use pitwall::recording::edits::{Edit, FrameRange};
 use pitwall::recording::{ControlMode, RecorderEvent, RecorderStatus};
@@ -17,7 +18,8 @@ use pitwall::sim::simulator::{CameraRequest, SimConfig, Simulator};
 use pitwall::sim::track::Track;
 use pitwall::tui::app::Recording;
 use pitwall::tui::control::Mode;
-use pitwall::tui::event::Event;
+use pitwall::tui::event::{Event, Input, WorkspaceEvent};
+use pitwall::tui::screen::Screen;
 use pitwall::tui::screens::drive;
 use pitwall::tui::widgets::camera::CameraPane;
 use pitwall::tui::{App, Command};
@@ -37,16 +39,20 @@ fn app() -> App {
             lap_length_m: Some(2400.0),
         })),
     );
-    app.update(0.0, Event::KeyboardEnhancement(false));
+    app.update(0.0, Event::Input(Input::KeyboardEnhancement(false)));
     app
 }
 
 fn press(code: KeyCode) -> Event {
-    Event::Key(KeyEvent::new(code, KeyModifiers::NONE))
+    Event::Input(Input::Key(KeyEvent::new(code, KeyModifiers::NONE)))
 }
 
 fn release(code: KeyCode) -> Event {
-    Event::Key(KeyEvent::new_with_kind(code, KeyModifiers::NONE, KeyEventKind::Release))
+    Event::Input(Input::Key(KeyEvent::new_with_kind(
+        code,
+        KeyModifiers::NONE,
+        KeyEventKind::Release,
+    )))
 }
 
 fn char_key(c: char) -> Event {
@@ -54,7 +60,7 @@ fn char_key(c: char) -> Event {
 }
 
 /// A real frame of the built-in simulator, `seconds` of the expert's straight-line driving in.
-fn sim_frame(seconds: f64, by: Driver, executed: Controls) -> LinkFrame {
+fn sim_frame(seconds: f64, by: DrivenBy, executed: Controls) -> LinkFrame {
     let track = Track::builtin("speedway").unwrap();
     let mut sim = Simulator::new(track, SimConfig::default());
     let steps = (seconds * 100.0) as u32;
@@ -94,7 +100,7 @@ fn load_model(app: &mut App, t: f64) {
         t,
         Event::Link(LinkEvent::ModelLoaded {
             path: PathBuf::from("/m/lap3.safetensors"),
-            heads: "steering".into(),
+            heads: TrainedHeads::STEERING,
         }),
     );
 }
@@ -130,7 +136,7 @@ fn a_held_key_ramps_the_command_sent_to_the_sim_and_a_released_one_lets_go() {
 #[test]
 fn with_release_events_a_key_is_held_exactly_until_released() {
     let mut app = app();
-    app.update(0.0, Event::KeyboardEnhancement(true));
+    app.update(0.0, Event::Input(Input::KeyboardEnhancement(true)));
     let driving = app.keymap.driving;
     let full_lock_s = 1.0 / driving.steer_rate;
     app.update(1.0, press(KeyCode::Left));
@@ -160,19 +166,22 @@ fn expert_input_takes_over_at_once_and_hands_back_after_the_quiet_time() {
     let mut app = app();
     load_model(&mut app, 0.5);
     let out = link_commands(&app.update(1.0, char_key(' ')));
-    assert_eq!(out, [LinkCommand::DriveBy(Driver::Pilot)]);
+    assert_eq!(out, [LinkCommand::DriveBy(DrivenBy::Pilot)]);
     assert_eq!(app.control.mode, Mode::Autonomous);
     let model = Controls { steering: 0.3, throttle: 0.5, brake: 0.0 };
-    app.update(1.1, Event::Link(LinkEvent::Frame(Box::new(sim_frame(1.0, Driver::Pilot, model)))));
+    app.update(
+        1.1,
+        Event::Link(LinkEvent::Frame(Box::new(sim_frame(1.0, DrivenBy::Pilot, model)))),
+    );
     // Ticks while the model drives send nothing that takes over.
     assert!(
         !link_commands(&app.update(1.2, Event::Tick))
-            .contains(&LinkCommand::DriveBy(Driver::Expert))
+            .contains(&LinkCommand::DriveBy(DrivenBy::Expert))
     );
 
     let out = link_commands(&app.update(2.0, press(KeyCode::Right)));
     assert_eq!(app.control.mode, Mode::Intervening);
-    assert!(out.contains(&LinkCommand::DriveBy(Driver::Expert)), "{out:?}");
+    assert!(out.contains(&LinkCommand::DriveBy(DrivenBy::Expert)), "{out:?}");
     let Some(LinkCommand::Expert { controls, .. }) = out.first() else { panic!("{out:?}") };
     assert!(
         controls.steering > 0.3 && controls.throttle > 0.49,
@@ -186,7 +195,7 @@ fn expert_input_takes_over_at_once_and_hands_back_after_the_quiet_time() {
         t += 0.01;
         let out = link_commands(&app.update(t, Event::Tick));
         if app.control.mode == Mode::Autonomous {
-            assert!(out.contains(&LinkCommand::DriveBy(Driver::Pilot)));
+            assert!(out.contains(&LinkCommand::DriveBy(DrivenBy::Pilot)));
         }
     }
     assert!((t - (2.0 + 0.55 + 2.0)).abs() < 0.02, "handed back at {t}");
@@ -202,12 +211,12 @@ fn the_hand_back_key_ends_an_intervention_and_the_toggle_goes_manual() {
     assert_eq!(app.control.mode, Mode::Intervening);
     assert_eq!(
         link_commands(&app.update(1.6, char_key('h'))),
-        [LinkCommand::DriveBy(Driver::Pilot)]
+        [LinkCommand::DriveBy(DrivenBy::Pilot)]
     );
     assert_eq!(app.control.mode, Mode::Autonomous);
     assert_eq!(
         link_commands(&app.update(1.7, char_key(' '))),
-        [LinkCommand::DriveBy(Driver::Expert)]
+        [LinkCommand::DriveBy(DrivenBy::Expert)]
     );
     assert_eq!(app.control.mode, Mode::Manual);
 }
@@ -218,24 +227,36 @@ fn the_stick_is_shaped_and_takes_over_past_the_threshold_and_unplugging_centers_
     load_model(&mut app, 0.0);
     app.update(
         0.1,
-        Event::Pad(PadEvent::Connected { id: 0, name: "Xbox Wireless Controller".into() }),
+        Event::Input(Input::Pad(PadEvent::Connected {
+            id: 0,
+            name: "Xbox Wireless Controller".into(),
+        })),
     );
     app.update(
         1.0,
-        Event::Pad(PadEvent::Button { id: 0, button: PadButton::South, pressed: true }),
+        Event::Input(Input::Pad(PadEvent::Button {
+            id: 0,
+            button: PadButton::South,
+            pressed: true,
+        })),
     );
     assert_eq!(app.control.mode, Mode::Autonomous, "the A button toggles");
     // Inside the deadzone: nothing happens.
-    app.update(1.1, Event::Pad(PadEvent::Axis { id: 0, axis: PadAxis::LeftStickX, value: 0.05 }));
+    app.update(
+        1.1,
+        Event::Input(Input::Pad(PadEvent::Axis { id: 0, axis: PadAxis::LeftStickX, value: 0.05 })),
+    );
     assert_eq!(app.control.mode, Mode::Autonomous);
-    let out = app
-        .update(1.2, Event::Pad(PadEvent::Axis { id: 0, axis: PadAxis::LeftStickX, value: -0.6 }));
+    let out = app.update(
+        1.2,
+        Event::Input(Input::Pad(PadEvent::Axis { id: 0, axis: PadAxis::LeftStickX, value: -0.6 })),
+    );
     assert_eq!(app.control.mode, Mode::Intervening);
     let steering = expert_of(&out).unwrap().steering;
     let shaping = app.keymap.axes.steering_shaping;
     assert_eq!(steering, shaping.shape(-0.6));
     assert!(steering > -0.6 && steering < -0.4, "expo softens mid-stick: {steering}");
-    let out = app.update(1.3, Event::Pad(PadEvent::Disconnected { id: 0 }));
+    let out = app.update(1.3, Event::Input(Input::Pad(PadEvent::Disconnected { id: 0 })));
     assert_eq!(expert_of(&out).unwrap().steering, 0.0, "a pulled pad leaves no stick applied");
     assert!(app.pads.is_empty());
 }
@@ -253,9 +274,12 @@ fn recording_records_who_drove_discards_and_bookmarks_as_edits() {
         "{out:?}"
     );
     assert_eq!(app.recording, Recording::Starting);
-    app.update(1.1, Event::RecordingStarted(PathBuf::from("recordings/s1")));
+    app.update(
+        1.1,
+        Event::Workspace(WorkspaceEvent::RecordingStarted(PathBuf::from("recordings/s1"))),
+    );
     let frame =
-        sim_frame(0.5, Driver::Expert, Controls { steering: -0.2, throttle: 0.7, brake: 0.0 });
+        sim_frame(0.5, DrivenBy::Expert, Controls { steering: -0.2, throttle: 0.7, brake: 0.0 });
     let mut records = Vec::new();
     for i in 0..150 {
         let mut f = frame.clone();
@@ -294,7 +318,7 @@ fn recording_records_who_drove_discards_and_bookmarks_as_edits() {
         "{out:?}"
     );
     let out = app.update(16.3, char_key('q'));
-    assert!(matches!(out.as_slice(), [Command::StopRecording, Command::Quit]), "{out:?}");
+    assert!(matches!(out.as_slice(), [Command::StopRecording]), "{out:?}");
 }
 
 #[test]
@@ -330,7 +354,7 @@ fn text_of(backend: &TestBackend) -> String {
     text
 }
 
-fn driving(app: &mut App, by: Driver) {
+fn driving(app: &mut App, by: DrivenBy) {
     let executed = Controls { steering: -0.25, throttle: 0.6, brake: 0.0 };
     app.update(2.0, press(KeyCode::Up));
     app.update(2.05, Event::Tick);
@@ -344,7 +368,7 @@ fn driving(app: &mut App, by: Driver) {
 #[test]
 fn snapshot_manual_80x24() {
     let mut app = app();
-    driving(&mut app, Driver::Expert);
+    driving(&mut app, DrivenBy::Expert);
     let s = screen(&app, 80, 24);
     insta::assert_snapshot!("manual_80x24", s);
 }
@@ -367,7 +391,7 @@ fn driving_as_model(app: &mut App) {
         controls: Controls { steering: -0.12, throttle: 0.55, brake: 0.0 },
     };
     for i in 0..11_u32 {
-        let f = sim_frame(3.0, Driver::Pilot, decision.controls);
+        let f = sim_frame(3.0, DrivenBy::Pilot, decision.controls);
         app.update(2.1 + f64::from(i) * 0.1, Event::Link(LinkEvent::Frame(Box::new(f))));
         app.update(
             2.12 + f64::from(i) * 0.1,
@@ -382,9 +406,11 @@ fn snapshot_recording_and_disconnected() {
     app.update(1.0, char_key('r'));
     app.update(
         1.1,
-        Event::RecordingStarted(PathBuf::from("recordings/2026_12_13_10_00_00_000_speedway")),
+        Event::Workspace(WorkspaceEvent::RecordingStarted(PathBuf::from(
+            "recordings/2026_12_13_10_00_00_000_speedway",
+        ))),
     );
-    driving(&mut app, Driver::Expert);
+    driving(&mut app, DrivenBy::Expert);
     app.update(
         3.2,
         Event::Recorder(RecorderEvent::Progress(RecorderStatus {
@@ -427,21 +453,32 @@ fn snapshot_help_and_calibration_overlays() {
     app.update(1.1, char_key('?'));
     app.update(
         1.2,
-        Event::Pad(PadEvent::Connected { id: 0, name: "DualSense Wireless Controller".into() }),
+        Event::Input(Input::Pad(PadEvent::Connected {
+            id: 0,
+            name: "DualSense Wireless Controller".into(),
+        })),
     );
-    app.update(1.3, Event::Pad(PadEvent::Axis { id: 0, axis: PadAxis::LeftStickX, value: 0.5 }));
-    app.update(1.4, Event::Pad(PadEvent::Axis { id: 0, axis: PadAxis::RightTrigger, value: 0.8 }));
+    app.update(
+        1.3,
+        Event::Input(Input::Pad(PadEvent::Axis { id: 0, axis: PadAxis::LeftStickX, value: 0.5 })),
+    );
+    app.update(
+        1.4,
+        Event::Input(Input::Pad(PadEvent::Axis { id: 0, axis: PadAxis::RightTrigger, value: 0.8 })),
+    );
     app.update(1.5, char_key('c'));
     insta::assert_snapshot!("calibration_80x24", screen(&app, 80, 24));
 }
 
 #[test]
 fn tab_picks_a_workspace_session_and_opens_it_in_review() {
-    use pitwall::tui::workspace::SessionSummary;
+    use pitwall::workspace::SessionSummary;
     let mut app = app();
     assert!(matches!(app.update(1.0, press(KeyCode::Tab)).as_slice(), [Command::ListSessions]));
-    app.update(1.1, Event::Sessions(Vec::new()));
-    assert!(app.picker.is_none() && app.log.back().unwrap().1.contains("no sessions"));
+    app.update(1.1, Event::Workspace(WorkspaceEvent::Sessions(Vec::new())));
+    assert!(
+        matches!(app.screen, Screen::Drive) && app.log.back().unwrap().1.contains("no sessions")
+    );
     app.update(1.2, press(KeyCode::Tab));
     let session = |name: &str| SessionSummary {
         path: PathBuf::from("recordings").join(name),
@@ -449,7 +486,7 @@ fn tab_picks_a_workspace_session_and_opens_it_in_review() {
         frames: 100,
         revision: 0,
     };
-    app.update(1.3, Event::Sessions(vec![session("b"), session("a")]));
+    app.update(1.3, Event::Workspace(WorkspaceEvent::Sessions(vec![session("b"), session("a")])));
     insta::assert_snapshot!("picker_80x24", screen(&app, 80, 24));
     assert!(
         app.update(1.4, press(KeyCode::Left)).is_empty(),
@@ -457,11 +494,17 @@ fn tab_picks_a_workspace_session_and_opens_it_in_review() {
     );
     app.update(1.5, press(KeyCode::Down));
     let out = app.update(1.6, press(KeyCode::Enter));
-    assert!(matches!(out.as_slice(), [Command::Review(p)] if p.ends_with("a")), "{out:?}");
-    assert!(app.picker.is_none());
+    assert!(
+        matches!(out.as_slice(), [Command::OpenSession { path, frame: 0 }] if path.ends_with("a")),
+        "{out:?}"
+    );
+    assert!(matches!(app.screen, Screen::Drive));
     // Not while recording: the recording would go on without a driver.
     app.update(2.0, char_key('r'));
-    app.update(2.1, Event::RecordingStarted(PathBuf::from("recordings/c")));
+    app.update(
+        2.1,
+        Event::Workspace(WorkspaceEvent::RecordingStarted(PathBuf::from("recordings/c"))),
+    );
     assert!(app.update(2.2, press(KeyCode::Tab)).is_empty());
     assert!(app.log.back().unwrap().1.contains("stop recording first"));
 }
@@ -483,13 +526,13 @@ fn evaluate_runs_the_protocol_live_from_the_next_crossing() {
     assert!(app.log.back().unwrap().1.contains("no model loaded"));
     load_model(&mut app, 0.5);
     let out = link_commands(&app.update(1.0, char_key('e')));
-    assert_eq!(out, [LinkCommand::DriveBy(Driver::Pilot)]);
+    assert_eq!(out, [LinkCommand::DriveBy(DrivenBy::Pilot)]);
     assert_eq!(app.control.mode, Mode::Autonomous);
     let model = Controls { steering: 0.0, throttle: 0.5, brake: 0.0 };
     let mut t = 1.0;
     let mut feed = |app: &mut App, laps: Vec<pitwall::sim::race::LapRecord>| {
         t += 0.1;
-        let mut f = sim_frame(0.0, Driver::Pilot, model);
+        let mut f = sim_frame(0.0, DrivenBy::Pilot, model);
         f.laps = laps;
         app.update(t, Event::Link(LinkEvent::Frame(Box::new(f))))
     };
@@ -519,10 +562,13 @@ fn evaluate_runs_the_protocol_live_from_the_next_crossing() {
     let out = app.update(20.0, char_key('e'));
     assert!(out.iter().any(|c| matches!(c, Command::StartRecording(_))), "{out:?}");
     assert!(app.log.verdict.is_none(), "a new evaluation clears the last verdict");
-    app.update(20.05, Event::RecordingStarted(PathBuf::from("recordings/eval")));
+    app.update(
+        20.05,
+        Event::Workspace(WorkspaceEvent::RecordingStarted(PathBuf::from("recordings/eval"))),
+    );
     feed(&mut app, vec![lap_record(91.0, 0)]);
     feed(&mut app, vec![lap_record(91.0, 0)]);
-    let mut crash = sim_frame(0.0, Driver::Pilot, model);
+    let mut crash = sim_frame(0.0, DrivenBy::Pilot, model);
     if let Some(truth) = crash.frame.truth.as_mut() {
         truth.collision = true;
     }
@@ -540,7 +586,10 @@ fn evaluate_runs_the_protocol_live_from_the_next_crossing() {
     // Frames 0 and 1 were the warm-up and the first timed lap; the crash is frame 2.
     assert_eq!(app.failed_eval, Some((PathBuf::from("recordings/eval"), 2)));
     let out = app.update(31.0, char_key('F'));
-    assert!(matches!(out.as_slice(), [Command::ReviewAt(p, 2)] if p.ends_with("eval")), "{out:?}");
+    assert!(
+        matches!(out.as_slice(), [Command::OpenSession { path, frame: 2 }] if path.ends_with("eval")),
+        "{out:?}"
+    );
 }
 
 #[test]
@@ -548,7 +597,10 @@ fn interventions_are_recorded_with_both_commands_and_tagged_with_the_seconds_bef
     let mut app = app();
     load_model(&mut app, 0.1);
     app.update(0.2, char_key('r'));
-    app.update(0.3, Event::RecordingStarted(PathBuf::from("recordings/s")));
+    app.update(
+        0.3,
+        Event::Workspace(WorkspaceEvent::RecordingStarted(PathBuf::from("recordings/s"))),
+    );
     app.update(0.4, char_key(' '));
     let decision = Decision {
         prediction: Prediction { steering: 0.2, throttle: None },
@@ -562,8 +614,9 @@ fn interventions_are_recorded_with_both_commands_and_tagged_with_the_seconds_bef
         if i == 50 {
             tags.extend(edits_of(&app.update(t, press(KeyCode::Left))));
         }
-        let by = if app.control.mode == Mode::Intervening { Driver::Expert } else { Driver::Pilot };
-        let executed = if by == Driver::Pilot { decision.controls } else { app.control.expert };
+        let by =
+            if app.control.mode == Mode::Intervening { DrivenBy::Expert } else { DrivenBy::Pilot };
+        let executed = if by == DrivenBy::Pilot { decision.controls } else { app.control.expert };
         let mut f = sim_frame(0.0, by, executed);
         f.frame.t = t;
         for c in app.update(t, Event::Link(LinkEvent::Frame(Box::new(f)))) {
@@ -628,7 +681,7 @@ fn an_evaluation_recording_says_which_model_drove_at_what_cap_with_which_camera(
         1.1,
         Event::Link(LinkEvent::ModelLoaded {
             path: PathBuf::from("/w/models/trained-2.safetensors"),
-            heads: "steering".into(),
+            heads: TrainedHeads::STEERING,
         }),
     );
     for i in 0..6 {
@@ -659,7 +712,7 @@ fn a_takeover_keeps_the_cruise_speed_until_a_pedal_is_touched() {
     assert_eq!(app.set_speed_mph, 60.0);
     app.update(1.0, char_key(' '));
     let model = Controls { steering: 0.0, throttle: 0.6, brake: 0.0 };
-    let mut f = sim_frame(0.0, Driver::Pilot, model);
+    let mut f = sim_frame(0.0, DrivenBy::Pilot, model);
     f.frame.speed_mph = 58.0;
     app.update(1.1, Event::Link(LinkEvent::Frame(Box::new(f))));
     // Steering takes over; the link holds the cruise control's 60 mph.
@@ -679,23 +732,23 @@ fn an_aborted_evaluation_returns_the_car_to_the_expert_at_speed() {
     let mut app = app();
     load_model(&mut app, 0.5);
     app.update(1.0, char_key('e'));
-    let mut f = sim_frame(0.0, Driver::Pilot, model);
+    let mut f = sim_frame(0.0, DrivenBy::Pilot, model);
     f.frame.speed_mph = 47.0;
     app.update(1.1, Event::Link(LinkEvent::Frame(Box::new(f))));
     let out = link_commands(&app.update(2.0, char_key('e')));
     assert_eq!(app.control.mode, Mode::Manual);
-    assert_eq!(out, [LinkCommand::DriveBy(Driver::Expert), LinkCommand::HoldSpeed(Some(47.0))]);
+    assert_eq!(out, [LinkCommand::DriveBy(DrivenBy::Expert), LinkCommand::HoldSpeed(Some(47.0))]);
 }
 
 #[test]
 fn the_event_log_logs_collisions_and_edges_and_scrolls_back_to_them() {
     let mut app = app();
-    let mut crash = sim_frame(2.0, Driver::Expert, Controls::default());
+    let mut crash = sim_frame(2.0, DrivenBy::Expert, Controls::default());
     if let Some(truth) = crash.frame.truth.as_mut() {
         truth.collision = true;
     }
     app.update(1.0, Event::Link(LinkEvent::Frame(Box::new(crash))));
-    let mut edge = sim_frame(2.1, Driver::Expert, Controls::default());
+    let mut edge = sim_frame(2.1, DrivenBy::Expert, Controls::default());
     if let Some(truth) = edge.frame.truth.as_mut() {
         truth.off_edge = true;
     }
@@ -734,7 +787,7 @@ fn the_event_log_logs_collisions_and_edges_and_scrolls_back_to_them() {
 #[test]
 fn hold_speed_takes_the_feet_off_the_pedals_until_one_is_pressed() {
     let mut app = app();
-    let mut f = sim_frame(0.0, Driver::Expert, Controls::default());
+    let mut f = sim_frame(0.0, DrivenBy::Expert, Controls::default());
     f.frame.speed_mph = 30.0;
     app.update(0.5, Event::Link(LinkEvent::Frame(Box::new(f))));
     app.update(1.0, press(KeyCode::Up));

@@ -165,6 +165,78 @@ fn drive_record_and_quit_in_a_real_terminal() {
     );
 }
 
+/// The names of the threads of process `pid`, sorted, once they have stopped changing (the
+/// renderer's pool and the gamepad's threads start shortly after the first frame).
+fn settled_threads_of(pid: &str) -> Vec<String> {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut last = threads_of(pid);
+    loop {
+        std::thread::sleep(Duration::from_millis(300));
+        let now = threads_of(pid);
+        if now == last || Instant::now() > deadline {
+            return now;
+        }
+        last = now;
+    }
+}
+
+/// The names of the threads of process `pid`, sorted.
+fn threads_of(pid: &str) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(format!("/proc/{pid}/task"))
+        .unwrap_or_else(|e| panic!("/proc/{pid}/task: {e}"))
+        .flatten()
+        .filter_map(|task| std::fs::read_to_string(task.path().join("comm")).ok())
+        .map(|name| name.trim().to_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// Review opened from the drive screen is a screen of the same loop: the threads of the drive
+/// screen serve it (no second terminal reader or gamepad thread), and leaving it leaves the
+/// threads that ran before.
+#[test]
+fn review_from_the_drive_screen_keeps_the_drive_threads_in_a_real_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    common::write_session(&dir.path().join("recordings/20261221T090000Z_speedway"), 40);
+    let bin = env!("CARGO_BIN_EXE_pitwall");
+    let script = format!("'{bin}'; echo \"exit=$?\"; sleep 60");
+    let tmux = Tmux::start(dir.path(), &script, "drive-review");
+    let wait = Duration::from_secs(30);
+    tmux.wait_for("the drive screen", wait, |p| p.contains("built-in speedway"));
+    tmux.wait_for("the keyboard mode", wait, |p| p.contains("keys: repeat"));
+    // The pane runs a shell, whose one child is pitwall.
+    let shell = tmux.display("#{pane_pid}");
+    let children = std::fs::read_to_string(format!("/proc/{shell}/task/{shell}/children")).unwrap();
+    let pid = children.split_whitespace().next().expect("pitwall runs in the pane").to_owned();
+    let before = settled_threads_of(&pid);
+    assert!(before.iter().any(|t| t == "terminal-input"), "{before:?}");
+
+    tmux.keys(&["Tab"]);
+    tmux.wait_for("the picker", wait, |p| p.contains("review a session"));
+    tmux.keys(&["Enter"]);
+    tmux.wait_for("the review screen", wait, |p| {
+        p.contains("pitwall review") && p.contains("frame 0/")
+    });
+    let during = settled_threads_of(&pid);
+    assert!(during.iter().any(|t| t == "frame-loader"), "review's loader runs: {during:?}");
+    for one in ["terminal-input", "tick"] {
+        assert_eq!(during.iter().filter(|t| *t == one).count(), 1, "one {one}: {during:?}");
+    }
+    tmux.keys(&["Right", "Right"]);
+    tmux.wait_for("review to follow the keys", wait, |p| p.contains("frame 2/"));
+
+    tmux.keys(&["q"]);
+    tmux.wait_for("the drive screen again", wait, |p| {
+        p.contains("built-in speedway") && p.contains("back from review")
+    });
+    let after = settled_threads_of(&pid);
+    assert_eq!(before, after, "the same threads before and after review");
+    tmux.keys(&["q"]);
+    let pane = tmux.wait_for("pitwall to exit", wait, |p| p.contains("exit="));
+    assert!(pane.contains("exit=0"), "{pane}");
+}
+
 /// Review in tmux: open a recorded session, select a stretch and delete it, relabel another,
 /// quit; reopen and find the edits; `pitwall export` applies them; the recording is untouched.
 #[test]

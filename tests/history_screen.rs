@@ -11,14 +11,15 @@ use pitwall::link::LinkCommand;
 use pitwall::model::file::{SessionRef, TrainingInfo};
 use pitwall::sim::race::LapRecord;
 use pitwall::train::TrainReport;
-use pitwall::tui::event::Event;
+use pitwall::tui::event::{Event, Input, WorkspaceEvent};
+use pitwall::tui::screen::Screen;
 use pitwall::tui::screens::history::render;
 use pitwall::tui::{App, Command};
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 
 fn key(code: KeyCode) -> Event {
-    Event::Key(KeyEvent::new(code, KeyModifiers::NONE))
+    Event::Input(Input::Key(KeyEvent::new(code, KeyModifiers::NONE)))
 }
 
 fn trained(model: &str, sessions: &[(&str, usize)], laps: u32) -> Entry {
@@ -102,7 +103,7 @@ fn the_history_screen_opens_draws_the_iterations_and_closes() {
         out.as_slice(),
         [Command::Link(LinkCommand::Pause(true)), Command::LoadHistory]
     ));
-    app.update(1.1, Event::History { rows, warnings: Vec::new() });
+    app.update(1.1, Event::Workspace(WorkspaceEvent::History { rows, warnings: Vec::new() }));
     // Drive keys do nothing while the history is shown.
     assert!(app.update(1.2, key(KeyCode::Char('r'))).is_empty());
 
@@ -117,6 +118,6 @@ fn the_history_screen_opens_draws_the_iterations_and_closes() {
     insta::assert_snapshot!("history_80x24", narrow.backend());
 
     let out = app.update(2.0, key(KeyCode::Esc));
-    assert!(app.history.is_none());
+    assert!(matches!(app.screen, Screen::Drive));
     assert!(matches!(out.as_slice(), [Command::Link(LinkCommand::Pause(false))]));
 }

@@ -31,10 +31,14 @@ fn every_shipped_preset_parses_and_binds_every_action_somewhere() {
         let map = resolve(name).unwrap_or_else(|e| panic!("preset {name}: {e}"));
         for &action in Action::ALL {
             let (keys, _) = map.bindings_of(action);
-            let review = map.review_bindings_of(action);
-            let train = map.train_bindings_of(action);
+            let screens = [
+                map.review_bindings_of(action),
+                map.train_bindings_of(action),
+                map.picker_bindings_of(action),
+                map.history_bindings_of(action),
+            ];
             assert!(
-                !keys.is_empty() || !review.is_empty() || !train.is_empty(),
+                !keys.is_empty() || screens.iter().any(|s| !s.is_empty()),
                 "preset {name}: no key for {action}"
             );
         }
@@ -93,4 +97,46 @@ fn broken_keymaps_fail_naming_file_line_and_key() {
     }
     let missing = resolve("/nonexistent/keys.toml").unwrap_err();
     assert!(missing.starts_with("/nonexistent/keys.toml: "), "{missing}");
+}
+
+#[test]
+fn the_picker_and_the_history_take_their_keys_from_the_keymap() {
+    use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+    use pitwall::tui::App;
+    use pitwall::tui::command::Command;
+    use pitwall::tui::event::{Event, Input, WorkspaceEvent};
+    use pitwall::tui::screen::Screen;
+    use pitwall::workspace::SessionSummary;
+
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("keys.toml");
+    let rebound = "[picker]\nj = \"cursor_down\"\nl = \"open_session\"\nenter = \"none\"\n\n\
+                   [history]\nx = \"back\"\nesc = \"none\"\n";
+    std::fs::write(&file, rebound).unwrap();
+    let keymap = resolve(&file.display().to_string()).unwrap();
+    let press = |c| Event::Input(Input::Key(KeyEvent::new(c, KeyModifiers::NONE)));
+    let session = |name: &str| SessionSummary {
+        path: dir.path().join(name),
+        name: name.into(),
+        frames: 10,
+        revision: 0,
+    };
+    let mut app = App::new(keymap, 30.0, 25.0);
+    app.update(0.0, Event::Workspace(WorkspaceEvent::Sessions(vec![session("b"), session("a")])));
+    assert!(app.update(0.1, press(KeyCode::Enter)).is_empty(), "enter is unbound");
+    assert!(matches!(&app.screen, Screen::Picker(p) if p.selected == 0));
+    app.update(0.2, press(KeyCode::Char('j')));
+    assert!(matches!(&app.screen, Screen::Picker(p) if p.selected == 1), "j moves down");
+    let out = app.update(0.3, press(KeyCode::Char('l')));
+    assert!(
+        matches!(out.as_slice(), [Command::OpenSession { path, frame: 0 }] if path.ends_with("a")),
+        "l opens the highlighted session: {out:?}"
+    );
+
+    app.update(1.0, press(KeyCode::Char('H')));
+    assert!(matches!(app.screen, Screen::History(_)));
+    app.update(1.1, press(KeyCode::Esc));
+    assert!(matches!(app.screen, Screen::History(_)), "esc is unbound in the history");
+    app.update(1.2, press(KeyCode::Char('x')));
+    assert!(matches!(app.screen, Screen::Drive), "x goes back");
 }

@@ -229,7 +229,8 @@ fn the_pilot_thread_answers_frames_and_hot_reloads_without_stopping() {
     pilot.submit(frame(0));
     let first = steering(events.recv().unwrap(), 0);
     pilot.reload(b.clone());
-    assert_eq!(events.recv().unwrap(), PilotEvent::Loaded { path: b });
+    let untrained = pitwall::model::TrainedHeads::default();
+    assert_eq!(events.recv().unwrap(), PilotEvent::Loaded { path: b, heads: untrained });
     pilot.submit(frame(1));
     let second = steering(events.recv().unwrap(), 1);
     assert_ne!(first, second, "the new model drives");

@@ -13,10 +13,11 @@ use pitwall::input::Keymap;
 use pitwall::recording::edits::{Edit, FrameRange, Labels, Smoothing};
 use pitwall::recording::reader::Session;
 use pitwall::tui::Inputs;
-use pitwall::tui::event::{Event, EventSender};
+use pitwall::tui::event::{Event, EventSender, Input, ReviewEvent};
 use pitwall::tui::review::loader::{ImageSlot, LoadedFrame, load};
 use pitwall::tui::review::render::{ReviewPanes, render};
-use pitwall::tui::review::{ReviewApp, ReviewCommand, review};
+use pitwall::tui::review::{ReviewApp, ReviewCommand};
+use pitwall::tui::session::review;
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 
@@ -33,7 +34,7 @@ fn app(frames: u64) -> (tempfile::TempDir, ReviewApp) {
 }
 
 fn key(code: KeyCode) -> Event {
-    Event::Key(KeyEvent::new(code, KeyModifiers::NONE))
+    Event::Input(Input::Key(KeyEvent::new(code, KeyModifiers::NONE)))
 }
 
 fn ch(c: char) -> Event {
@@ -191,7 +192,10 @@ fn every_selection_edit_becomes_a_journal_command() {
     );
     assert_eq!(keys(&mut app, [ch('u')]), [ReviewCommand::Undo]);
     assert_eq!(
-        keys(&mut app, [Event::Key(KeyEvent::new(KeyCode::Char('r'), KeyModifiers::CONTROL))]),
+        keys(
+            &mut app,
+            [Event::Input(Input::Key(KeyEvent::new(KeyCode::Char('r'), KeyModifiers::CONTROL)))]
+        ),
         [ReviewCommand::Redo]
     );
     keys(&mut app, [key(KeyCode::Esc)]);
@@ -264,7 +268,13 @@ fn snapshot(app: &ReviewApp, w: u16, h: u16) -> TestBackend {
 fn load_cursor(app: &mut ReviewApp) {
     let f = &app.session.frames[app.cursor];
     let images = f.images.clone().map(|i| load(i.map(|i| (i.path, i.present)).as_ref()));
-    app.update(app.now, Event::FrameImages(Box::new(LoadedFrame { index: app.cursor, images })));
+    app.update(
+        app.now,
+        Event::Review(ReviewEvent::FrameImages(Box::new(LoadedFrame {
+            index: app.cursor,
+            images,
+        }))),
+    );
 }
 
 #[test]
@@ -352,7 +362,7 @@ fn the_loop_journals_edits_undo_and_redo_across_restarts_and_never_touches_the_r
     assert!(reopened.frames[30..32].iter().all(|f| f.steering != 0.9), "the set was undone");
 
     // After a restart, redo brings the set back.
-    let redo = Event::Key(KeyEvent::new(KeyCode::Char('r'), KeyModifiers::CONTROL));
+    let redo = Event::Input(Input::Key(KeyEvent::new(KeyCode::Char('r'), KeyModifiers::CONTROL)));
     let app = run_script(&s, vec![redo]);
     assert_eq!(app.undo.as_deref(), Some("set 0.9 on 30..32"));
     let view = Session::open(&s).unwrap().effective();

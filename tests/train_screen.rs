@@ -12,19 +12,20 @@ use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use pitwall::eval::{EvalReport, Verdict};
 use pitwall::input::Keymap;
 use pitwall::link::{LinkCommand, LinkEvent};
-use pitwall::model::{HeadKind, Model};
+use pitwall::model::{HeadKind, Model, TrainedHeads};
 use pitwall::train::{EpochReport, Stage, TrainEvent, TrainReport};
-use pitwall::tui::event::{Event, EventSender};
+use pitwall::tui::event::{Event, EventSender, Input, WorkspaceEvent};
+use pitwall::tui::screen::Screen;
 use pitwall::tui::screens::train;
 use pitwall::tui::training::state::Phase;
 use pitwall::tui::training::{TrainRequest, TrainUpdate, TrainWorker};
-use pitwall::tui::workspace::SessionSummary;
 use pitwall::tui::{App, Command};
+use pitwall::workspace::SessionSummary;
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 
 fn key(code: KeyCode) -> Event {
-    Event::Key(KeyEvent::new(code, KeyModifiers::NONE))
+    Event::Input(Input::Key(KeyEvent::new(code, KeyModifiers::NONE)))
 }
 
 fn ch(c: char) -> Event {
@@ -122,7 +123,7 @@ fn feed_two_epochs(app: &mut App) {
 fn the_train_screen_starts_a_run_follows_it_and_loads_the_result_into_the_drive_screen() {
     let mut app = App::new(Keymap::default_keymap(), 30.0, 25.0);
     let out = app.update(1.0, ch('t'));
-    assert!(app.train.open);
+    assert!(matches!(app.screen, Screen::Train));
     assert!(
         matches!(
             out.as_slice(),
@@ -136,10 +137,10 @@ fn the_train_screen_starts_a_run_follows_it_and_loads_the_result_into_the_drive_
     );
     app.update(
         1.2,
-        Event::TrainSetup {
+        Event::Workspace(WorkspaceEvent::TrainSetup {
             sessions: vec![session("c", 900, 2), session("b", 1200, 0), session("a", 300, 5)],
             previous_eval: Some(Box::new(previous_eval())),
-        },
+        }),
     );
     assert_eq!(app.train.chosen, [true, false, false], "the newest is chosen");
     app.update(1.3, key(KeyCode::Down));
@@ -187,7 +188,7 @@ fn the_train_screen_starts_a_run_follows_it_and_loads_the_result_into_the_drive_
 
     // Leaving the screen: the sim resumes, the run goes on.
     let out = app.update(14.0, key(KeyCode::Esc));
-    assert!(!app.train.open);
+    assert!(matches!(app.screen, Screen::Drive));
     assert!(matches!(out.as_slice(), [Command::Link(LinkCommand::Pause(false))]), "{out:?}");
     assert!(app.update(14.1, ch('L')).is_empty(), "nothing to load yet");
     let path = PathBuf::from("recordings/models/model-x.safetensors");
@@ -209,7 +210,7 @@ fn the_train_screen_starts_a_run_follows_it_and_loads_the_result_into_the_drive_
     // With a model loaded, throttle trains on its backbone; cancel stops the run.
     app.update(
         21.0,
-        Event::Link(LinkEvent::ModelLoaded { path: path.clone(), heads: "steering".into() }),
+        Event::Link(LinkEvent::ModelLoaded { path: path.clone(), heads: TrainedHeads::STEERING }),
     );
     app.update(21.1, ch('t'));
     app.update(21.2, ch('s'));

@@ -8,7 +8,7 @@ use std::sync::mpsc::{Receiver, channel};
 
 use pitwall::link::udacity::client::{ClientConfig, ClientEvent, run_client};
 use pitwall::link::udacity::wire::{self, Packet, Telemetry};
-use pitwall::link::udacity::{LinkEvent, ServerConfig, UdacityServer};
+use pitwall::link::udacity::{ServerConfig, ServerEvent, UdacityServer};
 use pitwall::sim::Controls;
 use pitwall::sim::simulator::SimConfig;
 use pitwall::sim::track::Track;
@@ -16,12 +16,12 @@ use tungstenite::Message;
 
 const COMMAND: Controls = Controls { steering: 0.05, throttle: 0.6, brake: 0.0 };
 
-fn server_on(port: u16) -> (UdacityServer, Receiver<LinkEvent>) {
+fn server_on(port: u16) -> (UdacityServer, Receiver<ServerEvent>) {
     let listen = SocketAddr::from(([127, 0, 0, 1], port));
     server_with(ServerConfig { listen, ..ServerConfig::default() })
 }
 
-fn server_with(config: ServerConfig) -> (UdacityServer, Receiver<LinkEvent>) {
+fn server_with(config: ServerConfig) -> (UdacityServer, Receiver<ServerEvent>) {
     let (tx, rx) = channel();
     let server = UdacityServer::spawn(
         config,
@@ -66,7 +66,7 @@ fn the_built_in_sim_drives_against_the_server_frame_by_frame() {
     let telemetry: Vec<Box<Telemetry>> = events
         .try_iter()
         .filter_map(|e| match e {
-            LinkEvent::Telemetry { telemetry, .. } => Some(telemetry),
+            ServerEvent::Telemetry { telemetry, .. } => Some(telemetry),
             _ => None,
         })
         .collect();
@@ -94,12 +94,12 @@ fn the_client_reconnects_when_the_server_comes_back() {
         std::thread::spawn(move || run_client(&config, &stop, move |e| drop(tx.send(e))).unwrap())
     };
     // Let some frames through, then take the server away and bring a new one up on the port.
-    events.iter().filter(|e| matches!(e, LinkEvent::Telemetry { .. })).nth(30).unwrap();
+    events.iter().filter(|e| matches!(e, ServerEvent::Telemetry { .. })).nth(30).unwrap();
     drop(server);
     client_events.iter().find(|e| matches!(e, ClientEvent::Disconnected(_))).unwrap();
     let (_again, events) = server_on(addr.port());
-    assert!(matches!(events.recv().unwrap(), LinkEvent::Listening(_)));
-    events.iter().filter(|e| matches!(e, LinkEvent::Telemetry { .. })).nth(30).unwrap();
+    assert!(matches!(events.recv().unwrap(), ServerEvent::Listening(_)));
+    events.iter().filter(|e| matches!(e, ServerEvent::Telemetry { .. })).nth(30).unwrap();
     stop.store(true, std::sync::atomic::Ordering::SeqCst);
     let report = client.join().unwrap();
     assert!(report.connections >= 2, "{report:?}");
@@ -138,8 +138,8 @@ fn handshake_manual_watchdog_and_ping() {
     assert_eq!(read_text(&mut ws), wire::MANUAL);
     // Both are reported (the server may report just after writing): wait for them in order.
     let mut seen = events.iter();
-    assert!(seen.any(|e| e == LinkEvent::Manual));
-    assert!(seen.any(|e| e == LinkEvent::Watchdog));
+    assert!(seen.any(|e| e == ServerEvent::Manual));
+    assert!(seen.any(|e| e == ServerEvent::Watchdog));
 }
 
 #[test]
@@ -211,7 +211,7 @@ fn hostile_clients_do_not_stop_the_server() {
     let _ = ws.send(Message::text(huge));
     let closed = (0..50).any(|_| matches!(ws.read(), Err(_) | Ok(Message::Close(_))));
     assert!(closed, "the oversized message ends that connection");
-    let garbage = events.try_iter().filter(|e| matches!(e, LinkEvent::Garbage(_))).count();
+    let garbage = events.try_iter().filter(|e| matches!(e, ServerEvent::Garbage(_))).count();
     assert!(garbage >= 6, "each bad message is reported ({garbage})");
     // A well-behaved sim is served afterwards.
     let report =
@@ -274,4 +274,64 @@ fn the_drive_screens_unity_link_answers_with_the_experts_command() {
     assert!(!fast.is_empty(), "the car got past the cap");
     assert!(fast.iter().all(|f| f.executed.throttle == 0.0), "no throttle above the speed cap");
     assert!(link_frames.iter().any(|f| f.executed.throttle == 0.8), "full command below the cap");
+}
+
+#[test]
+fn the_drive_screens_unity_link_loads_a_model_on_its_own_thread_and_lets_it_drive() {
+    use pitwall::link::unity::UnityLink;
+    use pitwall::link::{DrivenBy, LinkCommand, LinkEvent as DriveEvent, SimLink};
+    use pitwall::model::{Model, ModelMeta, PilotNet};
+
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("seeded.safetensors");
+    let (varmap, _) = PilotNet::seeded(7).unwrap();
+    Model::from_varmap(&varmap, ModelMeta::untrained()).unwrap().save(&model).unwrap();
+    let (tx, events) = channel();
+    let mut link = UnityLink::spawn(
+        SocketAddr::from(([127, 0, 0, 1], 0)),
+        30.0,
+        20.0,
+        std::time::Instant::now(),
+        Box::new(move |e| {
+            let thread = std::thread::current().name().unwrap_or_default().to_owned();
+            drop(tx.send((thread, e)));
+        }),
+    )
+    .unwrap();
+    link.send(LinkCommand::LoadModel(model.clone()));
+    let loaded = events
+        .iter()
+        .find(|(_, e)| matches!(e, DriveEvent::ModelLoaded { .. } | DriveEvent::Error(_)))
+        .expect("the link answers the load");
+    assert!(
+        matches!(&loaded, (thread, DriveEvent::ModelLoaded { path, .. })
+            if thread == "model-loader" && *path == model),
+        "loaded on the model-loader thread, not the caller's: {loaded:?}"
+    );
+    link.send(LinkCommand::DriveBy(DrivenBy::Pilot));
+    let config = client_config(link.local_addr(), 30, false);
+    let mut steers = Vec::new();
+    run_client(&config, &AtomicBool::new(false), |e| {
+        if let ClientEvent::Steer(c) = e {
+            steers.push(c.steering);
+        }
+    })
+    .unwrap();
+    let decided: Vec<f64> = events
+        .try_iter()
+        .filter_map(|(_, e)| match e {
+            DriveEvent::Decision { decision, .. } => Some(decision.controls.steering),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        steers.len() >= 25 && decided.len() >= 25,
+        "{} steers, {} decisions",
+        steers.len(),
+        decided.len()
+    );
+    assert!(
+        steers.iter().all(|s| decided.iter().any(|d| (d - s).abs() < 1e-4)),
+        "every answer is a decision of the model: {steers:?} {decided:?}"
+    );
 }

@@ -15,7 +15,7 @@ use ratatui::backend::TestBackend;
 
 use crate::input::Keymap;
 use crate::sim::track::Track;
-use crate::tui::event::Event;
+use crate::tui::event::{Event, Input};
 use crate::tui::widgets::camera::{CameraPane, Graphics};
 use crate::tui::{DriveOptions, Inputs, SimChoice, drive};
 
@@ -62,7 +62,7 @@ pub fn measure(seconds: f64) -> Option<DriveBench> {
     let track = Track::builtin("speedway").ok()?;
     let mut terminal = Terminal::new(TestBackend::new(80, 24)).ok()?;
     let script = Box::new(move |events: crate::tui::event::EventSender| {
-        let key = |c| Event::Key(KeyEvent::new(c, KeyModifiers::NONE));
+        let key = |c| Event::Input(Input::Key(KeyEvent::new(c, KeyModifiers::NONE)));
         events.send(key(KeyCode::Char('r')));
         let end = Instant::now() + Duration::from_secs_f64(seconds);
         let keys = [KeyCode::Up, KeyCode::Up, KeyCode::Left, KeyCode::Up, KeyCode::Right];

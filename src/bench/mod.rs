@@ -8,6 +8,7 @@ mod link;
 mod model;
 mod recording;
 mod review;
+pub mod soak;
 pub mod unity_link;
 
 use std::fmt::Write as _;

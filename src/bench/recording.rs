@@ -6,8 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::recording::clock::{self, Civil};
-use crate::recording::{ControlMode, RecordedFrame, Recorder, Session, SessionInfo};
+use crate::recording::{ControlMode, RecordedFrame, Recorder, Session, SessionDriver, SessionInfo};
 use crate::sim::Controls;
 use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
 use crate::sim::track::{Track, TrackPoint};
@@ -36,21 +35,10 @@ impl Drop for Scratch {
 }
 
 fn info() -> SessionInfo {
-    let now = clock::now_unix_ms();
     SessionInfo {
-        pitwall_version: env!("CARGO_PKG_VERSION").into(),
-        simulator: "builtin".into(),
-        track: Some("speedway".into()),
         speed_cap_mph: Some(80.0),
         set_speed_mph: Some(80.0),
-        driver: "bench".into(),
-        model: None,
-        seed: None,
-        started_at: Civil::from_unix_ms(now).rfc3339(),
-        started_unix_ms: now,
-        frame_rate_hz: 10.0,
-        cameras: CameraId::ALL.iter().map(|c| c.name().to_owned()).collect(),
-        exported_from: None,
+        ..SessionInfo::builtin("speedway", 10.0, SessionDriver::Other("bench".into()))
     }
 }
 

@@ -17,8 +17,10 @@ use crate::recording::reader::Session;
 use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
 use crate::sim::track::{Track, TrackPoint};
 use crate::tui::Inputs;
-use crate::tui::event::{Event, EventSender};
-use crate::tui::review::{ReviewApp, Trace, review};
+use crate::tui::Trace;
+use crate::tui::event::{Event, EventSender, Input};
+use crate::tui::review::ReviewApp;
+use crate::tui::session::review;
 
 /// What [`measure`] found (milliseconds, frames per second).
 #[derive(Debug, Clone, Copy)]
@@ -83,7 +85,7 @@ pub fn measure(track: &Track) -> Option<ReviewBench> {
     let open_ms = super::median(&mut opens);
 
     let script = Box::new(|events: EventSender| {
-        let key = |c| Event::Key(KeyEvent::new(c, KeyModifiers::NONE));
+        let key = |c| Event::Input(Input::Key(KeyEvent::new(c, KeyModifiers::NONE)));
         std::thread::sleep(Duration::from_millis(300));
         for _ in 0..STEPS {
             events.send(key(KeyCode::Right));

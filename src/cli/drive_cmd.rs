@@ -95,7 +95,7 @@ pub struct ReviewArgs {
 }
 
 pub(super) fn review(args: &ReviewArgs) -> anyhow::Result<()> {
-    crate::tui::review::run(&crate::tui::review::ReviewOptions {
+    crate::tui::session::run_review(&crate::tui::session::ReviewOptions {
         session: args.session.clone(),
         model: args.model.clone(),
         keymap: args.keymap.clone(),

@@ -10,10 +10,12 @@ use anyhow::{Context, bail};
 
 use super::{ConnectArgs, ServeArgs};
 use crate::link::udacity::client::{ClientConfig, ClientEvent, run_client};
-use crate::link::udacity::{LinkEvent, ServerConfig, Telemetry, UdacityServer};
+use crate::link::udacity::{ServerConfig, ServerEvent, Telemetry, UdacityServer};
 use crate::model::pilot::{Policy, load_policy};
 use crate::model::pilotnet::HeadKind;
-use crate::recording::{ControlMode, RecordedFrame, Recorder, RecorderEvent, SessionInfo, clock};
+use crate::recording::{
+    ControlMode, RecordedFrame, Recorder, RecorderEvent, SessionDriver, SessionInfo,
+};
 use crate::sim::Controls;
 use crate::sim::simulator::SimConfig;
 use crate::sim::track::Track;
@@ -80,19 +82,19 @@ pub(super) fn serve(args: &ServeArgs) -> anyhow::Result<()> {
     let mut manual = false;
     for event in events {
         match event {
-            LinkEvent::Listening(addr) => {
+            ServerEvent::Listening(addr) => {
                 eprintln!("pitwall: listening on {addr}; start the simulator in autonomous mode");
             }
-            LinkEvent::Connected(peer) => eprintln!("pitwall: simulator connected from {peer}"),
-            LinkEvent::Disconnected(why) => eprintln!("pitwall: simulator disconnected ({why})"),
-            LinkEvent::Garbage(what) => eprintln!("pitwall: ignored a bad message: {what}"),
-            LinkEvent::Watchdog => eprintln!("pitwall: telemetry stopped; restarting it"),
-            LinkEvent::Manual if !manual => {
+            ServerEvent::Connected(peer) => eprintln!("pitwall: simulator connected from {peer}"),
+            ServerEvent::Disconnected(why) => eprintln!("pitwall: simulator disconnected ({why})"),
+            ServerEvent::Garbage(what) => eprintln!("pitwall: ignored a bad message: {what}"),
+            ServerEvent::Watchdog => eprintln!("pitwall: telemetry stopped; restarting it"),
+            ServerEvent::Manual if !manual => {
                 manual = true;
                 eprintln!("pitwall: the sim is being driven by hand");
             }
-            LinkEvent::Manual => {}
-            LinkEvent::Telemetry { .. } => {
+            ServerEvent::Manual => {}
+            ServerEvent::Telemetry { .. } => {
                 manual = false;
                 answered += 1;
                 if args.max_telemetry.is_some_and(|n| answered >= n) {
@@ -114,23 +116,11 @@ pub(super) fn serve(args: &ServeArgs) -> anyhow::Result<()> {
 
 /// session.toml of a recording made through the Udacity link: center camera only, no truth.
 fn udacity_session(args: &ServeArgs, policy: &Policy) -> SessionInfo {
-    let now = clock::now_unix_ms();
     let steering_only = !policy.model().meta.trained(HeadKind::Throttle);
     SessionInfo {
-        pitwall_version: env!("CARGO_PKG_VERSION").into(),
-        simulator: "udacity".into(),
-        track: None,
-        speed_cap_mph: None,
         set_speed_mph: steering_only.then_some(args.set_speed),
-        driver: "model".into(),
         model: Some(args.model.display().to_string()),
-        seed: None,
-        started_at: clock::Civil::from_unix_ms(now).rfc3339(),
-        started_unix_ms: now,
-        // The Unity sim answers as fast as its frame rate allows; times are in frames.csv.
-        frame_rate_hz: 10.0,
-        cameras: vec!["center".into()],
-        exported_from: None,
+        ..SessionInfo::udacity(SessionDriver::Model)
     }
 }
 

@@ -103,6 +103,11 @@ pub enum Command {
         /// Only these parts (comma-separated); the others print as `-` (JSON `null`).
         #[arg(long, value_delimiter = ',', conflicts_with = "conv")]
         only: Vec<crate::bench::BenchPart>,
+        /// Instead, drive the drive screen's loop this many seconds (at least 60: recording
+        /// three cameras, a model driving, takeovers) and report memory, dropped frames and
+        /// the latencies minute by minute.
+        #[arg(long, value_name = "SECONDS", conflicts_with_all = ["conv", "only"])]
+        soak: Option<f64>,
     },
 }
 
@@ -137,7 +142,7 @@ pub fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("pitwall: {}", one_line(&e));
+            eprintln!("pitwall: {}", crate::errors::one_line(&e));
             ExitCode::FAILURE
         }
     }
@@ -152,22 +157,6 @@ fn workspace_of(given: Option<&std::path::Path>, path: &std::path::Path) -> Path
         },
         std::path::Path::to_owned,
     )
-}
-
-/// The error and its causes on one line, skipping a cause that its parent's message already
-/// quotes (our error types put the OS error in their own message).
-pub fn one_line(e: &anyhow::Error) -> String {
-    let mut line = String::new();
-    for cause in e.chain() {
-        let text = cause.to_string();
-        if !line.contains(&text) {
-            if !line.is_empty() {
-                line.push_str(": ");
-            }
-            line.push_str(&text);
-        }
-    }
-    line
 }
 
 /// Runs a parsed command.
@@ -198,7 +187,16 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Bench { json, conv: false, only, .. } => {
+        Command::Bench { json, soak: Some(seconds), .. } => {
+            let report = crate::bench::soak::run(seconds)?;
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                print!("{}", report.table());
+            }
+            Ok(())
+        }
+        Command::Bench { json, conv: false, only, soak: None, .. } => {
             let report = crate::bench::run(&only);
             if json {
                 println!("{}", serde_json::to_string(&report)?);

@@ -11,11 +11,11 @@ use super::{ExportArgs, InfoArgs, RecordArgs, RecordCamerasArg};
 use crate::dagger::{DaggerConfig, DaggerDriver, NoteCell, Takeover, intervention_tags};
 use crate::model::pilot::load_policy;
 use crate::recording::Journal;
-use crate::recording::clock::{self, Civil};
 use crate::recording::stats::{HISTOGRAM_BINS, NEAR_ZERO_STEERING, SessionStats};
 use crate::recording::writer::EventSink;
 use crate::recording::{
-    ControlMode, RecordedFrame, Recorder, RecorderEvent, Session, SessionInfo, export,
+    ControlMode, RecordedFrame, Recorder, RecorderEvent, Session, SessionDriver, SessionInfo,
+    export,
 };
 use crate::sim::car::MPS_PER_MPH;
 use crate::sim::expert::{Expert, SpeedMode};
@@ -135,27 +135,24 @@ fn open_recorder(args: &RecordArgs, options: &RunOptions) -> anyhow::Result<Reco
         }
         Ok(Recorder::resume(&args.out, progress_sink())?)
     } else {
-        let started_unix_ms = clock::now_unix_ms();
+        let builtin = SessionInfo::builtin(
+            &options.track.name,
+            f64::from(options.sim.frame_hz),
+            SessionDriver::ExpertScript,
+        );
         let info = SessionInfo {
-            pitwall_version: env!("CARGO_PKG_VERSION").into(),
-            simulator: "builtin".into(),
-            track: Some(options.track.name.clone()),
             speed_cap_mph: Some(options.sim.speed_cap_mph),
             set_speed_mph: match options.expert.speed {
                 SpeedMode::Cruise { set_mps } => Some(set_mps / MPS_PER_MPH),
                 SpeedMode::Race => None,
             },
-            driver: "expert-script".into(),
             model: args.model.as_ref().map(|m| m.display().to_string()),
             seed: Some(args.drive.seed),
-            started_at: Civil::from_unix_ms(started_unix_ms).rfc3339(),
-            started_unix_ms,
-            frame_rate_hz: f64::from(options.sim.frame_hz),
             cameras: match args.cameras {
                 RecordCamerasArg::Center => vec!["center".into()],
-                RecordCamerasArg::All => vec!["center".into(), "left".into(), "right".into()],
+                RecordCamerasArg::All => builtin.cameras.clone(),
             },
-            exported_from: None,
+            ..builtin
         };
         Ok(Recorder::create(&args.out, &info, progress_sink())?)
     }

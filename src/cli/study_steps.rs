@@ -367,7 +367,7 @@ pub(super) fn train(
     // A killed run goes on from its last epoch; a checkpoint that does not fit starts over.
     let report = if checkpoint.exists() {
         super::train_cmd::train_model(&args(true), &mut on_epoch).or_else(|e| {
-            eprintln!("pitwall: starting the training over: {}", super::one_line(&e));
+            eprintln!("pitwall: starting the training over: {}", crate::errors::one_line(&e));
             super::train_cmd::train_model(&args(false), &mut on_epoch)
         })?
     } else {

@@ -1,18 +1,15 @@
 //! `pitwall train`: headless training with a progress line on a terminal.
 
 use std::io::IsTerminal as _;
-use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use anyhow::{Context as _, bail};
+use anyhow::bail;
 
 use super::{StageArg, TrainArgs};
-use crate::model::Model;
-use crate::model::preprocess::PreprocessSpec;
-use crate::recording::Session;
+use crate::jobs::training::{self, Progress, TrainJob};
 use crate::train::dataset::Limit;
-use crate::train::{Augment, Dataset, DatasetConfig, Stage, TrainConfig, TrainEvent, train as run};
+use crate::train::{Augment, DatasetConfig, Stage, TrainConfig, TrainEvent};
 
 pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
     let report = train_model(args, |_| {})?;
@@ -27,6 +24,61 @@ pub(super) fn train_model(
     args: &TrainArgs,
     mut on_epoch: impl FnMut(&crate::train::EpochReport),
 ) -> anyhow::Result<crate::train::TrainReport> {
+    let job = job_of(args)?;
+    let tty = std::io::stderr().is_terminal();
+    let talk = tty || args.verbose;
+    if let Some(path) = &job.train.checkpoint {
+        if args.resume {
+            eprintln!("pitwall: resuming from {}", path.display());
+        } else if path.exists() {
+            eprintln!(
+                "pitwall: starting over; {} holds an unfinished run (--resume goes on from it)",
+                path.display()
+            );
+        }
+    }
+    let started = Instant::now();
+    training::run(&job, &AtomicBool::new(false), |progress| match progress {
+        Progress::Loaded { train, val, skipped, seconds } => {
+            if talk {
+                eprintln!(
+                    "pitwall: {train} training and {val} validation samples decoded in {seconds:.1} s"
+                );
+            }
+            for skipped in skipped.iter().take(5) {
+                eprintln!("pitwall: skipped {skipped}");
+            }
+        }
+        Progress::Trainer(TrainEvent::Batch { head, epoch, batch, batches, loss }) if tty => {
+            eprint!(
+                "\r{} epoch {epoch}/{} batch {batch}/{batches} loss {loss:.5}   ",
+                head.name(),
+                args.epochs
+            );
+        }
+        Progress::Trainer(TrainEvent::Epoch(e)) => {
+            on_epoch(&e);
+            if !talk {
+                return;
+            }
+            let val = e.val_loss.map_or_else(|| "-".to_owned(), |v| format!("{v:.5}"));
+            eprintln!(
+                "\r{} epoch {}/{}: train {:.5}, validation {val}{}, {:.0} samples/s, {:.0} s elapsed",
+                e.head.name(),
+                e.epoch,
+                args.epochs,
+                e.train_loss,
+                if e.best { " (best)" } else { "" },
+                e.samples_per_s,
+                started.elapsed().as_secs_f64()
+            );
+        }
+        Progress::Trainer(TrainEvent::Batch { .. } | TrainEvent::StageStarted { .. }) => {}
+    })
+}
+
+/// The run `args` describe, checked.
+fn job_of(args: &TrainArgs) -> anyhow::Result<TrainJob> {
     if args.epochs == 0 || args.batch == 0 {
         bail!("--epochs and --batch must be at least 1");
     }
@@ -36,18 +88,12 @@ pub(super) fn train_model(
     if !(0.0..1.0).contains(&args.val_fraction) {
         bail!("--val-fraction {} must be in 0..1", args.val_fraction);
     }
-    let init = match &args.init {
-        Some(path) => Some(Model::load(path)?),
-        None if args.stage == StageArg::Throttle => {
-            bail!(
-                "--stage throttle trains on the frozen backbone of a trained model: give --init FILE"
-            )
-        }
-        None => None,
-    };
-    let sessions = args.sessions.iter().map(Session::open).collect::<Result<Vec<_>, _>>()?;
-    let spec = init.as_ref().map_or_else(PreprocessSpec::default, |m| m.meta.preprocess);
-    let config = DatasetConfig {
+    if args.init.is_none() && args.stage == StageArg::Throttle {
+        bail!(
+            "--stage throttle trains on the frozen backbone of a trained model: give --init FILE"
+        );
+    }
+    let dataset = DatasetConfig {
         side_cameras: args.side_correction != 0.0,
         side_correction: args.side_correction,
         smooth_sigma: args.smooth,
@@ -61,116 +107,15 @@ pub(super) fn train_model(
         },
         ..DatasetConfig::default()
     };
-    let loading = Instant::now();
-    let data = Dataset::build(&sessions, &config, spec);
-    let tty = std::io::stderr().is_terminal();
-    let talk = tty || args.verbose;
-    if talk {
-        eprintln!(
-            "pitwall: {} training and {} validation samples decoded in {:.1} s",
-            data.train.len(),
-            data.val.len(),
-            loading.elapsed().as_secs_f64()
-        );
-    }
-    for skipped in data.skipped.iter().take(5) {
-        eprintln!("pitwall: skipped {skipped}");
-    }
-    if data.train.is_empty() {
-        bail!("no usable frames in {} session(s)", sessions.len());
-    }
-    let train_config = train_config(args);
-    create_folders(&args.out, train_config.checkpoint.as_deref())?;
-    create_folders(&args.out, args.last_epoch.as_deref())?;
-    if let Some(path) = &train_config.checkpoint {
-        if args.resume {
-            eprintln!("pitwall: resuming from {}", path.display());
-        } else if path.exists() {
-            eprintln!(
-                "pitwall: starting over; {} holds an unfinished run (--resume goes on from it)",
-                path.display()
-            );
-        }
-    }
-    let started = Instant::now();
-    let (model, report) = run(init.as_ref(), &data, &train_config, &AtomicBool::new(false), |e| {
-        match e {
-            TrainEvent::Batch { head, epoch, batch, batches, loss } if tty => {
-                eprint!(
-                    "\r{} epoch {epoch}/{} batch {batch}/{batches} loss {loss:.5}   ",
-                    head.name(),
-                    args.epochs
-                );
-            }
-            TrainEvent::Epoch(e) => {
-                on_epoch(&e);
-                if !talk {
-                    return;
-                }
-                let val = e.val_loss.map_or_else(|| "-".to_owned(), |v| format!("{v:.5}"));
-                eprintln!(
-                    "\r{} epoch {}/{}: train {:.5}, validation {val}{}, {:.0} samples/s, {:.0} s elapsed",
-                    e.head.name(),
-                    e.epoch,
-                    args.epochs,
-                    e.train_loss,
-                    if e.best { " (best)" } else { "" },
-                    e.samples_per_s,
-                    started.elapsed().as_secs_f64()
-                );
-            }
-            TrainEvent::Batch { .. } | TrainEvent::StageStarted { .. } => {}
-        }
-    })?;
-    model.save(&args.out)?;
-    if !args.no_history {
-        record_in_history(args, &sessions, &report)?;
-    }
-    Ok(report)
-}
-
-/// The model and its checkpoint may go to a folder that does not exist yet (models/).
-fn create_folders(out: &Path, checkpoint: Option<&Path>) -> anyhow::Result<()> {
-    for file in std::iter::once(out).chain(checkpoint) {
-        if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| {
-                format!("cannot create {} for {}", dir.display(), file.display())
-            })?;
-        }
-    }
-    Ok(())
-}
-
-fn record_in_history(
-    args: &TrainArgs,
-    sessions: &[Session],
-    report: &crate::train::TrainReport,
-) -> anyhow::Result<()> {
-    let workspace = super::workspace_of(args.workspace.as_deref(), &args.sessions[0]);
-    let laps = match (args.laps, args.frames) {
-        (Some(n), _) => sessions
-            .iter()
-            .map(|s| {
-                let driven = crate::recording::stats::SessionStats::of(s).laps_driven?;
-                Some(driven.min(n))
-            })
-            .sum(),
-        // Part of a lap is not a lap count.
-        (None, Some(_)) => None,
-        (None, None) => crate::eval::history::laps_of(sessions),
-    };
-    // The final epoch's model is a model of the same run and data.
-    for model in std::iter::once(&args.out).chain(&args.last_epoch) {
-        crate::eval::history::record_training(&workspace, model, laps, report).with_context(
-            || {
-                format!(
-                    "cannot append to {}",
-                    workspace.join(crate::eval::history::HISTORY).display()
-                )
-            },
-        )?;
-    }
-    Ok(())
+    Ok(TrainJob {
+        sessions: args.sessions.clone(),
+        init: args.init.clone(),
+        dataset,
+        train: train_config(args),
+        out: args.out.clone(),
+        history: (!args.no_history)
+            .then(|| super::workspace_of(args.workspace.as_deref(), &args.sessions[0])),
+    })
 }
 
 fn train_config(args: &TrainArgs) -> TrainConfig {

@@ -111,7 +111,7 @@ pub fn record_session(workspace: &Path, dir: &Path) -> std::io::Result<()> {
             session: dir.display().to_string(),
             frames: session.frames.len(),
             laps: stats.laps_driven,
-            driver: info.map_or_else(|| "unknown".into(), |i| i.driver.clone()),
+            driver: info.map_or_else(|| "unknown".into(), |i| i.driver.to_string()),
             model: info.and_then(|i| i.model.clone()),
             intervention_frames,
             interventions: ids.len() as u32,

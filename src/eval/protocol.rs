@@ -130,14 +130,6 @@ pub struct EvalReport {
     pub interventions: Option<u32>,
 }
 
-impl EvalReport {
-    /// Takeovers per completed lap, when a human drove along.
-    pub fn interventions_per_lap(&self) -> Option<f64> {
-        let n = self.interventions?;
-        (!self.laps.is_empty()).then(|| f64::from(n) / self.laps.len() as f64)
-    }
-}
-
 /// Runs the protocol with the model in `path`.
 pub fn evaluate(path: &Path, config: &EvalConfig) -> anyhow::Result<EvalReport> {
     let model = Model::load(path)?;

@@ -55,8 +55,9 @@ actions! {
     OpenTrain = "open_train", "Open the train screen (the sim pauses; training goes on after leaving it).";
     History = "history", "Show or hide the workspace history: models, data, max stable speed, ALT.";
     LoadTrained = "load_trained", "Load the model the last training run wrote.";
-    CursorUp = "cursor_up", "Train: highlight the previous session.";
-    CursorDown = "cursor_down", "Train: highlight the next session.";
+    CursorUp = "cursor_up", "Train, picker: highlight the previous session.";
+    CursorDown = "cursor_down", "Train, picker: highlight the next session.";
+    OpenSession = "open_session", "Picker: open the highlighted session in review.";
     ToggleSession = "toggle_session", "Train: use the highlighted session or not.";
     CycleStage = "cycle_stage", "Train: steering, steering then throttle, or throttle on the loaded model.";
     MoreEpochs = "more_epochs", "Train: more epochs per stage.";
@@ -64,7 +65,7 @@ actions! {
     StartTraining = "start_training", "Train: start training on the chosen sessions.";
     CancelTraining = "cancel_training", "Train: cancel the run (the best weights so far are kept).";
     EvaluateTrained = "evaluate_trained", "Train: evaluate the new model as the last one was, side by side.";
-    Back = "back", "Train: back to the drive screen.";
+    Back = "back", "Train, picker, history: back to the drive screen.";
     StepBack = "step_back", "Review: previous frame.";
     StepForward = "step_forward", "Review: next frame.";
     Back1s = "back_1s", "Review: back one second.";

@@ -9,10 +9,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::action::Action;
-use super::gamepad::{AxisShaping, PadAxis, PadButton};
+pub use super::bindings::{DrivingConfig, Keymap, KeymapError, PadAxes};
+use super::gamepad::{AxisShaping, PadAxis};
 use super::keymap_file::Layer;
-use super::keys::KeyChord;
 
 /// The presets shipped in `keymaps/`, by name.
 pub const PRESETS: &[(&str, &str)] = &[
@@ -21,100 +20,6 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("xbox", include_str!("../../keymaps/xbox.toml")),
     ("playstation", include_str!("../../keymaps/playstation.toml")),
 ];
-
-/// A keymap that cannot be used; the message names the file and line.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{origin}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
-pub struct KeymapError {
-    /// The file (or `preset NAME`).
-    pub origin: String,
-    /// 1-based line, when known.
-    pub line: Option<usize>,
-    /// What is wrong.
-    pub message: String,
-}
-
-/// Keyboard ramps and the takeover rules.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct DrivingConfig {
-    /// Steering change per second while a steer key is held (full lock = 1).
-    pub steer_rate: f64,
-    /// Steering change per second back toward center when no steer key is held.
-    pub steer_return_rate: f64,
-    /// Without release events: the steering one tap of a steer key adds (full lock = 1).
-    pub tap_steer: f64,
-    /// Throttle rise per second while held.
-    pub throttle_rate: f64,
-    /// Throttle fall per second once released.
-    pub throttle_release_rate: f64,
-    /// Brake rise per second while held.
-    pub brake_rate: f64,
-    /// Brake fall per second once released.
-    pub brake_release_rate: f64,
-    /// Without release events: how long one press counts as held (covers the repeat delay).
-    pub first_hold_s: f64,
-    /// Without release events: how long each auto-repeat extends the hold.
-    pub repeat_hold_s: f64,
-    /// Expert input magnitude that takes over from the model.
-    pub takeover_threshold: f64,
-    /// Quiet seconds after which an intervention hands back (0: only by key).
-    pub hand_back_quiet_s: f64,
-}
-
-impl Default for DrivingConfig {
-    fn default() -> Self {
-        Self {
-            steer_rate: 0.5,
-            steer_return_rate: 1.0,
-            tap_steer: 0.02,
-            throttle_rate: 1.5,
-            throttle_release_rate: 3.0,
-            brake_rate: 5.0,
-            brake_release_rate: 6.0,
-            first_hold_s: 0.55,
-            repeat_hold_s: 0.12,
-            takeover_threshold: 0.15,
-            hand_back_quiet_s: 2.0,
-        }
-    }
-}
-
-/// Which pad axes drive, and how each is shaped.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PadAxes {
-    /// The steering axis.
-    pub steering: PadAxis,
-    /// The throttle axis.
-    pub throttle: PadAxis,
-    /// The brake axis.
-    pub brake: PadAxis,
-    /// Shaping of steering.
-    pub steering_shaping: AxisShaping,
-    /// Shaping of throttle.
-    pub throttle_shaping: AxisShaping,
-    /// Shaping of brake.
-    pub brake_shaping: AxisShaping,
-}
-
-/// A resolved keymap.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Keymap {
-    /// The layers it was built from, for the help overlay.
-    pub sources: Vec<String>,
-    /// Keyboard bindings of the drive screen.
-    pub keys: BTreeMap<KeyChord, Action>,
-    /// Keyboard bindings of the review screen.
-    pub review_keys: BTreeMap<KeyChord, Action>,
-    /// Keyboard bindings of the train screen.
-    pub train_keys: BTreeMap<KeyChord, Action>,
-    /// Pad button bindings.
-    pub buttons: BTreeMap<PadButton, Action>,
-    /// Pad axes.
-    pub axes: PadAxes,
-    /// Ramps and takeover.
-    pub driving: DrivingConfig,
-}
 
 /// Where the layers come from.
 #[derive(Debug, Clone, Default)]
@@ -181,6 +86,8 @@ impl Keymap {
             keys: BTreeMap::new(),
             review_keys: BTreeMap::new(),
             train_keys: BTreeMap::new(),
+            picker_keys: BTreeMap::new(),
+            history_keys: BTreeMap::new(),
             buttons: BTreeMap::new(),
             axes: PadAxes {
                 steering: PadAxis::LeftStickX,
@@ -196,32 +103,6 @@ impl Keymap {
             layer.apply(&mut map)?;
         }
         Ok(map)
-    }
-
-    /// The drive screen's keys and the pad buttons bound to `action`, for the help overlay.
-    pub fn bindings_of(&self, action: Action) -> (Vec<String>, Vec<String>) {
-        self.bindings_in(&self.keys, action)
-    }
-
-    /// The train screen's keys bound to `action`.
-    pub fn train_bindings_of(&self, action: Action) -> Vec<String> {
-        self.train_keys.iter().filter(|(_, a)| **a == action).map(|(k, _)| k.to_string()).collect()
-    }
-
-    /// The review screen's keys bound to `action`.
-    pub fn review_bindings_of(&self, action: Action) -> Vec<String> {
-        self.review_keys.iter().filter(|(_, a)| **a == action).map(|(k, _)| k.to_string()).collect()
-    }
-
-    fn bindings_in(
-        &self,
-        keys: &BTreeMap<KeyChord, Action>,
-        action: Action,
-    ) -> (Vec<String>, Vec<String>) {
-        let keys = keys.iter().filter(|(_, a)| **a == action).map(|(k, _)| k.to_string());
-        let buttons =
-            self.buttons.iter().filter(|(_, a)| **a == action).map(|(b, _)| format!("{b:?}"));
-        (keys.collect(), buttons.collect())
     }
 }
 

@@ -4,8 +4,8 @@
 use std::collections::BTreeMap;
 
 use super::action::Action;
+use super::bindings::{Keymap, KeymapError};
 use super::gamepad::{AxisShaping, PadAxis, PadButton};
-use super::keymap::{Keymap, KeymapError};
 use super::keys::KeyChord;
 
 /// One file, checked, not yet merged.
@@ -27,7 +27,14 @@ impl Layer {
         for key in layer.table.keys() {
             if !matches!(
                 key.as_str(),
-                "preset" | "keyboard" | "review" | "train" | "gamepad" | "driving"
+                "preset"
+                    | "keyboard"
+                    | "review"
+                    | "train"
+                    | "picker"
+                    | "history"
+                    | "gamepad"
+                    | "driving"
             ) {
                 return Err(layer.error(
                     layer.find_header(key).or_else(|| layer.find("", key)),
@@ -94,12 +101,14 @@ impl Layer {
 
     pub(super) fn apply(self, map: &mut Keymap) -> Result<(), KeymapError> {
         map.sources.push(self.origin.clone());
-        for section in ["keyboard", "review", "train"] {
+        for section in ["keyboard", "review", "train", "picker", "history"] {
             if let Some(table) = self.table.get(section) {
                 let keys = match section {
                     "keyboard" => &mut map.keys,
                     "review" => &mut map.review_keys,
-                    _ => &mut map.train_keys,
+                    "train" => &mut map.train_keys,
+                    "picker" => &mut map.picker_keys,
+                    _ => &mut map.history_keys,
                 };
                 self.apply_keys(section, self.table(table, section)?, keys)?;
             }

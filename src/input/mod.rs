@@ -4,6 +4,7 @@
 //! Nothing here draws or reads a terminal; the TUI feeds it events with their times.
 
 pub mod action;
+mod bindings;
 pub mod gamepad;
 pub mod keyboard;
 pub mod keymap;

@@ -13,7 +13,7 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use super::{Driver, LinkCommand, LinkEvent, LinkFrame, LinkInfo, LinkSink, SimLink};
+use super::{DrivenBy, LinkCommand, LinkEvent, LinkFrame, LinkInfo, LinkSink, SimLink};
 use crate::model::pilot::{Pilot, PilotEvent, PilotFrame, load_policy};
 use crate::sim::camera::Renderer;
 use crate::sim::simulator::{CameraRequest, SimConfig, Simulator};
@@ -94,7 +94,7 @@ struct SimThread {
     sink: LinkSink,
     pilot_tx: Sender<Inbox>,
     pilot: Option<Pilot>,
-    by: Driver,
+    by: DrivenBy,
     expert: Controls,
     hold: super::speed_hold::SpeedHold,
     model: Option<Controls>,
@@ -114,7 +114,7 @@ impl SimThread {
             sink,
             pilot_tx,
             pilot: None,
-            by: Driver::Expert,
+            by: DrivenBy::Expert,
             expert: Controls::default(),
             hold: super::speed_hold::SpeedHold::default(),
             model: None,
@@ -155,13 +155,13 @@ impl SimThread {
 
     fn step(&mut self) {
         let executed = match self.by {
-            Driver::Expert => {
+            DrivenBy::Expert => {
                 let car = self.sim.car();
                 let dt = self.sim.dt();
                 self.hold.apply(&car.params, self.expert, car.state.speed, dt)
             }
             // Until the first decision arrives the car coasts with the brakes on.
-            Driver::Pilot => self.model.unwrap_or(Controls { brake: 1.0, ..Controls::default() }),
+            DrivenBy::Pilot => self.model.unwrap_or(Controls { brake: 1.0, ..Controls::default() }),
         };
         if self.sim.frame_due() {
             let request =
@@ -235,7 +235,7 @@ impl SimThread {
         }
         match load_policy(path, self.config.set_speed_mph) {
             Ok(policy) => {
-                let heads = heads_of(&policy.model().meta);
+                let heads = policy.model().meta.heads.trained();
                 let tx = self.pilot_tx.clone();
                 match Pilot::spawn(policy, Box::new(move |e| drop(tx.send(Inbox::Pilot(e))))) {
                     Ok(pilot) => {
@@ -252,24 +252,15 @@ impl SimThread {
     fn pilot_event(&mut self, event: PilotEvent) {
         match event {
             PilotEvent::Decision { seq, decision, latency_s } => {
-                if self.by == Driver::Pilot {
+                if self.by == DrivenBy::Pilot {
                     self.model = Some(decision.controls);
                 }
                 (self.sink)(LinkEvent::Decision { seq, decision, latency_s });
             }
-            PilotEvent::Loaded { path } => {
-                let heads = std::fs::read(&path)
-                    .ok()
-                    .and_then(|bytes| crate::model::file::read_meta(&path, &bytes).ok())
-                    .map_or_else(|| "?".into(), |m| heads_of(&m));
+            PilotEvent::Loaded { path, heads } => {
                 (self.sink)(LinkEvent::ModelLoaded { path, heads });
             }
             PilotEvent::Failed(message) => (self.sink)(LinkEvent::Error(message)),
         }
     }
-}
-
-/// "steering" or "steering+throttle".
-pub fn heads_of(meta: &crate::model::file::ModelMeta) -> String {
-    if meta.heads.throttle.trained { "steering+throttle".into() } else { "steering".into() }
 }

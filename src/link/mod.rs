@@ -23,7 +23,7 @@ use crate::sim::{Controls, Frame};
 
 /// Who the link takes its commands from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Driver {
+pub enum DrivenBy {
     /// The expert's input (keyboard, gamepad) sent with [`LinkCommand::Expert`].
     #[default]
     Expert,
@@ -43,7 +43,7 @@ pub enum LinkCommand {
         input_t: Option<f64>,
     },
     /// Switch who drives.
-    DriveBy(Driver),
+    DriveBy(DrivenBy),
     /// Load (or replace) the model; it runs on every frame so its prediction can be shown
     /// even while the expert drives.
     LoadModel(PathBuf),
@@ -87,7 +87,7 @@ pub struct LinkFrame {
     /// The command in effect when the frame was taken.
     pub executed: Controls,
     /// Who drove.
-    pub by: Driver,
+    pub by: DrivenBy,
     /// Laps completed since the previous frame.
     pub laps: Vec<LapRecord>,
     /// The lap in progress, when the simulator knows it.
@@ -122,7 +122,7 @@ pub enum LinkEvent {
         /// The file.
         path: PathBuf,
         /// "steering" or "steering+throttle".
-        heads: String,
+        heads: crate::model::TrainedHeads,
     },
     /// Something failed; the link keeps going.
     Error(String),

@@ -90,6 +90,47 @@ pub struct Heads {
     pub throttle: HeadState,
 }
 
+impl Heads {
+    /// Which of them are trained.
+    pub fn trained(&self) -> TrainedHeads {
+        TrainedHeads { steering: self.steering.trained, throttle: self.throttle.trained }
+    }
+}
+
+/// Which of a model's heads are trained, which says what it can drive: a model whose throttle
+/// head is untrained steers while the cruise control holds the set speed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TrainedHeads {
+    /// The steering head (and the backbone).
+    pub steering: bool,
+    /// The throttle head.
+    pub throttle: bool,
+}
+
+impl TrainedHeads {
+    /// A steering model: stage 1 done.
+    pub const STEERING: Self = Self { steering: true, throttle: false };
+    /// Both stages done.
+    pub const BOTH: Self = Self { steering: true, throttle: true };
+
+    /// Whether its throttle is left to the cruise control.
+    pub fn steers_only(self) -> bool {
+        !self.throttle
+    }
+}
+
+impl std::fmt::Display for TrainedHeads {
+    /// "steering", "steering+throttle", "throttle" or "untrained".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match (self.steering, self.throttle) {
+            (true, true) => "steering+throttle",
+            (true, false) => "steering",
+            (false, true) => "throttle",
+            (false, false) => "untrained",
+        })
+    }
+}
+
 /// A session a model was trained on, at the edit revision it was read.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

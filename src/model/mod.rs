@@ -11,7 +11,7 @@ pub mod pilot;
 pub mod pilotnet;
 pub mod preprocess;
 
-pub use file::{Model, ModelError, ModelMeta};
+pub use file::{Model, ModelError, ModelMeta, TrainedHeads};
 
 /// The compute device of every tensor pitwall makes: the one place to change for a GPU build
 /// (candle's `cuda` feature), which CI cannot build and so is not offered yet.

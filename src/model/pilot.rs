@@ -232,6 +232,8 @@ pub enum PilotEvent {
     Loaded {
         /// Its file.
         path: PathBuf,
+        /// Its trained heads.
+        heads: crate::model::file::TrainedHeads,
     },
     /// A frame or a reload failed; the pilot keeps going with the model it had.
     Failed(String),
@@ -289,8 +291,9 @@ impl Pilot {
                 if let Some(path) = reload {
                     match Model::load(&path) {
                         Ok(model) => {
+                            let heads = model.meta.heads.trained();
                             policy.replace_model(model);
-                            sink(PilotEvent::Loaded { path });
+                            sink(PilotEvent::Loaded { path, heads });
                         }
                         Err(e) => {
                             sink(PilotEvent::Failed(format!("reload kept the old model: {e}")));

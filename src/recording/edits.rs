@@ -71,6 +71,17 @@ impl Labels {
     }
 }
 
+impl std::fmt::Display for Labels {
+    /// "steering", "throttle", "steering+throttle".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Steering => "steering",
+            Self::Throttle => "throttle",
+            Self::Both => "steering+throttle",
+        })
+    }
+}
+
 /// How to smooth labels.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -260,6 +271,27 @@ impl Edit {
                 Ok(())
             }
             _ => Ok(()),
+        }
+    }
+}
+
+impl std::fmt::Display for Edit {
+    /// One line: "delete 100..120", "set 0.1 on 5..9".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let r = self.range();
+        let span = format!("{}..{}", r.start, r.end);
+        match self {
+            Self::Delete { .. } => write!(f, "delete {span}"),
+            Self::Restore { .. } => write!(f, "restore {span}"),
+            Self::Set { value, .. } => write!(f, "set {value} on {span}"),
+            Self::Scale { factor, .. } => write!(f, "scale x{factor} on {span}"),
+            Self::Offset { delta, .. } => write!(f, "offset {delta:+} on {span}"),
+            Self::Smooth { .. } => write!(f, "smooth {span}"),
+            Self::Interpolate { .. } => write!(f, "interpolate {span}"),
+            Self::Shift { frames, .. } => write!(f, "shift {frames:+} on {span}"),
+            Self::Tag { tag, .. } => write!(f, "tag {tag} on {span}"),
+            Self::Untag { tag, .. } => write!(f, "untag {tag} on {span}"),
+            Self::Overdub { .. } => write!(f, "overdub {span}"),
         }
     }
 }

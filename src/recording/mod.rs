@@ -23,6 +23,7 @@ pub mod journal;
 pub mod reader;
 mod repair;
 pub mod schema;
+mod session_files;
 pub mod stats;
 pub mod udacity_log;
 pub mod view;
@@ -33,7 +34,7 @@ use std::path::{Path, PathBuf};
 pub use edits::{Edit, FrameRange, Labels, Smoothing};
 pub use journal::Journal;
 pub use reader::{FrameEntry, ImageRef, Session, TimeSource};
-pub use schema::{ControlMode, FrameRecord, SessionInfo};
+pub use schema::{ControlMode, FrameRecord, SessionDriver, SessionInfo};
 pub use view::EffectiveView;
 pub use writer::{RecordedFrame, Recorder, RecorderEvent, RecorderStatus};
 

@@ -19,7 +19,7 @@ use super::{DRIVING_LOG, FRAMES, IMG, LOCK, RecordingError, SESSION, basename};
 use crate::sim::camera::CameraId;
 
 /// Frame rate assumed when neither a sidecar nor the image names give times.
-const ASSUMED_RATE_HZ: f64 = 10.0;
+pub(crate) const ASSUMED_RATE_HZ: f64 = 10.0;
 
 /// An image a row refers to.
 #[derive(Debug, Clone, PartialEq)]
@@ -341,7 +341,7 @@ fn assign_times(frames: &mut [FrameEntry], info: Option<&SessionInfo>) -> TimeSo
         }
         return TimeSource::FileNames;
     }
-    let rate_hz = info.map_or(ASSUMED_RATE_HZ, |i| i.frame_rate_hz).max(1e-3);
+    let rate_hz = info.and_then(|i| i.frame_rate_hz).unwrap_or(ASSUMED_RATE_HZ).max(1e-3);
     for (i, f) in frames.iter_mut().enumerate() {
         f.t = i as f64 / rate_hz;
     }

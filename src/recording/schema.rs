@@ -55,8 +55,8 @@ pub struct SessionInfo {
     /// Cruise-control set speed, mph, when the throttle was held to a constant speed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub set_speed_mph: Option<f64>,
-    /// Who drove: `human` or `expert-script` (the built-in scripted expert).
-    pub driver: String,
+    /// Who drove: a person, the built-in scripted expert, or a model.
+    pub driver: SessionDriver,
     /// The model file that drove autonomous frames, if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<String>,
@@ -67,13 +67,112 @@ pub struct SessionInfo {
     pub started_at: String,
     /// Start of the recording, milliseconds since the Unix epoch; image names count from it.
     pub started_unix_ms: i64,
-    /// Nominal frame rate.
-    pub frame_rate_hz: f64,
+    /// The simulator's frame rate, when it has a fixed one (the built-in sim's; the Unity sim
+    /// sends frames as fast as it renders, and `frames.csv` holds their times).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame_rate_hz: Option<f64>,
     /// Cameras recorded: any of `center`, `left`, `right`.
     pub cameras: Vec<String>,
     /// Set when the session was written by `pitwall export`: the source folder and revision.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exported_from: Option<String>,
+}
+
+impl SessionInfo {
+    /// A session of pitwall's own simulator on `track`, all three cameras, started now.
+    pub fn builtin(track: &str, frame_rate_hz: f64, driver: SessionDriver) -> Self {
+        Self {
+            track: Some(track.to_owned()),
+            frame_rate_hz: Some(frame_rate_hz),
+            cameras: ["center", "left", "right"].map(String::from).to_vec(),
+            ..Self::started_now("builtin", driver)
+        }
+    }
+
+    /// A session through the Unity simulator's link: the center camera, at the sim's own rate.
+    pub fn udacity(driver: SessionDriver) -> Self {
+        Self { cameras: vec!["center".into()], ..Self::started_now("udacity", driver) }
+    }
+
+    fn started_now(simulator: &str, driver: SessionDriver) -> Self {
+        let now = crate::recording::clock::now_unix_ms();
+        Self {
+            pitwall_version: env!("CARGO_PKG_VERSION").into(),
+            simulator: simulator.into(),
+            track: None,
+            speed_cap_mph: None,
+            set_speed_mph: None,
+            driver,
+            model: None,
+            seed: None,
+            started_at: crate::recording::clock::Civil::from_unix_ms(now).rfc3339(),
+            started_unix_ms: now,
+            frame_rate_hz: None,
+            cameras: Vec::new(),
+            exported_from: None,
+        }
+    }
+
+    /// The same, started at `unix_ms` instead.
+    #[must_use]
+    pub fn started_at(self, unix_ms: i64) -> Self {
+        Self {
+            started_at: crate::recording::clock::Civil::from_unix_ms(unix_ms).rfc3339(),
+            started_unix_ms: unix_ms,
+            ..self
+        }
+    }
+}
+
+/// Who drove a session, as `session.toml` names it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(from = "String", into = "String")]
+pub enum SessionDriver {
+    /// A person at the keyboard or the pad (`human`).
+    Human,
+    /// The built-in scripted expert (`expert-script`).
+    ExpertScript,
+    /// A model, with nobody at the wheel (`model`).
+    Model,
+    /// Any other name a file holds, kept as it is.
+    Other(String),
+}
+
+impl std::fmt::Display for SessionDriver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Human => "human",
+            Self::ExpertScript => "expert-script",
+            Self::Model => "model",
+            Self::Other(name) => name,
+        })
+    }
+}
+
+impl From<String> for SessionDriver {
+    fn from(name: String) -> Self {
+        match name.as_str() {
+            // Drive-screen sessions named their driver `expert` before the type existed.
+            "human" | "expert" => Self::Human,
+            "expert-script" => Self::ExpertScript,
+            "model" => Self::Model,
+            _ => Self::Other(name),
+        }
+    }
+}
+
+impl From<SessionDriver> for String {
+    fn from(driver: SessionDriver) -> Self {
+        driver.to_string()
+    }
+}
+
+impl std::str::FromStr for SessionDriver {
+    type Err = std::convert::Infallible;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(Self::from(s.to_owned()))
+    }
 }
 
 /// One row of `frames.csv`.

@@ -10,6 +10,7 @@ pub mod method;
 pub mod plan;
 pub mod plots;
 pub mod report;
+mod sections;
 pub mod slurm;
 pub mod spec;
 

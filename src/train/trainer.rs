@@ -37,6 +37,17 @@ pub enum Stage {
     Both,
 }
 
+impl std::fmt::Display for Stage {
+    /// As the train screen names it: "steering", "steering+throttle", "throttle (frozen)".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Steering => "steering",
+            Self::Both => "steering+throttle",
+            Self::Throttle => "throttle (frozen)",
+        })
+    }
+}
+
 /// Training settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainConfig {

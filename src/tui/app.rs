@@ -1,79 +1,28 @@
-//! The drive screen's state and its one pure transition, [`App::update`]: an event and its time
-//! in, commands out. No I/O, no clocks; the loop in [`super::run`] executes the commands.
+//! The state every screen shares (the link, the expert's control, the recording, the model,
+//! the event log), the [`Screen`] on show, and the one pure transition, [`App::update`]: an
+//! event and its time in, commands out. No I/O, no clocks; the loop in [`super::session`]
+//! executes the commands. Input and the tick go to the screen on show; what the link, the
+//! recorder and the workers report goes to the shared state whichever screen shows.
 
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use crossterm::event::{KeyEvent, KeyEventKind};
-
+use super::command::Command;
 use super::control::{Control, Mode};
-use super::event::Event;
+use super::event::{Event, Input, WorkspaceEvent};
 use super::event_log::EventLog;
 use super::laps::LapPanel;
+use super::live_eval::LiveEval;
+use super::screen::Screen;
 pub use super::timing::Timing;
 use super::timing::push_sample;
+use super::training::TrainScreen;
+use super::widgets::camera::CameraView;
 use crate::input::Keymap;
 use crate::input::keyboard::KeyReporting;
-use crate::input::keys::KeyChord;
 use crate::link::{LinkCommand, LinkFrame, LinkInfo};
 use crate::model::pilot::Decision;
-use crate::recording::RecordedFrame;
-use crate::recording::edits::Edit;
-
-/// What the loop does for the app.
-#[derive(Debug, Clone)]
-pub enum Command {
-    /// Send to the simulator link.
-    Link(LinkCommand),
-    /// Start a new session in the workspace, with what is true as it starts.
-    StartRecording(super::recording_setup::RecordingSetup),
-    /// Hand a frame to the recorder.
-    Record(Box<RecordedFrame>),
-    /// Close the session cleanly.
-    StopRecording,
-    /// Append an edit to the session being recorded (discard, bookmark).
-    Edit(Edit),
-    /// List the workspace's sessions (answered with [`Event::Sessions`]).
-    ListSessions,
-    /// Pause driving and open this session in the review screen.
-    Review(PathBuf),
-    /// The same, at this frame.
-    ReviewAt(PathBuf, usize),
-    /// Open the train screen: list the sessions and find this model's last evaluation
-    /// (answered with [`Event::TrainSetup`]).
-    OpenTrain {
-        /// The loaded model's path.
-        model: Option<String>,
-    },
-    /// Start the training worker.
-    StartTraining(Box<crate::tui::training::TrainRequest>),
-    /// Cancel the training run after its current batch.
-    CancelTraining,
-    /// Read the workspace history (answered with [`Event::History`]).
-    LoadHistory,
-    /// Evaluate this model as the previous one was (answered with [`Event::Compared`]).
-    Compare(PathBuf),
-    /// Append an evaluation to the workspace history.
-    RecordEval(Box<crate::eval::EvalReport>),
-    /// Turn on key release reporting (kitty keyboard protocol).
-    EnableKeyboardEnhancement,
-    /// Leave.
-    Quit,
-}
-
-/// The camera image on screen.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CameraView {
-    /// Frame number.
-    pub seq: u64,
-    /// Width, pixels.
-    pub width: u32,
-    /// Height, pixels.
-    pub height: u32,
-    /// RGB8.
-    pub rgb: Arc<[u8]>,
-}
 
 /// The recording, as the indicator shows it.
 #[derive(Debug, Clone, PartialEq)]
@@ -104,8 +53,8 @@ pub struct ModelState {
     pub name: String,
     /// Its path, as loaded (shared with every recorded frame it ran on).
     pub path: Arc<str>,
-    /// "steering" or "steering+throttle".
-    pub heads: String,
+    /// Which heads are trained.
+    pub heads: crate::model::TrainedHeads,
     /// Its latest decision.
     pub decision: Option<Decision>,
 }
@@ -114,14 +63,28 @@ impl ModelState {
     /// Whether it steers only (its throttle head untrained): the cruise control holds its
     /// set speed.
     pub fn steers_only(&self) -> bool {
-        self.heads == "steering"
+        self.heads.steers_only()
     }
 }
 
-/// Everything the drive screen shows.
+/// Where leaving the review screen goes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum AfterReview {
+    /// Back to the drive screen (review opened from it).
+    #[default]
+    Drive,
+    /// Out of the program (`pitwall review`).
+    Quit,
+}
+
+/// The shared state and the screen on show.
 #[derive(Debug, Clone)]
-#[expect(clippy::struct_excessive_bools, reason = "independent screen flags, not a state machine")]
+#[expect(clippy::struct_excessive_bools, reason = "independent overlay flags, not a state machine")]
 pub struct App {
+    /// The screen on show.
+    pub screen: Screen,
+    /// Where leaving review goes.
+    pub after_review: AfterReview,
     /// Bindings.
     pub keymap: Keymap,
     /// Who drives and the expert's input.
@@ -167,15 +130,11 @@ pub struct App {
     /// The intervention in progress while recording: its number and its first frame.
     pub(super) intervention_from: Option<(u32, usize)>,
     /// A live evaluation in progress.
-    pub evaluation: Option<super::live_eval::LiveEval>,
+    pub evaluation: Option<LiveEval>,
     /// The recording and frame where the last evaluation failed, for `F`.
     pub failed_eval: Option<(PathBuf, usize)>,
-    /// The history screen, while shown.
-    pub history: Option<super::history::HistoryView>,
-    /// The train screen and the training run.
-    pub train: crate::tui::training::TrainScreen,
-    /// The session picker, when open: the sessions and the highlighted one.
-    pub picker: Option<(Vec<crate::tui::workspace::SessionSummary>, usize)>,
+    /// The train screen's choices and the training run (kept while other screens show).
+    pub train: TrainScreen,
     /// Time of the latest event.
     pub now: f64,
     /// Simulation time of the latest frame.
@@ -191,6 +150,8 @@ impl App {
     /// A fresh drive screen.
     pub fn new(keymap: Keymap, speed_cap_mph: f64, set_speed_mph: f64) -> Self {
         Self {
+            screen: Screen::Drive,
+            after_review: AfterReview::Drive,
             control: Control::new(&keymap),
             keymap,
             link: None,
@@ -212,10 +173,8 @@ impl App {
             show_help: false,
             help_scroll: 0,
             show_calibration: false,
-            picker: None,
-            train: crate::tui::training::TrainScreen::default(),
+            train: TrainScreen::default(),
             evaluation: None,
-            history: None,
             failed_eval: None,
             intervention_from: None,
             now: 0.0,
@@ -268,61 +227,91 @@ impl App {
         let before = self.control.mode;
         let mut out = Vec::new();
         match event {
-            Event::Key(key) => self.key(t, &key, &mut out),
-            Event::Tick => self.refresh(t, false, &mut out),
-            Event::FocusLost => {
-                self.control.keyboard.release_all(t);
-                self.refresh(t, false, &mut out);
+            Event::Input(input) => self.input(t, input, &mut out),
+            // Review has the keys and the clock to itself; driving waits, the sim is paused.
+            Event::Tick if matches!(self.screen, Screen::Review(_)) => {
+                self.review_update(t, Event::Tick, &mut out);
             }
-            Event::KeyboardEnhancement(true) => {
+            Event::Tick => self.refresh(t, false, &mut out),
+            Event::Redrawn(s) => {
+                self.timing.redraw_s = Some(s);
+                push_sample(&mut self.timing.redraw_samples, s);
+            }
+            Event::Link(link) => self.link_event(t, link, &mut out),
+            Event::Recorder(r) => self.recorder_event(r),
+            Event::Workspace(w) => self.workspace_event(w, &mut out),
+            Event::Training(update) => self.train_update(t, update, &mut out),
+            Event::Review(r) => self.review_update(t, Event::Review(r), &mut out),
+            Event::Notice(notice) => match &mut self.screen {
+                Screen::Review(review) => review.say(notice.text),
+                _ => self.say(notice.text),
+            },
+        }
+        self.mark_intervention(before, &mut out);
+        out
+    }
+
+    fn input(&mut self, t: f64, input: Input, out: &mut Vec<Command>) {
+        match input {
+            Input::Key(key) => self.key(t, &key, out),
+            Input::KeyboardEnhancement(true) => {
                 self.control.keyboard.set_reporting(KeyReporting::PressRelease);
+                if let Screen::Review(review) = &mut self.screen {
+                    review.control.keyboard.set_reporting(KeyReporting::PressRelease);
+                }
                 self.say("keyboard: press and release events (kitty protocol)");
                 out.push(Command::EnableKeyboardEnhancement);
             }
-            Event::KeyboardEnhancement(false) => {
+            Input::KeyboardEnhancement(false) => {
                 self.say("keyboard: no key releases from this terminal (repeat fallback)");
             }
-            Event::Pad(pad) => self.pad(t, pad, &mut out),
-            Event::Link(link) => self.link_event(t, link, &mut out),
-            Event::Recorder(r) => self.recorder_event(r),
+            Input::Pad(pad) if matches!(self.screen, Screen::Review(_)) => {
+                self.review_update(t, Event::Input(Input::Pad(pad)), out);
+            }
+            Input::Pad(pad) => self.pad(t, pad, out),
+            Input::FocusLost => {
+                self.control.keyboard.release_all(t);
+                self.refresh(t, false, out);
+            }
+            Input::Resize(..) => {}
+        }
+    }
+
+    fn workspace_event(&mut self, event: WorkspaceEvent, out: &mut Vec<Command>) {
+        match event {
             // Stopped while it was starting (an evaluation aborted at once): close it again.
-            Event::RecordingStarted(_) if self.recording == Recording::Off => {
+            WorkspaceEvent::RecordingStarted(_) if self.recording == Recording::Off => {
                 out.push(Command::StopRecording);
             }
-            Event::RecordingStarted(dir) => {
+            WorkspaceEvent::RecordingStarted(dir) => {
                 self.say(format!("recording into {}", dir.display()));
                 self.recording =
                     Recording::On { dir, submitted: 0, written: 0, bytes: 0, start_t: None };
                 self.recorded_times.clear();
             }
-            Event::RecordingError(message) => {
+            WorkspaceEvent::RecordingFailed(message) => {
                 if self.recording == Recording::Starting {
                     self.recording = Recording::Off;
                 }
                 self.say(message);
             }
-            // Review's events; the drive screen has none of them.
-            Event::Sessions(sessions) if sessions.is_empty() => {
-                self.say("no sessions in the workspace yet: record one with r");
-            }
-            Event::Sessions(sessions) => self.picker = Some((sessions, 0)),
-            Event::TrainSetup { sessions, previous_eval } => {
+            WorkspaceEvent::Sessions(sessions) => self.sessions_listed(sessions),
+            WorkspaceEvent::TrainSetup { sessions, previous_eval } => {
                 self.train_setup(sessions, previous_eval);
             }
-            Event::Training(update) => self.train_update(t, update),
-            Event::History { rows, warnings } => self.history_loaded(rows, warnings),
-            Event::Compared(result) => self.compared(result, &mut out),
-            Event::Resize(..)
-            | Event::FrameImages(_)
-            | Event::Journal(_)
-            | Event::Predictions { .. } => {}
-            Event::Redrawn(s) => {
-                self.timing.redraw_s = Some(s);
-                push_sample(&mut self.timing.redraw_samples, s);
+            WorkspaceEvent::History { rows, warnings } => {
+                if let Screen::History(view) = &mut self.screen {
+                    view.rows = Some(rows);
+                    view.warnings = warnings;
+                }
+            }
+            WorkspaceEvent::SessionOpened { session, frame } => {
+                self.open_review(session, frame, out);
+            }
+            WorkspaceEvent::SessionFailed { path, reason } => {
+                self.say(format!("cannot review {}: {reason}", path.display()));
             }
         }
-        self.mark_intervention(before, &mut out);
-        out
     }
 
     pub(super) fn refresh(&mut self, t: f64, key_pressed: bool, out: &mut Vec<Command>) {
@@ -336,69 +325,5 @@ impl App {
             _ => {}
         }
         self.send_control(commands, out);
-    }
-
-    fn key(&mut self, t: f64, key: &KeyEvent, out: &mut Vec<Command>) {
-        if self.train.open {
-            self.train_key(t, key, out);
-            return;
-        }
-        if self.history.is_some() {
-            self.history_key(t, key, out);
-            return;
-        }
-        if self.picker.is_some() {
-            if key.kind != KeyEventKind::Release {
-                self.picker_key(key, out);
-            }
-            return;
-        }
-        let Some(action) =
-            KeyChord::from_event(key).and_then(|c| self.keymap.keys.get(&c).copied())
-        else {
-            return;
-        };
-        match key.kind {
-            KeyEventKind::Release => {
-                self.control.keyboard.release(action, t);
-                self.refresh(t, false, out);
-            }
-            // With release events a repeat changes nothing; without them repeats arrive as presses.
-            KeyEventKind::Repeat
-                if self.control.keyboard.reporting() == KeyReporting::PressRelease => {}
-            KeyEventKind::Press | KeyEventKind::Repeat => {
-                if action.is_held() {
-                    if self.control.mode == Mode::Autonomous {
-                        // Take over from where the model was, so the car neither lurches nor
-                        // coasts; the press then acts on top of that.
-                        let executed =
-                            self.last_frame.as_ref().map(|f| f.executed).unwrap_or_default();
-                        self.control.keyboard.seed(executed, t);
-                    }
-                    self.control.pending_input_t = Some(t);
-                    self.control.keyboard.press(action, t);
-                    self.refresh(t, true, out);
-                } else if key.kind == KeyEventKind::Press {
-                    self.action(t, action, out);
-                }
-            }
-        }
-    }
-
-    /// The picker takes the arrows, enter and esc (and q) while it is open.
-    fn picker_key(&mut self, key: &KeyEvent, out: &mut Vec<Command>) {
-        use crossterm::event::KeyCode;
-        let Some((sessions, selected)) = self.picker.as_mut() else { return };
-        match key.code {
-            KeyCode::Up => *selected = selected.saturating_sub(1),
-            KeyCode::Down => *selected = (*selected + 1).min(sessions.len() - 1),
-            KeyCode::Enter => {
-                let path = sessions[*selected].path.clone();
-                self.picker = None;
-                out.push(Command::Review(path));
-            }
-            KeyCode::Esc | KeyCode::Char('q') => self.picker = None,
-            _ => {}
-        }
     }
 }

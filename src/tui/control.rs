@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 use crate::input::gamepad::PadAxis;
 use crate::input::keyboard::KeyboardDriver;
 use crate::input::keymap::Keymap;
-use crate::link::{Driver, LinkCommand};
+use crate::link::{DrivenBy, LinkCommand};
 use crate::recording::ControlMode;
 use crate::sim::Controls;
 
@@ -135,7 +135,7 @@ impl Control {
                 self.mode = Mode::Intervening;
                 self.intervention_t = Some(now);
                 self.interventions += 1;
-                out.push(LinkCommand::DriveBy(Driver::Expert));
+                out.push(LinkCommand::DriveBy(DrivenBy::Expert));
                 if !pedal {
                     out.extend(self.set_hold(speed_worth_holding(cruise_mph)));
                 }
@@ -168,7 +168,7 @@ impl Control {
         self.keyboard.release_all(now);
         self.mode = Mode::Autonomous;
         self.intervention_t = None;
-        let mut out = vec![LinkCommand::DriveBy(Driver::Pilot)];
+        let mut out = vec![LinkCommand::DriveBy(DrivenBy::Pilot)];
         out.extend(self.set_hold(None));
         out
     }
@@ -178,7 +178,7 @@ impl Control {
     pub fn disengage(&mut self, hold_mph: Option<f64>) -> Vec<LinkCommand> {
         self.mode = Mode::Manual;
         self.intervention_t = None;
-        let mut out = vec![LinkCommand::DriveBy(Driver::Expert)];
+        let mut out = vec![LinkCommand::DriveBy(DrivenBy::Expert)];
         out.extend(self.set_hold(hold_mph.and_then(speed_worth_holding)));
         out
     }

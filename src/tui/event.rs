@@ -11,15 +11,47 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
 use std::time::{Duration, Instant};
 
+use std::path::PathBuf;
+
 use crossterm::event::KeyEvent;
 
+use super::review::journal_update::JournalUpdate;
+use super::review::loader::LoadedFrame;
+use super::training::TrainUpdate;
+use crate::eval::EvalReport;
+use crate::eval::history::Iteration;
 use crate::input::gamepad::PadEvent;
 use crate::link::LinkEvent;
 use crate::recording::RecorderEvent;
+use crate::recording::reader::Session;
+use crate::workspace::SessionSummary;
 
-/// Something the app reacts to.
+/// Something the app reacts to, grouped by where it comes from.
 #[derive(Debug, Clone)]
 pub enum Event {
+    /// From the terminal or a gamepad.
+    Input(Input),
+    /// Periodic: ramps advance, hand-backs time out, playback moves.
+    Tick,
+    /// The last redraw took this long, seconds (shown in the status bar).
+    Redrawn(f64),
+    /// From the simulator link.
+    Link(LinkEvent),
+    /// From the recorder.
+    Recorder(RecorderEvent),
+    /// From the workspace: what the loop read or started there.
+    Workspace(WorkspaceEvent),
+    /// From the training worker and the comparison evaluation.
+    Training(TrainUpdate),
+    /// From the review screen's workers and its journal.
+    Review(ReviewEvent),
+    /// Something to tell the user: it goes to the event log of the screen on show.
+    Notice(Notice),
+}
+
+/// What the terminal and the gamepads report.
+#[derive(Debug, Clone)]
+pub enum Input {
     /// A key press, repeat or release.
     Key(KeyEvent),
     /// The terminal was resized.
@@ -30,49 +62,106 @@ pub enum Event {
     KeyboardEnhancement(bool),
     /// A gamepad event.
     Pad(PadEvent),
-    /// From the simulator link.
-    Link(LinkEvent),
-    /// From the recorder.
-    Recorder(RecorderEvent),
+}
+
+/// What the loop found or started in the workspace.
+#[derive(Debug, Clone)]
+pub enum WorkspaceEvent {
     /// A recording started in this folder.
-    RecordingStarted(std::path::PathBuf),
-    /// A recording could not start or an edit could not be saved.
-    RecordingError(String),
-    /// Periodic: ramps advance, hand-backs time out.
-    Tick,
-    /// The last redraw took this long, seconds (shown in the status bar).
-    Redrawn(f64),
-    /// Review: a frame's images were decoded.
-    FrameImages(Box<crate::tui::review::loader::LoadedFrame>),
-    /// Review: the journal changed (an edit, undo or redo was written).
-    Journal(Box<crate::tui::review::app::JournalUpdate>),
+    RecordingStarted(PathBuf),
+    /// A recording could not start.
+    RecordingFailed(String),
     /// The sessions of the workspace, for the review picker.
-    Sessions(Vec<crate::tui::workspace::SessionSummary>),
+    Sessions(Vec<SessionSummary>),
     /// The train screen's sessions and the loaded model's last evaluation.
     TrainSetup {
         /// The workspace's sessions.
-        sessions: Vec<crate::tui::workspace::SessionSummary>,
+        sessions: Vec<SessionSummary>,
         /// The last evaluation of the loaded model, from the history.
-        previous_eval: Option<Box<crate::eval::EvalReport>>,
+        previous_eval: Option<Box<EvalReport>>,
     },
-    /// The workspace history's iterations table (for [`crate::tui::app::Command::LoadHistory`]).
+    /// The workspace history's iterations table (for [`Command::LoadHistory`]).
+    ///
+    /// [`Command::LoadHistory`]: crate::tui::Command::LoadHistory
     History {
         /// One row per model.
-        rows: Vec<crate::eval::history::Iteration>,
+        rows: Vec<Iteration>,
         /// Lines of the log that could not be read.
         warnings: Vec<String>,
     },
-    /// From the training worker.
-    Training(crate::tui::training::TrainUpdate),
-    /// The new model's evaluation (the train screen's comparison), or why it failed.
-    Compared(Result<Box<crate::eval::EvalReport>, String>),
-    /// Review: the model's steering for frames `start..`.
+    /// A session opened for review, at this frame.
+    SessionOpened {
+        /// Its index and journal.
+        session: Arc<Session>,
+        /// The frame to start on.
+        frame: usize,
+    },
+    /// A session could not be opened for review.
+    SessionFailed {
+        /// Its folder.
+        path: PathBuf,
+        /// Why, on one line.
+        reason: String,
+    },
+}
+
+/// What the review screen's workers and its journal report.
+#[derive(Debug, Clone)]
+pub enum ReviewEvent {
+    /// A frame's images were decoded.
+    FrameImages(Box<LoadedFrame>),
+    /// The journal changed (an edit, undo or redo was written).
+    Journal(Box<JournalUpdate>),
+    /// The model's steering for frames `start..`.
     Predictions {
         /// First frame.
         start: usize,
         /// One prediction per frame.
         steering: Vec<f64>,
     },
+}
+
+/// How much a notice matters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Level {
+    /// For information.
+    Info,
+    /// Something did not happen as asked; nothing is lost.
+    Warning,
+    /// Something failed.
+    Error,
+}
+
+/// A message for the user, typed by its level.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Notice {
+    /// How much it matters.
+    pub level: Level,
+    /// What happened, one line.
+    pub text: String,
+}
+
+impl Notice {
+    /// For information.
+    pub fn info(text: impl Into<String>) -> Self {
+        Self { level: Level::Info, text: text.into() }
+    }
+
+    /// A warning.
+    pub fn warning(text: impl Into<String>) -> Self {
+        Self { level: Level::Warning, text: text.into() }
+    }
+
+    /// An error.
+    pub fn error(text: impl Into<String>) -> Self {
+        Self { level: Level::Error, text: text.into() }
+    }
+}
+
+impl From<Notice> for Event {
+    fn from(notice: Notice) -> Self {
+        Self::Notice(notice)
+    }
 }
 
 /// An event and when it happened.
@@ -138,7 +227,7 @@ pub fn spawn_terminal_input(
     use crossterm::event::{self as ct, Event as CtEvent};
     std::thread::Builder::new().name("terminal-input".into()).spawn(move || {
         let enhanced = crossterm::terminal::supports_keyboard_enhancement().unwrap_or(false);
-        events.send(Event::KeyboardEnhancement(enhanced));
+        events.send(Event::Input(Input::KeyboardEnhancement(enhanced)));
         while !stop.load(Ordering::Relaxed) {
             match ct::poll(Duration::from_millis(100)) {
                 Ok(false) => continue,
@@ -146,13 +235,13 @@ pub fn spawn_terminal_input(
                 Err(_) => return,
             }
             let event = match ct::read() {
-                Ok(CtEvent::Key(k)) => Event::Key(k),
-                Ok(CtEvent::Resize(w, h)) => Event::Resize(w, h),
-                Ok(CtEvent::FocusLost) => Event::FocusLost,
+                Ok(CtEvent::Key(k)) => Input::Key(k),
+                Ok(CtEvent::Resize(w, h)) => Input::Resize(w, h),
+                Ok(CtEvent::FocusLost) => Input::FocusLost,
                 Ok(_) => continue,
                 Err(_) => return,
             };
-            if !events.send(event) {
+            if !events.send(Event::Input(event)) {
                 return;
             }
         }
@@ -163,7 +252,7 @@ pub fn spawn_terminal_input(
 pub fn spawn_gamepad(events: EventSender, stop: Arc<AtomicBool>) -> std::io::Result<()> {
     crate::input::gamepad::spawn(
         move |e| {
-            events.send(Event::Pad(e));
+            events.send(Event::Input(Input::Pad(e)));
         },
         stop,
     )?;

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, channel};
 
 use pitwall::recording::{
-    ControlMode, RecordedFrame, Recorder, RecorderEvent, SessionInfo, clock::Civil,
+    ControlMode, RecordedFrame, Recorder, RecorderEvent, SessionDriver, SessionInfo,
 };
 use pitwall::sim::Controls;
 use pitwall::sim::camera::encode_jpeg;
@@ -33,18 +33,9 @@ pub fn jpeg(seed: u32) -> Arc<[u8]> {
 pub fn info(started_unix_ms: i64) -> SessionInfo {
     SessionInfo {
         pitwall_version: "test".into(),
-        simulator: "builtin".into(),
-        track: Some("speedway".into()),
         speed_cap_mph: Some(30.0),
         set_speed_mph: Some(30.0),
-        driver: "human".into(),
-        model: None,
-        seed: None,
-        started_at: Civil::from_unix_ms(started_unix_ms).rfc3339(),
-        started_unix_ms,
-        frame_rate_hz: 10.0,
-        cameras: vec!["center".into(), "left".into(), "right".into()],
-        exported_from: None,
+        ..SessionInfo::builtin("speedway", 10.0, SessionDriver::Human).started_at(started_unix_ms)
     }
 }
 

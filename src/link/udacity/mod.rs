@@ -7,5 +7,5 @@ pub mod quick_ack;
 pub mod server;
 pub mod wire;
 
-pub use server::{LinkEvent, Responder, ServerConfig, UdacityServer};
+pub use server::{Responder, ServerConfig, ServerEvent, UdacityServer};
 pub use wire::Telemetry;

@@ -61,7 +61,7 @@ impl<F: FnMut(&Telemetry) -> Controls + Send> Responder for F {
 
 /// What the server reports.
 #[derive(Debug, Clone, PartialEq)]
-pub enum LinkEvent {
+pub enum ServerEvent {
     /// Listening on this address.
     Listening(SocketAddr),
     /// A simulator connected.
@@ -86,7 +86,7 @@ pub enum LinkEvent {
 }
 
 /// Where the server reports to.
-pub type LinkSink = Box<dyn FnMut(LinkEvent) + Send>;
+pub type ServerSink = Box<dyn FnMut(ServerEvent) + Send>;
 
 /// A running server.
 pub struct UdacityServer {
@@ -106,14 +106,14 @@ impl std::fmt::Debug for UdacityServer {
 struct Shared {
     config: ServerConfig,
     responder: Mutex<Box<dyn Responder>>,
-    sink: Mutex<LinkSink>,
+    sink: Mutex<ServerSink>,
     /// Incremented per accepted connection; a connection whose number is not the latest ends.
     generation: AtomicU64,
     stop: Arc<AtomicBool>,
 }
 
 impl Shared {
-    fn report(&self, event: LinkEvent) {
+    fn report(&self, event: ServerEvent) {
         (self.sink.lock().unwrap_or_else(PoisonError::into_inner))(event);
     }
 }
@@ -123,7 +123,7 @@ impl UdacityServer {
     pub fn spawn(
         config: ServerConfig,
         responder: Box<dyn Responder>,
-        sink: LinkSink,
+        sink: ServerSink,
     ) -> std::io::Result<Self> {
         let listener = TcpListener::bind(config.listen)?;
         listener.set_nonblocking(true)?;
@@ -136,7 +136,7 @@ impl UdacityServer {
             generation: AtomicU64::new(0),
             stop: stop.clone(),
         });
-        shared.report(LinkEvent::Listening(local_addr));
+        shared.report(ServerEvent::Listening(local_addr));
         let acceptor = std::thread::Builder::new()
             .name("udacity-accept".into())
             .spawn(move || accept_loop(&listener, &shared))?;
@@ -188,7 +188,7 @@ fn accept_loop(listener: &TcpListener, shared: &Arc<Shared>) {
 fn serve(stream: TcpStream, peer: SocketAddr, generation: u64, shared: &Shared) {
     let reason = match handshake(stream, shared) {
         Ok(mut ws) => {
-            shared.report(LinkEvent::Connected(peer));
+            shared.report(ServerEvent::Connected(peer));
             let reason = session(&mut ws, generation, shared);
             let _ = ws.close(None);
             let _ = ws.flush();
@@ -196,7 +196,7 @@ fn serve(stream: TcpStream, peer: SocketAddr, generation: u64, shared: &Shared) 
         }
         Err(reason) => reason,
     };
-    shared.report(LinkEvent::Disconnected(format!("{peer}: {reason}")));
+    shared.report(ServerEvent::Disconnected(format!("{peer}: {reason}")));
 }
 
 fn handshake(stream: TcpStream, shared: &Shared) -> Result<WebSocket<QuickAckStream>, String> {
@@ -245,7 +245,7 @@ fn session(ws: &mut WebSocket<QuickAckStream>, generation: u64, shared: &Shared)
                     if send(ws, wire::MANUAL.to_owned()).is_err() {
                         return "the connection broke".into();
                     }
-                    shared.report(LinkEvent::Watchdog);
+                    shared.report(ServerEvent::Watchdog);
                     last_heard = Instant::now();
                 }
                 continue;
@@ -263,8 +263,9 @@ fn session(ws: &mut WebSocket<QuickAckStream>, generation: u64, shared: &Shared)
             Message::Text(t) => t,
             Message::Close(_) => return "closed by the simulator".into(),
             Message::Binary(_) => {
-                shared
-                    .report(LinkEvent::Garbage("a binary frame (the sim sends text only)".into()));
+                shared.report(ServerEvent::Garbage(
+                    "a binary frame (the sim sends text only)".into(),
+                ));
                 continue;
             }
             Message::Ping(_) | Message::Pong(_) | Message::Frame(_) => continue,
@@ -283,19 +284,19 @@ fn session(ws: &mut WebSocket<QuickAckStream>, generation: u64, shared: &Shared)
                     return "the connection broke".into();
                 }
                 let latency_s = received.elapsed().as_secs_f64();
-                shared.report(LinkEvent::Telemetry { telemetry, controls, latency_s });
+                shared.report(ServerEvent::Telemetry { telemetry, controls, latency_s });
                 None
             }
             Ok(Packet::ManualTelemetry) => {
                 last_heard = received;
-                shared.report(LinkEvent::Manual);
+                shared.report(ServerEvent::Manual);
                 Some(wire::MANUAL.to_owned())
             }
             Ok(Packet::Close | Packet::Disconnect) => return "the simulator quit".into(),
             Ok(_) => None,
             Err(e) => {
                 let shown: String = text.chars().take(60).collect();
-                shared.report(LinkEvent::Garbage(format!("{e}: {shown:?}")));
+                shared.report(ServerEvent::Garbage(format!("{e}: {shown:?}")));
                 None
             }
         };

@@ -246,7 +246,10 @@ pub(super) fn draw_objects(
 
 /// Draws a camera-facing rectangle `width` wide from height `z0` to `z1` above the world point,
 /// with box-filtered edges, behind any wall nearer than `distance`.
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "a box is a point, a size, a height range, a colour and a depth: the call reads as the shape"
+)]
 fn draw_box(
     ctx: &mut BoxCtx<'_, '_, '_>,
     x: f32,

@@ -6,7 +6,9 @@
 //! scenery objects), so the physics and the renderer only ever read plain data.
 
 pub mod centerline;
+mod features;
 pub mod field;
+mod profile;
 mod scenery;
 pub mod spec;
 
@@ -14,7 +16,11 @@ use std::path::Path;
 use std::sync::{Arc, OnceLock};
 
 pub use centerline::{Centerline, TrackPoint};
+use features::turn_ranges;
+pub use features::{Curb, LapRange, ObjectKind, SceneryObject, SideSign, Wall};
 pub use field::TrackField;
+use profile::build_profile;
+pub use profile::{Profile, SideProfile};
 use spec::{SideRangeSpec, SideSpec, TrackSpec};
 
 /// Metres in a mile.
@@ -66,78 +72,6 @@ pub enum TrackError {
     },
 }
 
-/// A side of the road, resolved: `+1.0` is left of the driving direction, `-1.0` right.
-pub type SideSign = f64;
-
-/// A stretch of lap, possibly wrapping over the start/finish line.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LapRange {
-    /// Start along the lap.
-    pub from: f64,
-    /// End along the lap (smaller than `from` when the range wraps).
-    pub to: f64,
-}
-
-impl LapRange {
-    /// The whole lap.
-    pub const FULL: Self = Self { from: 0.0, to: f64::INFINITY };
-
-    /// Whether `s` (in `[0, length)`) lies in the range.
-    pub fn contains(&self, s: f64) -> bool {
-        if self.from <= self.to {
-            s >= self.from && s <= self.to
-        } else {
-            s >= self.from || s <= self.to
-        }
-    }
-}
-
-/// A wall, resolved to a signed side and an offset from the centerline.
-#[derive(Debug, Clone, Copy)]
-pub struct Wall {
-    /// Which side.
-    pub side: SideSign,
-    /// Distance of the wall face from the centerline.
-    pub offset: f64,
-    /// Height.
-    pub height: f64,
-    /// Where along the lap.
-    pub range: LapRange,
-}
-
-/// A curb strip outside an edge line.
-#[derive(Debug, Clone, Copy)]
-pub struct Curb {
-    /// Which side.
-    pub side: SideSign,
-    /// Where along the lap.
-    pub range: LapRange,
-}
-
-/// What a roadside object looks like.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ObjectKind {
-    /// A conifer.
-    Tree,
-    /// A billboard on two posts.
-    Billboard,
-    /// A distance board.
-    Marker,
-}
-
-/// A roadside object standing on the ground.
-#[derive(Debug, Clone, Copy)]
-pub struct SceneryObject {
-    /// What it is.
-    pub kind: ObjectKind,
-    /// World position of its foot.
-    pub position: [f64; 2],
-    /// Width and height in metres.
-    pub size: [f64; 2],
-    /// Colour variation in `[0, 1)`.
-    pub tint: f64,
-}
-
 /// A resolved track, ready to drive and render.
 #[derive(Debug)]
 pub struct Track {
@@ -166,31 +100,6 @@ pub struct Track {
     /// Walls, curbs and water per metre of lap, for O(1) lookups.
     profile: Vec<Profile>,
     field: OnceLock<TrackField>,
-}
-
-/// What lies on one side of the road at some point of the lap.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct SideProfile {
-    /// A curb outside the edge line.
-    pub curb: bool,
-    /// Water beyond the run-off.
-    pub water: bool,
-    /// Lateral offset magnitude of the nearest wall face.
-    pub wall: Option<f32>,
-}
-
-/// Both sides of the road at some point of the lap.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Profile {
-    left: SideProfile,
-    right: SideProfile,
-}
-
-impl Profile {
-    /// The side with sign `side` (positive: left).
-    pub fn side(&self, side: SideSign) -> &SideProfile {
-        if side >= 0.0 { &self.left } else { &self.right }
-    }
 }
 
 impl Track {
@@ -413,7 +322,7 @@ impl Track {
             profile: Vec::new(),
             field: OnceLock::new(),
         };
-        track.profile = build_profile(&track);
+        track.profile = build_profile(track.length(), &track.walls, &track.curbs, &track.water);
         track.objects = scenery::place(&track, &spec.scenery);
         Ok(track)
     }
@@ -458,71 +367,4 @@ impl Track {
     pub fn wall_at(&self, s: f64, side: SideSign) -> Option<f64> {
         self.profile_at(s).side(side).wall.map(f64::from)
     }
-}
-
-/// Resolves walls, curbs and water onto a one-metre grid along the lap.
-fn build_profile(track: &Track) -> Vec<Profile> {
-    let n = track.length().ceil() as usize;
-    (0..n)
-        .map(|i| {
-            let s = i as f64 + 0.5;
-            let side = |sign: SideSign| SideProfile {
-                curb: track.curbs.iter().any(|c| c.side == sign && c.range.contains(s)),
-                water: track.water.iter().any(|(ws, r)| *ws == sign && r.contains(s)),
-                wall: track
-                    .walls
-                    .iter()
-                    .filter(|w| w.side == sign && w.range.contains(s))
-                    .map(|w| w.offset as f32)
-                    .reduce(f32::min),
-            };
-            Profile { left: side(1.0), right: side(-1.0) }
-        })
-        .collect()
-}
-
-/// Contiguous stretches where `|curvature| >= min_curvature` turning one way, merged across gaps
-/// under 30 m, keeping those whose heading change exceeds `min_angle`.
-fn turn_ranges(line: &Centerline, min_curvature: f64, min_angle: f64) -> Vec<(f64, LapRange)> {
-    let n = line.len();
-    let sign_at = |i: usize| {
-        let k = line.curvature[i % n];
-        if k.abs() >= min_curvature { k.signum() } else { 0.0 }
-    };
-    // Start scanning at a sample outside any turn so no turn is split by the wrap.
-    let Some(first_straight) = (0..n).find(|&i| sign_at(i) == 0.0) else {
-        return vec![(line.curvature[0].signum(), LapRange::FULL)];
-    };
-    let mut runs: Vec<(f64, usize, usize)> = Vec::new();
-    let mut i = first_straight;
-    while i < first_straight + n {
-        let sign = sign_at(i);
-        if sign == 0.0 {
-            i += 1;
-            continue;
-        }
-        let start = i;
-        while i < first_straight + n && sign_at(i) == sign {
-            i += 1;
-        }
-        let gap_ok = runs
-            .last()
-            .is_some_and(|&(ls, _, le)| ls == sign && (start - le) as f64 * line.spacing < 30.0);
-        if gap_ok {
-            runs.last_mut().expect("checked above").2 = i;
-        } else {
-            runs.push((sign, start, i));
-        }
-    }
-    runs.into_iter()
-        .filter(|&(_, a, b)| {
-            (a..b).map(|k| line.curvature[k % n].abs() * line.spacing).sum::<f64>() >= min_angle
-        })
-        .map(|(sign, a, b)| {
-            (
-                sign,
-                LapRange { from: (a % n) as f64 * line.spacing, to: (b % n) as f64 * line.spacing },
-            )
-        })
-        .collect()
 }

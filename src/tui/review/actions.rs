@@ -83,7 +83,7 @@ impl ReviewApp {
                     Labels::Throttle => Labels::Both,
                     Labels::Both => Labels::Steering,
                 };
-                self.say(format!("relabels change: {}", labels_name(self.labels)));
+                self.say(format!("relabels change: {}", self.labels));
             }
             Action::Overdub => self.start_overdub(t, out),
             Action::Undo => out.push(ReviewCommand::Undo),
@@ -91,10 +91,7 @@ impl ReviewApp {
             Action::LargestDisagreement => self.largest_disagreement(out),
             Action::Diagnostics => self.show_diagnostics = !self.show_diagnostics,
             Action::Help => self.show_help = !self.show_help,
-            Action::Quit => {
-                self.quitting = true;
-                out.push(ReviewCommand::Quit);
-            }
+            Action::Quit => self.quitting = true,
             _ => {}
         }
     }
@@ -298,15 +295,6 @@ fn parse_smoothing(text: &str) -> Option<Smoothing> {
 /// "1x", "4x", "-2x".
 pub fn rate_name(rate: f64) -> String {
     format!("{rate:.0}x")
-}
-
-/// "steering", "throttle", "steering+throttle".
-pub fn labels_name(labels: Labels) -> &'static str {
-    match labels {
-        Labels::Steering => "steering",
-        Labels::Throttle => "throttle",
-        Labels::Both => "steering+throttle",
-    }
 }
 
 /// Whether an action moves the cursor (and stops playback).

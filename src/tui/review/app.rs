@@ -11,13 +11,12 @@ use super::diagnostics::Diagnostics;
 use super::loader::{ImageSlot, LoadRequest, LoadedFrame};
 use super::marks::EventKind;
 use crate::input::Keymap;
-use crate::input::keyboard::KeyReporting;
 use crate::input::keys::KeyChord;
 use crate::recording::edits::{Edit, FrameRange, Labels};
 use crate::recording::reader::Session;
 use crate::recording::view::EffectiveView;
 use crate::tui::control::Control;
-use crate::tui::event::Event;
+use crate::tui::event::{Event, Input, ReviewEvent};
 
 /// What the review loop does for the app.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,23 +29,6 @@ pub enum ReviewCommand {
     Undo,
     /// Redo the last undone edit.
     Redo,
-    /// Turn on key release reporting.
-    EnableKeyboardEnhancement,
-    /// Leave.
-    Quit,
-}
-
-/// The journal as the loop last saw it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct JournalUpdate {
-    /// The effective view at the new revision.
-    pub view: EffectiveView,
-    /// What undo would undo.
-    pub undo: Option<String>,
-    /// What redo would redo.
-    pub redo: Option<String>,
-    /// What happened, for the log.
-    pub message: String,
 }
 
 /// A prompt waiting for typed text.
@@ -190,7 +172,7 @@ impl ReviewApp {
             now: 0.0,
             quitting: false,
         };
-        app.frame_marks = super::timeline::marks_of(&app.session, &app.view);
+        app.frame_marks = super::marks::marks_of(&app.session, &app.view);
         for w in app.session.warnings.clone().into_iter().take(3) {
             app.say(w);
         }
@@ -226,33 +208,31 @@ impl ReviewApp {
         self.now = self.now.max(t);
         let mut out = Vec::new();
         match event {
-            Event::Key(key) => self.key(t, &key, &mut out),
+            Event::Input(Input::Key(key)) => self.key(t, &key, &mut out),
             Event::Tick => self.tick(t, &mut out),
-            Event::FrameImages(frame) => self.loaded(*frame),
-            Event::Journal(update) => {
+            Event::Review(ReviewEvent::FrameImages(frame)) => self.loaded(*frame),
+            Event::Review(ReviewEvent::Journal(update)) => {
                 let update = *update;
                 self.diagnostics = super::diagnostics::Diagnostics::of(&self.session, &update.view);
                 self.view = update.view;
-                self.frame_marks = super::timeline::marks_of(&self.session, &self.view);
+                self.frame_marks = super::marks::marks_of(&self.session, &self.view);
                 self.undo = update.undo;
                 self.redo = update.redo;
                 self.say(update.message);
             }
-            Event::Predictions { start, steering } => {
+            Event::Review(ReviewEvent::Predictions { start, steering }) => {
                 for (k, v) in steering.into_iter().enumerate() {
                     if let Some(slot) = self.predictions.get_mut(start + k) {
                         *slot = Some(v);
                     }
                 }
             }
-            Event::KeyboardEnhancement(true) => {
-                self.control.keyboard.set_reporting(KeyReporting::PressRelease);
-                out.push(ReviewCommand::EnableKeyboardEnhancement);
-            }
-            Event::Pad(crate::input::gamepad::PadEvent::Axis { axis, value, .. }) => {
+            Event::Input(Input::Pad(crate::input::gamepad::PadEvent::Axis {
+                axis, value, ..
+            })) => {
                 self.control.pad_raw.insert(axis, value);
             }
-            Event::RecordingError(message) => self.say(message),
+            Event::Notice(notice) => self.say(notice.text),
             _ => {}
         }
         out

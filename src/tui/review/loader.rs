@@ -1,13 +1,13 @@
 //! The "frame-loader" thread: decodes the camera images of the frames review asks for, newest
-//! request first, and sends them back as events. A request replaces the one before it, so
+//! request first, and hands them to its sink. A request replaces the one before it, so
 //! scrubbing fast never queues stale decodes behind the frame on screen.
 
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
+use std::thread::JoinHandle;
 
-use crate::tui::app::CameraView;
-use crate::tui::event::{Event, EventSender};
+use crate::tui::widgets::camera::CameraView;
 
 /// One camera of one frame, as review shows it.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,25 +44,33 @@ pub struct LoadRequest {
 #[derive(Debug)]
 pub struct FrameLoader {
     tx: Sender<Vec<LoadRequest>>,
+    handle: JoinHandle<()>,
 }
 
 impl FrameLoader {
-    /// Starts the thread; it ends when the handle is dropped.
-    pub fn spawn(events: EventSender) -> std::io::Result<Self> {
+    /// Starts the thread; each decoded frame goes to `sink`, which returns false once nobody
+    /// listens (the thread then ends).
+    pub fn spawn(sink: impl FnMut(LoadedFrame) -> bool + Send + 'static) -> std::io::Result<Self> {
         let (tx, rx) = channel();
-        std::thread::Builder::new()
+        let handle = std::thread::Builder::new()
             .name("frame-loader".into())
-            .spawn(move || serve(&rx, &events))?;
-        Ok(Self { tx })
+            .spawn(move || serve(&rx, sink))?;
+        Ok(Self { tx, handle })
     }
 
     /// Replaces whatever is still queued with `requests`, in priority order.
     pub fn request(&self, requests: Vec<LoadRequest>) {
         let _ = self.tx.send(requests);
     }
+
+    /// Ends the thread after the decode in progress and waits for it.
+    pub fn stop(self) {
+        drop(self.tx);
+        let _ = self.handle.join();
+    }
 }
 
-fn serve(rx: &Receiver<Vec<LoadRequest>>, events: &EventSender) {
+fn serve(rx: &Receiver<Vec<LoadRequest>>, mut sink: impl FnMut(LoadedFrame) -> bool) {
     let mut queue: Vec<LoadRequest> = Vec::new();
     loop {
         if queue.is_empty() {
@@ -71,16 +79,20 @@ fn serve(rx: &Receiver<Vec<LoadRequest>>, events: &EventSender) {
                 Err(_) => return,
             }
         }
-        // A newer request wins over the rest of this one.
-        while let Ok(newer) = rx.try_recv() {
-            queue = newer;
+        // A newer request wins over the rest of this one; a closed channel ends the queue too.
+        loop {
+            match rx.try_recv() {
+                Ok(newer) => queue = newer,
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => return,
+            }
         }
         if queue.is_empty() {
             continue;
         }
         let next = queue.remove(0);
         let frame = LoadedFrame { index: next.index, images: next.files.map(|f| load(f.as_ref())) };
-        if !events.send(Event::FrameImages(Box::new(frame))) {
+        if !sink(frame) {
             return;
         }
     }

@@ -117,3 +117,32 @@ pub fn previous(
 ) -> Option<usize> {
     (0..from.min(session.frames.len())).rev().find(|&i| starts(session, view, kind, i))
 }
+
+/// The mark of one frame, by priority: collision, edge, intervention, bookmark, lap, deleted,
+/// relabelled, nothing. Computed once per journal revision (a 50,000-frame overview is drawn
+/// from this, not re-derived each frame).
+pub fn frame_mark(app_session: &Session, view: &EffectiveView, i: usize) -> char {
+    let f = &view.frames[i];
+    if starts(app_session, view, EventKind::Collision, i) {
+        'C'
+    } else if starts(app_session, view, EventKind::Edge, i) {
+        'E'
+    } else if starts(app_session, view, EventKind::Intervention, i) {
+        'I'
+    } else if f.tags.iter().any(|t| t == "bookmark") {
+        'B'
+    } else if starts(app_session, view, EventKind::Lap, i) {
+        '|'
+    } else if f.deleted {
+        'x'
+    } else if f.relabelled {
+        '~'
+    } else {
+        '·'
+    }
+}
+
+/// Every frame's mark at the view's revision.
+pub fn marks_of(session: &Session, view: &EffectiveView) -> Vec<char> {
+    (0..session.frames.len().min(view.frames.len())).map(|i| frame_mark(session, view, i)).collect()
+}

@@ -3,20 +3,21 @@
 //! the timeline when one is loaded. Every edit is a journal line (`edits.jsonl`); the
 //! recording's own files are never rewritten.
 //!
-//! Same shape as the drive screen: named threads (terminal input, tick, gamepad, frame loader,
-//! predictor) feed one event channel; [`ReviewApp::update`](app::ReviewApp::update) is pure;
-//! the loop in [`session`] executes its commands and draws from `&ReviewApp`.
+//! A screen of the one loop: [`ReviewApp`] is its state and its pure
+//! [`update`](app::ReviewApp::update); while it shows, the loop runs its [`desk`] (the journal,
+//! the "frame-loader" and "predictor" threads) and draws it from `&ReviewApp`. `pitwall review`
+//! runs the same loop with review alone (`tui::session::review`).
 
 mod actions;
 pub mod app;
+pub mod desk;
 pub mod diagnostics;
 mod diagnostics_panel;
+pub mod journal_update;
 pub mod loader;
 pub mod marks;
 mod predictor;
 pub mod render;
-pub mod session;
 pub mod timeline;
 
 pub use app::{ReviewApp, ReviewCommand};
-pub use session::{Drawn, ReviewOptions, Trace, describe, review, run};

@@ -18,7 +18,7 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
-use super::actions::{labels_name, rate_name};
+use super::actions::rate_name;
 use super::app::{PromptKind, ReviewApp};
 use super::loader::ImageSlot;
 use super::timeline;
@@ -241,7 +241,7 @@ fn render_status(app: &ReviewApp, area: Rect, buf: &mut Buffer) {
     let text = format!(
         " {} │ {} │ {selection} │ undo: {}",
         app.event_kind.name(),
-        labels_name(app.labels),
+        app.labels,
         app.undo.as_deref().unwrap_or("-")
     );
     let [status, message] =

@@ -9,36 +9,7 @@ use ratatui::symbols::Marker;
 use ratatui::widgets::{Axis, Chart, Dataset, GraphType, Widget};
 
 use super::app::ReviewApp;
-use super::marks::{EventKind, starts};
 use crate::tui::theme;
-
-/// The mark of one frame, by priority: collision, edge, intervention, bookmark, lap, deleted,
-/// relabelled, nothing. Computed once per journal revision (a 50,000-frame overview is drawn
-/// from this, not re-derived each frame).
-pub fn frame_mark(
-    app_session: &crate::recording::reader::Session,
-    view: &crate::recording::view::EffectiveView,
-    i: usize,
-) -> char {
-    let f = &view.frames[i];
-    if starts(app_session, view, EventKind::Collision, i) {
-        'C'
-    } else if starts(app_session, view, EventKind::Edge, i) {
-        'E'
-    } else if starts(app_session, view, EventKind::Intervention, i) {
-        'I'
-    } else if f.tags.iter().any(|t| t == "bookmark") {
-        'B'
-    } else if starts(app_session, view, EventKind::Lap, i) {
-        '|'
-    } else if f.deleted {
-        'x'
-    } else if f.relabelled {
-        '~'
-    } else {
-        '·'
-    }
-}
 
 fn mark(app: &ReviewApp, i: usize) -> (char, Style) {
     let c = app.frame_marks.get(i).copied().unwrap_or('·');
@@ -150,14 +121,4 @@ pub fn overview(app: &ReviewApp, area: Rect, buf: &mut Buffer) {
         };
         buf[(area.x + col as u16, area.y + 1)].set_char(s).set_style(Style::new().fg(Color::Cyan));
     }
-}
-
-/// Every frame's mark at the view's revision.
-pub fn marks_of(
-    session: &crate::recording::reader::Session,
-    view: &crate::recording::view::EffectiveView,
-) -> Vec<char> {
-    (0..session.frames.len().min(view.frames.len()))
-        .map(|i| super::timeline::frame_mark(session, view, i))
-        .collect()
 }

@@ -21,7 +21,7 @@ use ratatui::widgets::{Block, Paragraph, Widget};
 
 use crate::input::Action;
 use crate::input::keyboard::KeyReporting;
-use crate::link::Driver;
+use crate::link::DrivenBy;
 use crate::tui::app::{App, Recording};
 use crate::tui::control::Mode;
 use crate::tui::live_eval::EvalProgress;
@@ -50,7 +50,7 @@ pub fn render(app: &App, camera: &mut CameraPane, area: Rect, buf: &mut Buffer) 
     render_side(app, side, buf);
     render_log(app, log, buf);
     render_status(app, status, buf);
-    if app.picker.is_some() {
+    if matches!(app.screen, crate::tui::screen::Screen::Picker(_)) {
         super::overlays::picker(app, area, buf);
     } else if app.show_help {
         super::overlays::help(app, area, buf);
@@ -241,8 +241,8 @@ fn render_model(app: &App, area: Rect, buf: &mut Buffer) {
         .and_then(|m| m.decision)
         .map_or_else(String::new, |d| format!("predicts {:+.2} · ", d.prediction.steering));
     let driving = match app.last_frame.as_ref().map(|f| f.by) {
-        Some(Driver::Pilot) => "the model drives",
-        Some(Driver::Expert) => "the expert drives",
+        Some(DrivenBy::Pilot) => "the model drives",
+        Some(DrivenBy::Expert) => "the expert drives",
         None => "",
     };
     let mut lines: Vec<Line> = wrap(&model, width)

@@ -23,7 +23,7 @@ use crate::tui::theme;
 
 /// Draws the screen.
 pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
-    let Some(view) = &app.history else { return };
+    let crate::tui::screen::Screen::History(view) = &app.screen else { return };
     let Some(rows) = &view.rows else {
         Paragraph::new("reading the history...").block(theme::panel("history")).render(area, buf);
         return;

@@ -1,5 +1,6 @@
-//! Screens of the drive session: the drive screen and, over the same loop, the train screen
-//! (review runs its own loop on the same terminal; see `tui::review`).
+//! How the screens over the drive screen are drawn, each from `&App`: the drive screen with its
+//! overlays (help, calibration, the session picker), the history and the train screen. Review
+//! draws itself (`tui::review::render`).
 
 pub mod drive;
 pub mod history;

@@ -166,7 +166,11 @@ pub fn calibration(app: &App, area: Rect, buf: &mut Buffer) {
 
 /// The workspace's sessions, to open one in review.
 pub fn picker(app: &App, area: Rect, buf: &mut Buffer) {
-    let Some((sessions, selected)) = &app.picker else { return };
+    let crate::tui::screen::Screen::Picker(crate::tui::picker::Picker { sessions, selected }) =
+        &app.screen
+    else {
+        return;
+    };
     let height = (sessions.len() as u16 + 3).min(area.height.saturating_sub(2)).max(4);
     let inner = popup(area, 70, height, "review a session: up/down, enter; esc closes", buf);
     let rows = usize::from(inner.height);

@@ -30,7 +30,6 @@ use ratatui::widgets::{Axis, Chart, Dataset, Gauge, GraphType, Paragraph, Widget
 use crate::input::Action;
 use crate::tui::app::App;
 use crate::tui::theme;
-use crate::tui::training::handlers::stage_name;
 use crate::tui::training::state::{Curves, Phase, TrainRun};
 use crate::tui::widgets::text::{abbreviate, wrap};
 
@@ -159,7 +158,7 @@ fn render_settings(app: &App, area: Rect, buf: &mut Buffer) {
             .collect()
     };
     let mut lines = [
-        row("stage", stage_name(screen.stage).into()),
+        row("stage", screen.stage.to_string()),
         row("epochs", format!("{} per stage", screen.epochs)),
         row("data", format!("{chosen} session(s), {frames} frames")),
         row(if label_width < 11 { "from" } else { "start from" }, start),

@@ -1,27 +1,18 @@
-//! The drive loop's training commands: open the train screen (the workspace's sessions and the
-//! loaded model's last evaluation), start and cancel the "train" worker, and evaluate a new
-//! model as the last one was.
+//! The loop's training commands: start the "train" worker and evaluate a new model as the
+//! last one was.
 
 use std::path::PathBuf;
 
-use super::Loop;
+use super::runner::Loop;
 use crate::tui::app::App;
 use crate::tui::event::Event;
 use crate::tui::training::compare::{self, CompareRequest};
-use crate::tui::training::{TrainRequest, TrainUpdate, TrainWorker, worker};
+use crate::tui::training::{TrainRequest, TrainUpdate, TrainWorker};
 
 impl Loop {
-    pub(super) fn open_train(&mut self, model: Option<&str>) {
-        let previous_eval = model
-            .and_then(|m| crate::eval::history::last_eval_of(&self.workspace, m))
-            .map(Box::new);
-        let sessions = crate::tui::workspace::list(&self.workspace);
-        self.events.send(Event::TrainSetup { sessions, previous_eval });
-    }
-
     pub(super) fn start_training(&mut self, request: TrainRequest) {
         // The app starts one run at a time (it knows the run's phase from the worker's reports).
-        let out = worker::model_path(&self.workspace);
+        let out = crate::workspace::new_model_path(&self.workspace);
         match TrainWorker::spawn(request, out, Some(self.workspace.clone()), self.events.clone()) {
             Ok(worker) => self.trainer = Some(worker),
             Err(e) => {
@@ -40,7 +31,8 @@ impl Loop {
             app.speed_cap_mph,
         );
         if let Err(e) = compare::spawn(request, self.events.clone()) {
-            self.events.send(Event::Compared(Err(format!("cannot start the eval thread: {e}"))));
+            let failed = TrainUpdate::Compared(Err(format!("cannot start the eval thread: {e}")));
+            self.events.send(Event::Training(failed));
         }
     }
 }

@@ -77,8 +77,8 @@ fn run(request: &CompareRequest) -> anyhow::Result<EvalReport> {
 /// [`Event::Compared`].
 pub fn spawn(request: CompareRequest, events: EventSender) -> std::io::Result<()> {
     std::thread::Builder::new().name("eval".into()).spawn(move || {
-        let result = run(&request).map(Box::new).map_err(|e| crate::cli::one_line(&e));
-        events.send(Event::Compared(result));
+        let result = run(&request).map(Box::new).map_err(|e| crate::errors::one_line(&e));
+        events.send(Event::Training(super::TrainUpdate::Compared(result)));
     })?;
     Ok(())
 }

@@ -9,8 +9,10 @@ use crate::input::Action;
 use crate::input::keys::KeyChord;
 use crate::link::LinkCommand;
 use crate::train::Stage;
-use crate::tui::app::{App, Command, Recording};
-use crate::tui::workspace::SessionSummary;
+use crate::tui::app::{App, Recording};
+use crate::tui::command::Command;
+use crate::tui::screen::Screen;
+use crate::workspace::SessionSummary;
 
 const EPOCH_STEPS: [u32; 12] = [1, 2, 3, 5, 10, 20, 30, 50, 100, 200, 500, 1000];
 
@@ -26,7 +28,7 @@ impl App {
             self.say("an evaluation is running: let it finish or abort it (e) first");
             return;
         }
-        self.train.open = true;
+        self.screen = Screen::Train;
         out.push(Command::Link(LinkCommand::Pause(true)));
         out.push(Command::OpenTrain { model: self.model.as_ref().map(|m| m.path.to_string()) });
     }
@@ -45,7 +47,7 @@ impl App {
     }
 
     fn close_train(&mut self, out: &mut Vec<Command>) {
-        self.train.open = false;
+        self.screen = Screen::Drive;
         out.push(Command::Link(LinkCommand::Pause(self.paused)));
     }
 
@@ -108,7 +110,7 @@ impl App {
         }
         let stage = self.train.stage;
         let init = match (stage, &self.model) {
-            (Stage::Throttle, Some(m)) if m.heads.contains("steering") => Some(m.path.to_string()),
+            (Stage::Throttle, Some(m)) if m.heads.steering => Some(m.path.to_string()),
             (Stage::Throttle, _) => {
                 self.say("throttle trains on the loaded model's frozen backbone: load one first");
                 return;
@@ -119,7 +121,7 @@ impl App {
             TrainRequest { sessions, stage, epochs: self.train.epochs, init: init.map(Into::into) };
         self.say(format!(
             "training {} for {} epochs on {} session(s)",
-            stage_name(stage),
+            stage,
             request.epochs,
             request.sessions.len()
         ));
@@ -172,11 +174,7 @@ impl App {
     }
 
     /// The comparison's result: beside the previous evaluation, and into the history.
-    pub(crate) fn compared(
-        &mut self,
-        result: Result<Box<EvalReport>, String>,
-        out: &mut Vec<Command>,
-    ) {
+    fn compared(&mut self, result: Result<Box<EvalReport>, String>, out: &mut Vec<Command>) {
         match result {
             Ok(report) => {
                 let alt = report.alt_s.map_or_else(|| "-".into(), |a| format!("{a:.2} s"));
@@ -196,7 +194,11 @@ impl App {
     }
 
     /// A report from the training worker.
-    pub(crate) fn train_update(&mut self, t: f64, update: TrainUpdate) {
+    pub(crate) fn train_update(&mut self, t: f64, update: TrainUpdate, out: &mut Vec<Command>) {
+        if let TrainUpdate::Compared(result) = update {
+            self.compared(result, out);
+            return;
+        }
         let Some(run) = self.train.run.as_mut() else { return };
         match update {
             TrainUpdate::Loaded { train, val, skipped, seconds } => {
@@ -237,15 +239,7 @@ impl App {
                 run.phase = Phase::Failed(message.clone());
                 self.say(format!("training failed: {message}"));
             }
+            TrainUpdate::Compared(_) => {}
         }
-    }
-}
-
-/// The stage as the screen names it.
-pub fn stage_name(stage: Stage) -> &'static str {
-    match stage {
-        Stage::Steering => "steering",
-        Stage::Both => "steering+throttle",
-        Stage::Throttle => "throttle (frozen)",
     }
 }

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use crate::eval::EvalReport;
 use crate::model::HeadKind;
 use crate::train::{Stage, TrainEvent, TrainReport};
-use crate::tui::workspace::SessionSummary;
+use crate::workspace::SessionSummary;
 
 /// What the loop's worker is asked to train.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,6 +47,8 @@ pub enum TrainUpdate {
     },
     /// The run failed; nothing was written.
     Failed(String),
+    /// The new model's evaluation beside the previous one's, or why it could not run.
+    Compared(Result<Box<EvalReport>, String>),
 }
 
 /// A run's phase.
@@ -214,11 +216,10 @@ pub enum Comparison {
     Failed(String),
 }
 
-/// The train screen: choices, the previous model's last evaluation, and the run.
+/// The train screen's state, kept while other screens show: choices, the previous model's last
+/// evaluation, and the run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainScreen {
-    /// Shown (otherwise the drive screen is).
-    pub open: bool,
     /// The workspace's sessions, newest first.
     pub sessions: Vec<SessionSummary>,
     /// Which are chosen.
@@ -243,7 +244,6 @@ pub const DEFAULT_EPOCHS: u32 = 10;
 impl Default for TrainScreen {
     fn default() -> Self {
         Self {
-            open: false,
             sessions: Vec::new(),
             chosen: Vec::new(),
             cursor: 0,

@@ -4,6 +4,8 @@
 //! The encoded image is a render-side cache ([`CameraPane`]), rebuilt only when a new frame or a
 //! new area arrives; the app state holds just the RGB pixels, so rendering still reads `&App`.
 
+use std::sync::Arc;
+
 use image::{DynamicImage, RgbImage};
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Rect, Size};
@@ -12,7 +14,18 @@ use ratatui_image::picker::{Picker, ProtocolType};
 use ratatui_image::protocol::Protocol;
 use ratatui_image::{Image, Resize};
 
-use crate::tui::app::CameraView;
+/// The camera image on screen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraView {
+    /// Frame number.
+    pub seq: u64,
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// RGB8.
+    pub rgb: Arc<[u8]>,
+}
 
 /// How camera images reach the terminal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

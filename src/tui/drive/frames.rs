@@ -1,179 +1,21 @@
-//! The rest of [`App::update`]: one-shot actions, simulator frames and model decisions, and the
-//! recorder's reports.
+//! The drive state's reactions to what arrives whichever screen shows: simulator frames and
+//! model decisions from the link, the recorder's reports, gamepads coming and going, and the
+//! intervention tags a takeover writes into the recording.
 
-use super::app::{App, CameraView, Command, DISCARD_S, ModelState, Recording};
-use super::control::Mode;
-use super::event_log::SCROLL_STEP;
 use crate::dagger::{PRE_INTERVENTION_S, before_intervention_tag, intervention_tag};
-use crate::input::Action;
 use crate::input::gamepad::PadEvent;
 use crate::link::{LinkCommand, LinkEvent, LinkFrame};
 use crate::recording::edits::{Edit, FrameRange};
 use crate::recording::{RecordedFrame, RecorderEvent};
 use crate::sim::Controls;
+use crate::tui::app::{App, DISCARD_S, ModelState, Recording};
+use crate::tui::command::Command;
+use crate::tui::control::Mode;
+use crate::tui::widgets::camera::CameraView;
 use std::sync::Arc;
 
-const SPEED_STEP_MPH: f64 = 5.0;
-const MAX_SPEED_MPH: f64 = 150.0;
-
 impl App {
-    /// Whether the link can pause and reset its simulator (the Unity sim cannot).
-    fn controls_sim(&self) -> bool {
-        self.link.as_ref().is_none_or(|l| l.controls_sim)
-    }
-
-    pub(super) fn action(&mut self, t: f64, action: Action, out: &mut Vec<Command>) {
-        match action {
-            Action::ToggleAutonomous => match self.control.mode {
-                Mode::Manual if self.model.is_none() => {
-                    self.say("no model loaded: staying manual (pitwall drive --model FILE)");
-                }
-                Mode::Manual => {
-                    let commands = self.control.engage(t);
-                    self.send_control(commands, out);
-                    self.say("autonomous: the model drives; any input takes over");
-                }
-                Mode::Autonomous | Mode::Intervening => {
-                    let commands = self.control.disengage(Some(self.speed_mph()));
-                    self.send_control(commands, out);
-                    self.say("manual");
-                }
-            },
-            Action::HandBack => {
-                let commands = self.control.hand_back(t);
-                if !commands.is_empty() {
-                    self.say("handed back to the model");
-                }
-                self.send_control(commands, out);
-            }
-            Action::ToggleRecording => match self.recording {
-                Recording::Off => {
-                    self.recording = Recording::Starting;
-                    out.push(Command::Link(LinkCommand::AllCameras(true)));
-                    out.push(Command::StartRecording(self.recording_setup(true)));
-                }
-                Recording::Starting => {}
-                Recording::On { .. } => {
-                    self.recording = Recording::Off;
-                    out.push(Command::StopRecording);
-                    out.push(Command::Link(LinkCommand::AllCameras(false)));
-                }
-            },
-            Action::DiscardLast10s => self.discard(out),
-            Action::Bookmark => match &self.recording {
-                Recording::On { submitted, .. } if *submitted > 0 => {
-                    let at = *submitted as usize - 1;
-                    out.push(Command::Edit(Edit::Tag {
-                        range: FrameRange::new(at, at + 1),
-                        tag: "bookmark".into(),
-                    }));
-                    self.say(format!("bookmarked frame {at}"));
-                }
-                _ => self.say("bookmarks mark recorded frames: start recording first"),
-            },
-            Action::HoldSpeed
-            | Action::Pause
-            | Action::ResetCar
-            | Action::LogOlder
-            | Action::LogNewer
-            | Action::Dismiss => self.aid_action(action, out),
-            Action::SpeedCapUp | Action::SpeedCapDown => {
-                let step =
-                    if action == Action::SpeedCapUp { SPEED_STEP_MPH } else { -SPEED_STEP_MPH };
-                self.speed_cap_mph =
-                    (self.speed_cap_mph + step).clamp(SPEED_STEP_MPH, MAX_SPEED_MPH);
-                out.push(Command::Link(LinkCommand::SpeedCap(self.speed_cap_mph)));
-            }
-            Action::SetSpeedUp | Action::SetSpeedDown => {
-                let step =
-                    if action == Action::SetSpeedUp { SPEED_STEP_MPH } else { -SPEED_STEP_MPH };
-                self.set_speed_mph =
-                    (self.set_speed_mph + step).clamp(SPEED_STEP_MPH, MAX_SPEED_MPH);
-                out.push(Command::Link(LinkCommand::SetSpeed(self.set_speed_mph)));
-            }
-            Action::Calibration => self.show_calibration = !self.show_calibration,
-            Action::Evaluate => self.toggle_evaluation(t, out),
-            Action::OpenReview => {
-                if matches!(self.recording, Recording::Off) {
-                    out.push(Command::ListSessions);
-                } else {
-                    self.say("stop recording first (r), then review");
-                }
-            }
-            Action::OpenTrain => self.open_train(out),
-            Action::History => self.toggle_history(out),
-            Action::ReviewFailure => self.review_failure(out),
-            Action::LoadTrained => self.load_trained(out),
-            Action::Help => self.show_help = !self.show_help,
-            Action::Quit => {
-                self.quitting = true;
-                if matches!(self.recording, Recording::On { .. }) {
-                    out.push(Command::StopRecording);
-                }
-                out.push(Command::Quit);
-            }
-            // Driving keys act through the keyboard ramps; review's actions mean nothing here.
-            _ => {}
-        }
-    }
-
-    /// The speed hold, pause and reset, and the event log's keys.
-    fn aid_action(&mut self, action: Action, out: &mut Vec<Command>) {
-        match action {
-            Action::HoldSpeed => match self.control.toggle_hold(self.speed_mph(), self.now) {
-                Some(command) => self.send_control([command], out),
-                None => self.say("hold speed: get moving first"),
-            },
-            Action::Pause if !self.controls_sim() => {
-                self.say("the Unity sim cannot be paused from pitwall: pause it in the sim");
-            }
-            Action::Pause => {
-                self.paused = !self.paused;
-                self.say(if self.paused { "paused" } else { "resumed" });
-                out.push(Command::Link(LinkCommand::Pause(self.paused)));
-            }
-            Action::ResetCar if !self.controls_sim() => {
-                self.say("the Unity sim cannot reset the car from pitwall: reset it in the sim");
-            }
-            Action::ResetCar => {
-                self.say("car reset to the centerline, at rest");
-                out.push(Command::Link(LinkCommand::ResetCar));
-            }
-            // While the help is shown the log's keys scroll it instead.
-            Action::LogOlder if self.show_help => {
-                self.help_scroll = self.help_scroll.saturating_sub(SCROLL_STEP);
-            }
-            Action::LogNewer if self.show_help => {
-                self.help_scroll = (self.help_scroll + SCROLL_STEP).min(Action::ALL.len());
-            }
-            Action::LogOlder | Action::LogNewer => self.log.scroll_by(action == Action::LogOlder),
-            Action::Dismiss => {
-                self.log.verdict = None;
-                self.show_help = false;
-            }
-            _ => {}
-        }
-    }
-
-    /// Deletes the frames of the last [`DISCARD_S`] seconds (an edit: the files stay).
-    fn discard(&mut self, out: &mut Vec<Command>) {
-        let Recording::On { submitted, .. } = self.recording else {
-            self.say("nothing to discard: not recording");
-            return;
-        };
-        let Some(&last) = self.recorded_times.back() else { return };
-        let kept = self.recorded_times.iter().filter(|&&t| t <= last - DISCARD_S).count();
-        let dropped = self.recorded_times.len() - kept;
-        let end = submitted as usize;
-        let start = end - dropped;
-        out.push(Command::Edit(Edit::Delete { range: FrameRange::new(start, end) }));
-        self.recorded_times.clear();
-        self.say(format!(
-            "discarded frames {start}..{end} (last {DISCARD_S:.0} s; undo in review)"
-        ));
-    }
-
-    pub(super) fn link_event(&mut self, t: f64, event: LinkEvent, out: &mut Vec<Command>) {
+    pub(crate) fn link_event(&mut self, t: f64, event: LinkEvent, out: &mut Vec<Command>) {
         match event {
             LinkEvent::Ready(info) => {
                 self.link_status = format!("{} ({})", info.name, info.cameras);
@@ -229,7 +71,7 @@ impl App {
         self.timing.frames_received += 1;
         if let Some(latency) = frame.input_latency_s {
             self.timing.input_latency_s = Some(latency);
-            super::timing::push_sample(&mut self.timing.input_latency_samples, latency);
+            crate::tui::timing::push_sample(&mut self.timing.input_latency_samples, latency);
         }
         if let Some(c) = &frame.frame.cameras.center {
             self.camera = Some(CameraView {
@@ -259,7 +101,7 @@ impl App {
             record.t = frame.frame.t - start;
             // While the expert drives, the command the sim executed is the expert's; the
             // app's own value may already be a tick newer.
-            record.expert = (frame.by == crate::link::Driver::Expert).then_some(frame.executed);
+            record.expert = (frame.by == crate::link::DrivenBy::Expert).then_some(frame.executed);
             record.model = self.model.as_ref().and_then(|m| m.decision).map(|d| Controls {
                 steering: d.prediction.steering,
                 throttle: d.prediction.throttle.unwrap_or(d.controls.throttle),
@@ -267,8 +109,8 @@ impl App {
             });
             record.model_file =
                 self.model.as_ref().filter(|m| m.decision.is_some()).map(|m| m.path.clone());
-            record.intervention = (self.control.mode == super::control::Mode::Intervening)
-                .then_some(self.control.interventions);
+            record.intervention =
+                (self.control.mode == Mode::Intervening).then_some(self.control.interventions);
             *submitted += 1;
             self.recorded_times.push_back(record.t);
             while self.recorded_times.front().is_some_and(|&f| record.t - f > DISCARD_S + 1.0) {
@@ -296,7 +138,7 @@ impl App {
         }
     }
 
-    pub(super) fn recorder_event(&mut self, event: RecorderEvent) {
+    pub(crate) fn recorder_event(&mut self, event: RecorderEvent) {
         match event {
             RecorderEvent::Progress(status) => {
                 if let Recording::On { written, bytes, .. } = &mut self.recording {
@@ -321,7 +163,7 @@ impl App {
     /// While recording, tags the frames of each intervention (`intervention-N`) and the
     /// [`PRE_INTERVENTION_S`] before it (`before-intervention-N`: the states that led to the
     /// mistake), so review and training can find them.
-    pub(super) fn mark_intervention(&mut self, before: Mode, out: &mut Vec<Command>) {
+    pub(crate) fn mark_intervention(&mut self, before: Mode, out: &mut Vec<Command>) {
         let now = self.control.mode;
         let Recording::On { submitted, .. } = self.recording else {
             self.intervention_from = None;
@@ -351,7 +193,7 @@ impl App {
         }
     }
 
-    pub(super) fn pad(&mut self, t: f64, event: PadEvent, out: &mut Vec<Command>) {
+    pub(crate) fn pad(&mut self, t: f64, event: PadEvent, out: &mut Vec<Command>) {
         match event {
             PadEvent::Connected { id, name } => {
                 self.say(format!("gamepad connected: {name}"));

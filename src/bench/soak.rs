@@ -1,0 +1,224 @@
+//! `pitwall bench --soak SECONDS`: the drive screen's real loop for a long while, as a user
+//! leaves it running: the built-in simulator, three cameras recorded, a model driving, the
+//! expert taking over every few seconds and handing back, the screen redrawn into a test
+//! buffer. It reports resident memory each minute, frames dropped anywhere on the way, and the
+//! key-to-simulator and redraw 99th percentiles per minute, beside the first minute's.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+use ratatui::Terminal;
+use ratatui::backend::TestBackend;
+
+use crate::input::Keymap;
+use crate::model::{Model, ModelMeta, PilotNet};
+use crate::sim::track::Track;
+use crate::tui::event::{Event, EventSender, Input};
+use crate::tui::session::drive_traced;
+use crate::tui::widgets::camera::{CameraPane, Graphics};
+use crate::tui::{DriveOptions, Inputs, SimChoice, Trace};
+
+/// One minute of the run.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SoakMinute {
+    /// Minutes from the start, 1-based.
+    pub minute: u32,
+    /// Resident memory at its end, MiB.
+    pub rss_mib: f64,
+    /// Key-to-simulator latency, 99th percentile, ms (`None`: no key reached the sim).
+    pub key_to_sim_ms_p99: Option<f64>,
+    /// Redraw time, 99th percentile, ms.
+    pub redraw_ms_p99: Option<f64>,
+    /// Redraws in the minute.
+    pub redraws: usize,
+}
+
+/// What the soak found.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SoakReport {
+    /// Wall seconds driven.
+    pub seconds: f64,
+    /// Resident memory at the end of the first minute, MiB (the baseline: caches are warm).
+    pub rss_after_first_minute_mib: f64,
+    /// Resident memory at the end, MiB.
+    pub rss_end_mib: f64,
+    /// Growth from the first minute's end to the end, percent.
+    pub rss_growth_pct: f64,
+    /// Frames the simulator numbered.
+    pub frames_simulated: u64,
+    /// Frames the drive screen received.
+    pub frames_received: u64,
+    /// Frames in the recorded session.
+    pub frames_recorded: usize,
+    /// Frames the recorder was too far behind to take.
+    pub frames_not_recorded: u64,
+    /// Takeovers by the scripted expert.
+    pub interventions: u32,
+    /// Per minute.
+    pub minutes: Vec<SoakMinute>,
+}
+
+impl SoakReport {
+    /// A readable summary.
+    pub fn table(&self) -> String {
+        let fmt = |v: Option<f64>| v.map_or_else(|| "-".to_owned(), |v| format!("{v:.3}"));
+        let mut out = format!(
+            "soak: {:.0} s, rss {:.1} -> {:.1} MiB after the first minute ({:+.2} %), frames \
+             simulated {} received {} recorded {} not recorded {}, {} takeovers\n\
+             minute  rss MiB  key->sim p99 ms  redraw p99 ms  redraws\n",
+            self.seconds,
+            self.rss_after_first_minute_mib,
+            self.rss_end_mib,
+            self.rss_growth_pct,
+            self.frames_simulated,
+            self.frames_received,
+            self.frames_recorded,
+            self.frames_not_recorded,
+            self.interventions,
+        );
+        for m in &self.minutes {
+            let _ = writeln!(
+                out,
+                "{:>6}  {:>7.1}  {:>15}  {:>13}  {:>7}",
+                m.minute,
+                m.rss_mib,
+                fmt(m.key_to_sim_ms_p99),
+                fmt(m.redraw_ms_p99),
+                m.redraws
+            );
+        }
+        out
+    }
+}
+
+/// Resident memory of this process, MiB.
+fn rss_mib() -> f64 {
+    let statm = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();
+    let pages: f64 = statm.split_whitespace().nth(1).and_then(|p| p.parse().ok()).unwrap_or(0.0);
+    pages * 4096.0 / (1024.0 * 1024.0)
+}
+
+/// Drives for `seconds` (at least a minute) and reports.
+pub fn run(seconds: f64) -> anyhow::Result<SoakReport> {
+    let seconds = seconds.max(60.0);
+    let workspace = super::recording::Scratch::new("soak");
+    std::fs::create_dir_all(&workspace.0)?;
+    let model = workspace.0.join("soak.safetensors");
+    let (varmap, _) = PilotNet::seeded(11).context("a seeded PilotNet")?;
+    Model::from_varmap(&varmap, ModelMeta::untrained())?.save(&model)?;
+    let options = DriveOptions {
+        sim: SimChoice::Builtin,
+        track: "speedway".into(),
+        listen: ([127, 0, 0, 1], 0).into(),
+        model: Some(model),
+        max_speed_mph: 30.0,
+        set_speed_mph: 20.0,
+        workspace: workspace.0.clone(),
+        keymap: None,
+        graphics: Graphics::Halfblocks,
+    };
+    let rss: Arc<Mutex<Vec<f64>>> = Arc::default();
+    let sampled = rss.clone();
+    let script = Box::new(move |events: EventSender| expert(&events, seconds, &sampled));
+    let track = Track::builtin("speedway")?;
+    let mut terminal = Terminal::new(TestBackend::new(100, 30))?;
+    let mut trace = Trace::timings_for(seconds);
+    let app = drive_traced(
+        &mut terminal,
+        &options,
+        Keymap::default_keymap(),
+        &track,
+        CameraPane::halfblocks(),
+        Inputs::Scripted(script),
+        Some(&mut trace),
+    )?;
+    let session = recorded_session(&workspace.0)?;
+    let rss = rss.lock().map_err(|_| anyhow::anyhow!("the script thread panicked"))?.clone();
+    let minutes = per_minute(&trace, &rss);
+    let first = rss.first().copied().unwrap_or(f64::NAN);
+    let end = rss.last().copied().unwrap_or(f64::NAN);
+    Ok(SoakReport {
+        seconds,
+        rss_after_first_minute_mib: first,
+        rss_end_mib: end,
+        rss_growth_pct: 100.0 * (end - first) / first,
+        frames_simulated: app.last_frame.as_ref().map_or(0, |f| f.frame.seq + 1),
+        frames_received: app.timing.frames_received,
+        frames_recorded: crate::recording::Session::open(&session)?.frames.len(),
+        frames_not_recorded: trace.frames_not_recorded,
+        interventions: app.control.interventions,
+        minutes,
+    })
+}
+
+/// The scripted expert: records, hands the car to the model, takes over with a few steering
+/// presses every eight seconds (the hand-back follows after the quiet time), puts the car back
+/// on the line each minute, samples the resident memory at each minute's end, and quits.
+fn expert(events: &EventSender, seconds: f64, rss: &Mutex<Vec<f64>>) {
+    let key = |c| Event::Input(Input::Key(KeyEvent::new(c, KeyModifiers::NONE)));
+    let started = Instant::now();
+    // The model loads on the simulator's thread as the screen opens.
+    std::thread::sleep(Duration::from_secs(2));
+    events.send(key(KeyCode::Char('r')));
+    events.send(key(KeyCode::Char(' ')));
+    let mut next_takeover = 8.0;
+    let mut next_minute = 60.0;
+    loop {
+        let t = started.elapsed().as_secs_f64();
+        if t >= next_minute {
+            if let Ok(mut samples) = rss.lock() {
+                samples.push(rss_mib());
+            }
+            events.send(key(KeyCode::Backspace));
+            next_minute += 60.0;
+        }
+        if t >= seconds {
+            break;
+        }
+        if t >= next_takeover {
+            for k in [KeyCode::Left, KeyCode::Left, KeyCode::Right, KeyCode::Right] {
+                events.send(key(k));
+                std::thread::sleep(Duration::from_millis(120));
+            }
+            next_takeover += 8.0;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    events.send(key(KeyCode::Char('q')));
+}
+
+/// The one session the run recorded.
+fn recorded_session(workspace: &std::path::Path) -> anyhow::Result<PathBuf> {
+    std::fs::read_dir(workspace)?
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.join(crate::recording::DRIVING_LOG).is_file())
+        .context("the soak recorded no session")
+}
+
+fn per_minute(trace: &Trace, rss: &[f64]) -> Vec<SoakMinute> {
+    let p99 = |samples: Vec<f64>| {
+        (!samples.is_empty()).then(|| super::percentile(&mut samples.clone(), 0.99) * 1e3)
+    };
+    let in_minute = |samples: &[(f64, f64)], m: usize| -> Vec<f64> {
+        let (from, to) = (m as f64 * 60.0, (m + 1) as f64 * 60.0);
+        samples.iter().filter(|(t, _)| (from..to).contains(t)).map(|(_, v)| *v).collect()
+    };
+    rss.iter()
+        .enumerate()
+        .map(|(m, &rss_mib)| {
+            let redraws = in_minute(&trace.redraws, m);
+            SoakMinute {
+                minute: m as u32 + 1,
+                rss_mib,
+                key_to_sim_ms_p99: p99(in_minute(&trace.key_to_sim, m)),
+                redraws: redraws.len(),
+                redraw_ms_p99: p99(redraws),
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,414 @@
+//! The loop itself: its state (the link, the recorder, the workspace reader, the open review's
+//! desk, the training worker, the renderers' caches), the wait-drain-update-execute-draw cycle,
+//! and the execution of every [`Command`].
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::time::{Duration, Instant};
+
+use ratatui::Terminal;
+use ratatui::backend::Backend;
+
+use super::Inputs;
+use super::workspace_reader::{ReadRequest, WorkspaceReader};
+use crate::link::{LinkCommand, LinkEvent, SimLink};
+use crate::recording::{Recorder, SessionInfo};
+use crate::tui::app::App;
+use crate::tui::command::Command;
+use crate::tui::event::{self, Event, EventSender, Notice, Stamped};
+use crate::tui::review::desk::ReviewDesk;
+use crate::tui::review::loader::ImageSlot;
+use crate::tui::review::render::ReviewPanes;
+use crate::tui::screen::Screen;
+use crate::tui::widgets::camera::CameraPane;
+
+/// What the loop did, for tests and benchmarks: when keys arrived, what each review draw
+/// showed, how late each tick was handled, how long each redraw took, the key-to-simulator
+/// latency each frame reported, and the frames the recorder could not take.
+#[derive(Debug, Clone)]
+pub struct Trace {
+    /// Record keys, review draws and ticks too (a long run leaves them out: ticks come 100 a
+    /// second, and the trace would grow the memory it is there to watch).
+    pub every_event: bool,
+    /// Stamps of key events, seconds.
+    pub keys: Vec<f64>,
+    /// One entry per draw of the review screen.
+    pub draws: Vec<Drawn>,
+    /// One entry per tick handled.
+    pub ticks: Vec<TickSeen>,
+    /// Every redraw: when it finished and how long it took, seconds.
+    pub redraws: Vec<(f64, f64)>,
+    /// Every frame that reported a key-to-simulator latency: its stamp and the latency, seconds.
+    pub key_to_sim: Vec<(f64, f64)>,
+    /// Frames the recorder was too far behind to take.
+    pub frames_not_recorded: u64,
+}
+
+impl Default for Trace {
+    fn default() -> Self {
+        Self::with_events(true)
+    }
+}
+
+impl Trace {
+    /// Timings only, with room for `seconds` of them: what a long run records.
+    pub fn timings_for(seconds: f64) -> Self {
+        let draws = (seconds.max(0.0) * 31.0) as usize;
+        Self {
+            redraws: Vec::with_capacity(draws),
+            key_to_sim: Vec::with_capacity(draws / 3),
+            ..Self::with_events(false)
+        }
+    }
+
+    fn with_events(every_event: bool) -> Self {
+        Self {
+            every_event,
+            keys: Vec::new(),
+            draws: Vec::new(),
+            ticks: Vec::new(),
+            redraws: Vec::new(),
+            key_to_sim: Vec::new(),
+            frames_not_recorded: 0,
+        }
+    }
+}
+
+/// One draw of the review screen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Drawn {
+    /// When the draw finished, seconds on the events' clock.
+    pub t: f64,
+    /// The frame on screen.
+    pub cursor: usize,
+    /// Whether its center image was decoded (not "loading…").
+    pub image: bool,
+}
+
+/// One tick, as the loop handled it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickSeen {
+    /// Its stamp, seconds.
+    pub t: f64,
+    /// Seconds from its stamp to its handling: a backlog shows here.
+    pub lag_s: f64,
+    /// The screen on show.
+    pub screen: &'static str,
+}
+
+/// What the loop is given to run with.
+pub(crate) struct Parts {
+    /// The simulator, if there is one (`pitwall review` has none).
+    pub link: Option<Box<dyn SimLink>>,
+    /// What a recording started now says about itself (none: this loop does not record).
+    pub session_info: Option<SessionInfo>,
+    /// Where sessions, models and the history live.
+    pub workspace: PathBuf,
+    /// The model loaded at start.
+    pub model: Option<PathBuf>,
+    /// The track's name or file (the train screen's evaluations run on it).
+    pub track: String,
+}
+
+pub(crate) struct Loop {
+    pub(super) link: Option<Box<dyn SimLink>>,
+    pub(super) recorder: Option<Recorder>,
+    /// The journal of the session being recorded.
+    pub(super) journal: Option<crate::recording::journal::Journal>,
+    pub(super) submitted: usize,
+    pub(super) session_info: Option<SessionInfo>,
+    pub(super) workspace: PathBuf,
+    pub(super) events: EventSender,
+    pub(super) reader: WorkspaceReader,
+    /// The open review's journal and workers.
+    pub(super) desk: Option<ReviewDesk>,
+    camera: CameraPane,
+    review_panes: ReviewPanes,
+    last_draw: Option<Instant>,
+    /// The terminal-input thread and its stop flag.
+    input: Option<(std::thread::JoinHandle<()>, Arc<AtomicBool>)>,
+    /// The model loaded last (review's predictions follow it).
+    pub(super) model: Option<PathBuf>,
+    pub(super) track: String,
+    /// The training run's thread, while one runs (or until the next starts).
+    pub(super) trainer: Option<crate::tui::training::TrainWorker>,
+    trace: Option<Trace>,
+}
+
+impl Loop {
+    /// Starts the threads, executes `first`, runs until the app quits, shuts down, and returns
+    /// the final state. `trace`, when given, records what the loop did.
+    #[expect(clippy::too_many_arguments, reason = "the loop's one entry, called from two places")]
+    pub(crate) fn run<B: Backend>(
+        terminal: &mut Terminal<B>,
+        mut app: App,
+        parts: Parts,
+        camera: CameraPane,
+        inputs: Inputs,
+        (events, rx): (EventSender, Receiver<Stamped>),
+        first: Vec<Command>,
+        trace: Option<&mut Trace>,
+    ) -> anyhow::Result<App>
+    where
+        B::Error: Send + Sync + 'static,
+    {
+        let stop = Arc::new(AtomicBool::new(false));
+        let mut state = Self {
+            link: parts.link,
+            recorder: None,
+            journal: None,
+            submitted: 0,
+            session_info: parts.session_info,
+            reader: WorkspaceReader::spawn(parts.workspace.clone(), events.clone())?,
+            workspace: parts.workspace,
+            events: events.clone(),
+            desk: None,
+            camera,
+            review_panes: ReviewPanes::default(),
+            last_draw: None,
+            input: None,
+            model: parts.model,
+            track: parts.track,
+            trainer: None,
+            trace: None,
+        };
+        let mut trace = trace;
+        state.trace = trace.as_mut().map(|t| std::mem::take(*t));
+        for command in first {
+            state.execute(&app, command);
+        }
+        // The first frame goes out before anything that may wait on the terminal.
+        state.draw(terminal, &app)?;
+        event::spawn_tick(events.clone(), stop.clone())?;
+        match inputs {
+            Inputs::Devices => {
+                state.start_input()?;
+                event::spawn_gamepad(events.clone(), stop.clone())?;
+            }
+            Inputs::Scripted(script) => event::spawn_script(script, events)?,
+        }
+        let result = state.cycle(terminal, &mut app, &rx);
+        stop.store(true, Ordering::Relaxed);
+        state.shut_down();
+        // What the shutdown reported (a recording closed, an edit made just before quitting)
+        // belongs in the final state too.
+        for stamped in rx.try_iter() {
+            if matches!(stamped.event, Event::Notice(_) | Event::Review(_)) {
+                app.update(stamped.t, stamped.event);
+            }
+        }
+        if let (Some(out), Some(recorded)) = (trace, state.trace.take()) {
+            *out = recorded;
+        }
+        result.map(|()| app)
+    }
+
+    fn cycle<B: Backend>(
+        &mut self,
+        terminal: &mut Terminal<B>,
+        app: &mut App,
+        rx: &Receiver<Stamped>,
+    ) -> anyhow::Result<()>
+    where
+        B::Error: Send + Sync + 'static,
+    {
+        let mut dirty = true;
+        loop {
+            let frame_gap = Duration::from_secs_f64(1.0 / app.screen.max_fps());
+            let wait = match self.last_draw {
+                Some(at) if dirty => frame_gap.saturating_sub(at.elapsed()),
+                _ => Duration::from_millis(100),
+            };
+            match rx.recv_timeout(wait) {
+                Ok(stamped) => dirty |= self.handle(app, stamped),
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => return Ok(()),
+            }
+            while let Ok(stamped) = rx.try_recv() {
+                dirty |= self.handle(app, stamped);
+            }
+            if app.quitting {
+                return Ok(());
+            }
+            if dirty && self.last_draw.is_none_or(|at| at.elapsed() >= frame_gap) {
+                let seconds = self.draw(terminal, app)?;
+                app.update(self.events.origin().elapsed().as_secs_f64(), Event::Redrawn(seconds));
+                dirty = false;
+            }
+        }
+    }
+
+    /// Applies one event and executes its commands; returns whether the screen may have changed.
+    fn handle(&mut self, app: &mut App, stamped: Stamped) -> bool {
+        let tick = matches!(stamped.event, Event::Tick);
+        if let Some(trace) = &mut self.trace {
+            let now = self.events.origin().elapsed().as_secs_f64();
+            match &stamped.event {
+                Event::Link(LinkEvent::Frame(f)) => {
+                    if let Some(latency) = f.input_latency_s {
+                        trace.key_to_sim.push((stamped.t, latency));
+                    }
+                }
+                Event::Tick if trace.every_event => trace.ticks.push(TickSeen {
+                    t: stamped.t,
+                    lag_s: now - stamped.t,
+                    screen: app.screen.name(),
+                }),
+                Event::Input(crate::tui::event::Input::Key(_)) if trace.every_event => {
+                    trace.keys.push(stamped.t);
+                }
+                _ => {}
+            }
+        }
+        let cursor = review_cursor(app);
+        let commands = app.update(stamped.t, stamped.event);
+        let changed = !tick || !commands.is_empty() || review_cursor(app) != cursor;
+        for command in commands {
+            self.execute(app, command);
+        }
+        changed
+    }
+
+    fn draw<B: Backend>(&mut self, terminal: &mut Terminal<B>, app: &App) -> anyhow::Result<f64>
+    where
+        B::Error: Send + Sync + 'static,
+    {
+        let started = Instant::now();
+        let (camera, panes) = (&mut self.camera, &mut self.review_panes);
+        terminal.draw(|f| {
+            let (area, buf) = (f.area(), f.buffer_mut());
+            match &app.screen {
+                Screen::Train => crate::tui::screens::train::render(app, area, buf),
+                Screen::History(_) => crate::tui::screens::history::render(app, area, buf),
+                Screen::Review(review) => {
+                    crate::tui::review::render::render(review, panes, area, buf);
+                }
+                Screen::Drive | Screen::Picker(_) => {
+                    crate::tui::screens::drive::render(app, camera, area, buf);
+                }
+            }
+        })?;
+        self.last_draw = Some(Instant::now());
+        let seconds = started.elapsed().as_secs_f64();
+        if let Some(trace) = &mut self.trace {
+            let t = self.events.origin().elapsed().as_secs_f64();
+            trace.redraws.push((t, seconds));
+            if let (true, Screen::Review(review)) = (trace.every_event, &app.screen) {
+                let image =
+                    matches!(review.images.get(&review.cursor), Some([ImageSlot::Loaded(_), ..]));
+                trace.draws.push(Drawn { t, cursor: review.cursor, image });
+            }
+        }
+        Ok(seconds)
+    }
+
+    fn execute(&mut self, app: &App, command: Command) {
+        match command {
+            Command::Link(c) => {
+                if let LinkCommand::LoadModel(path) = &c {
+                    self.model = Some(path.clone());
+                }
+                if let Some(link) = &mut self.link {
+                    link.send(c);
+                }
+            }
+            Command::OpenTrain { model } => self.reader.request(ReadRequest::TrainSetup { model }),
+            Command::LoadHistory => self.reader.request(ReadRequest::History),
+            Command::ListSessions => self.reader.request(ReadRequest::Sessions),
+            Command::OpenSession { path, frame } => {
+                self.reader.request(ReadRequest::OpenSession { path, frame });
+            }
+            Command::StartReview(session) => self.start_review(session),
+            Command::Review(c) => {
+                if let Some(desk) = &mut self.desk {
+                    desk.execute(c);
+                }
+            }
+            Command::CloseReview => {
+                if let Some(desk) = self.desk.take() {
+                    desk.close();
+                }
+            }
+            Command::StartTraining(request) => self.start_training(*request),
+            Command::Compare(model) => self.compare(app, model),
+            Command::CancelTraining => {
+                if let Some(worker) = &self.trainer {
+                    worker.cancel();
+                }
+            }
+            Command::StartRecording(setup) => self.start_recording(setup),
+            Command::Record(frame) => {
+                if let Some(r) = &self.recorder {
+                    match r.try_submit(*frame) {
+                        Ok(true) => self.submitted += 1,
+                        Ok(false) => {
+                            if let Some(trace) = &mut self.trace {
+                                trace.frames_not_recorded += 1;
+                            }
+                            self.tell(Notice::warning(
+                                "the recorder is behind: a frame was not recorded",
+                            ));
+                        }
+                        Err(_) => {}
+                    }
+                }
+            }
+            Command::StopRecording => self.finish_recording(),
+            Command::Edit(edit) => {
+                if let Err(e) = self.save_edit(edit) {
+                    self.tell(Notice::error(format!("edit not saved: {e}")));
+                }
+            }
+            Command::EnableKeyboardEnhancement => {
+                if let Err(e) = crate::tui::terminal::enable_key_releases() {
+                    self.tell(Notice::warning(format!("cannot enable key releases: {e}")));
+                }
+            }
+            Command::RecordEval(report) => {
+                if let Err(e) = crate::eval::history::record_eval(&self.workspace, &report) {
+                    self.tell(Notice::error(format!(
+                        "evaluation not recorded in the history: {e}"
+                    )));
+                }
+            }
+        }
+    }
+
+    /// Tells the screen on show, through the event channel.
+    pub(super) fn tell(&self, notice: Notice) {
+        self.events.send(Event::Notice(notice));
+    }
+
+    fn start_input(&mut self) -> std::io::Result<()> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let handle = event::spawn_terminal_input(self.events.clone(), stop.clone())?;
+        self.input = Some((handle, stop));
+        Ok(())
+    }
+
+    /// Stops every worker this loop started and waits for those that hold data: the training
+    /// run (its checkpoint of the last epoch stays for --resume), the recorder, the review's.
+    fn shut_down(&mut self) {
+        if let Some(worker) = self.trainer.take() {
+            worker.stop();
+        }
+        if let Some((handle, stop)) = self.input.take() {
+            // It polls every 100 ms.
+            stop.store(true, Ordering::Relaxed);
+            let _ = handle.join();
+        }
+        self.finish_recording();
+        if let Some(desk) = self.desk.take() {
+            desk.close();
+        }
+    }
+}
+
+fn review_cursor(app: &App) -> Option<usize> {
+    match &app.screen {
+        Screen::Review(review) => Some(review.cursor),
+        _ => None,
+    }
+}

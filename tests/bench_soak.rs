@@ -1,0 +1,27 @@
+//! `pitwall bench --soak`: the shortest soak (one minute) runs the real drive loop and reports
+//! what it measured. Its numbers are checked only for being measured and plausible here; the
+//! limits (memory growth, no drops, steady p99) are judged on a quiet machine by hand.
+
+use std::process::Command;
+
+#[test]
+fn a_one_minute_soak_drives_records_and_reports_each_minute() {
+    let out = Command::new(env!("CARGO_BIN_EXE_pitwall"))
+        .args(["bench", "--soak", "60", "--json"])
+        .output()
+        .expect("the binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let number = |k: &str| report[k].as_f64().unwrap_or_else(|| panic!("{k} in {report}"));
+    assert!(number("rss_end_mib") > 10.0, "{report}");
+    let received = number("frames_received");
+    assert!(received > 400.0, "about 600 frames at 10 Hz: {report}");
+    assert!(number("frames_simulated") >= received, "{report}");
+    assert!(number("frames_recorded") > 300.0, "recorded from the second second: {report}");
+    assert!(number("interventions") >= 3.0, "takeovers every eight seconds: {report}");
+    let minutes = report["minutes"].as_array().expect("per minute");
+    assert_eq!(minutes.len(), 1, "{report}");
+    assert!(minutes[0]["redraws"].as_u64().unwrap() > 100, "{report}");
+    assert!(minutes[0]["key_to_sim_ms_p99"].as_f64().is_some(), "takeover keys reached the sim");
+}
