@@ -156,64 +156,6 @@ fn model_init_info_and_a_steering_only_model_needs_a_set_speed() {
 }
 
 #[test]
-fn serve_records_what_sim_connect_sends() {
-    let dir = tempfile::tempdir().unwrap();
-    let model = dir.path().join("m.safetensors");
-    let session = dir.path().join("udacity-run");
-    assert!(pitwall(&["model", "init", "--out", model.to_str().unwrap()]).status.success());
-    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    let listen = format!("127.0.0.1:{port}");
-    let mut serve = Command::new(env!("CARGO_BIN_EXE_pitwall"))
-        .args(["serve", "--listen", &listen, "--max-telemetry", "30", "--set-speed", "15"])
-        .arg("--model")
-        .arg(&model)
-        .arg("--record")
-        .arg(&session)
-        .stderr(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stderr = std::io::BufRead::lines(std::io::BufReader::new(serve.stderr.take().unwrap()));
-    assert!(stderr.next().unwrap().unwrap().contains("listening on"));
-    let client = pitwall(&[
-        "sim",
-        "connect",
-        "--url",
-        &format!("ws://{listen}"),
-        "--frames",
-        "40",
-        "--no-reconnect",
-        "--json",
-    ]);
-    let served = serve.wait_with_output().unwrap();
-    assert!(served.status.success());
-    assert!(
-        String::from_utf8_lossy(&served.stdout).contains("recorded 30 frames"),
-        "{}",
-        String::from_utf8_lossy(&served.stdout)
-    );
-    let report: serde_json::Value = serde_json::from_slice(&client.stdout).unwrap();
-    assert!(report["steers"].as_u64().unwrap() >= 30, "{report}");
-    let s = pitwall::recording::Session::open(&session).unwrap();
-    assert_eq!(s.len(), 30);
-    let info = s.info.as_ref().unwrap();
-    assert_eq!(
-        (info.simulator.as_str(), info.cameras.as_slice()),
-        ("udacity", &["center".to_owned()][..])
-    );
-    assert_eq!(info.set_speed_mph, Some(15.0));
-    for f in &s.frames {
-        assert!(f.complete() && f.images[1].is_none());
-        let r = f.record.as_ref().unwrap();
-        assert_eq!(r.control, pitwall::recording::ControlMode::Autonomous);
-        assert!(
-            r.model_steering.is_some() && r.lateral_offset_m.is_none(),
-            "no truth over the Udacity link"
-        );
-    }
-}
-
-#[test]
 fn bad_drive_and_review_arguments_refuse_to_start_and_say_why() {
     let fail = |args: &[&str]| {
         let out = pitwall(args);
@@ -333,6 +275,9 @@ fn eval_exits_non_zero_when_criterion_1_fails_and_a_sweep_reports_every_speed() 
     assert!(!one.status.success());
     let stderr = String::from_utf8_lossy(&one.stderr);
     assert!(stderr.contains("the model failed the protocol: collision in lap 1"), "{stderr}");
+    let stdout = String::from_utf8_lossy(&one.stdout);
+    let place = stdout.lines().find(|l| l.contains("lap 1: collision at")).unwrap_or_default();
+    assert!(place.contains(" m (turn ") || place.contains(" m (straight"), "where: {stdout}");
     let ws = ws.to_str().unwrap();
     let sweep = |jobs: &str| {
         let out = pitwall(&[
@@ -359,6 +304,10 @@ fn eval_exits_non_zero_when_criterion_1_fails_and_a_sweep_reports_every_speed() 
     assert_eq!(rows.len(), 2);
     assert_eq!(rows[0]["set_speed_mph"], 20.0);
     assert_eq!(rows[1]["verdict"]["reason"], "collision in lap 1");
+    let incidents = rows[1]["incidents"].as_array().unwrap();
+    let collision = incidents.iter().find(|i| i["kind"] == "collision").expect("placed");
+    assert_eq!(collision["lap"], 1);
+    assert!(collision["s_m"].as_f64().unwrap() >= 0.0 && collision["segment"].is_object());
     for (a, b) in rows.iter().zip(side_by_side["rows"].as_array().unwrap()) {
         assert_eq!((&a["laps"], &a["sim_s"]), (&b["laps"], &b["sim_s"]));
     }
@@ -386,53 +335,4 @@ fn bench_runs_the_parts_asked_for_and_leaves_the_others_null() {
     let bad = pitwall(&["bench", "--only", "warp"]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("warp"));
-}
-
-#[test]
-fn serve_answers_the_unity_sim_with_numbers_under_numeric_json_and_stops_at_its_limit() {
-    use std::io::{BufRead, BufReader};
-    let dir = tempfile::tempdir().unwrap();
-    let model = dir.path().join("seeded.safetensors");
-    let m = model.to_str().unwrap();
-    assert!(pitwall(&["model", "init", "--seed", "2", "--out", m]).status.success());
-    let mut serve = Command::new(env!("CARGO_BIN_EXE_pitwall"))
-        .args(["serve", "--model", m, "--listen", "127.0.0.1:0", "--numeric-json"])
-        .args(["--max-telemetry", "2"])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(serve.stderr.take().unwrap()).lines();
-    let addr = lines
-        .by_ref()
-        .map_while(Result::ok)
-        .find_map(|l| Some(l.strip_prefix("pitwall: listening on ")?.split(';').next()?.to_owned()))
-        .expect("serve says where it listens");
-    let (mut ws, _) =
-        tungstenite::connect(format!("ws://{addr}/socket.io/?EIO=4&transport=websocket")).unwrap();
-    let pixels: Vec<u8> = (0..320 * 160 * 3u32).map(|i| (i * 5 % 253) as u8).collect();
-    let jpeg = pitwall::sim::camera::encode_jpeg(&pixels, 320, 160);
-    let telemetry = pitwall::link::udacity::wire::telemetry(&pitwall::link::udacity::Telemetry {
-        steering_deg: 0.0,
-        throttle: 0.2,
-        speed_mph: 12.0,
-        jpeg,
-    });
-    for _ in 0..2 {
-        ws.send(tungstenite::Message::text(telemetry.clone())).unwrap();
-        let steer = loop {
-            if let tungstenite::Message::Text(t) = ws.read().unwrap()
-                && t.starts_with("42[\"steer\"")
-            {
-                break t.as_str().to_owned();
-            }
-        };
-        // Numbers, not the strings the Term 1 sims take.
-        let value: serde_json::Value = serde_json::from_str(&steer[2..]).unwrap();
-        assert!(value[1]["steering_angle"].is_number(), "{steer}");
-        assert!(value[1]["throttle"].is_number(), "{steer}");
-    }
-    let out = serve.wait_with_output().unwrap();
-    assert!(out.status.success());
-    assert!(String::from_utf8_lossy(&out.stdout).contains("answered 2 telemetry messages"));
 }

@@ -68,6 +68,7 @@ fn report(model: &str, mph: f64, pass: bool, alt: f64) -> EvalReport {
         sim_s: 500.0,
         wall_s: 20.0,
         interventions: None,
+        incidents: Vec::new(),
         laps,
     }
 }
@@ -173,4 +174,41 @@ fn a_sweep_with_its_speeds_side_by_side_gives_the_rows_of_one_speed_after_the_ot
         assert!(a.sim_s > 1.0, "the model drove: {a:?}");
     }
     assert_eq!(serial.max_stable_speed_mph, side_by_side.max_stable_speed_mph);
+}
+
+#[test]
+fn the_history_names_the_segments_where_evaluations_fail_most() {
+    use pitwall::sim::race::{Incident, IncidentKind};
+    use pitwall::sim::track::Segment;
+    let at = |kind, lap, s_m, segment| Incident { kind, lap, s_m, segment, t_s: 0.0 };
+    let dir = tempfile::tempdir().unwrap();
+    let mut first = report("models/a.safetensors", 50.0, false, 100.0);
+    first.incidents = vec![
+        at(IncidentKind::EdgeExcursion, 1, 300.0, Segment::Turn(1)),
+        at(IncidentKind::EdgeExcursion, 2, 1500.0, Segment::Turn(3)),
+        at(IncidentKind::Collision, 2, 1510.0, Segment::Turn(3)),
+    ];
+    let mut second = report("models/b.safetensors", 60.0, false, 95.0);
+    second.incidents = vec![
+        at(IncidentKind::EdgeExcursion, 1, 1490.0, Segment::Turn(3)),
+        at(IncidentKind::Collision, 1, 1505.0, Segment::Turn(3)),
+        at(IncidentKind::EdgeExcursion, 1, 900.0, Segment::Straight(Some(1))),
+    ];
+    for r in [&first, &second] {
+        record_eval(dir.path(), r).unwrap();
+    }
+    let (entries, warnings) = history::read(dir.path());
+    assert!(warnings.is_empty(), "{warnings:?}");
+    let rows = history::failing_segments(&entries);
+    let summary: Vec<(Segment, u32, u32, usize)> =
+        rows.iter().map(|r| (r.segment, r.collisions, r.edge_excursions, r.runs)).collect();
+    assert_eq!(
+        summary,
+        [
+            (Segment::Turn(3), 2, 2, 2),
+            (Segment::Turn(1), 0, 1, 1),
+            (Segment::Straight(Some(1)), 0, 1, 1),
+        ]
+    );
+    assert!(rows.iter().all(|r| r.track == "speedway"));
 }

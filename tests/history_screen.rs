@@ -76,6 +76,7 @@ fn evaluated(model: &str, mph: f64, pass: bool, alt_s: f64) -> EvalReport {
         sim_s: 500.0,
         wall_s: 20.0,
         interventions: None,
+        incidents: Vec::new(),
         laps,
     }
 }

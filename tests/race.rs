@@ -129,3 +129,52 @@ fn leaving_the_run_off_where_there_is_no_wall_is_a_collision() {
     assert_eq!(hit, Some(CollisionKind::OffCourse));
     assert!(sim.race().total_excursions() >= 1, "it crossed the edge line on the way");
 }
+
+/// Drives straight for three seconds, then steers full left until it leaves the track.
+struct IntoTheInfield;
+
+impl pitwall::sim::run::Driver for IntoTheInfield {
+    fn control(&mut self, sim: &Simulator, _: Option<&pitwall::sim::Frame>) -> Controls {
+        let steering = if sim.time() > 3.0 { 1.0 } else { 0.0 };
+        Controls { steering, throttle: 0.7, brake: 0.0 }
+    }
+}
+
+#[test]
+fn a_run_places_each_incident_on_the_lap_and_names_its_segment() {
+    use pitwall::sim::race::IncidentKind;
+    use pitwall::sim::run::{Pacing, RunOptions, run};
+    use std::ops::ControlFlow;
+
+    let track = Track::builtin("speedway").unwrap();
+    let options = RunOptions {
+        track: track.clone(),
+        sim: SimConfig { speed_cap_mph: 40.0, ..SimConfig::default() },
+        expert: pitwall::sim::expert::ExpertConfig::default(),
+        laps: 1,
+        cameras: pitwall::sim::simulator::CameraRequest::NONE,
+        pacing: Pacing::Headless,
+    };
+    // Where the car stood in the first frame after its collision: it is put back at rest where
+    // it left the track, so the frame shows the collision's place.
+    let mut collided_at = None;
+    let report = run(&options, &mut IntoTheInfield, |frame, _| {
+        let truth = frame.truth.expect("the built-in sim knows the truth");
+        if truth.collision {
+            collided_at = Some(truth.s);
+            return ControlFlow::Break(());
+        }
+        ControlFlow::Continue(())
+    });
+    let s = collided_at.expect("steering full left leaves the track");
+    let collisions: Vec<_> =
+        report.incidents.iter().filter(|i| i.kind == IncidentKind::Collision).collect();
+    assert_eq!(collisions.len(), 1, "{:?}", report.incidents);
+    let collision = collisions[0];
+    assert_eq!(collision.lap, 1);
+    assert!((collision.s_m - s).abs() < 0.5, "at {} m, the frame shows {s} m", collision.s_m);
+    assert_eq!(collision.segment, track.segment_at(s));
+    let first = &report.incidents[0];
+    assert_eq!(first.kind, IncidentKind::EdgeExcursion, "a wheel crosses the edge line first");
+    assert!(first.t_s < collision.t_s && first.s_m <= collision.s_m);
+}

@@ -111,3 +111,30 @@ fn impossible_tracks_name_the_field_and_the_problem() {
     let missing = Track::load(Path::new("/nonexistent/track.toml")).unwrap_err().to_string();
     assert!(missing.contains("/nonexistent/track.toml"), "{missing}");
 }
+
+#[test]
+fn segments_number_the_turns_along_the_lap_and_the_straights_after_them() {
+    use pitwall::sim::track::Segment;
+    for name in Track::builtin_names() {
+        let track = Track::builtin(name).unwrap();
+        let turns = track.turns();
+        assert!(
+            turns.windows(2).all(|w| w[0].from <= w[1].from),
+            "{name}: numbered in the order they start"
+        );
+        for (i, turn) in turns.iter().enumerate() {
+            let n = i as u32 + 1;
+            let mid = if turn.from <= turn.to {
+                0.5 * (turn.from + turn.to)
+            } else {
+                (turn.from + 1.0).rem_euclid(track.length())
+            };
+            assert_eq!(track.segment_at(mid), Segment::Turn(n), "{name} turn {n}");
+            let after = turn.to + 1.0;
+            if !turns.iter().any(|r| r.contains(after.rem_euclid(track.length()))) {
+                assert_eq!(track.segment_at(after), Segment::Straight(Some(n)), "{name} after {n}");
+                assert_eq!(track.segment_at(after).to_string(), format!("straight after turn {n}"));
+            }
+        }
+    }
+}

@@ -66,6 +66,7 @@ fn previous_eval() -> EvalReport {
         sim_s: 505.3,
         wall_s: 9.0,
         interventions: None,
+        incidents: Vec::new(),
     }
 }
 

@@ -118,6 +118,9 @@ pub(super) fn eval(args: &EvalArgs) -> anyhow::Result<()> {
             println!("{}", serde_json::to_string(&report)?);
         } else {
             println!("{HEADER}\n{}", row(&report));
+            for i in &report.incidents {
+                println!("  lap {}: {} at {:.0} m ({})", i.lap, i.kind.name(), i.s_m, i.segment);
+            }
         }
         return if report.verdict.pass {
             Ok(())
@@ -168,7 +171,11 @@ pub(super) fn show_history(args: &HistoryArgs) -> anyhow::Result<()> {
         crate::plot::write(&crate::eval::plot::figures(&table), path)?;
     }
     if args.json {
-        println!("{}", serde_json::json!({ "iterations": table, "entries": entries }));
+        let segments = history::failing_segments(&entries);
+        println!(
+            "{}",
+            serde_json::json!({ "iterations": table, "segments": segments, "entries": entries })
+        );
         return Ok(());
     }
     if table.is_empty() {
@@ -205,6 +212,17 @@ pub(super) fn show_history(args: &HistoryArgs) -> anyhow::Result<()> {
             i.evaluations,
             i.model
         )?;
+    }
+    let failing = history::failing_segments(&entries);
+    if !failing.is_empty() {
+        writeln!(out, "\nwhere the evaluations went wrong, most often first:")?;
+        for f in failing.iter().take(10) {
+            writeln!(
+                out,
+                "  {} {}: {} collisions, {} edge excursions, in {} of the runs",
+                f.track, f.segment, f.collisions, f.edge_excursions, f.runs
+            )?;
+        }
     }
     print!("{out}");
     Ok(())

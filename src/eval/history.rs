@@ -3,7 +3,7 @@
 //! revisions, with the settings), and how it drove, is on record. Each entry is one synced
 //! append; a torn last line (a kill mid-write) is skipped on reading.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write as _;
 use std::path::Path;
 
@@ -12,6 +12,8 @@ use crate::model::file::{SessionRef, TrainingInfo, read_meta};
 use crate::recording::Session;
 use crate::recording::clock::{self, Civil};
 use crate::recording::stats::SessionStats;
+use crate::sim::race::IncidentKind;
+use crate::sim::track::Segment;
 use crate::train::TrainReport;
 
 /// The log's file name in the workspace.
@@ -291,4 +293,49 @@ pub fn iterations(entries: &[Entry]) -> Vec<Iteration> {
             }
         })
         .collect()
+}
+
+/// How often evaluations went wrong in one segment of one track, over the workspace.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct SegmentFailures {
+    /// The track.
+    pub track: String,
+    /// The turn or straight.
+    pub segment: Segment,
+    /// Collisions there.
+    pub collisions: u32,
+    /// Edge excursions there.
+    pub edge_excursions: u32,
+    /// Evaluation runs with at least one incident there.
+    pub runs: usize,
+}
+
+/// The segments where the history's evaluations collided or left the lane, most collisions
+/// first (then most excursions).
+pub fn failing_segments(entries: &[Entry]) -> Vec<SegmentFailures> {
+    let mut tally: BTreeMap<(String, Segment), SegmentFailures> = BTreeMap::new();
+    for entry in entries {
+        let Entry::Eval { result, .. } = entry else { continue };
+        let mut seen = BTreeSet::new();
+        for incident in &result.incidents {
+            let key = (result.track.clone(), incident.segment);
+            let row = tally.entry(key.clone()).or_insert_with(|| SegmentFailures {
+                track: result.track.clone(),
+                segment: incident.segment,
+                collisions: 0,
+                edge_excursions: 0,
+                runs: 0,
+            });
+            match incident.kind {
+                IncidentKind::Collision => row.collisions += 1,
+                IncidentKind::EdgeExcursion => row.edge_excursions += 1,
+            }
+            if seen.insert(key) {
+                row.runs += 1;
+            }
+        }
+    }
+    let mut rows: Vec<SegmentFailures> = tally.into_values().collect();
+    rows.sort_by_key(|r| std::cmp::Reverse((r.collisions, r.edge_excursions)));
+    rows
 }

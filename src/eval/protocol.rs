@@ -12,7 +12,7 @@ use crate::model::file::Model;
 use crate::model::pilot::{ModelDriver, Policy};
 use crate::model::pilotnet::HeadKind;
 use crate::sim::expert::ExpertConfig;
-use crate::sim::race::LapRecord;
+use crate::sim::race::{Incident, LapRecord};
 use crate::sim::run::{Pacing, RunOptions, run};
 use crate::sim::simulator::{CameraRequest, SimConfig};
 use crate::sim::track::Track;
@@ -107,6 +107,9 @@ pub struct EvalReport {
     pub speed_cap_mph: f64,
     /// Completed laps.
     pub laps: Vec<LapRecord>,
+    /// Where each edge excursion and collision happened (lap, distance, turn or straight).
+    #[serde(default)]
+    pub incidents: Vec<Incident>,
     /// Criteria 1 and 3.
     pub verdict: Verdict,
     /// Criterion 2: average lap time over the completed laps.
@@ -183,6 +186,7 @@ pub fn evaluate(path: &Path, config: &EvalConfig) -> anyhow::Result<EvalReport> 
         wall_s: report.wall_s,
         interventions: None,
         laps: report.laps,
+        incidents: report.incidents,
         verdict,
     })
 }

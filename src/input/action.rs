@@ -49,6 +49,7 @@ actions! {
     SetSpeedUp = "set_speed_up", "Raise the model's set speed by 5 mph.";
     SetSpeedDown = "set_speed_down", "Lower the model's set speed by 5 mph.";
     Calibration = "calibration", "Show or hide the gamepad calibration view.";
+    TrackMap = "track_map", "Show or hide the track map: the car, and where things went wrong.";
     Evaluate = "evaluate", "Evaluate the model: 5 laps from the next crossing (again: abort).";
     OpenReview = "open_review", "Pick a session of the workspace and review it (the sim pauses).";
     ReviewFailure = "review_failure", "After a failed evaluation: review its recording at the failing frame.";
@@ -102,7 +103,7 @@ actions! {
     Diagnostics = "diagnostics", "Review: show or hide the dataset diagnostics.";
     LogOlder = "log_older", "Scroll the event log back.";
     LogNewer = "log_newer", "Scroll the event log forward, to the latest line.";
-    Dismiss = "dismiss", "Dismiss the evaluation verdict pinned above the event log.";
+    Dismiss = "dismiss", "Dismiss the evaluation verdict pinned above the event log (and the help or map).";
     Help = "help", "Show or hide this help.";
     Quit = "quit", "Quit (stops recording cleanly).";
 }

@@ -65,6 +65,7 @@ impl EmbeddedLink {
                 cameras: "center, left, right",
                 side_cameras: true,
                 lap_length_m: Some(config.track.length()),
+                map: Some(std::sync::Arc::new(crate::sim::track::TrackMap::of(&config.track))),
             }));
             SimThread::new(config, sink, pilot_tx).run(&rx);
         })?;
@@ -102,6 +103,8 @@ struct SimThread {
     paused: bool,
     all_cameras: bool,
     pending_laps: Vec<crate::sim::race::LapRecord>,
+    /// Edge excursions and collisions since the last frame.
+    pending_incidents: Vec<crate::sim::race::Incident>,
 }
 
 impl SimThread {
@@ -122,6 +125,7 @@ impl SimThread {
             paused: false,
             all_cameras: false,
             pending_laps: Vec::new(),
+            pending_incidents: Vec::new(),
         }
     }
 
@@ -173,6 +177,7 @@ impl SimThread {
         if let Some(lap) = events.lap {
             self.pending_laps.push(lap);
         }
+        self.pending_incidents.extend(self.sim.incidents(&events));
     }
 
     fn deliver(&mut self, frame: Frame, executed: Controls) {
@@ -192,6 +197,7 @@ impl SimThread {
             executed,
             by: self.by,
             laps: std::mem::take(&mut self.pending_laps),
+            incidents: std::mem::take(&mut self.pending_incidents),
             current_lap,
             input_latency_s: self.input_latency_s.take(),
         })));

@@ -18,7 +18,7 @@ pub mod unity;
 use std::path::PathBuf;
 
 use crate::model::pilot::Decision;
-use crate::sim::race::LapRecord;
+use crate::sim::race::{Incident, LapRecord};
 use crate::sim::{Controls, Frame};
 
 /// Who the link takes its commands from.
@@ -77,6 +77,8 @@ pub struct LinkInfo {
     pub side_cameras: bool,
     /// Length of a lap, metres, when the simulator knows the track.
     pub lap_length_m: Option<f64>,
+    /// The track's plan view, when the simulator knows the track.
+    pub map: Option<std::sync::Arc<crate::sim::track::TrackMap>>,
 }
 
 /// One frame as the link delivers it.
@@ -90,6 +92,9 @@ pub struct LinkFrame {
     pub by: DrivenBy,
     /// Laps completed since the previous frame.
     pub laps: Vec<LapRecord>,
+    /// Edge excursions and collisions since the previous frame, where they happened (the
+    /// built-in simulator's; the Unity sim reports none).
+    pub incidents: Vec<Incident>,
     /// The lap in progress, when the simulator knows it.
     pub current_lap: Option<LapRecord>,
     /// Key-to-simulator latency of the expert command that arrived since the previous frame,

@@ -72,6 +72,7 @@ impl UnityLink {
             cameras: "center only, no ground truth",
             side_cameras: false,
             lap_length_m: None,
+            map: None,
         }));
         let state = Arc::new(Mutex::new(State {
             by: DrivenBy::Expert,
@@ -214,6 +215,7 @@ fn respond(
         executed: controls,
         by,
         laps: Vec::new(),
+        incidents: Vec::new(),
         current_lap: None,
         input_latency_s: s.input_latency_s.take(),
     };

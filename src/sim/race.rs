@@ -6,7 +6,7 @@
 //! A car creeping back and forth over the line, or driving backwards, never gains a lap, and one
 //! that reverses over the line must first make that distance up.
 
-use super::track::{SideSign, Track, TrackPoint};
+use super::track::{Segment, SideSign, Track, TrackPoint};
 
 /// The result of one completed lap.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -27,6 +27,44 @@ impl LapRecord {
     /// No collision (criterion 1 for one lap).
     pub fn is_clean(&self) -> bool {
         self.collisions == 0
+    }
+}
+
+/// What went wrong, where: an edge excursion starting or a collision, at the physics step it
+/// happened.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Incident {
+    /// What happened.
+    pub kind: IncidentKind,
+    /// The lap it happened in, from 1.
+    pub lap: u32,
+    /// Distance along the lap, metres.
+    pub s_m: f64,
+    /// The turn or straight.
+    pub segment: Segment,
+    /// Simulation time, seconds.
+    pub t_s: f64,
+}
+
+/// The kinds of [`Incident`].
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum IncidentKind {
+    /// A wheel went beyond an edge line (criterion 3).
+    EdgeExcursion,
+    /// The car hit a wall or left the run-off (criterion 1).
+    Collision,
+}
+
+impl IncidentKind {
+    /// "edge excursion" or "collision".
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::EdgeExcursion => "edge excursion",
+            Self::Collision => "collision",
+        }
     }
 }
 

@@ -11,7 +11,7 @@ use super::car::MPS_PER_MPH;
 use super::controls::{Controls, Frame};
 use super::encoder::FrameEncoder;
 use super::expert::{Expert, ExpertConfig};
-use super::race::LapRecord;
+use super::race::{Incident, LapRecord};
 use super::simulator::{CameraRequest, SimConfig, Simulator};
 use super::track::Track;
 
@@ -48,6 +48,8 @@ pub struct RunReport {
     pub track: String,
     /// Completed laps.
     pub laps: Vec<LapRecord>,
+    /// Every edge excursion and collision, where it happened.
+    pub incidents: Vec<Incident>,
     /// Top speed over the run.
     pub max_speed_mph: f64,
     /// Simulated time.
@@ -119,6 +121,7 @@ pub fn run(
     let started = Instant::now();
     let mut frames = 0;
     let mut max_speed: f64 = 0.0;
+    let mut incidents = Vec::new();
     let stopped = Cell::new(false);
     let mut deliver = |f: Frame, command: Controls| {
         if !stopped.get() && on_frame(&f, command).is_break() {
@@ -154,7 +157,8 @@ pub fn run(
                 }
             }
         }
-        sim.step(controls);
+        let events = sim.step(controls);
+        incidents.extend(sim.incidents(&events));
         max_speed = max_speed.max(sim.car().state.speed / MPS_PER_MPH);
     }
     if let Some(encoder) = encoder {
@@ -163,6 +167,7 @@ pub fn run(
     RunReport {
         track: options.track.name.clone(),
         laps: sim.race().laps().to_vec(),
+        incidents,
         max_speed_mph: max_speed,
         sim_s: sim.time(),
         wall_s: started.elapsed().as_secs_f64(),

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use super::camera::{CameraId, Pose, Renderer};
 use super::car::{Car, CarParams, MPS_PER_MPH};
 use super::controls::{Cameras, Controls, Frame, Truth};
-use super::race::{Footprint, RaceControl, RaceEvents};
+use super::race::{Footprint, Incident, IncidentKind, RaceControl, RaceEvents};
 use super::track::{Track, TrackPoint};
 
 /// How a simulator is set up.
@@ -139,6 +139,19 @@ impl Simulator {
             self.place(s, 0.0, 0.0);
         }
         events
+    }
+
+    /// The incidents `events` (what the last [`step`](Self::step) returned) report, placed
+    /// where the car is now (after a collision: where it left the track).
+    pub fn incidents(&self, events: &RaceEvents) -> impl Iterator<Item = Incident> + use<> {
+        let kinds = [
+            events.excursion_started.then_some(IncidentKind::EdgeExcursion),
+            events.collision.map(|_| IncidentKind::Collision),
+        ];
+        let s = self.at.s;
+        let (lap, segment, t_s) =
+            (self.race.laps().len() as u32 + 1, self.track.segment_at(s), self.time());
+        kinds.into_iter().flatten().map(move |kind| Incident { kind, lap, s_m: s, segment, t_s })
     }
 
     fn footprint(&self) -> Footprint {

@@ -127,6 +127,10 @@ pub struct App {
     pub help_scroll: usize,
     /// Calibration view shown.
     pub show_calibration: bool,
+    /// Track map shown.
+    pub show_map: bool,
+    /// The latest edge excursions and collisions, oldest first, for the map's marks.
+    pub incidents: VecDeque<crate::sim::race::Incident>,
     /// The intervention in progress while recording: its number and its first frame.
     pub(super) intervention_from: Option<(u32, usize)>,
     /// A live evaluation in progress.
@@ -142,6 +146,9 @@ pub struct App {
     /// Set when the app should exit.
     pub quitting: bool,
 }
+
+/// Incidents the map keeps marks for.
+pub const MAP_INCIDENTS: usize = 100;
 
 /// The most recent seconds that "discard" removes.
 pub const DISCARD_S: f64 = 10.0;
@@ -173,6 +180,8 @@ impl App {
             show_help: false,
             help_scroll: 0,
             show_calibration: false,
+            show_map: false,
+            incidents: VecDeque::new(),
             train: TrainScreen::default(),
             evaluation: None,
             failed_eval: None,

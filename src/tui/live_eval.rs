@@ -2,6 +2,7 @@
 //! drive screen, and where it is, for the header badge and the lap panel. The drive screen's
 //! `evaluate` action runs it (see `tui::drive::evaluation`).
 
+use crate::sim::race::Incident;
 use crate::tui::control::Mode;
 
 /// Laps the live evaluation drives (the method's protocol).
@@ -28,6 +29,8 @@ pub struct LiveEval {
     pub failure_frame: Option<u64>,
     /// Who drove before: the car goes back to them at the end.
     pub driver_before: Mode,
+    /// Edge excursions and collisions since timing started, laps counted from the first.
+    pub incidents: Vec<Incident>,
 }
 
 /// Where a live evaluation is, for the header badge and the lap panel.

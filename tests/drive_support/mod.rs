@@ -38,6 +38,7 @@ pub fn app() -> App {
             cameras: "center, left, right",
             side_cameras: true,
             lap_length_m: Some(2400.0),
+            map: None,
         })),
     );
     app.update(0.0, Event::Input(Input::KeyboardEnhancement(false)));
@@ -74,6 +75,7 @@ pub fn sim_frame(seconds: f64, by: DrivenBy, executed: Controls) -> LinkFrame {
         executed,
         by,
         laps: Vec::new(),
+        incidents: Vec::new(),
         current_lap: Some(*sim.race().current_lap()),
         input_latency_s: Some(0.0021),
     }

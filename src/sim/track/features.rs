@@ -3,6 +3,40 @@
 
 use super::centerline::Centerline;
 
+/// A stretch of the lap by what it is: a numbered turn, or the straight after one. Turns are
+/// numbered from 1 in the order they start along the lap from the start/finish line.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Segment {
+    /// Turn N.
+    Turn(u32),
+    /// The straight after turn N (`None`: before the first turn, or a track without turns).
+    Straight(Option<u32>),
+}
+
+impl std::fmt::Display for Segment {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Turn(n) => write!(f, "turn {n}"),
+            Self::Straight(Some(n)) => write!(f, "straight after turn {n}"),
+            Self::Straight(None) => f.write_str("straight"),
+        }
+    }
+}
+
+/// The segment at `s` given the lap's turns in numbering order.
+pub(super) fn segment_at(turns: &[LapRange], s: f64) -> Segment {
+    if let Some(i) = turns.iter().position(|r| r.contains(s)) {
+        return Segment::Turn(i as u32 + 1);
+    }
+    // The last turn that started before `s`; before the first one, the lap's last turn (the
+    // straight through the start/finish line follows it).
+    let before = turns.iter().rposition(|r| r.from <= s).or(turns.len().checked_sub(1));
+    Segment::Straight(before.map(|i| i as u32 + 1))
+}
+
 /// A side of the road, resolved: `+1.0` is left of the driving direction, `-1.0` right.
 pub type SideSign = f64;
 

@@ -8,6 +8,7 @@
 pub mod centerline;
 mod features;
 pub mod field;
+mod map;
 mod profile;
 mod scenery;
 pub mod spec;
@@ -16,9 +17,10 @@ use std::path::Path;
 use std::sync::{Arc, OnceLock};
 
 pub use centerline::{Centerline, TrackPoint};
-use features::turn_ranges;
-pub use features::{Curb, LapRange, ObjectKind, SceneryObject, SideSign, Wall};
+pub use features::{Curb, LapRange, ObjectKind, SceneryObject, Segment, SideSign, Wall};
+use features::{segment_at, turn_ranges};
 pub use field::TrackField;
+pub use map::TrackMap;
 use profile::build_profile;
 pub use profile::{Profile, SideProfile};
 use spec::{SideRangeSpec, SideSpec, TrackSpec};
@@ -99,6 +101,8 @@ pub struct Track {
     pub objects: Vec<SceneryObject>,
     /// Walls, curbs and water per metre of lap, for O(1) lookups.
     profile: Vec<Profile>,
+    /// The turns, in numbering order.
+    turns: Vec<LapRange>,
     field: OnceLock<TrackField>,
 }
 
@@ -320,8 +324,15 @@ impl Track {
             water,
             objects: Vec::new(),
             profile: Vec::new(),
+            turns: Vec::new(),
             field: OnceLock::new(),
         };
+        let mut turns: Vec<LapRange> = turn_ranges(&track.line, 1.0 / 600.0, 30f64.to_radians())
+            .into_iter()
+            .map(|(_, r)| r)
+            .collect();
+        turns.sort_by(|a, b| a.from.total_cmp(&b.from));
+        track.turns = turns;
         track.profile = build_profile(track.length(), &track.walls, &track.curbs, &track.water);
         track.objects = scenery::place(&track, &spec.scenery);
         Ok(track)
@@ -338,11 +349,14 @@ impl Track {
     }
 
     /// The turns: stretches of more than 30 degrees of heading change with radius under 600 m.
+    /// They are numbered from 1 in the order they start along the lap.
     pub fn turns(&self) -> Vec<LapRange> {
-        turn_ranges(&self.line, 1.0 / 600.0, 30f64.to_radians())
-            .into_iter()
-            .map(|(_, r)| r)
-            .collect()
+        self.turns.clone()
+    }
+
+    /// The turn or straight at `s` along the lap.
+    pub fn segment_at(&self, s: f64) -> Segment {
+        segment_at(&self.turns, s.rem_euclid(self.length()))
     }
 
     /// Centre of lane `lane` (0 = leftmost) as a lateral offset.

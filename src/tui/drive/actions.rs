@@ -88,6 +88,12 @@ impl App {
                 out.push(Command::Link(LinkCommand::SetSpeed(self.set_speed_mph)));
             }
             Action::Calibration => self.show_calibration = !self.show_calibration,
+            Action::TrackMap if self.link.as_ref().is_some_and(|l| l.map.is_some()) => {
+                self.show_map = !self.show_map;
+            }
+            Action::TrackMap => {
+                self.say("this simulator draws no track map (the Unity sim keeps its track)");
+            }
             Action::Evaluate => self.toggle_evaluation(t, out),
             Action::OpenReview => {
                 if matches!(self.recording, Recording::Off) {
@@ -145,6 +151,7 @@ impl App {
             Action::Dismiss => {
                 self.log.verdict = None;
                 self.show_help = false;
+                self.show_map = false;
             }
             _ => {}
         }

@@ -11,6 +11,7 @@
 
 use crate::eval::{EvalReport, LapSummary, judge};
 use crate::link::LinkFrame;
+use crate::sim::race::Incident;
 use crate::tui::app::{App, ModelState, Recording};
 use crate::tui::command::Command;
 use crate::tui::control::Mode;
@@ -70,6 +71,7 @@ impl App {
             frames: 0,
             started_t: t,
             driver_before,
+            incidents: Vec::new(),
         });
         self.say(format!(
             "evaluating: {LAPS} laps from the next start/finish crossing; press again to abort"
@@ -94,6 +96,8 @@ impl App {
         };
         e.offset_sum += truth.lateral_offset_m.abs();
         e.frames += 1;
+        let lap = (completed - first) as u32 + 1;
+        e.incidents.extend(frame.incidents.iter().map(|i| Incident { lap, ..*i }));
         if truth.collision {
             e.collision_lap = Some((completed - first) as u32 + 1);
             // The frame was recorded just before this: the recording's last.
@@ -145,6 +149,7 @@ impl App {
             wall_s: t - e.started_t,
             interventions: Some(interventions),
             laps,
+            incidents: e.incidents.clone(),
             verdict,
         };
         out.push(Command::RecordEval(Box::new(report)));

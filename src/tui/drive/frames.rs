@@ -69,6 +69,12 @@ impl App {
             self.timing.frames.pop_front();
         }
         self.timing.frames_received += 1;
+        for incident in &frame.incidents {
+            if self.incidents.len() == crate::tui::app::MAP_INCIDENTS {
+                self.incidents.pop_front();
+            }
+            self.incidents.push_back(*incident);
+        }
         if let Some(latency) = frame.input_latency_s {
             self.timing.input_latency_s = Some(latency);
             crate::tui::timing::push_sample(&mut self.timing.input_latency_samples, latency);

@@ -56,6 +56,8 @@ pub fn render(app: &App, camera: &mut CameraPane, area: Rect, buf: &mut Buffer) 
         super::overlays::help(app, area, buf);
     } else if app.show_calibration {
         super::overlays::calibration(app, area, buf);
+    } else if app.show_map {
+        super::map::render(app, area, buf);
     }
 }
 
