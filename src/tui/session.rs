@@ -62,12 +62,13 @@ pub struct DriveOptions {
 mod recording;
 mod review;
 pub(crate) mod runner;
+mod trace;
 mod training;
 pub mod workspace_reader;
 
 pub use review::{ReviewOptions, review, run_review};
-pub use runner::{Drawn, TickSeen, Trace};
 use runner::{Loop, Parts};
+pub use trace::{Drawn, TickSeen, Trace};
 
 /// Runs the drive screen until the user quits.
 pub fn run(options: &DriveOptions) -> anyhow::Result<()> {

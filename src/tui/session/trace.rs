@@ -1,0 +1,77 @@
+//! What the loop records when asked to, for tests and benchmarks: keys, review draws, each
+//! tick's lag, each redraw's time, each frame's key-to-simulator latency, and the frames the
+//! recorder could not take.
+
+/// What the loop did, for tests and benchmarks: when keys arrived, what each review draw
+/// showed, how late each tick was handled, how long each redraw took, the key-to-simulator
+/// latency each frame reported, and the frames the recorder could not take.
+#[derive(Debug, Clone)]
+pub struct Trace {
+    /// Record keys, review draws and ticks too (a long run leaves them out: ticks come 100 a
+    /// second, and the trace would grow the memory it is there to watch).
+    pub every_event: bool,
+    /// Stamps of key events, seconds.
+    pub keys: Vec<f64>,
+    /// One entry per draw of the review screen.
+    pub draws: Vec<Drawn>,
+    /// One entry per tick handled.
+    pub ticks: Vec<TickSeen>,
+    /// Every redraw: when it finished and how long it took, seconds.
+    pub redraws: Vec<(f64, f64)>,
+    /// Every frame that reported a key-to-simulator latency: its stamp and the latency, seconds.
+    pub key_to_sim: Vec<(f64, f64)>,
+    /// Frames the recorder was too far behind to take.
+    pub frames_not_recorded: u64,
+}
+
+impl Default for Trace {
+    fn default() -> Self {
+        Self::with_events(true)
+    }
+}
+
+impl Trace {
+    /// Timings only, with room for `seconds` of them: what a long run records.
+    pub fn timings_for(seconds: f64) -> Self {
+        let draws = (seconds.max(0.0) * 31.0) as usize;
+        Self {
+            redraws: Vec::with_capacity(draws),
+            key_to_sim: Vec::with_capacity(draws / 3),
+            ..Self::with_events(false)
+        }
+    }
+
+    fn with_events(every_event: bool) -> Self {
+        Self {
+            every_event,
+            keys: Vec::new(),
+            draws: Vec::new(),
+            ticks: Vec::new(),
+            redraws: Vec::new(),
+            key_to_sim: Vec::new(),
+            frames_not_recorded: 0,
+        }
+    }
+}
+
+/// One draw of the review screen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Drawn {
+    /// When the draw finished, seconds on the events' clock.
+    pub t: f64,
+    /// The frame on screen.
+    pub cursor: usize,
+    /// Whether its center image was decoded (not "loading…").
+    pub image: bool,
+}
+
+/// One tick, as the loop handled it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickSeen {
+    /// Its stamp, seconds.
+    pub t: f64,
+    /// Seconds from its stamp to its handling: a backlog shows here.
+    pub lag_s: f64,
+    /// The screen on show.
+    pub screen: &'static str,
+}
