@@ -260,7 +260,10 @@ fn train_from_the_drive_screen_and_load_the_model_in_a_real_terminal() {
     let wait = Duration::from_secs(30);
     tmux.wait_for("the drive screen", wait, |p| p.contains("built-in speedway"));
     tmux.keys(&["t"]);
-    let pane = tmux.wait_for("the train screen", wait, |p| p.contains("│ train │"));
+    // The workspace thread lists the sessions just after the screen opens.
+    let pane = tmux.wait_for("the train screen's sessions", wait, |p| {
+        p.contains("│ train │") && !p.contains("reading the workspace")
+    });
     assert!(pane.contains("[x] s1") && pane.contains("40 frames"), "{pane}");
     // 10 -> 5 -> 3 -> 2 -> 1 epochs.
     tmux.keys(&["-", "-", "-", "-"]);

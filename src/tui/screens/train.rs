@@ -95,12 +95,13 @@ fn render_sessions(app: &App, area: Rect, buf: &mut Buffer) {
     let block = theme::panel("sessions");
     let inner = block.inner(area);
     block.render(area, buf);
-    if screen.sessions.is_empty() {
-        Paragraph::new(Line::styled(
-            "no sessions in the workspace: record one with r",
-            theme::WARN,
-        ))
-        .render(inner, buf);
+    if screen.reading || screen.sessions.is_empty() {
+        let line = if screen.reading {
+            Line::styled("reading the workspace...", theme::LABEL)
+        } else {
+            Line::styled("no sessions in the workspace: record one with r", theme::WARN)
+        };
+        Paragraph::new(line).render(inner, buf);
         return;
     }
     let rows = usize::from(inner.height);

@@ -29,6 +29,7 @@ impl App {
             return;
         }
         self.screen = Screen::Train;
+        self.train.reading = true;
         out.push(Command::Link(LinkCommand::Pause(true)));
         out.push(Command::OpenTrain { model: self.model.as_ref().map(|m| m.path.to_string()) });
     }

@@ -222,6 +222,8 @@ pub enum Comparison {
 pub struct TrainScreen {
     /// The workspace's sessions, newest first.
     pub sessions: Vec<SessionSummary>,
+    /// The workspace thread is reading the sessions (the screen just opened).
+    pub reading: bool,
     /// Which are chosen.
     pub chosen: Vec<bool>,
     /// The highlighted one.
@@ -245,6 +247,7 @@ impl Default for TrainScreen {
     fn default() -> Self {
         Self {
             sessions: Vec::new(),
+            reading: false,
             chosen: Vec::new(),
             cursor: 0,
             stage: Stage::Steering,
@@ -260,6 +263,7 @@ impl TrainScreen {
     /// Lists `sessions`, keeping the choices of those still there; the newest is chosen when
     /// nothing was.
     pub fn set_sessions(&mut self, sessions: Vec<SessionSummary>) {
+        self.reading = false;
         let chosen: Vec<bool> = sessions
             .iter()
             .map(|s| {
