@@ -103,27 +103,15 @@ fn drive_record_and_quit_in_a_real_terminal() {
 /// renderer's pool and the gamepad's threads start shortly after the first frame).
 fn settled_threads_of(pid: &str) -> Vec<String> {
     let deadline = Instant::now() + Duration::from_secs(10);
-    let mut last = threads_of(pid);
+    let mut last = common::thread_names(pid);
     loop {
         std::thread::sleep(Duration::from_millis(300));
-        let now = threads_of(pid);
+        let now = common::thread_names(pid);
         if now == last || Instant::now() > deadline {
             return now;
         }
         last = now;
     }
-}
-
-/// The names of the threads of process `pid`, sorted.
-fn threads_of(pid: &str) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(format!("/proc/{pid}/task"))
-        .unwrap_or_else(|e| panic!("/proc/{pid}/task: {e}"))
-        .flatten()
-        .filter_map(|task| std::fs::read_to_string(task.path().join("comm")).ok())
-        .map(|name| name.trim().to_owned())
-        .collect();
-    names.sort();
-    names
 }
 
 /// Review opened from the drive screen is a screen of the same loop: the threads of the drive

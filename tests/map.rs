@@ -14,18 +14,7 @@ fn mapped_app() -> App {
     let mut app = app();
     let track = Track::builtin("speedway").unwrap();
     let map = std::sync::Arc::new(TrackMap::of(&track));
-    app.update(
-        0.1,
-        Event::Link(LinkEvent::Ready(LinkInfo {
-            name: "built-in speedway".into(),
-            truth: true,
-            controls_sim: true,
-            cameras: "center, left, right",
-            side_cameras: true,
-            lap_length_m: Some(track.length()),
-            map: Some(map),
-        })),
-    );
+    app.update(0.1, Event::Link(LinkEvent::Ready(speedway_info(track.length(), Some(map)))));
     let mut frame = sim_frame(4.0, DrivenBy::Expert, Controls::default());
     let at =
         |kind, s_m: f64| Incident { kind, lap: 1, s_m, segment: track.segment_at(s_m), t_s: 1.0 };

@@ -15,56 +15,34 @@ use pitwall::sim::track::Track;
 use pitwall::tui::event::{Event, EventSender, Input};
 use pitwall::tui::screen::Screen;
 use pitwall::tui::session::drive_traced;
-use pitwall::tui::widgets::camera::{CameraPane, Graphics};
-use pitwall::tui::{DriveOptions, Inputs, SimChoice, Trace};
+use pitwall::tui::widgets::camera::CameraPane;
+use pitwall::tui::{DriveOptions, Inputs, Trace};
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 
 /// When the threads were listed, and their names.
 type Snapshot = (&'static str, Vec<String>);
 
-/// The names of this process's threads, sorted.
-fn threads() -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir("/proc/self/task")
-        .expect("Linux has /proc/self/task")
-        .flatten()
-        .filter_map(|task| std::fs::read_to_string(task.path().join("comm")).ok())
-        .map(|name| name.trim().to_owned())
-        .collect();
-    names.sort();
-    names
-}
-
 #[test]
 fn review_opens_in_the_drive_loop_and_leaves_its_threads_and_ticks_as_they_were() {
     let workspace = tempfile::tempdir().unwrap();
     common::write_session(&workspace.path().join("20261221T100000Z_speedway"), 60);
-    let options = DriveOptions {
-        sim: SimChoice::Builtin,
-        track: "speedway".into(),
-        listen: ([127, 0, 0, 1], 0).into(),
-        model: None,
-        max_speed_mph: 30.0,
-        set_speed_mph: 25.0,
-        workspace: workspace.path().to_owned(),
-        keymap: None,
-        graphics: Graphics::Halfblocks,
-    };
+    let options = DriveOptions::builtin("speedway", workspace.path().to_owned());
     let seen: Arc<Mutex<Vec<Snapshot>>> = Arc::default();
     let record = seen.clone();
     let script = Box::new(move |events: EventSender| {
         let key = |c| Event::Input(Input::Key(KeyEvent::new(c, KeyModifiers::NONE)));
         let pause = |s| std::thread::sleep(Duration::from_secs_f64(s));
         pause(1.0);
-        record.lock().unwrap().push(("before", threads()));
+        record.lock().unwrap().push(("before", common::thread_names("self")));
         events.send(key(KeyCode::Tab));
         pause(0.5);
         events.send(key(KeyCode::Enter));
         pause(2.0);
-        record.lock().unwrap().push(("during", threads()));
+        record.lock().unwrap().push(("during", common::thread_names("self")));
         events.send(key(KeyCode::Char('q')));
         pause(1.0);
-        record.lock().unwrap().push(("after", threads()));
+        record.lock().unwrap().push(("after", common::thread_names("self")));
         events.send(key(KeyCode::Char('q')));
     });
     let track = Track::builtin("speedway").unwrap();

@@ -15,9 +15,10 @@ use ratatui::backend::TestBackend;
 
 use crate::input::Keymap;
 use crate::sim::track::Track;
-use crate::tui::event::{Event, Input};
-use crate::tui::widgets::camera::{CameraPane, Graphics};
-use crate::tui::{DriveOptions, Inputs, SimChoice, drive};
+use crate::tui::event::{Event, EventSender, Input};
+use crate::tui::session::drive_traced;
+use crate::tui::widgets::camera::CameraPane;
+use crate::tui::{App, DriveOptions, Inputs, Trace};
 
 /// What [`measure`] found.
 #[derive(Debug, Clone, Copy)]
@@ -36,6 +37,27 @@ pub struct DriveBench {
     pub frames_per_s: f64,
 }
 
+/// Runs the drive screen's real loop on `options` into a test buffer of `size`, with `script`
+/// playing the user, until the script quits; `trace`, when given, records what the loop did.
+pub(super) fn drive_scripted(
+    options: &DriveOptions,
+    (width, height): (u16, u16),
+    script: Box<dyn FnOnce(EventSender) + Send>,
+    trace: Option<&mut Trace>,
+) -> anyhow::Result<App> {
+    let track = Track::resolve(&options.track)?;
+    let mut terminal = Terminal::new(TestBackend::new(width, height))?;
+    drive_traced(
+        &mut terminal,
+        options,
+        Keymap::default_keymap(),
+        &track,
+        CameraPane::halfblocks(),
+        Inputs::Scripted(script),
+        trace,
+    )
+}
+
 /// User plus system CPU seconds of this process (Linux), from /proc/self/stat.
 fn cpu_seconds() -> Option<f64> {
     let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
@@ -48,20 +70,8 @@ fn cpu_seconds() -> Option<f64> {
 pub fn measure(seconds: f64) -> Option<DriveBench> {
     let workspace =
         std::env::temp_dir().join(format!("pitwall-bench-drive-{}", std::process::id()));
-    let options = DriveOptions {
-        sim: SimChoice::Builtin,
-        track: "speedway".into(),
-        listen: ([127, 0, 0, 1], 0).into(),
-        model: None,
-        max_speed_mph: 30.0,
-        set_speed_mph: 25.0,
-        workspace: workspace.clone(),
-        keymap: None,
-        graphics: Graphics::Halfblocks,
-    };
-    let track = Track::builtin("speedway").ok()?;
-    let mut terminal = Terminal::new(TestBackend::new(80, 24)).ok()?;
-    let script = Box::new(move |events: crate::tui::event::EventSender| {
+    let options = DriveOptions::builtin("speedway", workspace.clone());
+    let script = Box::new(move |events: EventSender| {
         let key = |c| Event::Input(Input::Key(KeyEvent::new(c, KeyModifiers::NONE)));
         events.send(key(KeyCode::Char('r')));
         let end = Instant::now() + Duration::from_secs_f64(seconds);
@@ -76,14 +86,7 @@ pub fn measure(seconds: f64) -> Option<DriveBench> {
     });
     let cpu_before = cpu_seconds();
     let started = Instant::now();
-    let app = drive(
-        &mut terminal,
-        &options,
-        Keymap::default_keymap(),
-        &track,
-        CameraPane::halfblocks(),
-        Inputs::Scripted(script),
-    );
+    let app = drive_scripted(&options, (80, 24), script, None);
     let wall = started.elapsed().as_secs_f64();
     let cpu = cpu_seconds().zip(cpu_before).map_or(f64::NAN, |(a, b)| 100.0 * (a - b) / wall);
     let _ = std::fs::remove_dir_all(&workspace);

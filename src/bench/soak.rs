@@ -11,16 +11,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
-use ratatui::Terminal;
-use ratatui::backend::TestBackend;
 
-use crate::input::Keymap;
 use crate::model::{Model, ModelMeta, PilotNet};
-use crate::sim::track::Track;
 use crate::tui::event::{Event, EventSender, Input};
-use crate::tui::session::drive_traced;
-use crate::tui::widgets::camera::{CameraPane, Graphics};
-use crate::tui::{DriveOptions, Inputs, SimChoice, Trace};
+use crate::tui::{DriveOptions, Trace};
 
 /// One minute of the run.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -111,31 +105,15 @@ pub fn run(seconds: f64) -> anyhow::Result<SoakReport> {
     let (varmap, _) = PilotNet::seeded(11).context("a seeded PilotNet")?;
     Model::from_varmap(&varmap, ModelMeta::untrained())?.save(&model)?;
     let options = DriveOptions {
-        sim: SimChoice::Builtin,
-        track: "speedway".into(),
-        listen: ([127, 0, 0, 1], 0).into(),
         model: Some(model),
-        max_speed_mph: 30.0,
         set_speed_mph: 20.0,
-        workspace: workspace.0.clone(),
-        keymap: None,
-        graphics: Graphics::Halfblocks,
+        ..DriveOptions::builtin("speedway", workspace.0.clone())
     };
     let rss: Arc<Mutex<Vec<f64>>> = Arc::default();
     let sampled = rss.clone();
     let script = Box::new(move |events: EventSender| expert(&events, seconds, &sampled));
-    let track = Track::builtin("speedway")?;
-    let mut terminal = Terminal::new(TestBackend::new(100, 30))?;
     let mut trace = Trace::timings_for(seconds);
-    let app = drive_traced(
-        &mut terminal,
-        &options,
-        Keymap::default_keymap(),
-        &track,
-        CameraPane::halfblocks(),
-        Inputs::Scripted(script),
-        Some(&mut trace),
-    )?;
+    let app = super::drive::drive_scripted(&options, (100, 30), script, Some(&mut trace))?;
     let session = recorded_session(&workspace.0)?;
     let rss = rss.lock().map_err(|_| anyhow::anyhow!("the script thread panicked"))?.clone();
     let minutes = per_minute(&trace, &rss);
@@ -201,8 +179,8 @@ fn recorded_session(workspace: &std::path::Path) -> anyhow::Result<PathBuf> {
 }
 
 fn per_minute(trace: &Trace, rss: &[f64]) -> Vec<SoakMinute> {
-    let p99 = |samples: Vec<f64>| {
-        (!samples.is_empty()).then(|| super::percentile(&mut samples.clone(), 0.99) * 1e3)
+    let p99 = |mut samples: Vec<f64>| {
+        (!samples.is_empty()).then(|| super::percentile(&mut samples, 0.99) * 1e3)
     };
     let in_minute = |samples: &[(f64, f64)], m: usize| -> Vec<f64> {
         let (from, to) = (m as f64 * 60.0, (m + 1) as f64 * 60.0);

@@ -59,6 +59,25 @@ pub struct DriveOptions {
     pub graphics: Graphics,
 }
 
+impl DriveOptions {
+    /// The built-in simulator on `track`, recording into `workspace`, with the command line's
+    /// defaults otherwise (30 mph cap, 25 mph set speed, no model, the default keymap, half
+    /// blocks): what the benchmarks and tests drive.
+    pub fn builtin(track: &str, workspace: PathBuf) -> Self {
+        Self {
+            sim: SimChoice::Builtin,
+            track: track.into(),
+            listen: ([127, 0, 0, 1], 4567).into(),
+            model: None,
+            max_speed_mph: 30.0,
+            set_speed_mph: 25.0,
+            workspace,
+            keymap: None,
+            graphics: Graphics::Halfblocks,
+        }
+    }
+}
+
 mod recording;
 mod review;
 pub(crate) mod runner;

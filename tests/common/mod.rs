@@ -91,3 +91,16 @@ pub fn skip_or_fail(why: &str) {
     assert!(std::env::var("CI").as_deref() != Ok("true"), "{why} (under CI=true this fails)");
     let _ = writeln!(std::io::stderr(), "SKIPPED: {why}");
 }
+
+/// The names of the threads of process `pid` (`"self"`: this one), sorted, from
+/// `/proc/PID/task/*/comm`.
+pub fn thread_names(pid: &str) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(format!("/proc/{pid}/task"))
+        .unwrap_or_else(|e| panic!("/proc/{pid}/task: {e}"))
+        .flatten()
+        .filter_map(|task| std::fs::read_to_string(task.path().join("comm")).ok())
+        .map(|name| name.trim().to_owned())
+        .collect();
+    names.sort();
+    names
+}

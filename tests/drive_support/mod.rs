@@ -27,20 +27,25 @@ pub use pitwall::tui::{App, Command};
 pub use ratatui::Terminal;
 pub use ratatui::backend::TestBackend;
 
+/// What the built-in simulator says of itself on the speedway, with this lap length and map.
+pub fn speedway_info(
+    lap_length_m: f64,
+    map: Option<std::sync::Arc<pitwall::sim::track::TrackMap>>,
+) -> LinkInfo {
+    LinkInfo {
+        name: "built-in speedway".into(),
+        truth: true,
+        controls_sim: true,
+        cameras: "center, left, right",
+        side_cameras: true,
+        lap_length_m: Some(lap_length_m),
+        map,
+    }
+}
+
 pub fn app() -> App {
     let mut app = App::new(Keymap::default_keymap(), 30.0, 25.0);
-    app.update(
-        0.0,
-        Event::Link(LinkEvent::Ready(LinkInfo {
-            name: "built-in speedway".into(),
-            truth: true,
-            controls_sim: true,
-            cameras: "center, left, right",
-            side_cameras: true,
-            lap_length_m: Some(2400.0),
-            map: None,
-        })),
-    );
+    app.update(0.0, Event::Link(LinkEvent::Ready(speedway_info(2400.0, None))));
     app.update(0.0, Event::Input(Input::KeyboardEnhancement(false)));
     app
 }

@@ -14,12 +14,13 @@ pub struct TrackMap {
     pub name: String,
     /// The lap's length, metres.
     pub length_m: f64,
-    /// The centerline, one point every [`STEP_M`] metres from the start/finish line.
-    pub center: Vec<[f64; 2]>,
+    /// The centerline, one `(x, y)` every [`STEP_M`] metres from the start/finish line (pairs,
+    /// as a plotting canvas takes them).
+    pub center: Vec<(f64, f64)>,
     /// The left edge line, sampled with the centerline.
-    pub left: Vec<[f64; 2]>,
+    pub left: Vec<(f64, f64)>,
     /// The right edge line.
-    pub right: Vec<[f64; 2]>,
+    pub right: Vec<(f64, f64)>,
     /// The start/finish line, edge to edge.
     pub start: [[f64; 2]; 2],
     /// The smallest and largest x and y of everything drawn: `[[x0, y0], [x1, y1]]`.
@@ -33,15 +34,20 @@ impl TrackMap {
         let n = (length / STEP_M).ceil().max(3.0) as usize;
         let half = track.width / 2.0;
         let at = |s: f64, d: f64| track.line.world(TrackPoint { s, d });
-        let sample = |d: f64| -> Vec<[f64; 2]> {
-            (0..n).map(|i| at(i as f64 * length / n as f64, d)).collect()
+        let sample = |d: f64| -> Vec<(f64, f64)> {
+            (0..n)
+                .map(|i| {
+                    let [x, y] = at(i as f64 * length / n as f64, d);
+                    (x, y)
+                })
+                .collect()
         };
         let (center, left, right) = (sample(0.0), sample(half), sample(-half));
         let mut bounds = [[f64::INFINITY; 2], [f64::NEG_INFINITY; 2]];
-        for p in left.iter().chain(&right) {
-            for k in 0..2 {
-                bounds[0][k] = bounds[0][k].min(p[k]);
-                bounds[1][k] = bounds[1][k].max(p[k]);
+        for &(x, y) in left.iter().chain(&right) {
+            for (k, v) in [x, y].into_iter().enumerate() {
+                bounds[0][k] = bounds[0][k].min(v);
+                bounds[1][k] = bounds[1][k].max(v);
             }
         }
         Self {
@@ -60,8 +66,8 @@ impl TrackMap {
         let n = self.center.len();
         let u = s.rem_euclid(self.length_m) / self.length_m * n as f64;
         let i = (u.floor() as usize).min(n - 1);
-        let (a, b) = (self.center[i], self.center[(i + 1) % n]);
+        let ((ax, ay), (bx, by)) = (self.center[i], self.center[(i + 1) % n]);
         let f = u - i as f64;
-        [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f]
+        [ax + (bx - ax) * f, ay + (by - ay) * f]
     }
 }

@@ -350,8 +350,8 @@ impl Track {
 
     /// The turns: stretches of more than 30 degrees of heading change with radius under 600 m.
     /// They are numbered from 1 in the order they start along the lap.
-    pub fn turns(&self) -> Vec<LapRange> {
-        self.turns.clone()
+    pub fn turns(&self) -> &[LapRange] {
+        &self.turns
     }
 
     /// The turn or straight at `s` along the lap.

@@ -111,7 +111,7 @@ impl App {
     }
 
     fn finish_evaluation(&mut self, t: f64, first: usize, out: &mut Vec<Command>) {
-        let Some(e) = self.evaluation.take() else { return };
+        let Some(mut e) = self.evaluation.take() else { return };
         let laps: Vec<_> =
             self.laps.completed[first..].iter().copied().take(LAPS as usize).collect();
         let verdict = judge(LAPS, &laps, e.collision_lap);
@@ -149,7 +149,7 @@ impl App {
             wall_s: t - e.started_t,
             interventions: Some(interventions),
             laps,
-            incidents: e.incidents.clone(),
+            incidents: std::mem::take(&mut e.incidents),
             verdict,
         };
         out.push(Command::RecordEval(Box::new(report)));

@@ -66,10 +66,7 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
 
 fn outline(ctx: &mut ratatui::widgets::canvas::Context<'_>, map: &TrackMap) {
     for edge in [&map.left, &map.right] {
-        ctx.draw(&Points {
-            coords: &edge.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
-            color: Color::Gray,
-        });
+        ctx.draw(&Points { coords: edge, color: Color::Gray });
     }
     let [[ax, ay], [bx, by]] = map.start;
     ctx.draw(&Line { x1: ax, y1: ay, x2: bx, y2: by, color: Color::White });
