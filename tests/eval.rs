@@ -180,7 +180,7 @@ fn a_sweep_with_its_speeds_side_by_side_gives_the_rows_of_one_speed_after_the_ot
 fn the_history_names_the_segments_where_evaluations_fail_most() {
     use pitwall::sim::race::{Incident, IncidentKind};
     use pitwall::sim::track::Segment;
-    let at = |kind, lap, s_m, segment| Incident { kind, lap, s_m, segment, t_s: 0.0 };
+    let at = |kind, lap, s_m, segment| Incident { kind, lap, s_m, segment, t_s: 0.0, before: None };
     let dir = tempfile::tempdir().unwrap();
     let mut first = report("models/a.safetensors", 50.0, false, 100.0);
     first.incidents = vec![

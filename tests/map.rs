@@ -16,8 +16,14 @@ fn mapped_app() -> App {
     let map = std::sync::Arc::new(TrackMap::of(&track));
     app.update(0.1, Event::Link(LinkEvent::Ready(speedway_info(track.length(), Some(map)))));
     let mut frame = sim_frame(4.0, DrivenBy::Expert, Controls::default());
-    let at =
-        |kind, s_m: f64| Incident { kind, lap: 1, s_m, segment: track.segment_at(s_m), t_s: 1.0 };
+    let at = |kind, s_m: f64| Incident {
+        kind,
+        lap: 1,
+        s_m,
+        segment: track.segment_at(s_m),
+        t_s: 1.0,
+        before: None,
+    };
     frame.incidents =
         vec![at(IncidentKind::Collision, 600.0), at(IncidentKind::EdgeExcursion, 1800.0)];
     app.update(1.0, Event::Link(LinkEvent::Frame(Box::new(frame))));

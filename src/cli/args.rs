@@ -300,6 +300,18 @@ pub struct RecordArgs {
     /// With --model: the expert never takes over (a collision puts the car back on the track).
     #[arg(long, requires = "model")]
     pub no_takeover: bool,
+    /// With --model: ride along only over the stretches before the failures of this
+    /// evaluation (`pitwall eval --json` of the same model and track), each from the state the
+    /// car had 5 s before the failure to --practice-past beyond it, instead of whole laps.
+    #[arg(long, value_name = "EVAL.json", requires = "model")]
+    pub practice_failures: Option<PathBuf>,
+    /// With --practice-failures: metres past each failure that a try drives.
+    #[arg(long, default_value_t = crate::sim::practice::STRETCH_PAST_M, requires = "practice_failures")]
+    pub practice_past: f64,
+    /// With --practice-failures: drive the stretches round and round until this many frames
+    /// are recorded (default: each stretch once).
+    #[arg(long, requires = "practice_failures")]
+    pub practice_frames: Option<u64>,
     /// The session folder to create (or, with --resume, to continue).
     #[arg(long)]
     pub out: PathBuf,

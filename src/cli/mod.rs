@@ -8,6 +8,7 @@ mod drive_cmd;
 mod eval_cmd;
 mod link_cmd;
 mod model_cmd;
+mod practice_cmd;
 mod record_cmd;
 mod sim_cmd;
 mod study_cell;

@@ -30,20 +30,26 @@ pub(super) struct Recorded {
     pub(super) status: crate::recording::writer::RecorderStatus,
     /// Takeovers by the expert, on a ride-along.
     pub(super) interventions: Option<u32>,
+    /// The tries, on a ride-along over an evaluation's failures.
+    pub(super) practice: Option<crate::sim::practice_run::PracticeReport>,
 }
 
 pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
-    let Recorded { report, status, interventions } = record_session(args)?;
+    let Recorded { report, status, interventions, practice } = record_session(args)?;
     if args.json {
         let doc = serde_json::json!({
             "session": args.out,
             "run": report,
             "recording": status,
             "interventions": interventions,
+            "practice": practice,
         });
         println!("{doc}");
     } else {
-        print!("{}", lap_table(&report)?);
+        match &practice {
+            Some(p) => println!("{}", super::practice_cmd::summary(p)),
+            None => print!("{}", lap_table(&report)?),
+        }
         println!(
             "{} frames in {} ({:.1} MB written, writer busy {:.1} s)",
             status.frames,
@@ -55,7 +61,7 @@ pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
             println!("{n} interventions by the expert");
         }
     }
-    require_completed(&report, args.drive.laps)
+    if practice.is_some() { Ok(()) } else { require_completed(&report, args.drive.laps) }
 }
 
 /// Records the session `args` describe and appends it to the history (unless told not to);
@@ -66,18 +72,31 @@ pub(super) fn record_session(args: &RecordArgs) -> anyhow::Result<Recorded> {
         RecordCamerasArg::All => CameraRequest::ALL_JPEG,
     };
     let options = expert_run(&args.drive, cameras)?;
+    let stretches = match &args.practice_failures {
+        Some(eval) => Some(super::practice_cmd::stretches(eval, &options, args.practice_past)?),
+        None => None,
+    };
     let recorder = open_recorder(args, &options)?;
     let mut tagged: Vec<(f64, Option<u32>)> = Vec::new();
+    let mut practised: Vec<u32> = Vec::new();
     let mut interventions = None;
-    let report = match &args.model {
-        None => crate::sim::run::run_expert(&options, |frame, command| {
+    let mut practice = None;
+    let report = match (&args.model, stretches) {
+        (Some(path), Some(stretches)) => {
+            let ride = super::practice_cmd::ride(args, path, stretches, &options, &recorder)?;
+            (tagged, practised, interventions) =
+                (ride.frames, ride.failures, Some(ride.interventions));
+            practice = Some(ride.report);
+            ride.run
+        }
+        (None, _) => crate::sim::run::run_expert(&options, |frame, command| {
             let frame = RecordedFrame::from_sim(frame, ControlMode::Manual, command);
             match recorder.submit(frame) {
                 Ok(()) => ControlFlow::Continue(()),
                 Err(_) => ControlFlow::Break(()),
             }
         }),
-        Some(path) => {
+        (Some(path), None) => {
             let (mut driver, note) = dagger_driver(args, path, &options)?;
             let report = crate::sim::run::run(&options, &mut driver, |frame, command| {
                 let mut recorded = RecordedFrame::from_sim(frame, ControlMode::Dagger, command);
@@ -109,7 +128,10 @@ pub(super) fn record_session(args: &RecordArgs) -> anyhow::Result<Recorded> {
         eprintln!();
     }
     if !tagged.is_empty() {
-        tag_interventions(&args.out, &tagged, status.frames)?;
+        let base = usize::try_from(status.frames)?.saturating_sub(tagged.len());
+        let mut edits = intervention_tags(&tagged, base);
+        edits.extend(super::practice_cmd::practice_tags(&practised, base));
+        tag_frames(&args.out, edits)?;
     }
     if !args.no_history {
         let workspace = super::workspace_of(args.workspace.as_deref(), &args.out);
@@ -117,7 +139,7 @@ pub(super) fn record_session(args: &RecordArgs) -> anyhow::Result<Recorded> {
             format!("cannot append to {}", workspace.join(crate::eval::history::HISTORY).display())
         })?;
     }
-    Ok(Recorded { report, status, interventions })
+    Ok(Recorded { report, status, interventions, practice })
 }
 
 /// The session writer for `--out`: a new session, or the one there resumed.
@@ -159,7 +181,7 @@ fn open_recorder(args: &RecordArgs, options: &RunOptions) -> anyhow::Result<Reco
 }
 
 /// The ride-along driver for `--model` and the cell with its latest frame's note.
-fn dagger_driver(
+pub(super) fn dagger_driver(
     args: &RecordArgs,
     path: &std::path::Path,
     options: &RunOptions,
@@ -186,17 +208,14 @@ fn dagger_driver(
     Ok(DaggerDriver::new(policy, expert, config))
 }
 
-/// Tags the interventions of the frames just recorded (the last `tagged.len()` of the
-/// session's `frames`) in the session's edit journal.
-fn tag_interventions(
+/// Writes the tags of the frames just recorded into the session's edit journal.
+fn tag_frames(
     dir: &std::path::Path,
-    tagged: &[(f64, Option<u32>)],
-    frames: u64,
+    edits: Vec<crate::recording::edits::Edit>,
 ) -> anyhow::Result<()> {
-    let base = usize::try_from(frames)?.saturating_sub(tagged.len());
     let mut warnings = Vec::new();
     let mut journal = Journal::load(dir, &mut warnings)?;
-    for edit in intervention_tags(tagged, base) {
+    for edit in edits {
         journal.push(edit)?;
     }
     Ok(())

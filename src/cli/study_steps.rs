@@ -300,6 +300,9 @@ pub(super) fn record_args(study: &Study, cell: &Cell, laps: u32, out: &Path) -> 
         beta: 0.0,
         takeover_offset: 1.0,
         no_takeover: false,
+        practice_failures: None,
+        practice_past: crate::sim::practice::STRETCH_PAST_M,
+        practice_frames: None,
         out: out.to_owned(),
         cameras: match study.data.cameras {
             Cameras::All => RecordCamerasArg::All,

@@ -51,6 +51,8 @@ actions! {
     Calibration = "calibration", "Show or hide the gamepad calibration view.";
     TrackMap = "track_map", "Show or hide the track map: the car, and where things went wrong.";
     Evaluate = "evaluate", "Evaluate the model: 5 laps from the next crossing (again: abort).";
+    NextFailure = "next_failure", "Pick the next failure to practise (nearest ahead first; shown on the map).";
+    Practice = "practice", "Practise a failure: the model drives from 5 s before it, again and again (again: stop).";
     OpenReview = "open_review", "Pick a session of the workspace and review it (the sim pauses).";
     ReviewFailure = "review_failure", "After a failed evaluation: review its recording at the failing frame.";
     OpenTrain = "open_train", "Open the train screen (the sim pauses; training goes on after leaving it).";

@@ -5,7 +5,8 @@
 //! the moment it is sent and applied at the next 10 ms step. When the model drives, each frame
 //! goes to the pilot thread and its decision comes back on the same channel; the UI only gets a
 //! copy. A frame renders the center camera (JPEG, for display and the model) or, while
-//! recording, all three.
+//! recording, all three. While a stretch is practised the thread puts the car back at its
+//! start after each try, between two physics steps.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -16,6 +17,7 @@ use std::time::{Duration, Instant};
 use super::{DrivenBy, LinkCommand, LinkEvent, LinkFrame, LinkInfo, LinkSink, SimLink};
 use crate::model::pilot::{Pilot, PilotEvent, PilotFrame, load_policy};
 use crate::sim::camera::Renderer;
+use crate::sim::practice::{Practice, TryEnd};
 use crate::sim::simulator::{CameraRequest, SimConfig, Simulator};
 use crate::sim::track::Track;
 use crate::sim::{Controls, Frame};
@@ -105,6 +107,10 @@ struct SimThread {
     pending_laps: Vec<crate::sim::race::LapRecord>,
     /// Edge excursions and collisions since the last frame.
     pending_incidents: Vec<crate::sim::race::Incident>,
+    /// The stretch being practised.
+    practice: Option<Practice>,
+    /// Practice tries that ended since the last frame.
+    pending_tries: Vec<TryEnd>,
 }
 
 impl SimThread {
@@ -126,6 +132,8 @@ impl SimThread {
             all_cameras: false,
             pending_laps: Vec::new(),
             pending_incidents: Vec::new(),
+            practice: None,
+            pending_tries: Vec::new(),
         }
     }
 
@@ -174,10 +182,17 @@ impl SimThread {
             self.deliver(frame, executed);
         }
         let events = self.sim.step(executed);
-        if let Some(lap) = events.lap {
-            self.pending_laps.push(lap);
-        }
         self.pending_incidents.extend(self.sim.incidents(&events));
+        match &mut self.practice {
+            // Crossing the line on a stretch driven again and again is not a lap.
+            None => self.pending_laps.extend(events.lap),
+            Some(practice) => {
+                if let Some(end) = practice.follow(&self.sim, &events) {
+                    self.pending_tries.push(end);
+                    practice.again(&mut self.sim);
+                }
+            }
+        }
     }
 
     fn deliver(&mut self, frame: Frame, executed: Controls) {
@@ -198,6 +213,7 @@ impl SimThread {
             by: self.by,
             laps: std::mem::take(&mut self.pending_laps),
             incidents: std::mem::take(&mut self.pending_incidents),
+            practice_tries: std::mem::take(&mut self.pending_tries),
             current_lap,
             input_latency_s: self.input_latency_s.take(),
         })));
@@ -231,6 +247,9 @@ impl SimThread {
                 self.sim.place(s, 0.0, 0.0);
             }
             LinkCommand::AllCameras(all) => self.all_cameras = all,
+            LinkCommand::Practice(stretch) => {
+                self.practice = stretch.map(|s| Practice::begin(&mut self.sim, s));
+            }
         }
     }
 

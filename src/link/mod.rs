@@ -60,6 +60,10 @@ pub enum LinkCommand {
     ResetCar,
     /// Render and encode all three cameras (recording) or the center only.
     AllCameras(bool),
+    /// Put the car at the stretch's start and, each time it passes the stretch's end or
+    /// collides, back there for another try; `None` stops (the car drives on from where it is).
+    /// Who drives is set apart, with [`LinkCommand::DriveBy`].
+    Practice(Option<crate::sim::practice::Stretch>),
 }
 
 /// What a link says about itself.
@@ -95,6 +99,8 @@ pub struct LinkFrame {
     /// Edge excursions and collisions since the previous frame, where they happened (the
     /// built-in simulator's; the Unity sim reports none).
     pub incidents: Vec<Incident>,
+    /// Practice tries that ended since the previous frame (the car went back to the start).
+    pub practice_tries: Vec<crate::sim::practice::TryEnd>,
     /// The lap in progress, when the simulator knows it.
     pub current_lap: Option<LapRecord>,
     /// Key-to-simulator latency of the expert command that arrived since the previous frame,

@@ -216,6 +216,7 @@ fn respond(
         by,
         laps: Vec::new(),
         incidents: Vec::new(),
+        practice_tries: Vec::new(),
         current_lap: None,
         input_latency_s: s.input_latency_s.take(),
     };
@@ -262,6 +263,13 @@ impl SimLink for UnityLink {
             }
             // The Unity sim only ever sends the center camera.
             LinkCommand::AllCameras(_) => {}
+            LinkCommand::Practice(_) => {
+                (s.sink)(LinkEvent::Error(
+                    "the Unity sim cannot put the car back: practice needs the built-in \
+                     simulator"
+                        .into(),
+                ));
+            }
         }
     }
 }

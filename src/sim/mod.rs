@@ -6,10 +6,13 @@ pub mod car;
 pub mod controls;
 pub mod encoder;
 pub mod expert;
+pub mod practice;
+pub mod practice_run;
 pub mod race;
 pub mod rng;
 pub mod run;
 pub mod simulator;
+pub mod snapshot;
 pub mod track;
 
 pub use controls::{CameraImage, Cameras, Controls, Frame, Truth};

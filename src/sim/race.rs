@@ -6,6 +6,7 @@
 //! A car creeping back and forth over the line, or driving backwards, never gains a lap, and one
 //! that reverses over the line must first make that distance up.
 
+use super::snapshot::CarSnapshot;
 use super::track::{Segment, SideSign, Track, TrackPoint};
 
 /// The result of one completed lap.
@@ -44,6 +45,10 @@ pub struct Incident {
     pub segment: Segment,
     /// Simulation time, seconds.
     pub t_s: f64,
+    /// The car's state [`SimConfig::practice_lead_s`](super::SimConfig::practice_lead_s)
+    /// before, or since it was last put somewhere when that is sooner: where practice starts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub before: Option<CarSnapshot>,
 }
 
 /// The kinds of [`Incident`].

@@ -10,7 +10,9 @@ use std::sync::Arc;
 use super::camera::{CameraId, Pose, Renderer};
 use super::car::{Car, CarParams, MPS_PER_MPH};
 use super::controls::{Cameras, Controls, Frame, Truth};
+use super::practice::{PRACTICE_LEAD_S, Trail};
 use super::race::{Footprint, Incident, IncidentKind, RaceControl, RaceEvents};
+use super::snapshot::CarSnapshot;
 use super::track::{Track, TrackPoint};
 
 /// How a simulator is set up.
@@ -24,11 +26,19 @@ pub struct SimConfig {
     pub speed_cap_mph: f64,
     /// The car.
     pub car: CarParams,
+    /// Seconds before an incident that the state its [`Incident::before`] holds was taken.
+    pub practice_lead_s: f64,
 }
 
 impl Default for SimConfig {
     fn default() -> Self {
-        Self { physics_hz: 100, frame_hz: 10, speed_cap_mph: 30.0, car: CarParams::default() }
+        Self {
+            physics_hz: 100,
+            frame_hz: 10,
+            speed_cap_mph: 30.0,
+            car: CarParams::default(),
+            practice_lead_s: PRACTICE_LEAD_S,
+        }
     }
 }
 
@@ -64,6 +74,10 @@ pub struct Simulator {
     frame_seq: u64,
     collided_since_frame: bool,
     last_controls: Controls,
+    /// The states of the last `practice_lead_s` seconds, one per frame.
+    trail: Trail,
+    /// The state before the incidents of the latest step, taken before a collision moved the car.
+    lead_of_last_step: Option<CarSnapshot>,
 }
 
 impl Simulator {
@@ -92,6 +106,8 @@ impl Simulator {
             frame_seq: 0,
             collided_since_frame: false,
             last_controls: Controls::default(),
+            trail: Trail::new(config.practice_lead_s),
+            lead_of_last_step: None,
         }
     }
 
@@ -103,6 +119,31 @@ impl Simulator {
         self.car.state.speed = speed_mps;
         self.at = self.track.line.project_near(p, s, 5.0);
         self.race.teleported(self.at.s);
+        self.trail.clear();
+    }
+
+    /// The car's state now, to come back to with [`Self::restore`].
+    pub fn snapshot(&self) -> CarSnapshot {
+        let st = self.car.state;
+        CarSnapshot {
+            t_s: self.time(),
+            x_m: st.x,
+            y_m: st.y,
+            heading_rad: st.heading,
+            speed_mps: st.speed,
+            steer_rad: st.steer,
+            s_m: self.at.s,
+        }
+    }
+
+    /// Puts the car exactly in the state `snapshot` holds (pose, speed, wheel angle). The
+    /// clock runs on, so frame times stay in order; laps count on from where the car is put.
+    pub fn restore(&mut self, snapshot: &CarSnapshot) {
+        self.car.state = snapshot.car_state();
+        self.at = self.track.line.project_near([snapshot.x_m, snapshot.y_m], snapshot.s_m, 5.0);
+        self.race.teleported(self.at.s);
+        self.trail.clear();
+        self.collided_since_frame = false;
     }
 
     /// Physics step length.
@@ -125,6 +166,9 @@ impl Simulator {
         let dt = self.dt();
         let controls = controls.clamped();
         self.last_controls = controls;
+        if self.frame_due() {
+            self.trail.push(self.snapshot());
+        }
         self.car.step(controls, dt);
         self.step += 1;
         let st = self.car.state;
@@ -132,6 +176,9 @@ impl Simulator {
         let footprint = self.footprint();
         let events =
             self.race.update(&self.track, self.time(), dt, &footprint, st.speed / MPS_PER_MPH);
+        self.lead_of_last_step = (events.excursion_started || events.collision.is_some())
+            .then(|| self.trail.lead())
+            .flatten();
         if events.collision.is_some() {
             // The car stops and is put back on the centerline where it left the track.
             self.collided_since_frame = true;
@@ -151,7 +198,15 @@ impl Simulator {
         let s = self.at.s;
         let (lap, segment, t_s) =
             (self.race.laps().len() as u32 + 1, self.track.segment_at(s), self.time());
-        kinds.into_iter().flatten().map(move |kind| Incident { kind, lap, s_m: s, segment, t_s })
+        let before = self.lead_of_last_step;
+        kinds.into_iter().flatten().map(move |kind| Incident {
+            kind,
+            lap,
+            s_m: s,
+            segment,
+            t_s,
+            before,
+        })
     }
 
     fn footprint(&self) -> Footprint {

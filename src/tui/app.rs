@@ -14,6 +14,7 @@ use super::event::{Event, Input, WorkspaceEvent};
 use super::event_log::EventLog;
 use super::laps::LapPanel;
 use super::live_eval::LiveEval;
+use super::practice::PracticeRun;
 use super::screen::Screen;
 pub use super::timing::Timing;
 use super::timing::push_sample;
@@ -23,6 +24,7 @@ use crate::input::Keymap;
 use crate::input::keyboard::KeyReporting;
 use crate::link::{LinkCommand, LinkFrame, LinkInfo};
 use crate::model::pilot::Decision;
+use crate::sim::practice::Failure;
 
 /// The recording, as the indicator shows it.
 #[derive(Debug, Clone, PartialEq)]
@@ -129,8 +131,15 @@ pub struct App {
     pub show_calibration: bool,
     /// Track map shown.
     pub show_map: bool,
-    /// The latest edge excursions and collisions, oldest first, for the map's marks.
-    pub incidents: VecDeque<crate::sim::race::Incident>,
+    /// The latest edge excursions and collisions, numbered, oldest first: the map's marks and
+    /// what practice can go back to.
+    pub incidents: VecDeque<Failure>,
+    /// Incidents numbered so far.
+    pub failures_seen: u32,
+    /// The failure `next_failure` picked for `practice`.
+    pub selected_failure: Option<u32>,
+    /// The stretch being practised.
+    pub practice: Option<PracticeRun>,
     /// The intervention in progress while recording: its number and its first frame.
     pub(super) intervention_from: Option<(u32, usize)>,
     /// A live evaluation in progress.
@@ -182,6 +191,9 @@ impl App {
             show_calibration: false,
             show_map: false,
             incidents: VecDeque::new(),
+            failures_seen: 0,
+            selected_failure: None,
+            practice: None,
             train: TrainScreen::default(),
             evaluation: None,
             failed_eval: None,

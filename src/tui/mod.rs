@@ -17,6 +17,7 @@ pub mod history;
 pub mod laps;
 pub mod live_eval;
 pub mod picker;
+pub mod practice;
 pub mod recording_setup;
 pub mod review;
 pub mod screen;

@@ -81,6 +81,7 @@ pub fn sim_frame(seconds: f64, by: DrivenBy, executed: Controls) -> LinkFrame {
         by,
         laps: Vec::new(),
         incidents: Vec::new(),
+        practice_tries: Vec::new(),
         current_lap: Some(*sim.race().current_lap()),
         input_latency_s: Some(0.0021),
     }

@@ -13,6 +13,29 @@ const SPEED_STEP_MPH: f64 = 5.0;
 const MAX_SPEED_MPH: f64 = 150.0;
 
 impl App {
+    /// `toggle_recording`: starts a session with all three cameras, or closes the one open
+    /// (tagging the practice try in progress first).
+    fn toggle_recording(&mut self, out: &mut Vec<Command>) {
+        match self.recording {
+            Recording::Off => {
+                self.recording = Recording::Starting;
+                out.push(Command::Link(LinkCommand::AllCameras(true)));
+                out.push(Command::StartRecording(self.recording_setup(true)));
+            }
+            Recording::Starting => {}
+            Recording::On { .. } => {
+                self.tag_practice_try(out);
+                if let Some(run) = &mut self.practice {
+                    run.started_recording = false;
+                    run.try_from = None;
+                }
+                self.recording = Recording::Off;
+                out.push(Command::StopRecording);
+                out.push(Command::Link(LinkCommand::AllCameras(false)));
+            }
+        }
+    }
+
     /// Whether the link can pause and reset its simulator (the Unity sim cannot).
     fn controls_sim(&self) -> bool {
         self.link.as_ref().is_none_or(|l| l.controls_sim)
@@ -42,19 +65,7 @@ impl App {
                 }
                 self.send_control(commands, out);
             }
-            Action::ToggleRecording => match self.recording {
-                Recording::Off => {
-                    self.recording = Recording::Starting;
-                    out.push(Command::Link(LinkCommand::AllCameras(true)));
-                    out.push(Command::StartRecording(self.recording_setup(true)));
-                }
-                Recording::Starting => {}
-                Recording::On { .. } => {
-                    self.recording = Recording::Off;
-                    out.push(Command::StopRecording);
-                    out.push(Command::Link(LinkCommand::AllCameras(false)));
-                }
-            },
+            Action::ToggleRecording => self.toggle_recording(out),
             Action::DiscardLast10s => self.discard(out),
             Action::Bookmark => match &self.recording {
                 Recording::On { submitted, .. } if *submitted > 0 => {
@@ -67,6 +78,11 @@ impl App {
                 }
                 _ => self.say("bookmarks mark recorded frames: start recording first"),
             },
+            Action::Evaluate | Action::ResetCar if self.practice.is_some() => {
+                self.say("practising: P stops it first");
+            }
+            Action::Practice => self.toggle_practice(t, out),
+            Action::NextFailure => self.next_failure(),
             Action::HoldSpeed
             | Action::Pause
             | Action::ResetCar
@@ -109,6 +125,7 @@ impl App {
             Action::Help => self.show_help = !self.show_help,
             Action::Quit => {
                 self.quitting = true;
+                self.tag_practice_try(out);
                 if matches!(self.recording, Recording::On { .. }) {
                     out.push(Command::StopRecording);
                 }

@@ -8,6 +8,7 @@ use crate::link::{LinkCommand, LinkEvent, LinkFrame};
 use crate::recording::edits::{Edit, FrameRange};
 use crate::recording::{RecordedFrame, RecorderEvent};
 use crate::sim::Controls;
+use crate::sim::race::IncidentKind;
 use crate::tui::app::{App, DISCARD_S, ModelState, Recording};
 use crate::tui::command::Command;
 use crate::tui::control::Mode;
@@ -69,12 +70,8 @@ impl App {
             self.timing.frames.pop_front();
         }
         self.timing.frames_received += 1;
-        for incident in &frame.incidents {
-            if self.incidents.len() == crate::tui::app::MAP_INCIDENTS {
-                self.incidents.pop_front();
-            }
-            self.incidents.push_back(*incident);
-        }
+        let first_id = self.failures_seen + 1;
+        self.number_incidents(&frame.incidents);
         if let Some(latency) = frame.input_latency_s {
             self.timing.input_latency_s = Some(latency);
             crate::tui::timing::push_sample(&mut self.timing.input_latency_samples, latency);
@@ -95,8 +92,9 @@ impl App {
                 if lap.is_clean() { "" } else { " (not clean)" }
             ));
         }
-        self.log_incidents(&frame);
+        self.log_incidents(&frame, first_id);
         self.laps.update(&frame);
+        self.practice_frame(t, &frame.practice_tries, out);
         if let Recording::On { submitted, start_t, .. } = &mut self.recording {
             let start = *start_t.get_or_insert(frame.frame.t);
             let mut record = RecordedFrame::from_sim(
@@ -129,18 +127,29 @@ impl App {
         self.last_frame = Some(frame);
     }
 
-    /// Logs collisions, and edge excursions as they begin, with the lap they happened in.
-    fn log_incidents(&mut self, frame: &LinkFrame) {
+    /// Logs collisions, and edge excursions as they begin, with the lap they happened in and
+    /// the number practice knows them by (the frame's first incident is `first_id`).
+    fn log_incidents(&mut self, frame: &LinkFrame, first_id: u32) {
         let Some(truth) = frame.frame.truth else { return };
         let was_off =
             self.last_frame.as_ref().and_then(|f| f.frame.truth).is_some_and(|t| t.off_edge);
         let lap = truth.lap + 1;
         let speed = frame.frame.speed_mph;
+        let id = |kind| {
+            frame
+                .incidents
+                .iter()
+                .position(|i| i.kind == kind)
+                .map(|k| format!(" (#{})", first_id + k as u32))
+                .unwrap_or_default()
+        };
         if truth.collision {
-            self.say(format!("collision in lap {lap} at {speed:.0} mph"));
+            let id = id(IncidentKind::Collision);
+            self.say(format!("collision in lap {lap} at {speed:.0} mph{id}"));
         } else if truth.off_edge && !was_off {
             let side = if truth.lateral_offset_m > 0.0 { "left" } else { "right" };
-            self.say(format!("edge excursion ({side}) in lap {lap} at {speed:.0} mph"));
+            let id = id(IncidentKind::EdgeExcursion);
+            self.say(format!("edge excursion ({side}) in lap {lap} at {speed:.0} mph{id}"));
         }
     }
 

@@ -1,7 +1,7 @@
 //! The track map over the drive screen: the track to scale in braille dots (its edge lines,
 //! the start/finish line across it), the car where the simulator says it is, and a mark where
 //! each recent edge excursion (yellow) and collision (red) happened; the newest marks are
-//! bright, older ones dim.
+//! bright, older ones dim. The failure picked for practice is a magenta diamond.
 
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
@@ -22,7 +22,11 @@ const RECENT: usize = 10;
 pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
     let Some(map) = app.link.as_ref().and_then(|l| l.map.as_deref()) else { return };
     let (w, h) = (area.width.saturating_sub(4).max(20), area.height.saturating_sub(2).max(8));
-    let title = format!("{}: car ●, collision ✖ red, edge ✖ yellow; m closes", map.name);
+    let selected = app.practice.as_ref().map(|p| p.stretch.failure.id).or(app.selected_failure);
+    let title = match selected {
+        Some(id) => format!("{}: car ●, collision ✖, edge ✖, #{id} ◆ magenta; m closes", map.name),
+        None => format!("{}: car ●, collision ✖ red, edge ✖ yellow; m closes", map.name),
+    };
     let inner = popup(area, w, h, &title, buf);
     // Equal metres per dot both ways: a braille cell is 2 dots wide and 4 high, and a terminal
     // cell is about twice as high as it is wide, so a dot is as wide as it is high.
@@ -36,11 +40,13 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
         .incidents
         .iter()
         .enumerate()
-        .map(|(i, incident)| {
+        .map(|(i, failure)| {
             let recent = i + RECENT >= app.incidents.len();
-            (incident.kind, map.point_at(incident.s_m), recent)
+            (failure.incident.kind, map.point_at(failure.incident.s_m), recent)
         })
         .collect();
+    let chosen =
+        app.incidents.iter().find(|f| Some(f.id) == selected).map(|f| map.point_at(f.incident.s_m));
     Canvas::default()
         .marker(Marker::Braille)
         .x_bounds([cx - hw, cx + hw])
@@ -56,6 +62,9 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
                     (IncidentKind::EdgeExcursion, false) => Color::Yellow,
                 };
                 ctx.print(x, y, ratatui::text::Span::styled("✖", color));
+            }
+            if let Some([x, y]) = chosen {
+                ctx.print(x, y, ratatui::text::Span::styled("◆", Color::LightMagenta));
             }
             if let Some((x, y)) = car {
                 ctx.print(x, y, ratatui::text::Span::styled("●", Color::Cyan));
