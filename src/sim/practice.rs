@@ -16,7 +16,8 @@ use super::race::{Incident, RaceEvents};
 use super::simulator::Simulator;
 pub use super::snapshot::CarSnapshot;
 
-/// Seconds before a failure that practice starts from, unless told otherwise.
+/// Seconds before a failure that practice starts from, unless told otherwise (to the frame:
+/// the state is the frame taken at, or up to a frame before, that moment).
 pub const PRACTICE_LEAD_S: f64 = 5.0;
 
 /// Metres past a failure that a practice try drives before it starts again.

@@ -91,6 +91,15 @@ impl App {
             if !frame.laps.is_empty() {
                 e.first_lap = Some(completed);
                 e.interventions_at_start = self.control.interventions;
+            } else if truth.collision {
+                // A model that cannot reach the line fails in its first lap, as it does
+                // headless; waiting for a crossing would never end.
+                e.collision_lap = Some(1);
+                e.incidents.extend(frame.incidents.iter().map(|i| Incident { lap: 1, ..*i }));
+                if let Recording::On { submitted, .. } = self.recording {
+                    e.failure_frame = submitted.checked_sub(1);
+                }
+                self.finish_evaluation(t, completed, out);
             }
             return;
         };
