@@ -227,6 +227,10 @@ pub struct FrameRecord {
     /// midway). Added after `intervention`: older files lack it.
     #[serde(default)]
     pub model_file: Option<String>,
+    /// Built-in sim: distance along the lap, metres, for the track map. Added after
+    /// `model_file`: older files lack it.
+    #[serde(default)]
+    pub s_m: Option<f64>,
 }
 
 impl FrameRecord {

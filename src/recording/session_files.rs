@@ -52,6 +52,8 @@ pub struct RecordedFrame {
     pub intervention: Option<u32>,
     /// The file of the model that ran on the frame (a session can change models midway).
     pub model_file: Option<Arc<str>>,
+    /// Built-in sim truth: distance along the lap, m.
+    pub s_m: Option<f64>,
 }
 
 impl RecordedFrame {
@@ -87,6 +89,7 @@ impl RecordedFrame {
             collision: frame.truth.map(|t| t.collision),
             intervention: None,
             model_file: None,
+            s_m: frame.truth.map(|t| t.s),
         }
     }
 }
@@ -260,6 +263,7 @@ impl SessionFiles {
             collision: frame.collision,
             intervention: frame.intervention,
             model_file: frame.model_file.as_deref().map(str::to_owned),
+            s_m: frame.s_m.map(|s| (s * 100.0).round() / 100.0),
         }
     }
 

@@ -62,6 +62,7 @@ pub fn frame(i: u64) -> RecordedFrame {
         // Frames 20..25 are the session's second intervention.
         intervention: (20..25).contains(&i).then_some(2),
         model_file: (i % 7 == 3).then(|| std::sync::Arc::from("models/lap3.safetensors")),
+        s_m: None,
     }
 }
 

@@ -90,6 +90,10 @@ impl ReviewApp {
             Action::Redo => out.push(ReviewCommand::Redo),
             Action::LargestDisagreement => self.largest_disagreement(out),
             Action::Diagnostics => self.show_diagnostics = !self.show_diagnostics,
+            Action::TrackMap if self.track_map.is_some() => self.show_map = !self.show_map,
+            Action::TrackMap => {
+                self.say("no track map: the session's track is not a built-in one, or its frames were not placed on it");
+            }
             Action::Help => self.show_help = !self.show_help,
             Action::Quit => self.quitting = true,
             _ => {}

@@ -125,6 +125,10 @@ pub struct ReviewApp {
     pub help_scroll: usize,
     /// Diagnostics panel.
     pub show_diagnostics: bool,
+    /// The session's track map, when its track is known and its frames are placed on it.
+    pub track_map: Option<Arc<crate::sim::track::TrackMap>>,
+    /// Track map shown.
+    pub show_map: bool,
     /// Recent messages, newest last.
     pub log: VecDeque<(f64, String)>,
     /// Time of the latest event.
@@ -143,6 +147,7 @@ impl ReviewApp {
     ) -> Self {
         let view = session.effective();
         let diagnostics = Diagnostics::of(&session, &view);
+        let track_map = super::map::of_session(&session);
         let n = session.frames.len();
         let mut app = Self {
             control: Control::new(&keymap),
@@ -168,6 +173,8 @@ impl ReviewApp {
             show_help: false,
             help_scroll: 0,
             show_diagnostics: false,
+            track_map,
+            show_map: false,
             log: VecDeque::new(),
             now: 0.0,
             quitting: false,

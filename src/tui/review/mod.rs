@@ -15,6 +15,7 @@ pub mod diagnostics;
 mod diagnostics_panel;
 pub mod journal_update;
 pub mod loader;
+pub mod map;
 pub mod marks;
 mod predictor;
 pub mod render;

@@ -75,6 +75,8 @@ pub fn render(app: &ReviewApp, panes: &mut ReviewPanes, area: Rect, buf: &mut Bu
         help(app, area, buf);
     } else if app.show_diagnostics {
         super::diagnostics_panel::render(app, area, buf);
+    } else if app.show_map {
+        super::map::render(app, area, buf);
     }
 }
 
