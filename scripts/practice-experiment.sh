@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Targeted practice against whole-lap ride-along, at an equal number of frames.
 #
-# For each seed: the scripted expert drives a lap of TRACK at MPH; a base model is trained on
-# BASE_FRAMES of it and evaluated on the 5-lap protocol. From the base model's evaluation, two
+# For each seed: the scripted expert drives a lap of TRACK at MPH, recording CAMERAS (the center
+# camera only by default: no side cameras' recovery labels, so the base model has something
+# to learn from the ride-along); a base model is trained on it and evaluated on the 5-lap
+# protocol. From the base model's evaluation, two
 # sets of extra data are recorded with the expert riding along (DAgger, the expert labelling
 # every frame and taking over where the model strays):
 #   ride      one whole lap with the base model driving;
@@ -13,14 +15,14 @@
 # max stable speed). Results go to OUT/results.jsonl and a markdown table on stdout.
 #
 # Usage: scripts/practice-experiment.sh [OUT]   (environment: PITWALL, TRACK, MPH, SEEDS,
-#        BASE_FRAMES, EPOCHS, SPEEDS, JOBS). About 15 minutes a seed on 2 cores.
+#        CAMERAS, EPOCHS, SPEEDS, JOBS). About 10 minutes a seed on 2 cores.
 set -euo pipefail
 OUT=${1:-practice-experiment}
 PITWALL=${PITWALL:-target/release/pitwall}
 TRACK=${TRACK:-technical}
 MPH=${MPH:-60}
 SEEDS=${SEEDS:-1 2 3}
-BASE_FRAMES=${BASE_FRAMES:-700}
+CAMERAS=${CAMERAS:-center}
 EPOCHS=${EPOCHS:-10}
 SPEEDS=${SPEEDS:-40,50,60}
 JOBS=${JOBS:-2}
@@ -52,13 +54,14 @@ frames_of() { python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["r
 for seed in $SEEDS; do
   d="$WS/seed$seed"
   mkdir -p "$d"
-  common=(--track "$TRACK" --speed "$MPH" --seed "$seed" --workspace "$WS")
+  common=(--track "$TRACK" --speed "$MPH" --seed "$seed" --workspace "$WS" --cameras "$CAMERAS")
   train=(--epochs "$EPOCHS" --seed "$seed" --workspace "$WS")
   [ -d "$d/expert" ] || "$PITWALL" record --expert "${common[@]}" --laps 1 --out "$d/expert" --json > "$d/expert.json"
-  [ -f "$d/base.safetensors" ] || "$PITWALL" train "$d/expert" --frames "$BASE_FRAMES" "${train[@]}" --out "$d/base.safetensors" > /dev/null
+  [ -f "$d/base.safetensors" ] || "$PITWALL" train "$d/expert" "${train[@]}" --out "$d/base.safetensors" > /dev/null
+  base_frames=$(frames_of "$d/expert.json")
   "$PITWALL" eval --model "$d/base.safetensors" --track "$TRACK" --set-speed "$MPH" --json \
     --workspace "$WS" > "$d/base-eval.json" || true
-  sweep "$d/base.safetensors" "base-$seed" "$seed" "$BASE_FRAMES"
+  sweep "$d/base.safetensors" "base-$seed" "$seed" "$base_frames"
   [ -d "$d/ride" ] || "$PITWALL" record --model "$d/base.safetensors" "${common[@]}" --laps 1 --out "$d/ride" --json > "$d/ride.json"
   ride_frames=$(frames_of "$d/ride.json")
   if [ ! -d "$d/practice" ]; then
@@ -70,9 +73,9 @@ for seed in $SEEDS; do
     fi
   fi
   for arm in ride practice; do
-    [ -f "$d/$arm.safetensors" ] || "$PITWALL" train "$d/expert" "$d/$arm" --frames $((BASE_FRAMES + ride_frames)) \
-      "${train[@]}" --out "$d/$arm.safetensors" > /dev/null
-    sweep "$d/$arm.safetensors" "$arm-$seed" "$seed" $((BASE_FRAMES + ride_frames))
+    [ -f "$d/$arm.safetensors" ] || "$PITWALL" train "$d/expert" "$d/$arm" "${train[@]}" \
+      --out "$d/$arm.safetensors" > /dev/null
+    sweep "$d/$arm.safetensors" "$arm-$seed" "$seed" $((base_frames + ride_frames))
   done
 done
 

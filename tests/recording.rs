@@ -209,12 +209,12 @@ fn a_sidecar_without_the_intervention_column_reads_and_resumes() {
     let model_of = |i: usize| fresh.frames[i].record.as_ref().unwrap().model_file.clone();
     assert_eq!(model_of(3).as_deref(), Some("models/lap3.safetensors"), "the model per frame");
     assert_eq!(model_of(4), None, "none where no model ran");
-    // A sidecar of the first format, without the intervention and model_file columns, still
-    // reads.
+    // A sidecar of the first format, without the intervention, model_file and s_m columns,
+    // still reads.
     let sidecar = std::fs::read_to_string(path.join(FRAMES)).unwrap();
     let old: String =
-        sidecar.lines().map(|l| l.rsplitn(3, ',').last().unwrap().to_owned() + "\n").collect();
-    assert!(sidecar.lines().next().unwrap().ends_with(",intervention,model_file"));
+        sidecar.lines().map(|l| l.rsplitn(4, ',').last().unwrap().to_owned() + "\n").collect();
+    assert!(sidecar.lines().next().unwrap().ends_with(",intervention,model_file,s_m"));
     std::fs::write(path.join(FRAMES), old).unwrap();
     let reread = Session::open(&path).unwrap();
     assert!(reread.warnings.is_empty(), "{:?}", reread.warnings);
@@ -231,12 +231,15 @@ fn a_sidecar_without_the_intervention_column_reads_and_resumes() {
         });
         (Recorder::resume(&path, sink).unwrap(), rx)
     };
-    resumed.submit(frame(22)).unwrap();
+    let placed = pitwall::recording::RecordedFrame { s_m: Some(421.5), ..frame(22) };
+    resumed.submit(placed).unwrap();
     resumed.finish().unwrap();
     let upgraded = Session::open(&path).unwrap();
     assert!(upgraded.warnings.is_empty(), "{:?}", upgraded.warnings);
     assert_eq!(upgraded.len(), 51);
     assert_eq!(upgraded.frames[50].record.as_ref().unwrap().intervention, Some(2));
+    assert_eq!(upgraded.frames[50].record.as_ref().unwrap().s_m, Some(421.5));
+    assert_eq!(upgraded.frames[49].record.as_ref().unwrap().s_m, None);
     assert_eq!(upgraded.frames[21].record.as_ref().unwrap().intervention, None);
 }
 
