@@ -36,11 +36,11 @@ fn a_failing_evaluation_then_p_records_practice_frames_in_a_real_terminal() {
     // An untrained network drives into the first wall it meets.
     tmux.keys(&["e"]);
     let pane =
-        tmux.wait_for("the verdict", Duration::from_secs(60), |p| p.contains("evaluation FAIL"));
+        tmux.wait_for("the verdict", Duration::from_mins(1), |p| p.contains("evaluation FAIL"));
     assert!(pane.contains("collision in lap 1"), "{pane}");
     tmux.keys(&["P"]);
     // The event log shows its last lines only: the tries soon scroll "practising #1" away.
-    let pane = tmux.wait_for("two tries", Duration::from_secs(60), |p| latest_try(p) >= 2);
+    let pane = tmux.wait_for("two tries", Duration::from_mins(1), |p| latest_try(p) >= 2);
     assert!(pane.contains("REC"), "practice records: {pane}");
     tmux.keys(&["P"]);
     tmux.wait_for("practice to stop", wait, |p| p.contains("practice of #"));

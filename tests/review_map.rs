@@ -12,6 +12,7 @@ use pitwall::input::Keymap;
 use pitwall::recording::reader::Session;
 use pitwall::tui::event::{Event, Input};
 use pitwall::tui::review::ReviewApp;
+use pitwall::tui::review::app::Overlay;
 use pitwall::tui::review::render::{ReviewPanes, render};
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
@@ -56,7 +57,7 @@ fn the_map_follows_the_cursor_and_draws_the_selection() {
     app.cursor = 100;
     app.update(0.1, ch('o'));
     app.update(0.2, ch('M'));
-    assert!(app.show_map);
+    assert_eq!(app.overlay, Overlay::Map);
     let mut terminal = Terminal::new(TestBackend::new(80, 24)).unwrap();
     let mut panes = ReviewPanes::default();
     terminal.draw(|f| render(&app, &mut panes, f.area(), f.buffer_mut())).unwrap();
@@ -66,7 +67,7 @@ fn the_map_follows_the_cursor_and_draws_the_selection() {
     assert_eq!(text.matches('✖').count(), 4, "{text}");
     insta::assert_snapshot!("review_map_80x24", text);
     app.update(0.3, ch('M'));
-    assert!(!app.show_map);
+    assert_eq!(app.overlay, Overlay::None);
 }
 
 #[test]
@@ -76,6 +77,6 @@ fn a_session_without_positions_has_no_map_and_says_why() {
     let session = Arc::new(Session::open(dir.path().join("s")).unwrap());
     let mut app = ReviewApp::new(Keymap::default_keymap(), session, None, None);
     app.update(0.0, ch('M'));
-    assert!(!app.show_map);
+    assert_eq!(app.overlay, Overlay::None);
     assert!(app.log.iter().any(|(_, m)| m.starts_with("no track map")), "{:?}", app.log);
 }

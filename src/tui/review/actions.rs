@@ -2,7 +2,7 @@
 //! journal commands (delete, restore, tag, set, scale, offset, smooth, interpolate, shift,
 //! overdub, undo, redo).
 
-use super::app::{Overdub, PromptKind, ReviewApp, ReviewCommand};
+use super::app::{Overdub, Overlay, PromptKind, ReviewApp, ReviewCommand};
 use super::marks;
 use crate::input::Action;
 use crate::recording::edits::{Edit, Labels, Smoothing};
@@ -89,12 +89,14 @@ impl ReviewApp {
             Action::Undo => out.push(ReviewCommand::Undo),
             Action::Redo => out.push(ReviewCommand::Redo),
             Action::LargestDisagreement => self.largest_disagreement(out),
-            Action::Diagnostics => self.show_diagnostics = !self.show_diagnostics,
-            Action::TrackMap if self.track_map.is_some() => self.show_map = !self.show_map,
+            Action::Diagnostics => self.overlay = self.overlay.toggled(Overlay::Diagnostics),
+            Action::TrackMap if self.track_map.is_some() => {
+                self.overlay = self.overlay.toggled(Overlay::Map);
+            }
             Action::TrackMap => {
                 self.say("no track map: the session's track is not a built-in one, or its frames were not placed on it");
             }
-            Action::Help => self.show_help = !self.show_help,
+            Action::Help => self.overlay = self.overlay.toggled(Overlay::Help),
             Action::Quit => self.quitting = true,
             _ => {}
         }
@@ -122,7 +124,8 @@ impl ReviewApp {
 
     /// While the help is shown, page up and down scroll it; whether `action` did.
     fn scroll_help(&mut self, action: Action) -> bool {
-        if !self.show_help || !matches!(action, Action::Forward10s | Action::Back10s) {
+        if self.overlay != Overlay::Help || !matches!(action, Action::Forward10s | Action::Back10s)
+        {
             return false;
         }
         self.help_scroll = if action == Action::Forward10s {

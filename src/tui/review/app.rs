@@ -119,22 +119,39 @@ pub struct ReviewApp {
     pub diagnostics: Diagnostics,
     /// Each frame's timeline mark at the current revision.
     pub frame_marks: Vec<char>,
-    /// Panels.
-    pub show_help: bool,
+    /// The panel over the screen, if one is open.
+    pub overlay: Overlay,
     /// Lines the help is scrolled down by.
     pub help_scroll: usize,
-    /// Diagnostics panel.
-    pub show_diagnostics: bool,
     /// The session's track map, when its track is known and its frames are placed on it.
     pub track_map: Option<Arc<crate::sim::track::TrackMap>>,
-    /// Track map shown.
-    pub show_map: bool,
     /// Recent messages, newest last.
     pub log: VecDeque<(f64, String)>,
     /// Time of the latest event.
     pub now: f64,
     /// Set when the app should exit.
     pub quitting: bool,
+}
+
+/// The panels that open over the review screen, one at a time.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Overlay {
+    /// None: the screen itself.
+    #[default]
+    None,
+    /// The keys.
+    Help,
+    /// The dataset diagnostics.
+    Diagnostics,
+    /// The track map.
+    Map,
+}
+
+impl Overlay {
+    /// `panel` when another (or none) shows, none when `panel` already does.
+    pub fn toggled(self, panel: Self) -> Self {
+        if self == panel { Self::None } else { panel }
+    }
 }
 
 impl ReviewApp {
@@ -170,11 +187,9 @@ impl ReviewApp {
             overdub: None,
             diagnostics,
             frame_marks: Vec::new(),
-            show_help: false,
+            overlay: Overlay::None,
             help_scroll: 0,
-            show_diagnostics: false,
             track_map,
-            show_map: false,
             log: VecDeque::new(),
             now: 0.0,
             quitting: false,

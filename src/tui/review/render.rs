@@ -19,7 +19,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
 use super::actions::rate_name;
-use super::app::{PromptKind, ReviewApp};
+use super::app::{Overlay, PromptKind, ReviewApp};
 use super::loader::ImageSlot;
 use super::timeline;
 use crate::input::Action;
@@ -71,12 +71,11 @@ pub fn render(app: &ReviewApp, panes: &mut ReviewPanes, area: Rect, buf: &mut Bu
     block.render(overview, buf);
     timeline::overview(app, inner, buf);
     render_status(app, status, buf);
-    if app.show_help {
-        help(app, area, buf);
-    } else if app.show_diagnostics {
-        super::diagnostics_panel::render(app, area, buf);
-    } else if app.show_map {
-        super::map::render(app, area, buf);
+    match app.overlay {
+        Overlay::None => {}
+        Overlay::Help => help(app, area, buf),
+        Overlay::Diagnostics => super::diagnostics_panel::render(app, area, buf),
+        Overlay::Map => super::map::render(app, area, buf),
     }
 }
 
