@@ -24,7 +24,7 @@ MPH=${MPH:-60}
 SEEDS=${SEEDS:-1 2 3}
 CAMERAS=${CAMERAS:-center}
 EPOCHS=${EPOCHS:-10}
-SPEEDS=${SPEEDS:-40,50,60}
+SPEEDS=${SPEEDS:-30,40,50,60}
 JOBS=${JOBS:-2}
 mkdir -p "$OUT"
 WS=$(cd "$OUT" && pwd)
@@ -40,11 +40,14 @@ doc = json.load(open(sys.argv[1]))
 rows = {r["set_speed_mph"]: r for r in doc["rows"]}
 top = max(rows)
 r = rows[top]
+collisions = [i for i in r.get("incidents", []) if i["kind"] == "collision"]
+first = collisions[0] if collisions else None
 print(json.dumps({
     "seed": int(sys.argv[3]), "arm": sys.argv[2].split("-")[0], "frames": int(sys.argv[4]),
     "max_stable_mph": doc["max_stable_speed_mph"],
     "pass_at_top": r["verdict"]["pass"], "reason_at_top": r["verdict"]["reason"],
     "alt_at_top_s": r["alt_s"], "edge_at_top": r["edge_excursions"],
+    "first_collision_at_top": None if first is None else {"lap": first["lap"], "s_m": round(first["s_m"])},
 }))
 EOF
 }
@@ -82,11 +85,13 @@ done
 python3 - "$RESULTS" "$TRACK" "$MPH" <<'EOF'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
-print(f"| seed | arm | frames | max stable mph | at {sys.argv[3]} mph | ALT s | edge excursions |")
-print("|---|---|---|---|---|---|---|")
+print(f"| seed | arm | frames | max stable mph | at {sys.argv[3]} mph | first collision at {sys.argv[3]} mph | ALT s | edge excursions |")
+print("|---|---|---|---|---|---|---|---|")
 for r in rows:
     alt = "-" if r["alt_at_top_s"] is None else f'{r["alt_at_top_s"]:.1f}'
     ms = "none" if r["max_stable_mph"] is None else f'{r["max_stable_mph"]:.0f}'
     verdict = "pass" if r["pass_at_top"] else r["reason_at_top"]
-    print(f'| {r["seed"]} | {r["arm"]} | {r["frames"]} | {ms} | {verdict} | {alt} | {r["edge_at_top"]} |')
+    c = r.get("first_collision_at_top")
+    where = "-" if c is None else f'lap {c["lap"]}, {c["s_m"]} m'
+    print(f'| {r["seed"]} | {r["arm"]} | {r["frames"]} | {ms} | {verdict} | {where} | {alt} | {r["edge_at_top"]} |')
 EOF

@@ -182,6 +182,7 @@ fn record_practice_failures_rides_along_over_the_stretches_of_a_failing_evaluati
     let m = model.to_str().unwrap();
     assert!(pitwall(&["model", "init", "--seed", "1", "--out", m]).status.success());
     // An untrained network drives into the first wall it meets.
+    let ws = dir.path().join("ws");
     let eval = pitwall(&[
         "eval",
         "--model",
@@ -190,7 +191,8 @@ fn record_practice_failures_rides_along_over_the_stretches_of_a_failing_evaluati
         "30",
         "--laps",
         "1",
-        "--no-history",
+        "--workspace",
+        ws.to_str().unwrap(),
         "--json",
     ]);
     assert!(!eval.status.success(), "it fails the protocol");
@@ -201,6 +203,15 @@ fn record_practice_failures_rides_along_over_the_stretches_of_a_failing_evaluati
     assert!(
         incidents.iter().any(|i| i["kind"] == "collision" && i["before"].is_object()),
         "{report}"
+    );
+    // The history keeps them, for the drive screen's map and practice.
+    let (entries, _) = pitwall::eval::history::read(&ws);
+    let past = pitwall::eval::history::past_incidents(&entries, "speedway", 50);
+    assert_eq!(serde_json::to_value(&past).unwrap(), report["incidents"]);
+    assert!(pitwall::eval::history::past_incidents(&entries, "technical", 50).is_empty());
+    assert_eq!(
+        pitwall::eval::history::past_incidents(&entries, "speedway", 1),
+        past[past.len() - 1..]
     );
 
     let out = dir.path().join("practice");

@@ -131,3 +131,37 @@ fn practice_needs_the_built_in_simulator() {
     assert!(app.update(1.0, char_key('P')).is_empty());
     assert!(app.log.iter().any(|(_, m)| m.contains("practice needs the built-in simulator")));
 }
+
+#[test]
+fn past_evaluations_failures_are_on_the_map_and_can_be_practised() {
+    let track = Track::builtin("speedway").unwrap();
+    let map = std::sync::Arc::new(pitwall::sim::track::TrackMap::of(&track));
+    let mut app = App::new(Keymap::default_keymap(), 30.0, 25.0);
+    let out =
+        app.update(0.0, Event::Link(LinkEvent::Ready(speedway_info(track.length(), Some(map)))));
+    assert!(
+        out.iter().any(|c| matches!(c, Command::LoadPastIncidents(t) if t == "speedway")),
+        "{out:?}"
+    );
+    load_model(&mut app, 0.1);
+    let past = failing_frame().incidents;
+    let other = WorkspaceEvent::PastIncidents { track: "lake".into(), incidents: past.clone() };
+    app.update(0.2, Event::Workspace(other));
+    assert!(app.incidents.is_empty(), "another track's are not this map's");
+    app.update(
+        0.3,
+        Event::Workspace(WorkspaceEvent::PastIncidents {
+            track: "speedway".into(),
+            incidents: past,
+        }),
+    );
+    assert_eq!(app.incidents.len(), 1);
+    assert!(
+        app.log.iter().any(|(_, m)| m.starts_with("1 incidents of past evaluations on speedway"))
+    );
+    let out = app.update(1.0, char_key('P'));
+    let practised = link_commands(&out)
+        .into_iter()
+        .any(|c| matches!(c, LinkCommand::Practice(Some(s)) if s.failure.id == 1));
+    assert!(practised, "{out:?}");
+}

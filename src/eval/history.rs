@@ -12,7 +12,7 @@ use crate::model::file::{SessionRef, TrainingInfo, read_meta};
 use crate::recording::Session;
 use crate::recording::clock::{self, Civil};
 use crate::recording::stats::SessionStats;
-use crate::sim::race::IncidentKind;
+use crate::sim::race::{Incident, IncidentKind};
 use crate::sim::track::Segment;
 use crate::train::TrainReport;
 
@@ -308,6 +308,23 @@ pub struct SegmentFailures {
     pub edge_excursions: u32,
     /// Evaluation runs with at least one incident there.
     pub runs: usize,
+}
+
+/// The edge excursions and collisions of the latest evaluations on `track`, oldest first, at
+/// most `limit` of them: the track map's marks of past runs, and failures to practise.
+pub fn past_incidents(entries: &[Entry], track: &str, limit: usize) -> Vec<Incident> {
+    let mut out: Vec<Incident> = entries
+        .iter()
+        .rev()
+        .filter_map(|e| match e {
+            Entry::Eval { result, .. } if result.track == track => Some(&result.incidents),
+            _ => None,
+        })
+        .flat_map(|incidents| incidents.iter().rev().copied())
+        .take(limit)
+        .collect();
+    out.reverse();
+    out
 }
 
 /// The segments where the history's evaluations collided or left the lane, most collisions

@@ -326,6 +326,9 @@ impl App {
                     view.warnings = warnings;
                 }
             }
+            WorkspaceEvent::PastIncidents { track, incidents } => {
+                self.past_incidents(&track, &incidents);
+            }
             WorkspaceEvent::SessionOpened { session, frame } => {
                 self.open_review(session, frame, out);
             }

@@ -55,6 +55,8 @@ pub enum Command {
     CancelTraining,
     /// Read the workspace history (answered with a `History` workspace event).
     LoadHistory,
+    /// Read the latest evaluations' incidents on this track, for the map and practice.
+    LoadPastIncidents(String),
     /// Evaluate this model as the previous one was (answered with `TrainUpdate::Compared`).
     Compare(PathBuf),
     /// Append an evaluation to the workspace history.

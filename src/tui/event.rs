@@ -89,6 +89,13 @@ pub enum WorkspaceEvent {
         /// Lines of the log that could not be read.
         warnings: Vec<String>,
     },
+    /// The latest evaluations' edge excursions and collisions on a track, oldest first.
+    PastIncidents {
+        /// The track.
+        track: String,
+        /// The incidents.
+        incidents: Vec<crate::sim::race::Incident>,
+    },
     /// A session opened for review, at this frame.
     SessionOpened {
         /// Its index and journal.

@@ -144,7 +144,12 @@ impl App {
         let steering_only = self.model.as_ref().is_some_and(ModelState::steers_only);
         let report = EvalReport {
             model: self.model.as_ref().map(|m| m.path.to_string()).unwrap_or_default(),
-            track: self.link.as_ref().map(|l| l.name.clone()).unwrap_or_default(),
+            // The track's own name, as `pitwall eval` records it, so the history groups the two.
+            track: self
+                .link
+                .as_ref()
+                .map(|l| l.map.as_ref().map_or_else(|| l.name.clone(), |m| m.name.clone()))
+                .unwrap_or_default(),
             laps_requested: LAPS,
             set_speed_mph: steering_only.then_some(self.set_speed_mph),
             speed_cap_mph: self.speed_cap_mph,

@@ -21,6 +21,9 @@ impl App {
             LinkEvent::Ready(info) => {
                 self.link_status = format!("{} ({})", info.name, info.cameras);
                 self.say(format!("simulator: {}", info.name));
+                if let Some(map) = &info.map {
+                    out.push(Command::LoadPastIncidents(map.name.clone()));
+                }
                 self.link = Some(info);
                 out.push(Command::Link(LinkCommand::SpeedCap(self.speed_cap_mph)));
                 out.push(Command::Link(LinkCommand::SetSpeed(self.set_speed_mph)));

@@ -25,6 +25,29 @@ impl App {
         }
     }
 
+    /// Takes the workspace's past incidents on `track` (read when the simulator came up) as
+    /// the oldest of the drive's: marks on the map, and failures to practise.
+    pub(crate) fn past_incidents(&mut self, track: &str, incidents: &[crate::sim::race::Incident]) {
+        let on_track =
+            self.link.as_ref().and_then(|l| l.map.as_ref()).is_some_and(|m| m.name == track);
+        if !on_track || incidents.is_empty() {
+            return;
+        }
+        let live: Vec<Failure> = self.incidents.drain(..).collect();
+        self.number_incidents(incidents);
+        for failure in live {
+            if self.incidents.len() == crate::tui::app::MAP_INCIDENTS {
+                self.incidents.pop_front();
+            }
+            self.incidents.push_back(failure);
+        }
+        let practisable = incidents.iter().filter(|i| i.before.is_some()).count();
+        self.say(format!(
+            "{} incidents of past evaluations on {track} on the map (m); {practisable} to practise (n picks, P)",
+            incidents.len()
+        ));
+    }
+
     /// Failures practice can start from (those with a state before them), nearest ahead of
     /// the car first.
     fn failures_ahead(&self) -> Vec<Failure> {

@@ -243,6 +243,9 @@ impl Loop {
             }
             Command::OpenTrain { model } => self.reader.request(ReadRequest::TrainSetup { model }),
             Command::LoadHistory => self.reader.request(ReadRequest::History),
+            Command::LoadPastIncidents(track) => {
+                self.reader.request(ReadRequest::PastIncidents { track });
+            }
             Command::ListSessions => self.reader.request(ReadRequest::Sessions),
             Command::OpenSession { path, frame } => {
                 self.reader.request(ReadRequest::OpenSession { path, frame });

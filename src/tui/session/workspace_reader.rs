@@ -10,6 +10,9 @@ use std::thread::JoinHandle;
 use crate::recording::reader::Session;
 use crate::tui::event::{Event, EventSender, WorkspaceEvent};
 
+/// Past incidents the drive screen's map and practice are given.
+const PAST_INCIDENTS: usize = 50;
+
 /// What to read.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ReadRequest {
@@ -21,6 +24,11 @@ pub enum ReadRequest {
     TrainSetup {
         /// The loaded model, if any.
         model: Option<String>,
+    },
+    /// The latest evaluations' incidents on a track, for the track map and practice.
+    PastIncidents {
+        /// The track's name.
+        track: String,
     },
     /// A session to review, at a frame.
     OpenSession {
@@ -82,6 +90,11 @@ fn read(workspace: &std::path::Path, request: ReadRequest) -> WorkspaceEvent {
                 .map(Box::new),
             sessions: crate::workspace::sessions(workspace),
         },
+        ReadRequest::PastIncidents { track } => {
+            let (entries, _) = crate::eval::history::read(workspace);
+            let incidents = crate::eval::history::past_incidents(&entries, &track, PAST_INCIDENTS);
+            WorkspaceEvent::PastIncidents { track, incidents }
+        }
         ReadRequest::OpenSession { path, frame } => match Session::open(&path) {
             Ok(session) if session.frames.is_empty() => {
                 WorkspaceEvent::SessionFailed { reason: "the session has no frames".into(), path }
