@@ -273,6 +273,27 @@ fn the_writer_makes_frames_durable_every_second_and_all_of_them_on_close() {
 }
 
 #[test]
+fn the_writer_syncs_when_a_lap_completes() {
+    let dir = tempfile::tempdir().unwrap();
+    let (recorder, events) = recorder(&dir.path().join("session"));
+    // `frame(i)` is in lap i / 40: frame 40 is the first of the second lap.
+    for i in 0..45 {
+        recorder.submit(frame(i)).unwrap();
+    }
+    recorder.finish().unwrap();
+    let progress: Vec<_> = events
+        .try_iter()
+        .filter_map(|e| match e {
+            RecorderEvent::Progress(s) => Some(s),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(progress.len(), 45);
+    assert_eq!(progress[40].durable_frames, 41, "the lap's frames and the new lap's first");
+    assert!(progress[..40].iter().all(|s| s.durable_frames < 41));
+}
+
+#[test]
 fn a_kill_between_a_frames_images_and_its_rows_resumes_without_a_name_clash() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("session");

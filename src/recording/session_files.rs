@@ -136,6 +136,8 @@ pub(super) struct SessionFiles {
     status: RecorderStatus,
     /// When the files were last made durable.
     last_sync: Instant,
+    /// The lap of the last frame written, to sync when a lap completes.
+    last_lap: Option<u32>,
 }
 
 impl SessionFiles {
@@ -169,6 +171,7 @@ impl SessionFiles {
             last_ms: i64::MIN,
             status: RecorderStatus { frames, durable_frames: frames, ..RecorderStatus::default() },
             last_sync: Instant::now(),
+            last_lap: None,
         })
     }
 
@@ -268,9 +271,12 @@ impl SessionFiles {
     }
 
     /// Makes every frame written so far durable once [`SYNC_EVERY`] has passed since the last
-    /// time.
-    fn sync_when_due(&mut self) -> Result<(), RecordingError> {
-        if self.last_sync.elapsed() < SYNC_EVERY {
+    /// time, and when `frame` is the first of a new lap (a completed lap is the unit a user
+    /// counts, and the study's budgets are in laps).
+    fn sync_when_due(&mut self, frame: &RecordedFrame) -> Result<(), RecordingError> {
+        let lap_done = frame.lap.is_some() && self.last_lap.is_some() && frame.lap != self.last_lap;
+        self.last_lap = frame.lap;
+        if self.last_sync.elapsed() < SYNC_EVERY && !lap_done {
             return Ok(());
         }
         #[cfg(any(target_os = "linux", target_os = "android"))]
@@ -306,7 +312,7 @@ pub(super) fn write_loop(
 ) -> Result<RecorderStatus, RecordingError> {
     for frame in rx {
         let started = Instant::now();
-        let result = files.write(&frame).and_then(|()| files.sync_when_due());
+        let result = files.write(&frame).and_then(|()| files.sync_when_due(&frame));
         files.status.busy_s += started.elapsed().as_secs_f64();
         if let Err(e) = result {
             sink(RecorderEvent::Failed(format!("recording stopped: {e}")));
