@@ -10,6 +10,7 @@ mod link_cmd;
 mod model_cmd;
 mod practice_cmd;
 mod record_cmd;
+mod ride_along;
 mod sim_cmd;
 mod study_cell;
 mod study_cmd;

@@ -9,8 +9,8 @@ use anyhow::{Context, bail};
 
 use super::RecordArgs;
 use crate::eval::protocol::EvalReport;
+use crate::recording::Recorder;
 use crate::recording::edits::{Edit, FrameRange};
-use crate::recording::{ControlMode, RecordedFrame, Recorder};
 use crate::sim::practice::{Failure, Stretch, practice_tag};
 use crate::sim::practice_run::{PracticePlan, PracticeReport, run_practice};
 use crate::sim::run::{RunOptions, RunReport};
@@ -78,18 +78,12 @@ pub(super) fn ride(
     options: &RunOptions,
     recorder: &Recorder,
 ) -> anyhow::Result<PracticeRide> {
-    let (mut driver, note) = super::record_cmd::dagger_driver(args, model, options)?;
+    let (mut driver, note) = super::ride_along::dagger_driver(args, model, options)?;
     let plan = PracticePlan { stretches, frames: args.practice_frames };
     let (mut frames, mut failures) = (Vec::new(), Vec::new());
     let mut max_speed: f64 = 0.0;
     let report = run_practice(options, &plan, &mut driver, |frame, command, failure| {
-        let mut recorded = RecordedFrame::from_sim(frame, ControlMode::Dagger, command);
-        if let Some(n) = note.borrow().filter(|n| n.seq == frame.seq) {
-            recorded.control = n.control;
-            recorded.expert = Some(n.expert);
-            recorded.model = n.model;
-            recorded.intervention = n.intervention;
-        }
+        let recorded = super::ride_along::noted_frame(frame, command, &note);
         max_speed = max_speed.max(frame.speed_mph);
         frames.push((recorded.t, recorded.intervention));
         failures.push(failure);
@@ -98,13 +92,7 @@ pub(super) fn ride(
             Err(_) => ControlFlow::Break(()),
         }
     });
-    if let Some(first) = driver.errors.first() {
-        eprintln!(
-            "pitwall: the model could not decide on {} frames; the expert drove them (first: \
-             {first})",
-            driver.errors.len()
-        );
-    }
+    super::ride_along::report_model_errors(&driver);
     let run = RunReport {
         track: options.track.name.clone(),
         laps: Vec::new(),

@@ -8,8 +8,7 @@ use anyhow::{Context, bail};
 
 use super::sim_cmd::{expert_run, lap_table, require_completed};
 use super::{ExportArgs, InfoArgs, RecordArgs, RecordCamerasArg};
-use crate::dagger::{DaggerConfig, DaggerDriver, NoteCell, Takeover, intervention_tags};
-use crate::model::pilot::load_policy;
+use crate::dagger::intervention_tags;
 use crate::recording::Journal;
 use crate::recording::stats::{HISTOGRAM_BINS, NEAR_ZERO_STEERING, SessionStats};
 use crate::recording::writer::EventSink;
@@ -18,7 +17,7 @@ use crate::recording::{
     export,
 };
 use crate::sim::car::MPS_PER_MPH;
-use crate::sim::expert::{Expert, SpeedMode};
+use crate::sim::expert::SpeedMode;
 use crate::sim::run::RunOptions;
 use crate::sim::simulator::CameraRequest;
 
@@ -97,28 +96,16 @@ pub(super) fn record_session(args: &RecordArgs) -> anyhow::Result<Recorded> {
             }
         }),
         (Some(path), None) => {
-            let (mut driver, note) = dagger_driver(args, path, &options)?;
+            let (mut driver, note) = super::ride_along::dagger_driver(args, path, &options)?;
             let report = crate::sim::run::run(&options, &mut driver, |frame, command| {
-                let mut recorded = RecordedFrame::from_sim(frame, ControlMode::Dagger, command);
-                if let Some(n) = note.borrow().filter(|n| n.seq == frame.seq) {
-                    recorded.control = n.control;
-                    recorded.expert = Some(n.expert);
-                    recorded.model = n.model;
-                    recorded.intervention = n.intervention;
-                }
+                let recorded = super::ride_along::noted_frame(frame, command, &note);
                 tagged.push((recorded.t, recorded.intervention));
                 match recorder.submit(recorded) {
                     Ok(()) => ControlFlow::Continue(()),
                     Err(_) => ControlFlow::Break(()),
                 }
             });
-            if let Some(first) = driver.errors.first() {
-                eprintln!(
-                    "pitwall: the model could not decide on {} frames; the expert drove them \
-                     (first: {first})",
-                    driver.errors.len()
-                );
-            }
+            super::ride_along::report_model_errors(&driver);
             interventions = Some(driver.interventions());
             report
         }
@@ -178,34 +165,6 @@ fn open_recorder(args: &RecordArgs, options: &RunOptions) -> anyhow::Result<Reco
         };
         Ok(Recorder::create(&args.out, &info, progress_sink())?)
     }
-}
-
-/// The ride-along driver for `--model` and the cell with its latest frame's note.
-pub(super) fn dagger_driver(
-    args: &RecordArgs,
-    path: &std::path::Path,
-    options: &RunOptions,
-) -> anyhow::Result<(DaggerDriver, NoteCell)> {
-    if !(0.0..=1.0).contains(&args.beta) {
-        bail!("--beta {} is out of range (0 to 1)", args.beta);
-    }
-    if !(args.takeover_offset.is_finite() && args.takeover_offset > 0.0) {
-        bail!("--takeover-offset {} must be a positive distance in metres", args.takeover_offset);
-    }
-    let set_speed = match options.expert.speed {
-        SpeedMode::Cruise { set_mps } => set_mps / MPS_PER_MPH,
-        SpeedMode::Race => options.sim.speed_cap_mph,
-    };
-    let policy = load_policy(path, set_speed)?;
-    let expert =
-        Expert::new(&options.track, options.expert, options.sim.car, set_speed * MPS_PER_MPH);
-    let config = DaggerConfig {
-        beta: args.beta,
-        takeover: (!args.no_takeover)
-            .then(|| Takeover { offset_m: args.takeover_offset, ..Takeover::default() }),
-        seed: args.drive.seed,
-    };
-    Ok(DaggerDriver::new(policy, expert, config))
 }
 
 /// Writes the tags of the frames just recorded into the session's edit journal.

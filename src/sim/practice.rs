@@ -3,60 +3,19 @@
 //!
 //! The state comes from the run's recorded truth rather than from replaying it: a model driving
 //! live answers frames as fast as its thread allows, so a replay would not meet the same states.
-//! [`Trail`] holds the snapshots of the last [`SimConfig::practice_lead_s`] seconds, one per
+//! A [`Trail`] holds the snapshots of the last [`SimConfig::practice_lead_s`] seconds, one per
 //! frame, and every [`Incident`] carries the oldest of them. [`Practice`] follows one stretch:
 //! from that state to a set distance past the failure, then back to its start for another try.
 //!
 //! [`SimConfig::practice_lead_s`]: super::SimConfig::practice_lead_s
 //! [`Incident`]: super::race::Incident
 
-use std::collections::VecDeque;
-
 use super::race::{Incident, RaceEvents};
 use super::simulator::Simulator;
-pub use super::snapshot::CarSnapshot;
-
-/// Seconds before a failure that practice starts from, unless told otherwise (to the frame:
-/// the state is the frame taken at, or up to a frame before, that moment).
-pub const PRACTICE_LEAD_S: f64 = 5.0;
+pub use super::snapshot::{CarSnapshot, PRACTICE_LEAD_S, Trail};
 
 /// Metres past a failure that a practice try drives before it starts again.
 pub const STRETCH_PAST_M: f64 = 50.0;
-
-/// The snapshots of the last `lead_s` seconds, oldest first.
-#[derive(Debug, Clone)]
-pub struct Trail {
-    lead_s: f64,
-    snapshots: VecDeque<CarSnapshot>,
-}
-
-impl Trail {
-    /// A trail that keeps `lead_s` seconds.
-    pub fn new(lead_s: f64) -> Self {
-        Self { lead_s: lead_s.max(0.0), snapshots: VecDeque::new() }
-    }
-
-    /// Adds the newest snapshot and forgets those more than `lead_s` older.
-    pub fn push(&mut self, snapshot: CarSnapshot) {
-        // A hair of slack so that a snapshot exactly `lead_s` old stays despite rounding.
-        let oldest = snapshot.t_s - self.lead_s - 1e-9;
-        while self.snapshots.front().is_some_and(|s| s.t_s < oldest) {
-            self.snapshots.pop_front();
-        }
-        self.snapshots.push_back(snapshot);
-    }
-
-    /// Forgets everything (the car was moved: what came before does not lead here).
-    pub fn clear(&mut self) {
-        self.snapshots.clear();
-    }
-
-    /// The state `lead_s` before the newest snapshot, or the oldest kept when the run (or the
-    /// time since the car was last moved) is shorter.
-    pub fn lead(&self) -> Option<CarSnapshot> {
-        self.snapshots.front().copied()
-    }
-}
 
 /// An incident with the number it is known by: 1 for the first of a run or a drive, in order.
 /// Practice frames are tagged `practice-N` with it.

@@ -10,9 +10,8 @@ use std::sync::Arc;
 use super::camera::{CameraId, Pose, Renderer};
 use super::car::{Car, CarParams, MPS_PER_MPH};
 use super::controls::{Cameras, Controls, Frame, Truth};
-use super::practice::{PRACTICE_LEAD_S, Trail};
 use super::race::{Footprint, Incident, IncidentKind, RaceControl, RaceEvents};
-use super::snapshot::CarSnapshot;
+use super::snapshot::{CarSnapshot, PRACTICE_LEAD_S, Trail};
 use super::track::{Track, TrackPoint};
 
 /// How a simulator is set up.

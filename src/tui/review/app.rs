@@ -164,7 +164,7 @@ impl ReviewApp {
     ) -> Self {
         let view = session.effective();
         let diagnostics = Diagnostics::of(&session, &view);
-        let track_map = super::map::of_session(&session);
+        let track_map = track_map_of(&session);
         let n = session.frames.len();
         let mut app = Self {
             control: Control::new(&keymap),
@@ -387,4 +387,15 @@ impl ReviewApp {
         self.rate = rate;
         self.playback = Some(Playback { rate, clock: self.time_of(self.cursor), last_t: t });
     }
+}
+
+/// The map of the session's track, when it is a built-in track and the frames say where
+/// they were on it.
+pub fn track_map_of(session: &Session) -> Option<Arc<crate::sim::track::TrackMap>> {
+    let name = session.info.as_ref()?.track.as_deref()?;
+    let placed = session.frames.iter().any(|f| f.record.as_ref().is_some_and(|r| r.s_m.is_some()));
+    let track = crate::sim::track::Track::builtin_names()
+        .contains(&name)
+        .then(|| crate::sim::track::Track::builtin(name).ok())??;
+    placed.then(|| Arc::new(crate::sim::track::TrackMap::of(&track)))
 }

@@ -1,27 +1,16 @@
 //! Review's track map (`M`): the car at the cursor's frame, the session's collisions and edge
 //! excursions where they happened, and the selection as a highlighted stretch of track. It
 //! needs the session's track to be a built-in one and its frames to carry their distance
-//! along the lap (sessions recorded on the built-in simulator do).
-
-use std::sync::Arc;
+//! along the lap (sessions recorded on the built-in simulator do): see [`track_map_of`].
+//!
+//! [`track_map_of`]: super::app::track_map_of
 
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 
 use super::app::ReviewApp;
-use crate::recording::Session;
 use crate::sim::race::IncidentKind;
-use crate::sim::track::{Track, TrackMap};
 use crate::tui::screens::map::{MapLayers, draw};
-
-/// The map of the session's track, when it is a built-in track and the frames say where
-/// they were on it.
-pub fn of_session(session: &Session) -> Option<Arc<TrackMap>> {
-    let name = session.info.as_ref()?.track.as_deref()?;
-    let placed = session.frames.iter().any(|f| f.record.as_ref().is_some_and(|r| r.s_m.is_some()));
-    let track = Track::builtin_names().contains(&name).then(|| Track::builtin(name).ok())??;
-    placed.then(|| Arc::new(TrackMap::of(&track)))
-}
 
 /// Where frame `i` was on the lap, metres.
 fn s_of(app: &ReviewApp, i: usize) -> Option<f64> {
