@@ -114,6 +114,7 @@ fn an_incident_carries_the_state_5_s_before_and_practice_from_it_meets_the_same_
             tries.push(end);
             practice.again(&mut sim);
             assert!((sim.track_point().s - before.s_m).abs() < 0.01, "back at the start");
+            assert!(sim.truth().collision, "the next frame still says the try ended in a wall");
         }
     }
     assert!(tries.iter().all(|t| t.outcome == TryOutcome::Collided && t.failure == 1));

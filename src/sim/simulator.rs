@@ -136,13 +136,13 @@ impl Simulator {
     }
 
     /// Puts the car exactly in the state `snapshot` holds (pose, speed, wheel angle). The
-    /// clock runs on, so frame times stay in order; laps count on from where the car is put.
+    /// clock runs on, so frame times stay in order; laps count on from where the car is put. A
+    /// collision just before still shows on the next frame (it happened since the last one).
     pub fn restore(&mut self, snapshot: &CarSnapshot) {
         self.car.state = snapshot.car_state();
         self.at = self.track.line.project_near([snapshot.x_m, snapshot.y_m], snapshot.s_m, 5.0);
         self.race.teleported(self.at.s);
         self.trail.clear();
-        self.collided_since_frame = false;
     }
 
     /// Physics step length.
