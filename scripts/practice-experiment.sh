@@ -15,7 +15,7 @@
 # max stable speed). Results go to OUT/results.jsonl and a markdown table on stdout.
 #
 # Usage: scripts/practice-experiment.sh [OUT]   (environment: PITWALL, TRACK, MPH, SEEDS,
-#        CAMERAS, EPOCHS, SPEEDS, JOBS). About 10 minutes a seed on 2 cores.
+#        CAMERAS, EPOCHS, SPEEDS, JOBS). About 15 minutes a seed on 2 cores with CAMERAS=all.
 set -euo pipefail
 OUT=${1:-practice-experiment}
 PITWALL=${PITWALL:-target/release/pitwall}
