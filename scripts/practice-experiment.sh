@@ -1,10 +1,9 @@
 #!/usr/bin/env bash
 # Targeted practice against whole-lap ride-along, at an equal number of frames.
 #
-# For each seed: the scripted expert drives a lap of TRACK at MPH, recording CAMERAS (the center
-# camera only by default: no side cameras' recovery labels, so the base model has something
-# to learn from the ride-along); a base model is trained on it and evaluated on the 5-lap
-# protocol. From the base model's evaluation, two
+# For each seed: the scripted expert drives a lap of TRACK at MPH, recording CAMERAS (all three,
+# or `center`: no side cameras' recovery labels); a base model is trained on it and evaluated on
+# the 5-lap protocol. From the base model's evaluation, two
 # sets of extra data are recorded with the expert riding along (DAgger, the expert labelling
 # every frame and taking over where the model strays):
 #   ride      one whole lap with the base model driving;
@@ -15,14 +14,14 @@
 # max stable speed). Results go to OUT/results.jsonl and a markdown table on stdout.
 #
 # Usage: scripts/practice-experiment.sh [OUT]   (environment: PITWALL, TRACK, MPH, SEEDS,
-#        CAMERAS, EPOCHS, SPEEDS, JOBS). About 15 minutes a seed on 2 cores with CAMERAS=all.
+#        CAMERAS, EPOCHS, SPEEDS, JOBS). About 15 minutes a seed on 2 cores.
 set -euo pipefail
 OUT=${1:-practice-experiment}
 PITWALL=${PITWALL:-target/release/pitwall}
 TRACK=${TRACK:-technical}
 MPH=${MPH:-60}
 SEEDS=${SEEDS:-1 2 3}
-CAMERAS=${CAMERAS:-center}
+CAMERAS=${CAMERAS:-all}
 EPOCHS=${EPOCHS:-10}
 SPEEDS=${SPEEDS:-30,40,50,60}
 JOBS=${JOBS:-2}
