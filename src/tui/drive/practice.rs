@@ -101,12 +101,11 @@ impl App {
             self.say("an evaluation is running: e aborts it, then P practises");
             return;
         }
-        let chosen = self
-            .incidents
-            .iter()
-            .rev()
-            .filter(|f| f.incident.before.is_some())
-            .find(|f| self.selected_failure.is_none_or(|id| f.id == id))
+        // The picked failure, else (none picked, or it scrolled out of the kept ones) the latest.
+        let practisable = || self.incidents.iter().rev().filter(|f| f.incident.before.is_some());
+        let chosen = practisable()
+            .find(|f| Some(f.id) == self.selected_failure)
+            .or_else(|| practisable().next())
             .copied();
         let Some(stretch) = chosen.and_then(|f| Stretch::before(f, lap_length, STRETCH_PAST_M))
         else {
