@@ -257,19 +257,26 @@ fn the_writer_makes_frames_durable_every_second_and_all_of_them_on_close() {
     assert!(paced.elapsed() > pitwall::recording::writer::SYNC_EVERY);
     let status = recorder.finish().unwrap();
     assert_eq!((status.frames, status.durable_frames), (frames, frames), "{status:?}");
-    let progress: Vec<_> = events
-        .try_iter()
-        .filter_map(|e| match e {
-            RecorderEvent::Progress(s) => Some(s),
-            _ => None,
-        })
-        .collect();
+    let progress = progress_of(&events);
     assert_eq!(progress.len() as u64, frames);
     assert_eq!(progress[0].durable_frames, 0, "the first frame is not synced at once");
     let synced = progress.iter().find(|s| s.durable_frames > 0).expect("a sync while recording");
     assert_eq!(synced.durable_frames, synced.frames, "a sync covers every frame written");
     assert!(synced.frames < frames, "synced before the session closed: {synced:?}");
     assert!(progress.windows(2).all(|w| w[0].durable_frames <= w[1].durable_frames));
+}
+
+/// The writer's progress reports so far, in order.
+fn progress_of(
+    events: &std::sync::mpsc::Receiver<RecorderEvent>,
+) -> Vec<pitwall::recording::RecorderStatus> {
+    events
+        .try_iter()
+        .filter_map(|e| match e {
+            RecorderEvent::Progress(s) => Some(s),
+            _ => None,
+        })
+        .collect()
 }
 
 #[test]
@@ -281,13 +288,7 @@ fn the_writer_syncs_when_a_lap_completes() {
         recorder.submit(frame(i)).unwrap();
     }
     recorder.finish().unwrap();
-    let progress: Vec<_> = events
-        .try_iter()
-        .filter_map(|e| match e {
-            RecorderEvent::Progress(s) => Some(s),
-            _ => None,
-        })
-        .collect();
+    let progress = progress_of(&events);
     assert_eq!(progress.len(), 45);
     assert_eq!(progress[40].durable_frames, 41, "the lap's frames and the new lap's first");
     assert!(progress[..40].iter().all(|s| s.durable_frames < 41));
