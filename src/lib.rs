@@ -9,6 +9,7 @@ pub mod dagger;
 pub mod errors;
 pub mod eval;
 pub mod files;
+pub mod fuzzing;
 pub mod input;
 pub mod jobs;
 pub mod link;

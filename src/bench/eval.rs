@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 
+use super::Effort;
 use crate::eval::{EvalConfig, EvalReport, Verdict, evaluate, sweep};
 use crate::sim::race::LapRecord;
 use crate::sim::track::Track;
@@ -30,20 +31,29 @@ pub struct EvalBench {
 }
 
 /// Records and trains a model in `dir` with `exe`, then times the evaluation and the sweeps.
-pub fn measure(exe: &Path, dir: &Path) -> anyhow::Result<EvalBench> {
+/// At [`Effort::Quick`] the lap is the shorter lake's at 40 mph, training is one epoch of 300
+/// frames, and every run is one lap.
+pub fn measure(exe: &Path, dir: &Path, effort: Effort) -> anyhow::Result<EvalBench> {
     let session = dir.join("lap1");
     let model = dir.join("lap1.safetensors");
+    let (track, speed, epochs, laps) = match effort {
+        Effort::Full => ("speedway", "60", "4", 2),
+        Effort::Quick => ("lake", "40", "1", 1),
+    };
     run(exe, "record", |c| {
-        c.args(["--expert", "--track", "speedway", "--laps", "1", "--speed", "60"])
+        c.args(["--expert", "--track", track, "--laps", "1", "--speed", speed])
             .args(["--no-history", "--out"])
             .arg(&session)
     })?;
     run(exe, "train", |c| {
-        c.arg(&session).args(["--epochs", "4", "--no-history", "--out"]).arg(&model)
+        if effort == Effort::Quick {
+            c.args(["--frames", "300"]);
+        }
+        c.arg(&session).args(["--epochs", epochs, "--no-history", "--out"]).arg(&model)
     })?;
 
-    let track = Track::builtin("speedway")?;
-    let config = EvalConfig { track, laps: 2, set_speed_mph: Some(40.0), speed_cap_mph: 40.0 };
+    let track = Track::builtin(track)?;
+    let config = EvalConfig { track, laps, set_speed_mph: Some(40.0), speed_cap_mph: 40.0 };
     let one = evaluate(&model, &config)?;
     let realtime_factor = one.sim_s / one.wall_s.max(1e-9);
 

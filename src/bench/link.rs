@@ -12,11 +12,9 @@ use crate::link::udacity::wire::{self, Telemetry};
 use crate::link::udacity::{ServerConfig, UdacityServer};
 use crate::sim::Controls;
 
-/// Round trips timed.
-const ROUND_TRIPS: usize = 1000;
-
-/// Median and 99th percentile round trip (ms) and sustained messages per second on one chain.
-pub fn run(jpeg: std::sync::Arc<[u8]>) -> Option<(f64, f64, f64)> {
+/// Median and 99th percentile of `round_trips` round trips (ms) and sustained messages per
+/// second on one chain.
+pub fn run(jpeg: std::sync::Arc<[u8]>, round_trips: usize) -> Option<(f64, f64, f64)> {
     let config =
         ServerConfig { listen: SocketAddr::from(([127, 0, 0, 1], 0)), ..ServerConfig::default() };
     let constant = |_: &Telemetry| Controls { steering: 0.1, throttle: 0.3, brake: 0.0 };
@@ -34,9 +32,9 @@ pub fn run(jpeg: std::sync::Arc<[u8]>) -> Option<(f64, f64, f64)> {
             }
         }
     };
-    let mut times = Vec::with_capacity(ROUND_TRIPS);
+    let mut times = Vec::with_capacity(round_trips);
     let started = Instant::now();
-    for _ in 0..ROUND_TRIPS + 20 {
+    for _ in 0..round_trips + 20 {
         let t = Instant::now();
         ws.send(Message::text(message.clone())).ok()?;
         read_steer(&mut ws)?;

@@ -47,6 +47,35 @@ pub enum BenchPart {
     Eval,
 }
 
+/// How much work each part does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Effort {
+    /// As the README's numbers were measured.
+    Full,
+    /// About a tenth of each part's time, samples and sizes (`--quick`): every key is taken, so
+    /// the run checks that each part works, but the numbers are too noisy to quote and the
+    /// sizes in some keys' names (`_50k`) are not the sizes used.
+    Quick,
+}
+
+impl Effort {
+    /// Seconds to spend where the full run spends `full`.
+    fn seconds(self, full: f64) -> f64 {
+        match self {
+            Self::Full => full,
+            Self::Quick => full / 10.0,
+        }
+    }
+
+    /// How many of something to time where the full run times `full` (at least 10).
+    fn count(self, full: usize) -> usize {
+        match self {
+            Self::Full => full,
+            Self::Quick => (full / 10).max(10),
+        }
+    }
+}
+
 /// Measured numbers; rates per second, times in milliseconds. A number is `None` (JSON `null`)
 /// when its part was not asked for, or could not be measured (the run says why on stderr).
 #[derive(Debug, Clone, Default, serde::Serialize)]
@@ -175,17 +204,18 @@ fn measured(what: &str, value: f64) -> Option<f64> {
     }
 }
 
-/// Runs the parts asked for, or every part when `parts` is empty (about four minutes).
+/// Runs the parts asked for, or every part when `parts` is empty (about four minutes at
+/// [`Effort::Full`]).
 ///
 /// # Panics
 /// If a built-in track fails to parse (a build defect the tests catch).
-pub fn run(parts: &[BenchPart]) -> BenchReport {
+pub fn run(parts: &[BenchPart], effort: Effort) -> BenchReport {
     let track = Track::builtin("speedway").expect("built-in tracks parse");
     let mut report = BenchReport::default();
     let asked = |p: &BenchPart| parts.is_empty() || parts.contains(p);
     for part in BenchPart::value_variants().iter().copied().filter(asked) {
         match part {
-            BenchPart::Render => render(&track, &mut report),
+            BenchPart::Render => render(&track, effort, &mut report),
             BenchPart::Sim => {
                 let lap = run_expert(&expert_lap(&track), |f, _| {
                     std::hint::black_box(f);
@@ -194,13 +224,13 @@ pub fn run(parts: &[BenchPart]) -> BenchReport {
                 report.sim_realtime_factor = measured("sim_realtime_factor", lap.realtime_factor());
             }
             BenchPart::Recording => {
-                let busy = recording::writer_busy_pct_3cam_10hz(&track);
+                let busy = recording::writer_busy_pct_3cam_10hz(&track, effort);
                 report.recorder_busy_pct_3cam_10hz = measured("recorder_busy_pct_3cam_10hz", busy);
                 report.session_open_50k_ms =
-                    measured("session_open_50k_ms", recording::session_open_ms());
+                    measured("session_open_50k_ms", recording::session_open_ms(effort));
             }
             BenchPart::Model => {
-                let m = model::run(&track);
+                let m = model::run(&track, effort);
                 report.infer_1_ms_p50 = measured("infer_1_ms_p50", m.infer_1_ms_p50);
                 report.infer_1_ms_p99 = measured("infer_1_ms_p99", m.infer_1_ms_p99);
                 report.infer_100_images_per_s =
@@ -209,8 +239,8 @@ pub fn run(parts: &[BenchPart]) -> BenchReport {
                     measured("preprocess_images_per_s", m.preprocess_images_per_s);
                 report.train_samples_per_s = measured("train_samples_per_s", m.train_samples_per_s);
             }
-            BenchPart::Link => link_parts(&track, &mut report),
-            BenchPart::Drive => match drive::measure(10.0) {
+            BenchPart::Link => link_parts(&track, effort, &mut report),
+            BenchPart::Drive => match drive::measure(effort.seconds(10.0)) {
                 Some(d) => {
                     report.drive_key_to_sim_ms_p50 = Some(d.key_to_sim_ms_p50);
                     report.drive_key_to_sim_ms_p99 = Some(d.key_to_sim_ms_p99);
@@ -224,7 +254,7 @@ pub fn run(parts: &[BenchPart]) -> BenchReport {
                     eprintln!("pitwall bench: the drive screen's loop failed; drive_* left out");
                 }
             },
-            BenchPart::Review => match review::measure(&track) {
+            BenchPart::Review => match review::measure(&track, effort) {
                 Some(r) => {
                     report.review_open_50k_ms = Some(r.open_ms);
                     report.review_step_ms_p50 = Some(r.step_ms_p50);
@@ -236,14 +266,16 @@ pub fn run(parts: &[BenchPart]) -> BenchReport {
                     "pitwall bench: the review session could not be made; review_* left out"
                 ),
             },
-            BenchPart::Eval => match with_own_binary("eval", eval::measure) {
-                Ok(e) => {
-                    report.eval_realtime_factor = Some(e.realtime_factor);
-                    report.sweep_6_speeds_s = Some(e.sweep_s);
-                    report.sweep_6_speeds_serial_s = Some(e.sweep_serial_s);
+            BenchPart::Eval => {
+                match with_own_binary("eval", |exe, dir| eval::measure(exe, dir, effort)) {
+                    Ok(e) => {
+                        report.eval_realtime_factor = Some(e.realtime_factor);
+                        report.sweep_6_speeds_s = Some(e.sweep_s);
+                        report.sweep_6_speeds_serial_s = Some(e.sweep_serial_s);
+                    }
+                    Err(e) => eprintln!("pitwall bench: eval_* and sweep_* left out: {e:#}"),
                 }
-                Err(e) => eprintln!("pitwall bench: eval_* and sweep_* left out: {e:#}"),
-            },
+            }
         }
     }
     report
@@ -260,7 +292,7 @@ fn lap_poses(track: &Track) -> Vec<Pose> {
         .collect()
 }
 
-fn render(track: &Track, report: &mut BenchReport) {
+fn render(track: &Track, effort: Effort, report: &mut BenchReport) {
     let poses = lap_poses(track);
     let mut renderer = Renderer::new();
     let _ = track.field();
@@ -270,7 +302,7 @@ fn render(track: &Track, report: &mut BenchReport) {
     let mut per_camera = Vec::new();
     let started = Instant::now();
     let mut frames = 0usize;
-    while started.elapsed().as_secs_f64() < 3.0 {
+    while started.elapsed().as_secs_f64() < effort.seconds(3.0) {
         for spec in &specs {
             let t = Instant::now();
             renderer.render_into(track, poses[frames % poses.len()], spec, &mut rgb);
@@ -283,7 +315,7 @@ fn render(track: &Track, report: &mut BenchReport) {
     let mut per_jpeg = Vec::new();
     let started = Instant::now();
     let mut frames = 0usize;
-    while started.elapsed().as_secs_f64() < 3.0 {
+    while started.elapsed().as_secs_f64() < effort.seconds(3.0) {
         for spec in &specs {
             renderer.render_into(track, poses[frames % poses.len()], spec, &mut rgb);
             let t = Instant::now();
@@ -313,7 +345,7 @@ fn expert_lap(track: &Arc<Track>) -> RunOptions {
     }
 }
 
-fn link_parts(track: &Track, report: &mut BenchReport) {
+fn link_parts(track: &Track, effort: Effort, report: &mut BenchReport) {
     let mut renderer = Renderer::new();
     let mut rgb = vec![0u8; WIDTH * HEIGHT * 3];
     renderer.render_into(
@@ -323,7 +355,7 @@ fn link_parts(track: &Track, report: &mut BenchReport) {
         &mut rgb,
     );
     let jpeg = encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32);
-    match link::run(jpeg.clone()) {
+    match link::run(jpeg.clone(), effort.count(1000)) {
         Some((p50, p99, rate)) => {
             report.link_roundtrip_ms_p50 = Some(p50);
             report.link_roundtrip_ms_p99 = Some(p99);
@@ -331,7 +363,9 @@ fn link_parts(track: &Track, report: &mut BenchReport) {
         }
         None => eprintln!("pitwall bench: the loopback link failed; link_roundtrip_* left out"),
     }
-    match with_own_binary("unity", |exe, dir| unity_link::measure(exe, dir, &jpeg)) {
+    match with_own_binary("unity", |exe, dir| {
+        unity_link::measure(exe, dir, &jpeg, effort.count(200))
+    }) {
         Ok(r) => {
             report.link_unity_roundtrip_ms_p50 = Some(r.p50_ms);
             report.link_unity_roundtrip_ms_p99 = Some(r.p99_ms);

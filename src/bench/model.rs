@@ -31,14 +31,14 @@ pub struct ModelBench {
 }
 
 /// Runs the model benchmarks (about 10 seconds). `NaN` marks a number that could not be taken.
-pub fn run(track: &Track) -> ModelBench {
+pub fn run(track: &Track, effort: super::Effort) -> ModelBench {
     let jpegs = center_jpegs(track, 32);
     let mut pre = Preprocessor::new(PreprocessSpec::default());
     let inputs: Vec<Input> = jpegs.iter().filter_map(|j| pre.jpeg(j).ok()).collect();
 
     let started = Instant::now();
     let mut done = 0usize;
-    while started.elapsed().as_secs_f64() < 2.0 {
+    while started.elapsed().as_secs_f64() < effort.seconds(2.0) {
         for j in &jpegs {
             if pre.jpeg(j).is_ok() {
                 done += 1;
@@ -74,7 +74,8 @@ pub fn run(track: &Track) -> ModelBench {
     }
     let mut single: Vec<f64> = Vec::new();
     let started = Instant::now();
-    while started.elapsed().as_secs_f64() < 3.0 || single.len() < 100 {
+    while started.elapsed().as_secs_f64() < effort.seconds(3.0) || single.len() < effort.count(100)
+    {
         let input = &inputs[single.len() % inputs.len()];
         match forward(&[input]) {
             Some(s) => single.push(s * 1e3),

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
+use super::Effort;
 use crate::recording::{ControlMode, RecordedFrame, Recorder, Session, SessionDriver, SessionInfo};
 use crate::sim::Controls;
 use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
@@ -14,7 +15,7 @@ use crate::sim::track::{Track, TrackPoint};
 /// Frames in the session-open benchmark.
 pub const OPEN_FRAMES: u64 = 50_000;
 /// Frames in the writer benchmark (30 s of recording).
-const WRITER_FRAMES: u64 = 300;
+const WRITER_FRAMES: usize = 300;
 
 /// A scratch folder removed on drop.
 /// A scratch folder under the system's temporary folder, removed when dropped.
@@ -70,7 +71,8 @@ pub(super) fn record(dir: &Path, frames: u64, images: &[[Arc<[u8]>; 3]]) -> Opti
 /// Percent of one core the writer is busy while recording real 320x160 JPEGs from three
 /// cameras at 10 Hz: its busy time (which includes any I/O wait, so it bounds CPU use from
 /// above) over the recorded time. `NaN` if the scratch folder cannot be written.
-pub fn writer_busy_pct_3cam_10hz(track: &Track) -> f64 {
+pub fn writer_busy_pct_3cam_10hz(track: &Track, effort: Effort) -> f64 {
+    let frames = effort.count(WRITER_FRAMES) as u64;
     let mut renderer = Renderer::new();
     let mut rgb = vec![0u8; WIDTH * HEIGHT * 3];
     let images: Vec<[Arc<[u8]>; 3]> = (0..20)
@@ -85,17 +87,18 @@ pub fn writer_busy_pct_3cam_10hz(track: &Track) -> f64 {
         })
         .collect();
     let scratch = Scratch::new("writer");
-    record(&scratch.0, WRITER_FRAMES, &images)
-        .map_or(f64::NAN, |busy| 100.0 * busy / (WRITER_FRAMES as f64 * 0.1))
+    record(&scratch.0, frames, &images)
+        .map_or(f64::NAN, |busy| 100.0 * busy / (frames as f64 * 0.1))
 }
 
-/// Median milliseconds to open a [`OPEN_FRAMES`]-frame three-camera session (index, sidecar,
-/// image listing; no decoding), over three opens. The session is written by the real
-/// recorder with tiny JPEGs so that setting it up stays quick.
-pub fn session_open_ms() -> f64 {
+/// Median milliseconds to open a [`OPEN_FRAMES`]-frame three-camera session (a tenth of it at
+/// [`Effort::Quick`]; index, sidecar, image listing; no decoding), over three opens. The
+/// session is written by the real recorder with tiny JPEGs so that setting it up stays quick.
+pub fn session_open_ms(effort: Effort) -> f64 {
+    let frames = effort.count(OPEN_FRAMES as usize) as u64;
     let tiny: Arc<[u8]> = encode_jpeg(&[128; 8 * 8 * 3], 8, 8);
     let scratch = Scratch::new("open");
-    if record(&scratch.0, OPEN_FRAMES, &[[tiny.clone(), tiny.clone(), tiny]]).is_none() {
+    if record(&scratch.0, frames, &[[tiny.clone(), tiny.clone(), tiny]]).is_none() {
         return f64::NAN;
     }
     let mut times: Vec<f64> = (0..3)
@@ -104,7 +107,7 @@ pub fn session_open_ms() -> f64 {
             let session = Session::open(&scratch.0);
             let ms = t.elapsed().as_secs_f64() * 1e3;
             match session {
-                Ok(s) if s.len() as u64 == OPEN_FRAMES => ms,
+                Ok(s) if s.len() as u64 == frames => ms,
                 _ => f64::NAN,
             }
         })

@@ -37,6 +37,7 @@ pub struct ReviewBench {
     pub play_4x_dropped: f64,
 }
 
+/// Frame steps timed.
 const STEPS: usize = 200;
 
 fn real_images(track: &Track, dir: &std::path::Path) -> Option<Vec<std::path::PathBuf>> {
@@ -58,10 +59,13 @@ fn real_images(track: &Track, dir: &std::path::Path) -> Option<Vec<std::path::Pa
 }
 
 /// Runs the measurement (about 30 seconds); `None` when the scratch session cannot be made.
-pub fn measure(track: &Track) -> Option<ReviewBench> {
+pub fn measure(track: &Track, effort: super::Effort) -> Option<ReviewBench> {
+    let frames = effort.count(OPEN_FRAMES as usize);
+    let steps = effort.count(STEPS);
+    let play_s = effort.seconds(5.0);
     let scratch = Scratch::new("review");
     let tiny = encode_jpeg(&[128; 8 * 8 * 3], 8, 8);
-    record(&scratch.0, OPEN_FRAMES, &[[tiny.clone(), tiny.clone(), tiny]])?;
+    record(&scratch.0, frames as u64, &[[tiny.clone(), tiny.clone(), tiny]])?;
     let real_dir = scratch.0.with_extension("real");
     std::fs::create_dir_all(&real_dir).ok()?;
     let real = real_images(track, &real_dir)?;
@@ -79,22 +83,22 @@ pub fn measure(track: &Track) -> Option<ReviewBench> {
             let s = Session::open(&scratch.0).map(std::sync::Arc::new);
             let app = s.map(|s| ReviewApp::new(Keymap::default_keymap(), s, None, None));
             let ms = t.elapsed().as_secs_f64() * 1e3;
-            if app.is_ok_and(|a| a.len() as u64 == OPEN_FRAMES) { ms } else { f64::NAN }
+            if app.is_ok_and(|a| a.len() == frames) { ms } else { f64::NAN }
         })
         .collect();
     let open_ms = super::median(&mut opens);
 
-    let script = Box::new(|events: EventSender| {
+    let script = Box::new(move |events: EventSender| {
         let key = |c| Event::Input(Input::Key(KeyEvent::new(c, KeyModifiers::NONE)));
         std::thread::sleep(Duration::from_millis(300));
-        for _ in 0..STEPS {
+        for _ in 0..steps {
             events.send(key(KeyCode::Right));
             std::thread::sleep(Duration::from_millis(50));
         }
         for c in [KeyCode::Char('+'), KeyCode::Char('+'), KeyCode::Char(' ')] {
             events.send(key(c));
         }
-        std::thread::sleep(Duration::from_secs(5));
+        std::thread::sleep(Duration::from_secs_f64(play_s));
         events.send(key(KeyCode::Char(' ')));
         events.send(key(KeyCode::Char('q')));
     });
@@ -112,7 +116,7 @@ pub fn measure(track: &Track) -> Option<ReviewBench> {
     .ok()?;
     let _ = std::fs::remove_dir_all(&real_dir);
 
-    let mut steps: Vec<f64> = (0..STEPS.min(trace.keys.len()))
+    let mut step_ms: Vec<f64> = (0..steps.min(trace.keys.len()))
         .filter_map(|k| {
             let pressed = trace.keys[k];
             trace
@@ -122,8 +126,8 @@ pub fn measure(track: &Track) -> Option<ReviewBench> {
                 .map(|d| (d.t - pressed) * 1e3)
         })
         .collect();
-    let play_from = trace.keys.get(STEPS + 2).copied()?;
-    let play_to = trace.keys.get(STEPS + 3).copied()?;
+    let play_from = trace.keys.get(steps + 2).copied()?;
+    let play_to = trace.keys.get(steps + 3).copied()?;
     let played: Vec<_> = trace.draws.iter().filter(|d| d.t > play_from && d.t <= play_to).collect();
     let (first, last) = (played.first()?.cursor, played.last()?.cursor);
     let shown: std::collections::BTreeSet<usize> =
@@ -131,8 +135,8 @@ pub fn measure(track: &Track) -> Option<ReviewBench> {
     let passed = last.saturating_sub(first) + 1;
     Some(ReviewBench {
         open_ms,
-        step_ms_p50: super::median(&mut steps),
-        step_ms_p99: super::percentile(&mut steps, 0.99),
+        step_ms_p50: super::median(&mut step_ms),
+        step_ms_p99: super::percentile(&mut step_ms, 0.99),
         play_4x_fps: shown.len() as f64 / (play_to - play_from),
         play_4x_dropped: passed.saturating_sub(shown.len()) as f64,
     })

@@ -24,8 +24,7 @@ use crate::model::pilotnet::PilotNet;
 /// websocket-sharp's `WebSocket.FragmentLength`: the payload bytes of each fragment it writes.
 pub const FRAGMENT_BYTES: usize = 1016;
 
-/// Round trips timed, after a warm-up.
-const ROUND_TRIPS: usize = 200;
+/// Round trips before the timed ones.
 const WARM_UP: usize = 10;
 
 /// Round-trip times of the Unity-like client against `pitwall serve`.
@@ -38,18 +37,19 @@ pub struct UnityRoundTrip {
 }
 
 /// Starts `exe serve` with a seeded model in `dir`, drives it with the Unity-like client sending
-/// `jpeg` in every telemetry message, and times the round trips.
+/// `jpeg` in every telemetry message, and times `round_trips` round trips.
 pub fn measure(
     exe: &Path,
     dir: &Path,
     jpeg: &std::sync::Arc<[u8]>,
+    round_trips: usize,
 ) -> anyhow::Result<UnityRoundTrip> {
     let model_path = dir.join("unity-bench.safetensors");
     let (varmap, _) = PilotNet::seeded(7)?;
     Model::from_varmap(&varmap, ModelMeta::untrained())?.save(&model_path)?;
     // The server is stopped when dropped, whatever the drive returned.
     let server = Server::start(exe, &model_path)?;
-    drive(server.addr, jpeg)
+    drive(server.addr, jpeg, round_trips)
 }
 
 /// A `pitwall serve` child process, killed when dropped.
@@ -95,7 +95,11 @@ impl Drop for Server {
     }
 }
 
-fn drive(addr: SocketAddr, jpeg: &std::sync::Arc<[u8]>) -> anyhow::Result<UnityRoundTrip> {
+fn drive(
+    addr: SocketAddr,
+    jpeg: &std::sync::Arc<[u8]>,
+    round_trips: usize,
+) -> anyhow::Result<UnityRoundTrip> {
     let stream = TcpStream::connect(addr)?;
     stream.set_nodelay(false)?;
     stream.set_read_timeout(Some(Duration::from_secs(5)))?;
@@ -107,8 +111,8 @@ fn drive(addr: SocketAddr, jpeg: &std::sync::Arc<[u8]>) -> anyhow::Result<UnityR
     let telemetry =
         Telemetry { steering_deg: 1.0, throttle: 0.3, speed_mph: 30.0, jpeg: jpeg.clone() };
     let message = wire::telemetry(&telemetry);
-    let mut times = Vec::with_capacity(ROUND_TRIPS);
-    for _ in 0..WARM_UP + ROUND_TRIPS {
+    let mut times = Vec::with_capacity(round_trips);
+    for _ in 0..WARM_UP + round_trips {
         let started = Instant::now();
         send_fragmented(&mut ws, &message)?;
         read_steer(&mut ws)?;

@@ -110,6 +110,10 @@ pub enum Command {
         /// the latencies minute by minute.
         #[arg(long, value_name = "SECONDS", conflicts_with_all = ["conv", "only"])]
         soak: Option<f64>,
+        /// Every part at about a tenth of its time and sizes (a minute or two): checks that
+        /// every part runs and every key is measured; the numbers are too noisy to quote.
+        #[arg(long, conflicts_with_all = ["conv", "soak"])]
+        quick: bool,
     },
 }
 
@@ -198,8 +202,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Bench { json, conv: false, only, soak: None, .. } => {
-            let report = crate::bench::run(&only);
+        Command::Bench { json, conv: false, only, soak: None, quick, .. } => {
+            let effort =
+                if quick { crate::bench::Effort::Quick } else { crate::bench::Effort::Full };
+            let report = crate::bench::run(&only, effort);
             if json {
                 println!("{}", serde_json::to_string(&report)?);
             } else {

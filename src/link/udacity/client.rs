@@ -8,11 +8,13 @@
 //! simulation, then the next telemetry goes out, so a model server is tested as fast as it
 //! answers (or paced to real time with `realtime`).
 
+use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use tungstenite::protocol::{Role, WebSocketConfig};
 use tungstenite::{Message, WebSocket};
 
 use super::wire::{self, Packet, Telemetry};
@@ -24,6 +26,16 @@ use crate::sim::track::Track;
 
 /// The path the Unity client asks for.
 pub const UNITY_PATH: &str = "/socket.io/?EIO=4&transport=websocket";
+
+/// Largest message or frame taken from a server: its messages are `steer` and `manual` packets
+/// of well under a kilobyte, so anything near this is not a `drive.py` server.
+pub const MAX_SERVER_MESSAGE_BYTES: usize = 64 << 10;
+
+fn websocket_config() -> WebSocketConfig {
+    WebSocketConfig::default()
+        .max_message_size(Some(MAX_SERVER_MESSAGE_BYTES))
+        .max_frame_size(Some(MAX_SERVER_MESSAGE_BYTES))
+}
 
 /// Client settings.
 #[derive(Debug, Clone)]
@@ -163,21 +175,45 @@ fn resolve(url: &str) -> Result<(String, String), String> {
 fn connect(addr: &str, url: &str) -> Result<WebSocket<TcpStream>, String> {
     let stream = TcpStream::connect(addr).map_err(|e| format!("cannot connect to {addr}: {e}"))?;
     stream.set_nodelay(true).map_err(|e| e.to_string())?;
-    let (ws, _) =
-        tungstenite::client(url, stream).map_err(|e| format!("handshake with {url}: {e}"))?;
+    let (ws, _) = tungstenite::client::client_with_config(url, stream, Some(websocket_config()))
+        .map_err(|e| format!("handshake with {url}: {e}"))?;
     ws.get_ref().set_read_timeout(Some(Duration::from_millis(100))).map_err(|e| e.to_string())?;
     Ok(ws)
 }
 
-fn session(
-    ws: &mut WebSocket<TcpStream>,
+/// Drives `track` for whatever a server sends on `stream`, an upgraded connection, and returns
+/// why the conversation ended: what the client does with any bytes a server sends, without a
+/// socket (the fuzz harness of [`crate::fuzzing`]).
+pub fn drive_stream<S: Read + Write>(stream: S, track: Arc<Track>, sim: SimConfig) -> String {
+    let config = ClientConfig {
+        url: String::new(),
+        track: track.clone(),
+        sim,
+        max_telemetry: None,
+        realtime: false,
+        reconnect: false,
+    };
+    let mut drive = Drive {
+        sim: Simulator::new(track, sim),
+        renderer: Renderer::new(),
+        controls: Controls::default(),
+        started: Instant::now(),
+        realtime: false,
+    };
+    let mut ws = WebSocket::from_raw_socket(stream, Role::Client, Some(websocket_config()));
+    let stop = AtomicBool::new(false);
+    session(&mut ws, &config, &stop, &mut drive, &mut ClientReport::default(), &mut |_| {})
+}
+
+fn session<S: Read + Write>(
+    ws: &mut WebSocket<S>,
     config: &ClientConfig,
     stop: &AtomicBool,
     drive: &mut Drive,
     report: &mut ClientReport,
     sink: &mut impl FnMut(ClientEvent),
 ) -> String {
-    let emit = |ws: &mut WebSocket<TcpStream>, text: String, report: &mut ClientReport| {
+    let emit = |ws: &mut WebSocket<S>, text: String, report: &mut ClientReport| {
         report.telemetry += 1;
         ws.send(Message::text(text))
     };

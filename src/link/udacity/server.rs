@@ -10,6 +10,7 @@
 //! Messages over [`ServerConfig::max_message_bytes`] close that connection; unreadable ones are
 //! reported and skipped. Nothing a client sends can panic the server.
 
+use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
@@ -186,44 +187,75 @@ fn accept_loop(listener: &TcpListener, shared: &Arc<Shared>) {
 }
 
 fn serve(stream: TcpStream, peer: SocketAddr, generation: u64, shared: &Shared) {
-    let reason = match handshake(stream, shared) {
-        Ok(mut ws) => {
+    let reason = match tcp_handshake(stream, shared) {
+        Ok(ws) => {
             shared.report(ServerEvent::Connected(peer));
-            let reason = session(&mut ws, generation, shared);
-            let _ = ws.close(None);
-            let _ = ws.flush();
-            reason
+            converse(ws, generation, shared)
         }
         Err(reason) => reason,
     };
     shared.report(ServerEvent::Disconnected(format!("{peer}: {reason}")));
 }
 
-fn handshake(stream: TcpStream, shared: &Shared) -> Result<WebSocket<QuickAckStream>, String> {
+fn tcp_handshake(stream: TcpStream, shared: &Shared) -> Result<WebSocket<QuickAckStream>, String> {
     stream.set_nonblocking(false).map_err(|e| e.to_string())?;
     stream.set_nodelay(true).map_err(|e| e.to_string())?;
     // A client that connects and says nothing must not hold the thread forever.
     stream.set_read_timeout(Some(Duration::from_secs(5))).map_err(|e| e.to_string())?;
+    // The Unity sim writes with Nagle's algorithm on: acknowledge at once (see `quick_ack`).
+    let ws = handshake(QuickAckStream::new(stream), shared)?;
+    ws.get_ref().get_ref().set_read_timeout(Some(POLL)).map_err(|e| e.to_string())?;
+    Ok(ws)
+}
+
+/// The WebSocket upgrade and the Engine.IO and Socket.IO greetings, over any byte stream.
+fn handshake<S: Read + Write>(stream: S, shared: &Shared) -> Result<WebSocket<S>, String> {
     let config = WebSocketConfig::default()
         .max_message_size(Some(shared.config.max_message_bytes))
         .max_frame_size(Some(shared.config.max_message_bytes));
-    // The Unity sim writes with Nagle's algorithm on: acknowledge at once (see `quick_ack`).
-    let stream = QuickAckStream::new(stream);
     // Any path and query is accepted; no subprotocol or extension is offered.
     let mut ws = tungstenite::accept_with_config(stream, Some(config))
         .map_err(|e| format!("WebSocket handshake failed: {e}"))?;
-    ws.get_ref().get_ref().set_read_timeout(Some(POLL)).map_err(|e| e.to_string())?;
     let sid = format!("{:016x}{:016x}", crate::recording::clock::now_unix_ms(), std::process::id());
     send(&mut ws, wire::open_packet(&sid)).map_err(|e| e.to_string())?;
     send(&mut ws, wire::CONNECT.to_owned()).map_err(|e| e.to_string())?;
     Ok(ws)
 }
 
-fn send(ws: &mut WebSocket<QuickAckStream>, text: String) -> tungstenite::Result<()> {
+/// Serves one connection until it ends, then closes it; the reason it ended.
+fn converse<S: Read + Write>(mut ws: WebSocket<S>, generation: u64, shared: &Shared) -> String {
+    let reason = session(&mut ws, generation, shared);
+    let _ = ws.close(None);
+    let _ = ws.flush();
+    reason
+}
+
+/// Serves `stream` as one simulator connection with `responder` answering, and returns why it
+/// ended: what the server does with whatever bytes a client sends, without a socket (the fuzz
+/// harness of [`crate::fuzzing`]).
+pub fn serve_stream<S: Read + Write>(
+    stream: S,
+    config: ServerConfig,
+    responder: Box<dyn Responder>,
+) -> String {
+    let shared = Shared {
+        config,
+        responder: Mutex::new(responder),
+        sink: Mutex::new(Box::new(|_| {})),
+        generation: AtomicU64::new(1),
+        stop: Arc::new(AtomicBool::new(false)),
+    };
+    match handshake(stream, &shared) {
+        Ok(ws) => converse(ws, 1, &shared),
+        Err(reason) => reason,
+    }
+}
+
+fn send<S: Read + Write>(ws: &mut WebSocket<S>, text: String) -> tungstenite::Result<()> {
     ws.send(Message::text(text))
 }
 
-fn session(ws: &mut WebSocket<QuickAckStream>, generation: u64, shared: &Shared) -> String {
+fn session<S: Read + Write>(ws: &mut WebSocket<S>, generation: u64, shared: &Shared) -> String {
     let mut last_heard = Instant::now();
     loop {
         if shared.stop.load(Ordering::SeqCst) {

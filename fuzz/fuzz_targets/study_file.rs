@@ -1,0 +1,7 @@
+//! Study files.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+use pitwall::fuzzing;
+
+fuzz_target!(|data: &[u8]| fuzzing::study_file(data));
