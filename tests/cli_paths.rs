@@ -128,3 +128,23 @@ fn the_ride_along_at_beta_1_executes_the_experts_command_on_every_frame() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--beta 1.5 is out of range"));
 }
+
+#[test]
+fn record_takes_a_sync_policy_and_refuses_a_bad_one_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let record = |extra: &[&str]| {
+        let mut args = vec!["record", "--expert", "--track", "lake", "--speed", "40", "--cameras"];
+        args.extend(["center", "--no-history", "--out", out.to_str().unwrap()]);
+        args.extend(extra);
+        pitwall(&args)
+    };
+    let refused = record(&["--sync-every=-1"]);
+    assert!(!refused.status.success());
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("--sync-every") && stderr.contains("`-1`"), "{stderr}");
+    let done = record(&["--sync-every", "never", "--no-lap-sync"]);
+    assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
+    let session = pitwall::recording::Session::open(&out).unwrap();
+    assert!(session.len() > 100 && session.lock.is_none(), "a whole, closed session");
+}

@@ -113,3 +113,47 @@ fn serve_answers_the_unity_sim_with_numbers_under_numeric_json_and_stops_at_its_
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("answered 2 telemetry messages"));
 }
+
+#[test]
+fn sim_connect_realtime_paces_its_frames_to_the_wall_clock() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("m.safetensors");
+    assert!(pitwall(&["model", "init", "--out", model.to_str().unwrap()]).status.success());
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let listen = format!("127.0.0.1:{port}");
+    let mut serve = Command::new(env!("CARGO_BIN_EXE_pitwall"))
+        .args(["serve", "--listen", &listen, "--max-telemetry", "40", "--model"])
+        .arg(&model)
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stderr = std::io::BufRead::lines(std::io::BufReader::new(serve.stderr.take().unwrap()));
+    assert!(stderr.next().unwrap().unwrap().contains("listening on"));
+    let url = format!("ws://{listen}");
+    let started = std::time::Instant::now();
+    let client = pitwall(&[
+        "sim",
+        "connect",
+        "--url",
+        &url,
+        "--frames",
+        "20",
+        "--realtime",
+        "--no-reconnect",
+        "--json",
+    ]);
+    let wall_s = started.elapsed().as_secs_f64();
+    serve.kill().unwrap();
+    let _ = serve.wait();
+    assert!(client.status.success(), "{}", String::from_utf8_lossy(&client.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&client.stdout).unwrap();
+    let sim_s = report["sim_s"].as_f64().unwrap();
+    // 20 telemetry messages: two at 0 s (on the WebSocket open and on the Engine.IO open), then
+    // one per steer, each after a 0.1 s frame simulated.
+    assert!((sim_s - 1.8).abs() < 1e-6, "{report}");
+    assert!(
+        wall_s >= sim_s - 0.05,
+        "{sim_s} simulated seconds took only {wall_s:.2} s of wall time"
+    );
+}

@@ -244,57 +244,6 @@ fn a_sidecar_without_the_intervention_column_reads_and_resumes() {
 }
 
 #[test]
-fn the_writer_makes_frames_durable_every_second_and_all_of_them_on_close() {
-    let dir = tempfile::tempdir().unwrap();
-    let (recorder, events) = recorder(&dir.path().join("session"));
-    // Frames at 10 Hz for longer than the sync interval.
-    let frames = 16;
-    let paced = Instant::now();
-    for i in 0..frames {
-        recorder.submit(frame(i)).unwrap();
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    assert!(paced.elapsed() > pitwall::recording::writer::SYNC_EVERY);
-    let status = recorder.finish().unwrap();
-    assert_eq!((status.frames, status.durable_frames), (frames, frames), "{status:?}");
-    let progress = progress_of(&events);
-    assert_eq!(progress.len() as u64, frames);
-    assert_eq!(progress[0].durable_frames, 0, "the first frame is not synced at once");
-    let synced = progress.iter().find(|s| s.durable_frames > 0).expect("a sync while recording");
-    assert_eq!(synced.durable_frames, synced.frames, "a sync covers every frame written");
-    assert!(synced.frames < frames, "synced before the session closed: {synced:?}");
-    assert!(progress.windows(2).all(|w| w[0].durable_frames <= w[1].durable_frames));
-}
-
-/// The writer's progress reports so far, in order.
-fn progress_of(
-    events: &std::sync::mpsc::Receiver<RecorderEvent>,
-) -> Vec<pitwall::recording::RecorderStatus> {
-    events
-        .try_iter()
-        .filter_map(|e| match e {
-            RecorderEvent::Progress(s) => Some(s),
-            _ => None,
-        })
-        .collect()
-}
-
-#[test]
-fn the_writer_syncs_when_a_lap_completes() {
-    let dir = tempfile::tempdir().unwrap();
-    let (recorder, events) = recorder(&dir.path().join("session"));
-    // `frame(i)` is in lap i / 40: frame 40 is the first of the second lap.
-    for i in 0..45 {
-        recorder.submit(frame(i)).unwrap();
-    }
-    recorder.finish().unwrap();
-    let progress = progress_of(&events);
-    assert_eq!(progress.len(), 45);
-    assert_eq!(progress[40].durable_frames, 41, "the lap's frames and the new lap's first");
-    assert!(progress[..40].iter().all(|s| s.durable_frames < 41));
-}
-
-#[test]
 fn a_kill_between_a_frames_images_and_its_rows_resumes_without_a_name_clash() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("session");

@@ -93,6 +93,9 @@ pub struct BenchReport {
     pub sim_realtime_factor: Option<f64>,
     /// Percent of one core the session writer is busy recording three cameras at 10 Hz.
     pub recorder_busy_pct_3cam_10hz: Option<f64>,
+    /// The same with no sync until the recording closes: the difference is what the default
+    /// sync policy costs.
+    pub recorder_busy_pct_3cam_10hz_unsynced: Option<f64>,
     /// Median time to open a 50,000-frame session (index only).
     pub session_open_50k_ms: Option<f64>,
     /// Median PilotNet forward time for one frame.
@@ -158,6 +161,11 @@ impl BenchReport {
             ("jpeg_1cam_ms_p50", self.jpeg_1cam_ms_p50, "ms"),
             ("sim_realtime_factor", self.sim_realtime_factor, "x"),
             ("recorder_busy_pct_3cam_10hz", self.recorder_busy_pct_3cam_10hz, "% of a core"),
+            (
+                "recorder_busy_pct_3cam_10hz_unsynced",
+                self.recorder_busy_pct_3cam_10hz_unsynced,
+                "% of a core",
+            ),
             ("session_open_50k_ms", self.session_open_50k_ms, "ms"),
             ("infer_1_ms_p50", self.infer_1_ms_p50, "ms"),
             ("infer_1_ms_p99", self.infer_1_ms_p99, "ms"),
@@ -186,8 +194,8 @@ impl BenchReport {
         ];
         for (k, v, unit) in rows {
             let _ = match v {
-                Some(v) => writeln!(out, "{k:<28} {v:>10.2} {unit}"),
-                None => writeln!(out, "{k:<28} {:>10} {unit}", "-"),
+                Some(v) => writeln!(out, "{k:<36} {v:>10.2} {unit}"),
+                None => writeln!(out, "{k:<36} {:>10} {unit}", "-"),
             };
         }
         out
@@ -224,8 +232,13 @@ pub fn run(parts: &[BenchPart], effort: Effort) -> BenchReport {
                 report.sim_realtime_factor = measured("sim_realtime_factor", lap.realtime_factor());
             }
             BenchPart::Recording => {
-                let busy = recording::writer_busy_pct_3cam_10hz(&track, effort);
+                let synced = crate::recording::SyncPolicy::default();
+                let busy = recording::writer_busy_pct_3cam_10hz(&track, effort, synced);
                 report.recorder_busy_pct_3cam_10hz = measured("recorder_busy_pct_3cam_10hz", busy);
+                let unsynced = crate::recording::SyncPolicy { every: None, at_laps: false };
+                let busy = recording::writer_busy_pct_3cam_10hz(&track, effort, unsynced);
+                report.recorder_busy_pct_3cam_10hz_unsynced =
+                    measured("recorder_busy_pct_3cam_10hz_unsynced", busy);
                 report.session_open_50k_ms =
                     measured("session_open_50k_ms", recording::session_open_ms(effort));
             }

@@ -7,7 +7,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use super::Effort;
-use crate::recording::{ControlMode, RecordedFrame, Recorder, Session, SessionDriver, SessionInfo};
+use crate::recording::{
+    ControlMode, RecordedFrame, Recorder, Session, SessionDriver, SessionInfo, SyncPolicy,
+};
 use crate::sim::Controls;
 use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
 use crate::sim::track::{Track, TrackPoint};
@@ -61,7 +63,16 @@ fn frame(i: u64, jpeg: [Arc<[u8]>; 3]) -> RecordedFrame {
 }
 
 pub(super) fn record(dir: &Path, frames: u64, images: &[[Arc<[u8]>; 3]]) -> Option<f64> {
-    let recorder = Recorder::create(dir, &info(), Box::new(drop)).ok()?;
+    record_synced(dir, frames, images, SyncPolicy::default())
+}
+
+fn record_synced(
+    dir: &Path,
+    frames: u64,
+    images: &[[Arc<[u8]>; 3]],
+    sync: SyncPolicy,
+) -> Option<f64> {
+    let recorder = Recorder::create_synced(dir, &info(), Box::new(drop), sync).ok()?;
     for i in 0..frames {
         recorder.submit(frame(i, images[i as usize % images.len()].clone())).ok()?;
     }
@@ -70,8 +81,9 @@ pub(super) fn record(dir: &Path, frames: u64, images: &[[Arc<[u8]>; 3]]) -> Opti
 
 /// Percent of one core the writer is busy while recording real 320x160 JPEGs from three
 /// cameras at 10 Hz: its busy time (which includes any I/O wait, so it bounds CPU use from
-/// above) over the recorded time. `NaN` if the scratch folder cannot be written.
-pub fn writer_busy_pct_3cam_10hz(track: &Track, effort: Effort) -> f64 {
+/// above) over the recorded time, synced as `sync` says (the default's syncs every second of
+/// driving are in it). `NaN` if the scratch folder cannot be written.
+pub fn writer_busy_pct_3cam_10hz(track: &Track, effort: Effort, sync: SyncPolicy) -> f64 {
     let frames = effort.count(WRITER_FRAMES) as u64;
     let mut renderer = Renderer::new();
     let mut rgb = vec![0u8; WIDTH * HEIGHT * 3];
@@ -87,7 +99,7 @@ pub fn writer_busy_pct_3cam_10hz(track: &Track, effort: Effort) -> f64 {
         })
         .collect();
     let scratch = Scratch::new("writer");
-    record(&scratch.0, frames, &images)
+    record_synced(&scratch.0, frames, &images, sync)
         .map_or(f64::NAN, |busy| 100.0 * busy / (frames as f64 * 0.1))
 }
 

@@ -129,6 +129,9 @@ pub struct ServeArgs {
     /// Record every frame the sim sends (center camera, as sent) into this new session folder.
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// With --record: when the recording is made durable.
+    #[command(flatten)]
+    pub sync: SyncArgs,
 }
 
 /// `pitwall sim connect`
@@ -322,6 +325,9 @@ pub struct RecordArgs {
     /// starting a new one.
     #[arg(long)]
     pub resume: bool,
+    /// When the recording is made durable.
+    #[command(flatten)]
+    pub sync: SyncArgs,
     /// The workspace whose history.jsonl records the session (default: the folder holding
     /// --out).
     #[arg(long)]
@@ -355,4 +361,49 @@ pub struct InfoArgs {
     /// Print one JSON document.
     #[arg(long)]
     pub json: bool,
+}
+
+/// When a recording is made durable: `--sync-every` and `--no-lap-sync`, shared by every command
+/// that records.
+#[derive(Debug, Clone, Copy, Args)]
+pub struct SyncArgs {
+    /// Make the recording durable (one filesystem sync) at least this often, in seconds of
+    /// driving: what a power cut or a kernel panic can lose. 0 syncs after every frame; `never`
+    /// leaves it to the laps and the end of the recording. A killed process loses nothing either
+    /// way.
+    #[arg(long, value_name = "SECONDS|never", default_value = "1", value_parser = sync_every)]
+    pub sync_every: SyncEvery,
+    /// Do not also sync on the first frame of every lap.
+    #[arg(long)]
+    pub no_lap_sync: bool,
+}
+
+impl SyncArgs {
+    /// The writer's policy.
+    pub fn policy(&self) -> crate::recording::SyncPolicy {
+        crate::recording::SyncPolicy { every: self.sync_every.0, at_laps: !self.no_lap_sync }
+    }
+}
+
+impl Default for SyncArgs {
+    fn default() -> Self {
+        let policy = crate::recording::SyncPolicy::default();
+        Self { sync_every: SyncEvery(policy.every), no_lap_sync: !policy.at_laps }
+    }
+}
+
+/// `--sync-every`: a period, or none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SyncEvery(pub Option<std::time::Duration>);
+
+fn sync_every(text: &str) -> Result<SyncEvery, String> {
+    if text == "never" {
+        return Ok(SyncEvery(None));
+    }
+    match text.parse::<f64>() {
+        Ok(s) if s.is_finite() && (0.0..=86_400.0).contains(&s) => {
+            Ok(SyncEvery(Some(std::time::Duration::from_secs_f64(s))))
+        }
+        _ => Err(format!("`{text}` is not a number of seconds from 0 to 86400, or `never`")),
+    }
 }

@@ -39,6 +39,9 @@ pub struct DriveArgs {
     /// How the camera image is drawn.
     #[arg(long, value_enum, default_value_t = Graphics::Auto)]
     pub graphics: Graphics,
+    /// When recordings are made durable.
+    #[command(flatten)]
+    pub sync: super::args::SyncArgs,
 }
 
 impl Default for DriveArgs {
@@ -53,6 +56,7 @@ impl Default for DriveArgs {
             workspace: PathBuf::from("recordings"),
             keymap: None,
             graphics: Graphics::Auto,
+            sync: super::args::SyncArgs::default(),
         }
     }
 }
@@ -78,6 +82,7 @@ pub(super) fn drive(args: &DriveArgs) -> anyhow::Result<()> {
         workspace: args.workspace.clone(),
         keymap: args.keymap.clone(),
         graphics: args.graphics,
+        sync: args.sync.policy(),
     })
 }
 

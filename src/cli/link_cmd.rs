@@ -27,7 +27,12 @@ pub(super) fn serve(args: &ServeArgs) -> anyhow::Result<()> {
     let mut policy: Policy = load_policy(&args.model, args.set_speed)?;
     let started = Instant::now();
     let recorder = match &args.record {
-        Some(dir) => Some(Recorder::create(dir, &udacity_session(args, &policy), recorder_log())?),
+        Some(dir) => Some(Recorder::create_synced(
+            dir,
+            &udacity_session(args, &policy),
+            recorder_log(),
+            args.sync.policy(),
+        )?),
         None => None,
     };
     let recorder = Arc::new(Mutex::new(recorder));

@@ -142,7 +142,7 @@ fn open_recorder(args: &RecordArgs, options: &RunOptions) -> anyhow::Result<Reco
                 options.track.name
             );
         }
-        Ok(Recorder::resume(&args.out, progress_sink())?)
+        Ok(Recorder::resume_synced(&args.out, progress_sink(), args.sync.policy())?)
     } else {
         let builtin = SessionInfo::builtin(
             &options.track.name,
@@ -163,7 +163,7 @@ fn open_recorder(args: &RecordArgs, options: &RunOptions) -> anyhow::Result<Reco
             },
             ..builtin
         };
-        Ok(Recorder::create(&args.out, &info, progress_sink())?)
+        Ok(Recorder::create_synced(&args.out, &info, progress_sink(), args.sync.policy())?)
     }
 }
 

@@ -36,7 +36,7 @@ pub use journal::Journal;
 pub use reader::{FrameEntry, ImageRef, Session, TimeSource};
 pub use schema::{ControlMode, FrameRecord, SessionDriver, SessionInfo};
 pub use view::EffectiveView;
-pub use writer::{RecordedFrame, Recorder, RecorderEvent, RecorderStatus};
+pub use writer::{RecordedFrame, Recorder, RecorderEvent, RecorderStatus, SyncPolicy};
 
 /// `driving_log.csv`.
 pub const DRIVING_LOG: &str = "driving_log.csv";

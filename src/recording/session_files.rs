@@ -15,12 +15,33 @@ use crate::sim::camera::{CameraId, encode_jpeg};
 use crate::sim::{CameraImage, Controls, Frame};
 
 /// How often the writer makes what it wrote durable, so that a power cut or a kernel panic loses
-/// at most this much driving instead of everything the page cache held. On Linux one `syncfs`
+/// at most this much driving (in frame time, live or headless) instead of everything the page
+/// cache held. On Linux one `syncfs`
 /// flushes the images, the rows and the new directory entries together, one call whatever the
 /// number of files (an fsync per image would cost an SD card's latency thirty times a second);
 /// elsewhere the two row files are synced (images written since may be missing after a crash,
 /// which readers report per frame).
 pub const SYNC_EVERY: Duration = Duration::from_secs(1);
+
+/// When the writer makes what it wrote durable (it always does when the recorder closes).
+/// What a power cut or a kernel panic can lose is what was written since the last sync: at most
+/// `every` of driving, or the lap in progress, whichever came later. A killed process loses
+/// nothing either way: the frames are in the OS as soon as they are written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SyncPolicy {
+    /// Sync once this long has passed since the last sync (`Some(ZERO)`: after every frame;
+    /// `None`: never on a timer).
+    pub every: Option<Duration>,
+    /// Sync on the first frame of every new lap.
+    pub at_laps: bool,
+}
+
+impl Default for SyncPolicy {
+    /// Every [`SYNC_EVERY`] and at every lap.
+    fn default() -> Self {
+        Self { every: Some(SYNC_EVERY), at_laps: true }
+    }
+}
 
 /// One frame to record.
 #[derive(Debug, Clone, Default)]
@@ -103,8 +124,8 @@ pub struct RecorderStatus {
     pub bytes: u64,
     /// Seconds the writer thread spent writing (its load: busy seconds per recorded second).
     pub busy_s: f64,
-    /// Frames known to be on disk: written and synced ([`SYNC_EVERY`]). The frames after them
-    /// survive a killed process but not a power cut or a kernel panic.
+    /// Frames known to be on disk: written and synced (see [`SyncPolicy`]). The frames after
+    /// them survive a killed process but not a power cut or a kernel panic.
     pub durable_frames: u64,
 }
 
@@ -134,10 +155,13 @@ pub(super) struct SessionFiles {
     pub(super) lap_offset: u32,
     last_ms: i64,
     status: RecorderStatus,
-    /// When the files were last made durable.
-    last_sync: Instant,
+    /// The session time of the frame at which the files were last made durable: the timer
+    /// counts driving (frame times), so what a power cut can lose is a stated stretch of the
+    /// drive whether it ran live or headless.
+    last_sync_t: f64,
     /// The lap of the last frame written, to sync when a lap completes.
     last_lap: Option<u32>,
+    sync: SyncPolicy,
 }
 
 impl SessionFiles {
@@ -146,6 +170,7 @@ impl SessionFiles {
         started_unix_ms: i64,
         frames: u64,
         t_offset: f64,
+        sync: SyncPolicy,
     ) -> Result<Self, RecordingError> {
         let append = |name: &str| -> Result<(File, u64), RecordingError> {
             let path = dir.join(name);
@@ -170,8 +195,9 @@ impl SessionFiles {
             lap_offset: 0,
             last_ms: i64::MIN,
             status: RecorderStatus { frames, durable_frames: frames, ..RecorderStatus::default() },
-            last_sync: Instant::now(),
+            last_sync_t: t_offset,
             last_lap: None,
+            sync,
         })
     }
 
@@ -270,13 +296,17 @@ impl SessionFiles {
         }
     }
 
-    /// Makes every frame written so far durable once [`SYNC_EVERY`] has passed since the last
-    /// time, and when `frame` is the first of a new lap (a completed lap is the unit a user
-    /// counts, and the study's budgets are in laps).
+    /// Makes every frame written so far durable when the policy says: once its period has
+    /// passed since the last time, and when `frame` is the first of a new lap (a completed lap
+    /// is the unit a user counts, and the study's budgets are in laps).
     fn sync_when_due(&mut self, frame: &RecordedFrame) -> Result<(), RecordingError> {
         let lap_done = frame.lap.is_some() && self.last_lap.is_some() && frame.lap != self.last_lap;
         self.last_lap = frame.lap;
-        if self.last_sync.elapsed() < SYNC_EVERY && !lap_done {
+        let t = self.t_offset + frame.t.max(0.0);
+        let timer_due =
+            self.sync.every.is_some_and(|every| t - self.last_sync_t >= every.as_secs_f64() - 1e-9);
+        let due = timer_due || (lap_done && self.sync.at_laps);
+        if !due {
             return Ok(());
         }
         #[cfg(any(target_os = "linux", target_os = "android"))]
@@ -288,7 +318,7 @@ impl SessionFiles {
             self.sidecar.sync_data().map_err(RecordingError::io(self.dir.join(FRAMES)))?;
         }
         self.status.durable_frames = self.status.frames;
-        self.last_sync = Instant::now();
+        self.last_sync_t = t;
         Ok(())
     }
 

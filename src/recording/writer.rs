@@ -15,7 +15,7 @@ use super::reader::Session;
 use super::repair;
 use super::schema::{SessionInfo, frames_header};
 pub use super::session_files::{
-    EventSink, RecordedFrame, RecorderEvent, RecorderStatus, SYNC_EVERY,
+    EventSink, RecordedFrame, RecorderEvent, RecorderStatus, SYNC_EVERY, SyncPolicy,
 };
 use super::session_files::{SessionFiles, write_loop};
 use super::{DRIVING_LOG, FRAMES, IMG, RecordingError, SESSION, write_atomic};
@@ -37,11 +37,22 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Starts a new session in `dir` (created if missing; it must not hold a recording).
+    /// Starts a new session in `dir` (created if missing; it must not hold a recording), synced
+    /// as [`SyncPolicy::default`] says.
     pub fn create(
         dir: impl AsRef<Path>,
         info: &SessionInfo,
         sink: EventSink,
+    ) -> Result<Self, RecordingError> {
+        Self::create_synced(dir, info, sink, SyncPolicy::default())
+    }
+
+    /// [`Recorder::create`], synced as `sync` says.
+    pub fn create_synced(
+        dir: impl AsRef<Path>,
+        info: &SessionInfo,
+        sink: EventSink,
+        sync: SyncPolicy,
     ) -> Result<Self, RecordingError> {
         let dir = dir.as_ref().to_owned();
         if dir.join(DRIVING_LOG).exists() {
@@ -55,13 +66,22 @@ impl Recorder {
         write_atomic(&dir.join(SESSION), toml.as_bytes())?;
         repair::write_lock(&dir)?;
         write_atomic(&dir.join(FRAMES), frames_header().as_bytes())?;
-        let files = SessionFiles::open(&dir, info.started_unix_ms, 0, 0.0)?;
+        let files = SessionFiles::open(&dir, info.started_unix_ms, 0, 0.0, sync)?;
         Self::spawn(dir, files, sink)
     }
 
     /// Continues the session in `dir` after its last whole frame. A torn tail left by a killed
     /// writer is cut off first; a session still held by a live writer is refused.
     pub fn resume(dir: impl AsRef<Path>, sink: EventSink) -> Result<Self, RecordingError> {
+        Self::resume_synced(dir, sink, SyncPolicy::default())
+    }
+
+    /// [`Recorder::resume`], synced as `sync` says.
+    pub fn resume_synced(
+        dir: impl AsRef<Path>,
+        sink: EventSink,
+        sync: SyncPolicy,
+    ) -> Result<Self, RecordingError> {
         let dir = dir.as_ref().to_owned();
         let session = Session::open(&dir)?;
         let Some(info) = &session.info else {
@@ -85,7 +105,7 @@ impl Recorder {
         let last_t = last.map_or(-period, |f| f.t);
         repair::write_lock(&dir)?;
         let mut files =
-            SessionFiles::open(&dir, info.started_unix_ms, rows as u64, last_t + period)?;
+            SessionFiles::open(&dir, info.started_unix_ms, rows as u64, last_t + period, sync)?;
         // The resumed drive starts a lap of its own; lap numbers carry on from the last one.
         files.lap_offset = last.and_then(|f| f.record.as_ref()?.lap).map_or(0, |lap| lap + 1);
         Self::spawn(dir, files, sink)

@@ -23,6 +23,7 @@ use crate::input::keymap::Keymap;
 use crate::link::embedded::{EmbeddedConfig, EmbeddedLink};
 use crate::link::unity::UnityLink;
 use crate::link::{LinkCommand, SimLink};
+use crate::recording::SyncPolicy;
 use crate::recording::{SessionDriver, SessionInfo};
 use crate::sim::simulator::SimConfig;
 use crate::sim::track::Track;
@@ -57,6 +58,8 @@ pub struct DriveOptions {
     pub keymap: Option<String>,
     /// How camera images are drawn.
     pub graphics: Graphics,
+    /// When recordings are made durable.
+    pub sync: SyncPolicy,
 }
 
 impl DriveOptions {
@@ -74,6 +77,7 @@ impl DriveOptions {
             workspace,
             keymap: None,
             graphics: Graphics::Halfblocks,
+            sync: SyncPolicy::default(),
         }
     }
 }
@@ -167,6 +171,7 @@ where
         workspace: options.workspace.clone(),
         model: options.model.clone(),
         track: options.track.clone(),
+        sync: options.sync,
     };
     let first: Vec<Command> =
         options.model.iter().map(|m| Command::Link(LinkCommand::LoadModel(m.clone()))).collect();

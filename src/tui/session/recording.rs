@@ -34,12 +34,13 @@ impl Loop {
             ..template.clone()
         };
         let sink_events = self.events.clone();
-        match Recorder::create(
+        match Recorder::create_synced(
             &dir,
             &info,
             Box::new(move |e| {
                 sink_events.send(Event::Recorder(e));
             }),
+            self.sync,
         ) {
             Ok(recorder) => {
                 // The session is new: its journal starts empty, and this loop alone appends to

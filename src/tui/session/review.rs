@@ -78,7 +78,14 @@ where
     app.after_review = AfterReview::Quit;
     let opened = WorkspaceEvent::SessionOpened { session: Arc::new(session), frame: start };
     let first = app.update(0.0, Event::Workspace(opened));
-    let parts = Parts { link: None, session_info: None, workspace, model, track: String::new() };
+    let parts = Parts {
+        link: None,
+        session_info: None,
+        workspace,
+        model,
+        track: String::new(),
+        sync: crate::recording::SyncPolicy::default(),
+    };
     let app = Loop::run(
         terminal,
         app,

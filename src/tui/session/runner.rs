@@ -37,6 +37,8 @@ pub(crate) struct Parts {
     pub model: Option<PathBuf>,
     /// The track's name or file (the train screen's evaluations run on it).
     pub track: String,
+    /// When recordings are made durable.
+    pub sync: crate::recording::SyncPolicy,
 }
 
 pub(crate) struct Loop {
@@ -47,6 +49,7 @@ pub(crate) struct Loop {
     pub(super) submitted: usize,
     pub(super) session_info: Option<SessionInfo>,
     pub(super) workspace: PathBuf,
+    pub(super) sync: crate::recording::SyncPolicy,
     pub(super) events: EventSender,
     pub(super) reader: WorkspaceReader,
     /// The open review's journal and workers.
@@ -90,6 +93,7 @@ impl Loop {
             session_info: parts.session_info,
             reader: WorkspaceReader::spawn(parts.workspace.clone(), events.clone())?,
             workspace: parts.workspace,
+            sync: parts.sync,
             events: events.clone(),
             desk: None,
             camera,
