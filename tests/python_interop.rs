@@ -7,8 +7,8 @@
 mod common;
 
 use std::io::{BufRead as _, BufReader};
-use std::net::{TcpListener, TcpStream, ToSocketAddrs};
-use std::path::{Path, PathBuf};
+use std::net::{TcpListener, TcpStream};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -19,65 +19,18 @@ const PACKAGES: [&str; 4] = [
     "eventlet==0.41.4",
 ];
 
-fn registry_reachable() -> Result<(), String> {
-    let host = std::env::var("PIP_INDEX_URL")
-        .ok()
-        .and_then(|u| {
-            u.split("://").nth(1).map(|h| h.split(['/', ':']).next().unwrap_or("").to_owned())
-        })
-        .filter(|h| !h.is_empty())
-        .unwrap_or_else(|| "pypi.org".to_owned());
-    let addr = (host.as_str(), 443)
-        .to_socket_addrs()
-        .map_err(|e| format!("cannot resolve {host}: {e}"))?
-        .next()
-        .ok_or_else(|| format!("{host} has no address"))?;
-    TcpStream::connect_timeout(&addr, Duration::from_secs(5))
-        .map(drop)
-        .map_err(|e| format!("cannot reach {host}: {e}"))
-}
-
-/// The virtualenv's python, creating it once per test run; `None` (with the reason printed)
+/// The virtualenv's python, creating it once per test run; `None` (with the reason shown)
 /// when the registry is unreachable.
 fn python() -> Option<PathBuf> {
     static PYTHON: std::sync::OnceLock<Option<PathBuf>> = std::sync::OnceLock::new();
-    PYTHON.get_or_init(make_venv).clone()
-}
-
-fn make_venv() -> Option<PathBuf> {
-    let venv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pyvenv-socketio4");
-    let python = venv.join("bin/python");
-    let marker = venv.join(".installed");
-    if marker.exists() {
-        return Some(python);
-    }
-    if let Err(reason) = registry_reachable() {
-        common::skip_or_fail(&format!(
-            "the Python interop test needs the package registry to build its venv ({reason})"
-        ));
-        return None;
-    }
-    let _ = std::fs::remove_dir_all(&venv);
-    let made =
-        Command::new("python3").args(["-m", "venv"]).arg(&venv).status().expect("python3 runs");
-    assert!(made.success(), "python3 -m venv failed");
-    let out = Command::new(&python)
-        .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check"])
-        .args(PACKAGES)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "pip install failed: {}", String::from_utf8_lossy(&out.stderr));
-    std::fs::write(&marker, PACKAGES.join("\n")).unwrap();
-    Some(python)
+    PYTHON.get_or_init(|| common::python::venv("pyvenv-socketio4", &PACKAGES)).clone()
 }
 
 fn free_port() -> u16 {
     TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
 
-fn script(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python").join(name)
-}
+use common::python::script;
 
 fn pitwall() -> Command {
     Command::new(env!("CARGO_BIN_EXE_pitwall"))

@@ -348,6 +348,9 @@ pub struct ExportArgs {
     /// The folder to write; it must not exist or be empty.
     #[arg(long)]
     pub out: PathBuf,
+    /// The layout to write: a Udacity folder, or a donkeycar tub (center camera at 160x120).
+    #[arg(long, value_enum, default_value_t)]
+    pub format: crate::recording::export::ExportFormat,
     /// Print one JSON document.
     #[arg(long)]
     pub json: bool,

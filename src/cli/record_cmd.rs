@@ -194,7 +194,7 @@ fn progress_sink() -> EventSink {
 
 pub(super) fn export(args: &ExportArgs) -> anyhow::Result<()> {
     let session = Session::open(&args.session)?;
-    let report = export::export(&session, &args.out)
+    let report = export::export_as(&session, &args.out, args.format)
         .with_context(|| format!("exporting {}", args.session.display()))?;
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
@@ -245,6 +245,7 @@ fn info_text(s: &SessionStats) -> anyhow::Result<String> {
         match s.times {
             crate::recording::TimeSource::Sidecar => "frames.csv".to_owned(),
             crate::recording::TimeSource::FileNames => "image names".to_owned(),
+            crate::recording::TimeSource::RecordStamps => "the records' timestamps".to_owned(),
             crate::recording::TimeSource::Assumed { rate_hz } => format!("an assumed {rate_hz} Hz"),
         }
     )?;

@@ -3,6 +3,7 @@
 //! Udacity-era tool reads as is. Deleted frames are left out, relabels are applied, rows
 //! whose images are missing are skipped. The folder is built beside its destination and
 //! renamed into place, so an interrupted export leaves nothing half-written under that name.
+//! `--format tub` writes a donkeycar tub the same way ([`super::tub_write`]).
 
 use std::path::{Path, PathBuf};
 
@@ -25,8 +26,29 @@ pub struct ExportReport {
     pub revision: u64,
 }
 
-/// Writes the effective view of `session` to `out`, which must not exist or be empty.
+/// The layout an export writes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExportFormat {
+    /// A Udacity folder: `driving_log.csv` and `IMG/`, every camera.
+    #[default]
+    Udacity,
+    /// A donkeycar tub: the center camera at 160x120, the labels as `user/angle` and
+    /// `user/throttle`.
+    Tub,
+}
+
+/// Writes the effective view of `session` to `out` as a Udacity folder; see [`export_as`].
 pub fn export(session: &Session, out: &Path) -> Result<ExportReport, RecordingError> {
+    export_as(session, out, ExportFormat::Udacity)
+}
+
+/// Writes the effective view of `session` to `out`, which must not exist or be empty, in
+/// `format`.
+pub fn export_as(
+    session: &Session,
+    out: &Path,
+    format: ExportFormat,
+) -> Result<ExportReport, RecordingError> {
     if out.exists() {
         let empty = std::fs::read_dir(out).map_err(RecordingError::io(out))?.next().is_none();
         if !empty {
@@ -35,7 +57,10 @@ pub fn export(session: &Session, out: &Path) -> Result<ExportReport, RecordingEr
     }
     let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let staging = out.with_file_name(format!(".{name}.partial-{}", std::process::id()));
-    let result = write_folder(session, &staging);
+    let result = match format {
+        ExportFormat::Udacity => write_folder(session, &staging),
+        ExportFormat::Tub => super::tub_write::write_tub(session, &staging),
+    };
     let report = match result {
         Ok(r) => r,
         Err(e) => {

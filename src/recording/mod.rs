@@ -25,6 +25,8 @@ mod repair;
 pub mod schema;
 mod session_files;
 pub mod stats;
+pub mod tub;
+pub mod tub_write;
 pub mod udacity_log;
 pub mod view;
 pub mod writer;

@@ -81,6 +81,8 @@ pub enum TimeSource {
     Sidecar,
     /// The timestamps in the image names (the Unity sim records at an irregular 8-13 Hz).
     FileNames,
+    /// A donkeycar tub's `_timestamp_ms`, record by record.
+    RecordStamps,
     /// Neither was available: frames are assumed evenly spaced at this rate.
     Assumed {
         /// Frames per second.
@@ -125,6 +127,8 @@ pub struct Session {
     pub lock: Option<WriterLock>,
     /// Problems found while reading, each naming its file and line.
     pub warnings: Vec<String>,
+    /// Set when the folder is a donkeycar tub.
+    pub tub: Option<super::tub::TubLink>,
 }
 
 impl Session {
@@ -132,6 +136,9 @@ impl Session {
     pub fn open(dir: impl AsRef<Path>) -> Result<Self, RecordingError> {
         let dir = dir.as_ref().to_owned();
         let log_path = dir.join(DRIVING_LOG);
+        if !log_path.is_file() && super::tub::is_tub(&dir) {
+            return super::tub::open_session(dir);
+        }
         if !log_path.is_file() {
             return Err(if dir.is_dir() {
                 RecordingError::NotASession { path: dir }
@@ -190,7 +197,7 @@ impl Session {
             ));
         }
         let journal = Journal::load_for(&dir, Some(frames.len()), &mut warnings)?;
-        Ok(Self { dir, info, frames, times, journal, lock, warnings })
+        Ok(Self { dir, info, frames, times, journal, lock, warnings, tub: None })
     }
 
     /// Number of frames in the index.

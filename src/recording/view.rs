@@ -48,7 +48,8 @@ impl EffectiveView {
                 .enumerate()
                 .map(|(index, f)| EffectiveFrame {
                     index,
-                    deleted: false,
+                    // A tub's own deletions (its manifest's `deleted_indexes`) come first.
+                    deleted: session.tub.as_ref().is_some_and(|t| t.deleted(index)),
                     steering: f.steering,
                     throttle: f.throttle,
                     relabelled: false,
@@ -224,9 +225,19 @@ impl Session {
         EffectiveView::of(self)
     }
 
-    /// Validates an edit against this session and appends it to the journal.
+    /// Validates an edit against this session and appends it to the journal; for a tub, then
+    /// writes its deletions into the manifest, where donkeycar reads them.
     pub fn edit(&mut self, edit: Edit) -> Result<u64, super::RecordingError> {
         edit.validate(self.frames.len())?;
-        self.journal.push(edit)
+        let rev = self.journal.push(edit)?;
+        super::tub_write::sync_deletions(self, &self.journal)?;
+        Ok(rev)
+    }
+
+    /// Undoes the journal's last edit in effect, as [`Session::edit`] does an edit.
+    pub fn undo(&mut self) -> Result<Option<u64>, super::RecordingError> {
+        let rev = self.journal.undo()?;
+        super::tub_write::sync_deletions(self, &self.journal)?;
+        Ok(rev)
     }
 }

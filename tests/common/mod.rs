@@ -3,6 +3,8 @@
 
 #![allow(dead_code, reason = "each test binary uses its own subset")]
 
+pub mod python;
+
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, channel};

@@ -93,11 +93,22 @@ impl ReviewDesk {
         }
     }
 
+    /// Puts a tub's deletions where donkeycar reads them, after each change to the journal;
+    /// the journal keeps the change either way, so a failure here is a warning.
+    fn sync_tub(&self) {
+        if let Err(e) = crate::recording::tub_write::sync_deletions(&self.session, &self.journal) {
+            self.tell(Notice::error(format!(
+                "saved in the journal, but donkeycar will not see the deletions: {e}"
+            )));
+        }
+    }
+
     fn tell(&self, notice: Notice) {
         self.events.send(Event::Notice(notice));
     }
 
     fn publish(&self, message: String) {
+        self.sync_tub();
         let update = JournalUpdate {
             view: EffectiveView::with_journal(&self.session, &self.journal),
             undo: self.journal.undoable().map(ToString::to_string),
