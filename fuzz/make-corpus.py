@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes the fuzz targets' seed corpora under fuzz/corpus/ from real samples: a session that
 `pitwall record` writes, its camera JPEGs, a model file, the shipped tracks, studies and
-keymaps, and the Udacity wire conversation in both directions as websocket frames.
+keymaps, a donkeycar tub, and the Udacity wire conversation in both directions as websocket frames.
 
 Usage: python3 fuzz/make-corpus.py PITWALL_BINARY
 """
@@ -155,6 +155,24 @@ def main():
                    + frame(packets["steer"].encode()) + frame(packets["steer-numeric"].encode())
                    + frame(b'42["manual",{}]') + frame(b"\x03\xe8", opcode=8))
     put("udacity_client", "drive-py-session", server_side)
+
+    # A tub as pitwall exports it, and as donkeycar leaves one after its tub manager deleted
+    # records and pitwall wrote its own deletions beside them.
+    tub = os.path.join(work, "tub")
+    subprocess.run([pitwall, "export", "--format", "tub", session, "--out", tub], check=True,
+                   stdout=subprocess.DEVNULL)
+    with open(os.path.join(tub, "manifest.json")) as f:
+        manifest = f.read()
+    with open(os.path.join(tub, "catalog_0.catalog")) as f:
+        catalog = f.read().splitlines(keepends=True)
+    put("tub_manifest", "exported", manifest)
+    put("tub_manifest", "deleted", manifest.replace('"deleted_indexes": []',
+                                                    '"deleted_indexes": [0, 2, 3]'))
+    put("tub_manifest", "pitwall-deleted", manifest.replace(
+        '"deleted_indexes": []', '"deleted_indexes": [0, 1]').replace(
+        '"pitwall": {', '"pitwall": {"deleted_before": [0], "deleted_written": [0, 1], '))
+    put("tub_catalog", "exported", "".join(catalog[:8]))
+    put("tub_catalog", "torn", "".join(catalog[:3]) + catalog[3][:40])
     shutil.rmtree(work)
 
 

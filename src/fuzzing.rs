@@ -23,7 +23,7 @@ use crate::recording::schema::{
 };
 use crate::recording::stats::SessionStats;
 use crate::recording::view::EffectiveView;
-use crate::recording::{DRIVING_LOG, EDITS, FRAMES, SESSION, Session};
+use crate::recording::{DRIVING_LOG, EDITS, Edit, FRAMES, FrameRange, SESSION, Session, tub};
 use crate::sim::Controls;
 use crate::sim::simulator::SimConfig;
 use crate::sim::track::Track;
@@ -101,6 +101,58 @@ pub fn session_file(dir: &Path, file: SessionFile, data: &[u8]) {
         let view = EffectiveView::of(&session);
         let _ = view.kept().count();
         let _ = SessionStats::of(&session);
+    }
+}
+
+/// The donkeycar tub files a harness can replace.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TubFile {
+    /// `manifest.json`.
+    Manifest,
+    /// `catalog_0.catalog`, the records.
+    Catalog,
+}
+
+/// A tub manifest as donkeycar 5 writes it: one catalog of three records, one deleted.
+pub const TUB_MANIFEST: &str = concat!(
+    "[\"cam/image_array\", \"user/angle\", \"user/throttle\", \"user/mode\"]\n",
+    "[\"image_array\", \"float\", \"float\", \"str\"]\n{}\n",
+    "{\"created_at\": 1797926804.4, \"sessions\": {\"last_id\": 0}}\n",
+    "{\"paths\": [\"catalog_0.catalog\"], \"current_index\": 3, \"max_len\": 1000, ",
+    "\"deleted_indexes\": [1]}\n",
+);
+/// The catalog of [`TUB_MANIFEST`].
+pub const TUB_CATALOG: &str = concat!(
+    "{\"_index\": 0, \"_timestamp_ms\": 1797926804412, \"cam/image_array\": ",
+    "\"0_cam_image_array_.jpg\", \"user/angle\": 0.25, \"user/mode\": \"user\", ",
+    "\"user/throttle\": 0.3}\n",
+    "{\"_index\": 1, \"_timestamp_ms\": 1797926804462, \"user/angle\": -0.5, ",
+    "\"user/mode\": \"local_angle\", \"pilot/angle\": 0.1, \"user/throttle\": 0.3}\n",
+    "{\"_index\": 2, \"_timestamp_ms\": 1797926804512, \"user/angle\": 1.0}\n",
+);
+
+/// A small donkeycar tub in `dir` whose `file` holds `data`; it is opened, its edits applied,
+/// its statistics taken, and a delete written back into its manifest, as review does.
+pub fn tub_file(dir: &Path, file: TubFile, data: &[u8]) {
+    if std::fs::create_dir_all(dir).is_err() {
+        return;
+    }
+    let (manifest, catalog): (&[u8], &[u8]) = match file {
+        TubFile::Manifest => (data, TUB_CATALOG.as_bytes()),
+        TubFile::Catalog => (TUB_MANIFEST.as_bytes(), data),
+    };
+    let _ = std::fs::remove_file(dir.join(EDITS));
+    if std::fs::write(dir.join(tub::MANIFEST), manifest).is_err()
+        || std::fs::write(dir.join("catalog_0.catalog"), catalog).is_err()
+    {
+        return;
+    }
+    if let Ok(mut session) = Session::open(dir) {
+        let _ = EffectiveView::of(&session).kept().count();
+        let _ = SessionStats::of(&session);
+        if !session.frames.is_empty() {
+            let _ = session.edit(Edit::Delete { range: FrameRange::new(0, 1) });
+        }
     }
 }
 

@@ -9,7 +9,7 @@ use std::io::{Read as _, Seek as _, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use crate::recording::clock::{self, Civil};
-use crate::recording::{DRIVING_LOG, EDITS, FRAMES};
+use crate::recording::{DRIVING_LOG, EDITS, FRAMES, tub};
 
 /// The folder trained models are written into.
 pub const MODELS: &str = "models";
@@ -33,7 +33,7 @@ pub fn sessions(workspace: &Path) -> Vec<SessionSummary> {
     let mut sessions: Vec<SessionSummary> = entries
         .flatten()
         .map(|e| e.path())
-        .filter(|p| p.join(DRIVING_LOG).is_file())
+        .filter(|p| p.join(DRIVING_LOG).is_file() || tub::is_tub(p))
         .map(|path| SessionSummary {
             name: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
             frames: frames_of(&path),
@@ -53,8 +53,14 @@ pub fn new_model_path(workspace: &Path) -> PathBuf {
 
 /// The frames of a session: one more than the frame number on the last whole line of its
 /// `frames.csv` (the recorder numbers frames from 0 without gaps), so only the file's tail is
-/// read; a session without that sidecar (an imported Udacity log) has its log's lines counted.
+/// read; a session without that sidecar (an imported Udacity log) has its log's lines counted,
+/// and a donkeycar tub its manifest's record count.
 fn frames_of(session: &Path) -> usize {
+    if !session.join(DRIVING_LOG).is_file()
+        && let Some(records) = tub::records_written(session)
+    {
+        return records;
+    }
     last_frame_number(&session.join(FRAMES))
         .map_or_else(|| count_lines(&session.join(DRIVING_LOG)), |last| last + 1)
 }

@@ -164,6 +164,16 @@ proptest! {
     }
 
     #[test]
+    fn donkeycar_tub_files_never_stop_a_tub_from_opening(
+        manifest in damaged(fuzzing::TUB_MANIFEST),
+        catalog in damaged(fuzzing::TUB_CATALOG),
+    ) {
+        let dir = tempfile::tempdir().unwrap();
+        fuzzing::tub_file(&dir.path().join("m"), fuzzing::TubFile::Manifest, manifest.as_bytes());
+        fuzzing::tub_file(&dir.path().join("c"), fuzzing::TubFile::Catalog, catalog.as_bytes());
+    }
+
+    #[test]
     fn keymap_files_never_panic(near in damaged(DEFAULT_KEYMAP)) {
         let dir = tempfile::tempdir().unwrap();
         fuzzing::keymap_file(dir.path(), near.as_bytes());

@@ -219,7 +219,7 @@ pub enum CamerasArg {
 }
 
 /// The scripted expert's drive, shared by `sim run` and `record`.
-#[derive(Debug, Args)]
+#[derive(Debug, Clone, Args)]
 #[command(group(clap::ArgGroup::new("pace").required(true).args(["speed", "race"])))]
 pub struct ExpertArgs {
     /// Drive with the scripted expert.
@@ -279,8 +279,18 @@ pub enum RecordCamerasArg {
     All,
 }
 
+/// What `pitwall record` writes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum RecordFormat {
+    /// A pitwall session (a Udacity folder with pitwall's sidecars), every camera asked for.
+    #[default]
+    Session,
+    /// A donkeycar tub: the center camera as a donkeycar camera's 160x120 frames.
+    Tub,
+}
+
 /// `pitwall record`
-#[derive(Debug, Args)]
+#[derive(Debug, Clone, Args)]
 #[command(group(clap::ArgGroup::new("driver").required(true).args(["expert", "model"])))]
 #[expect(clippy::struct_excessive_bools, reason = "clap flags")]
 pub struct RecordArgs {
@@ -321,6 +331,9 @@ pub struct RecordArgs {
     /// Cameras recorded each frame.
     #[arg(long, value_enum, default_value_t = RecordCamerasArg::All)]
     pub cameras: RecordCamerasArg,
+    /// The layout written: a pitwall session, or a donkeycar tub (its center camera only).
+    #[arg(long, value_enum, default_value_t, conflicts_with = "resume")]
+    pub format: RecordFormat,
     /// Append to the session in --out (one that was interrupted, or finished) instead of
     /// starting a new one.
     #[arg(long)]

@@ -25,7 +25,8 @@ use clap::{Parser, Subcommand};
 
 pub use args::{
     CamerasArg, ConnectArgs, ConvArg, ExpertArgs, ExportArgs, InfoArgs, LineArg, RecordArgs,
-    RecordCamerasArg, RenderArgs, RunArgs, ServeArgs, SimCommand, StageArg, TrainArgs,
+    RecordCamerasArg, RecordFormat, RenderArgs, RunArgs, ServeArgs, SimCommand, StageArg,
+    TrainArgs,
 };
 pub use drive_cmd::{DriveArgs, ReviewArgs};
 

@@ -7,7 +7,7 @@ use std::ops::ControlFlow;
 use anyhow::{Context, bail};
 
 use super::sim_cmd::{expert_run, lap_table, require_completed};
-use super::{ExportArgs, InfoArgs, RecordArgs, RecordCamerasArg};
+use super::{ExportArgs, InfoArgs, RecordArgs, RecordCamerasArg, RecordFormat};
 use crate::dagger::intervention_tags;
 use crate::recording::Journal;
 use crate::recording::stats::{HISTOGRAM_BINS, NEAR_ZERO_STEERING, SessionStats};
@@ -34,6 +34,9 @@ pub(super) struct Recorded {
 }
 
 pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
+    if args.format == RecordFormat::Tub {
+        return record_tub(args);
+    }
     let Recorded { report, status, interventions, practice } = record_session(args)?;
     if args.json {
         let doc = serde_json::json!({
@@ -61,6 +64,48 @@ pub(super) fn record(args: &RecordArgs) -> anyhow::Result<()> {
         }
     }
     if practice.is_some() { Ok(()) } else { require_completed(&report, args.drive.laps) }
+}
+
+/// `record --format tub`: the center camera recorded as a session beside `--out`, then
+/// written as a tub there exactly as `export --format tub` writes one, and the session
+/// removed; an interrupted run leaves no tub under that name.
+fn record_tub(args: &RecordArgs) -> anyhow::Result<()> {
+    if args.out.exists() && std::fs::read_dir(&args.out)?.next().is_some() {
+        bail!("{} exists and is not empty", args.out.display());
+    }
+    let name = args.out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let staging = args.out.with_file_name(format!(".{name}.session-{}", std::process::id()));
+    let inner = RecordArgs {
+        out: staging.clone(),
+        cameras: RecordCamerasArg::Center,
+        format: RecordFormat::Session,
+        no_history: true,
+        json: false,
+        ..args.clone()
+    };
+    let recorded = record_session(&inner).and_then(|recorded| {
+        let session = Session::open(&staging)?;
+        let exported = export::export_as(&session, &args.out, export::ExportFormat::Tub)?;
+        Ok((recorded, exported))
+    });
+    let _ = std::fs::remove_dir_all(&staging);
+    let (Recorded { report, .. }, exported) = recorded?;
+    if !args.no_history {
+        let workspace = super::workspace_of(args.workspace.as_deref(), &args.out);
+        crate::eval::history::record_session(&workspace, &args.out).with_context(|| {
+            format!("cannot append to {}", workspace.join(crate::eval::history::HISTORY).display())
+        })?;
+    }
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({ "tub": args.out, "run": report, "records": exported.frames })
+        );
+    } else {
+        print!("{}", lap_table(&report)?);
+        println!("{} records in the tub {}", exported.frames, args.out.display());
+    }
+    require_completed(&report, args.drive.laps)
 }
 
 /// Records the session `args` describe and appends it to the history (unless told not to);

@@ -304,6 +304,7 @@ pub(super) fn record_args(study: &Study, cell: &Cell, laps: u32, out: &Path) -> 
         practice_past: crate::sim::practice::STRETCH_PAST_M,
         practice_frames: None,
         out: out.to_owned(),
+        format: super::args::RecordFormat::Session,
         sync: super::args::SyncArgs::default(),
         cameras: match study.data.cameras {
             Cameras::All => RecordCamerasArg::All,

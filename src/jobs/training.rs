@@ -60,7 +60,7 @@ pub fn run(
 ) -> anyhow::Result<TrainReport> {
     let init = job.init.as_deref().map(Model::load).transpose()?;
     let sessions = job.sessions.iter().map(Session::open).collect::<Result<Vec<_>, _>>()?;
-    let spec = init.as_ref().map_or_else(PreprocessSpec::default, |m| m.meta.preprocess);
+    let spec = init.as_ref().map_or_else(|| frame_spec(&sessions), |m| m.meta.preprocess);
     let loading = Instant::now();
     let data = Dataset::build(&sessions, &job.dataset, spec);
     progress(Progress::Loaded {
@@ -99,6 +99,20 @@ pub fn run(
         }
     }
     Ok(report)
+}
+
+/// A new model's frame size and crop, from the first readable center image of the sessions
+/// ([`PreprocessSpec::for_frame`]): a donkeycar tub's 160 x 120 gets its own crop. Frames of
+/// another size in the other sessions are then skipped, each named.
+fn frame_spec(sessions: &[Session]) -> PreprocessSpec {
+    sessions
+        .iter()
+        .flat_map(|s| s.frames.iter().filter_map(|f| f.images[0].as_ref()))
+        .take(16)
+        .find_map(|image| image::image_dimensions(&image.path).ok())
+        .map(|(w, h)| PreprocessSpec::for_frame(w, h))
+        .filter(|spec| spec.validate().is_ok())
+        .unwrap_or_default()
 }
 
 /// The laps of expert driving the data came from, for the history: every lap driven, or with

@@ -15,6 +15,7 @@ use std::time::Instant;
 use super::file::{Model, ModelError};
 use super::pilotnet::HeadKind;
 use super::preprocess::{Input, PreprocessError, Preprocessor, batch_tensor};
+use crate::sim::camera::donkey::{DONKEY_FRAME, donkey_jpeg};
 use crate::sim::car::{CarParams, CruiseControl, MPS_PER_MPH};
 use crate::sim::run::Driver;
 use crate::sim::{Controls, Frame, Simulator};
@@ -138,8 +139,24 @@ impl Policy {
     }
 
     /// Decides on a built-in simulator frame from its center camera (JPEG bytes or raw RGB).
+    /// A model trained on donkeycar frames (160 x 120) gets the frame as a donkeycar camera's
+    /// ([`donkey_jpeg`]), exactly as a tub recorded on the built-in simulator holds it.
     pub fn decide_frame(&mut self, frame: &Frame) -> Result<Decision, PolicyError> {
         let image = frame.cameras.center.as_ref().ok_or(PolicyError::NoImage(frame.seq))?;
+        let spec = self.model.meta.preprocess;
+        if (spec.frame_width, spec.frame_height) == DONKEY_FRAME
+            && (image.width, image.height) != DONKEY_FRAME
+        {
+            let jpeg = image.jpeg.clone().unwrap_or_else(|| {
+                crate::sim::camera::encode_jpeg(&image.rgb, image.width, image.height)
+            });
+            let frame_error = |e: image::ImageError| PolicyError::Frame {
+                seq: frame.seq,
+                error: PreprocessError::Decode(e.to_string()),
+            };
+            let donkey = donkey_jpeg(&jpeg).map_err(frame_error)?;
+            return self.decide_jpeg(frame.seq, frame.t, &donkey, frame.speed_mph);
+        }
         match &image.jpeg {
             Some(jpeg) => self.decide_jpeg(frame.seq, frame.t, jpeg, frame.speed_mph),
             None => self.decide_rgb(

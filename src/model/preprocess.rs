@@ -42,6 +42,24 @@ impl Default for PreprocessSpec {
 }
 
 impl PreprocessSpec {
+    /// The crop for frames of `width` x `height`: the reference crop for the Udacity and
+    /// built-in simulators' 320 x 160; for any other size, the bottom rows in the network's
+    /// 2:1 aspect (the whole frame when it is wider than that), so the road nearest the car is
+    /// kept and nothing is stretched. A donkeycar camera's 160 x 120 keeps rows 40..120: 160 x 80,
+    /// the network's input without a resize, the top third (the horizon and above) cut.
+    pub fn for_frame(width: u32, height: u32) -> Self {
+        if (width, height) == (320, 160) {
+            return Self::default();
+        }
+        let kept = (width / 2).clamp(2, height.max(2));
+        Self {
+            frame_width: width,
+            frame_height: height,
+            crop_top: height - kept.min(height),
+            crop_bottom: height,
+        }
+    }
+
     /// Checks that the crop lies inside the frame and keeps at least two rows.
     pub fn validate(&self) -> Result<(), String> {
         if self.frame_width < 2 || self.frame_height < 2 {
@@ -238,6 +256,21 @@ mod tests {
             let got = f64::from(px(x, 40)[0]);
             assert!((got - want).abs() <= 1.0, "column {x}: {got} vs {want}");
         }
+    }
+
+    #[test]
+    fn each_frame_size_gets_a_crop_that_fits_it() {
+        assert_eq!(PreprocessSpec::for_frame(320, 160), PreprocessSpec::default());
+        let donkey = PreprocessSpec::for_frame(160, 120);
+        assert_eq!((donkey.crop_top, donkey.crop_bottom), (40, 120));
+        let wide = PreprocessSpec::for_frame(640, 200);
+        assert_eq!((wide.crop_top, wide.crop_bottom), (0, 200));
+        for (w, h) in [(160, 120), (640, 480), (64, 64), (2, 2), (1000, 10)] {
+            assert!(PreprocessSpec::for_frame(w, h).validate().is_ok(), "{w}x{h}");
+        }
+        let rgb = vec![90u8; 160 * 120 * 3];
+        let input = Preprocessor::new(donkey).rgb(160, 120, &rgb).unwrap();
+        assert_eq!(input.0.len(), INPUT_BYTES);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! Udacity-era tool reads as is. Deleted frames are left out, relabels are applied, rows
 //! whose images are missing are skipped. The folder is built beside its destination and
 //! renamed into place, so an interrupted export leaves nothing half-written under that name.
-//! `--format tub` writes a donkeycar tub the same way ([`super::tub_write`]).
+//! `--format tub` writes a donkeycar tub the same way ([`super::tub_export`]).
 
 use std::path::{Path, PathBuf};
 
@@ -59,7 +59,7 @@ pub fn export_as(
     let staging = out.with_file_name(format!(".{name}.partial-{}", std::process::id()));
     let result = match format {
         ExportFormat::Udacity => write_folder(session, &staging),
-        ExportFormat::Tub => super::tub_write::write_tub(session, &staging),
+        ExportFormat::Tub => super::tub_export::write_tub(session, &staging),
     };
     let report = match result {
         Ok(r) => r,

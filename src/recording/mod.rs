@@ -26,6 +26,7 @@ pub mod schema;
 mod session_files;
 pub mod stats;
 pub mod tub;
+mod tub_export;
 pub mod tub_write;
 pub mod udacity_log;
 pub mod view;

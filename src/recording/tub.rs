@@ -98,6 +98,12 @@ pub fn is_tub(dir: &Path) -> bool {
     dir.join(MANIFEST).is_file()
 }
 
+/// The records ever written to the tub in `dir`, from its manifest alone (for listings).
+pub fn records_written(dir: &Path) -> Option<usize> {
+    let text = std::fs::read_to_string(dir.join(MANIFEST)).ok()?;
+    usize::try_from(parse_manifest(&text).ok()?.current_index).ok()
+}
+
 /// Reads the tub in `dir`; problems that leave the rest readable (a torn or unreadable record,
 /// a catalog missing from the disk) go to `warnings`, each naming its file and line.
 pub fn read(dir: &Path, warnings: &mut Vec<String>) -> Result<Tub, RecordingError> {
@@ -128,7 +134,7 @@ pub fn read(dir: &Path, warnings: &mut Vec<String>) -> Result<Tub, RecordingErro
             match parse_record(content, index) {
                 Ok(record) => records.push(record),
                 Err(e) => {
-                    warnings.push(format!("{catalog} line {}: {e}; record skipped", line + 1))
+                    warnings.push(format!("{catalog} line {}: {e}; record skipped", line + 1));
                 }
             }
             index += 1;

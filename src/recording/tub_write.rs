@@ -1,6 +1,5 @@
-//! Writing donkeycar tubs: the deletions made in pitwall, put where donkeycar reads them (the
-//! manifest's `deleted_indexes`), and whole new tubs from any session's effective view
-//! (`pitwall export --format tub`).
+//! The deletions made in pitwall on a donkeycar tub, put where donkeycar reads them: the
+//! manifest's `deleted_indexes`. (Whole new tubs are [`super::tub_export`]'s.)
 //!
 //! A tub's catalogs and images are never rewritten. Its `manifest.json` is, atomically, with
 //! its first three lines kept byte for byte and exactly five lines, as donkeycar's own
@@ -10,14 +9,13 @@
 //! donkeycar deleted, and a delete made in donkeycar in between is noticed, not overwritten.
 
 use std::collections::BTreeSet;
-use std::path::Path;
+use std::fmt::Write as _;
 
 use serde_json::{Map, Value, json};
 
-use super::export::ExportReport;
 use super::journal::Journal;
 use super::reader::Session;
-use super::tub::{IMAGES, MANIFEST};
+use super::tub::MANIFEST;
 use super::view::EffectiveView;
 use super::{RecordingError, write_atomic};
 
@@ -160,151 +158,8 @@ fn write_python_string(s: &str, out: &mut String) {
         } else {
             let mut units = [0u16; 2];
             for unit in c.encode_utf16(&mut units) {
-                out.push_str(&format!("\\u{unit:04x}"));
+                let _ = write!(out, "\\u{unit:04x}");
             }
         }
     }
-}
-
-/// Records per catalog file, donkeycar's default.
-const CATALOG_LEN: usize = 1000;
-/// donkeycar's default camera size, which `donkey train` expects.
-pub const TUB_IMAGE_SIZE: (u32, u32) = (160, 120);
-
-/// Writes the effective view of `session` as a new tub in `dir` (an empty folder): the center
-/// camera at 160x120 (copied when it already is, otherwise resized), the effective labels as
-/// `user/angle` and `user/throttle`, who drove as `user/mode`, the model's prediction, when the
-/// session has one, as `pilot/angle` and `pilot/throttle`.
-pub(super) fn write_tub(session: &Session, dir: &Path) -> Result<ExportReport, RecordingError> {
-    let images = dir.join(IMAGES);
-    std::fs::create_dir_all(&images).map_err(RecordingError::io(&images))?;
-    let view = session.effective();
-    let mut report = ExportReport {
-        out: dir.to_owned(),
-        frames: 0,
-        deleted: 0,
-        missing_images: 0,
-        revision: view.revision,
-    };
-    let started_ms = session.info.as_ref().map_or(0, |i| i.started_unix_ms);
-    let session_id = tub_session_id(started_ms);
-    let piloted = session
-        .frames
-        .iter()
-        .any(|f| f.record.as_ref().is_some_and(|r| r.model_steering.is_some()));
-    // Each catalog's name, text and line lengths.
-    let mut catalogs: Vec<(String, String, Vec<usize>)> = Vec::new();
-    for edited in &view.frames {
-        let frame = &session.frames[edited.index];
-        if edited.deleted {
-            report.deleted += 1;
-            continue;
-        }
-        let Some(center) = &frame.images[0] else {
-            report.missing_images += 1;
-            continue;
-        };
-        let index = report.frames;
-        let name = format!("{index}_cam_image_array_.jpg");
-        write_tub_image(&center.path, &images.join(&name))?;
-        let record = frame.record.as_ref();
-        let mut line = Map::new();
-        line.insert("cam/image_array".into(), json!(name));
-        line.insert("user/angle".into(), json!(edited.steering));
-        line.insert("user/throttle".into(), json!(edited.throttle));
-        let autonomous =
-            record.is_some_and(|r| r.control == super::schema::ControlMode::Autonomous);
-        line.insert("user/mode".into(), json!(if autonomous { "local" } else { "user" }));
-        if piloted {
-            let model = record.and_then(|r| r.model_steering.zip(r.model_throttle));
-            if let Some((angle, throttle)) = model {
-                line.insert("pilot/angle".into(), json!(angle));
-                line.insert("pilot/throttle".into(), json!(throttle));
-            }
-        }
-        line.insert("_index".into(), json!(index));
-        line.insert("_session_id".into(), json!(session_id));
-        line.insert("_timestamp_ms".into(), json!(started_ms + (frame.t * 1000.0).round() as i64));
-        if index % CATALOG_LEN == 0 {
-            let name = format!("catalog_{}.catalog", index / CATALOG_LEN);
-            catalogs.push((name, String::new(), Vec::new()));
-        }
-        let line = python_json(&Value::Object(line)) + "\n";
-        let (_, text, lengths) = catalogs.last_mut().expect("a catalog was opened at index 0");
-        lengths.push(line.len());
-        text.push_str(&line);
-        report.frames += 1;
-    }
-    if catalogs.is_empty() {
-        catalogs.push(("catalog_0.catalog".into(), String::new(), Vec::new()));
-    }
-    let created = started_ms as f64 / 1000.0;
-    for (n, (file, text, lengths)) in catalogs.iter().enumerate() {
-        write_atomic(&dir.join(file), text.as_bytes())?;
-        let manifest = json!({
-            "created_at": created,
-            "line_lengths": lengths,
-            "path": format!("catalog_{n}.catalog_manifest"),
-            "start_index": n * CATALOG_LEN,
-        });
-        let name = file.replace(".catalog", ".catalog_manifest");
-        write_atomic(&dir.join(name), (python_json(&manifest) + "\n").as_bytes())?;
-    }
-    let (inputs, types): (Vec<&str>, Vec<&str>) = [
-        ("cam/image_array", "image_array"),
-        ("user/angle", "float"),
-        ("user/throttle", "float"),
-        ("user/mode", "str"),
-    ]
-    .into_iter()
-    .chain(
-        piloted
-            .then_some([("pilot/angle", "float"), ("pilot/throttle", "float")])
-            .into_iter()
-            .flatten(),
-    )
-    .unzip();
-    let exported_from = format!("{} at edit revision {}", session.dir.display(), view.revision);
-    let manifest = [
-        json!(inputs),
-        json!(types),
-        json!({}),
-        json!({
-            "created_at": created,
-            "sessions": { "all_full_ids": [session_id], "last_full_id": session_id, "last_id": 0 },
-            PITWALL_KEY: { "exported_from": exported_from },
-        }),
-        json!({
-            "paths": catalogs.iter().map(|(f, ..)| f.as_str()).collect::<Vec<_>>(),
-            "current_index": report.frames,
-            "max_len": CATALOG_LEN,
-            "deleted_indexes": [],
-        }),
-    ];
-    let text: String = manifest.iter().map(|line| python_json(line) + "\n").collect();
-    write_atomic(&dir.join(MANIFEST), text.as_bytes())?;
-    Ok(report)
-}
-
-/// donkeycar's session id, `YY-MM-DD_N`, for the day the session started.
-fn tub_session_id(started_unix_ms: i64) -> String {
-    let day = super::clock::Civil::from_unix_ms(started_unix_ms);
-    format!("{:02}-{:02}-{:02}_0", day.year.rem_euclid(100), day.month, day.day)
-}
-
-/// Copies a 160x120 JPEG as is; decodes, resizes (stretching to 4:3) and re-encodes any other.
-fn write_tub_image(from: &Path, to: &Path) -> Result<(), RecordingError> {
-    let bytes = std::fs::read(from).map_err(RecordingError::io(from))?;
-    let image = image::load_from_memory_with_format(&bytes, image::ImageFormat::Jpeg)
-        .map_err(|e| RecordingError::Invalid { path: from.to_owned(), message: e.to_string() })?
-        .to_rgb8();
-    let (w, h) = TUB_IMAGE_SIZE;
-    // The folder is staged and renamed into place whole, so plain writes suffice.
-    let written = if image.dimensions() == (w, h) {
-        std::fs::write(to, &bytes)
-    } else {
-        let resized = image::imageops::resize(&image, w, h, image::imageops::FilterType::Triangle);
-        std::fs::write(to, crate::sim::camera::encode_jpeg(resized.as_raw(), w, h))
-    };
-    written.map_err(RecordingError::io(to))
 }

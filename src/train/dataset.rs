@@ -145,6 +145,8 @@ pub struct Dataset {
     pub skipped: Vec<String>,
     /// How the set was built (recorded in the model file with the training settings).
     pub config: DatasetConfig,
+    /// The frames' size and crop (a new model records it).
+    pub spec: PreprocessSpec,
 }
 
 /// Which of a session's stretches are held out: exactly `round(n * fraction)` of the `n` (at
@@ -173,7 +175,7 @@ fn held_out_stretches(turning: &[f64], session: usize, config: &DatasetConfig) -
 impl Dataset {
     /// Builds the set from opened sessions.
     pub fn build(sessions: &[Session], config: &DatasetConfig, spec: PreprocessSpec) -> Self {
-        let mut out = Self { config: config.clone(), ..Self::default() };
+        let mut out = Self { config: config.clone(), spec, ..Self::default() };
         let mut pre = Preprocessor::new(spec);
         for (s_index, session) in sessions.iter().enumerate() {
             let view = session.effective();

@@ -117,7 +117,7 @@ pub fn train(
         }
         _ => None,
     };
-    let mut position = start_position(&varmap, start, resumed.as_ref())?;
+    let mut position = start_position(&varmap, start, resumed.as_ref(), data)?;
     let heads: &[HeadKind] = match config.stage {
         Stage::Steering => &[HeadKind::Steering],
         Stage::Throttle => &[HeadKind::Throttle],
@@ -224,11 +224,12 @@ fn save_last_epoch(
 }
 
 /// Where a run starts: at a checkpoint's position with its weights, or at the first epoch
-/// from `start`'s weights (or the seeded ones).
+/// from `start`'s weights (or the seeded ones, with the data's frame size and crop).
 fn start_position(
     varmap: &VarMap,
     start: Option<&Model>,
     resumed: Option<&Checkpoint>,
+    data: &Dataset,
 ) -> Result<Position, ModelError> {
     if let Some(checkpoint) = resumed {
         load_into(varmap, &checkpoint.group("w."))?;
@@ -239,7 +240,7 @@ fn start_position(
             load_into(varmap, model.tensors())?;
             model.meta.clone()
         }
-        None => ModelMeta::untrained(),
+        None => ModelMeta { preprocess: data.spec, ..ModelMeta::untrained() },
     };
     Ok(Position {
         stage: 0,

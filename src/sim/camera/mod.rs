@@ -20,6 +20,7 @@
 //! threads (walls are traced per column, sprites clipped per strip), and texture positions step
 //! in fixed point along each row. About 1.3 ms per camera on two cores (`pitwall bench`).
 
+pub mod donkey;
 mod ground;
 mod scene;
 mod texture;
