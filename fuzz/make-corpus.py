@@ -173,6 +173,13 @@ def main():
         '"pitwall": {', '"pitwall": {"deleted_before": [0], "deleted_written": [0, 1], '))
     put("tub_catalog", "exported", "".join(catalog[:8]))
     put("tub_catalog", "torn", "".join(catalog[:3]) + catalog[3][:40])
+    put("donkey_server", "gym-client", "".join([
+        '{"msg_type": "get_scene_names"}', '{"msg_type": "load_scene", "scene_name": "lake"}',
+        '{"msg_type": "car_config", "body_style": "donkey", "body_r": "255", "body_g": "72", '
+        '"body_b": "0", "car_name": "pitwall", "font_size": "50"}',
+        '{"msg_type": "control", "steering": "0.25", "throttle": "0.3", "brake": "0.0"}\n',
+        '{"msg_type": "reset_car"}', '{"msg_type": "control", "steering": "-0,5", '
+        '"throttle": "-0.2", "brake": "0.0"}', '{"msg_type": "exit_scene"}']))
     shutil.rmtree(work)
 
 

@@ -59,6 +59,17 @@ pub fn udacity_client(data: &[u8]) -> String {
     drive_stream(stream, harness_track(), SimConfig::default())
 }
 
+/// The Donkey simulator's side of a conversation with a client that sends `data` (read in
+/// pieces), in lockstep, so each `control` after a `load_scene` makes a frame; returns why the
+/// conversation ended.
+pub fn donkey_server(data: &[u8]) -> String {
+    use crate::link::donkey::server::{DonkeyServerConfig, Pacing, converse};
+    let stream = ScriptedStream { input: data, pause_at: 0, at: 0 };
+    let sim = SimConfig { frame_hz: 20, ..SimConfig::default() };
+    let config = DonkeyServerConfig { sim, pacing: Pacing::Lockstep };
+    converse(stream, config, &std::sync::atomic::AtomicBool::new(false), "fuzz", &|_| {}).0
+}
+
 /// The session files a harness can replace.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SessionFile {

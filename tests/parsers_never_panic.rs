@@ -124,6 +124,26 @@ proptest! {
     }
 }
 
+/// A gym-donkeycar client's side of a conversation: messages back to back, numbers as strings.
+const DONKEY_CLIENT: &str = concat!(
+    r#"{"msg_type": "get_scene_names"}{"msg_type": "load_scene", "scene_name": "lake"}"#,
+    r#"{"msg_type": "car_config", "body_style": "donkey", "body_r": "255", "car_name": "x"}"#,
+    r#"{"msg_type": "control", "steering": "0.25", "throttle": "0.3", "brake": "0.0"}"#,
+    r#"{"msg_type": "control", "steering": "-1.5", "throttle": "-0.2", "brake": "0.0"}"#,
+    r#"{"msg_type": "reset_car"}{"msg_type": "control", "steering": "0,1", "throttle": "1"}"#,
+    r#"{"msg_type": "exit_scene"}"#,
+);
+
+#[test]
+fn the_donkey_server_plays_a_whole_conversation() {
+    assert_eq!(
+        fuzzing::donkey_server(DONKEY_CLIENT.as_bytes()),
+        "the client closed the connection"
+    );
+    let ended = fuzzing::donkey_server(b"{\"msg_type\": \"get_scene_names\"} [1, 2]");
+    assert!(ended.contains("not an object"), "{ended}");
+}
+
 proptest! {
     // The websocket harnesses simulate and render a frame per packet; the file harnesses write
     // a file per case.
@@ -161,6 +181,13 @@ proptest! {
         std::fs::write(session.join("edits.jsonl"), lines.join("\n")).unwrap();
         let _ = pitwall::recording::Session::open(&session);
         fuzzing::session_file(&dir.path().join("t"), SessionFile::Edits, lines.join("\n").as_bytes());
+    }
+
+    #[test]
+    fn the_donkey_server_takes_any_bytes_from_a_client(near in damaged_bytes(DONKEY_CLIENT.as_bytes()), raw in proptest::collection::vec(any::<u8>(), 0..256)) {
+        let ended = fuzzing::donkey_server(&near);
+        prop_assert!(!ended.is_empty());
+        let _ = fuzzing::donkey_server(&raw);
     }
 
     #[test]

@@ -169,6 +169,28 @@ pub enum SimCommand {
     Run(RunArgs),
     /// Run the built-in simulator as a Udacity-protocol client of a drive.py-style server.
     Connect(ConnectArgs),
+    /// Serve the built-in simulator over the Donkey simulator's protocol (sdsandbox's), so
+    /// gym-donkeycar clients and donkeycar's simulator part drive its tracks headless.
+    ServeDonkey(ServeDonkeyArgs),
+}
+
+/// `pitwall sim serve-donkey`
+#[derive(Debug, Args)]
+pub struct ServeDonkeyArgs {
+    /// Where to listen (the Donkey simulator's port is 9091; give 0.0.0.0:9091 to take
+    /// clients from other machines).
+    #[arg(long, default_value = "127.0.0.1:9091")]
+    pub listen: String,
+    /// Telemetry messages per second of simulated time (donkeycar's drive loop runs at 20).
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub rate: u32,
+    /// Speed cap, mph.
+    #[arg(long, default_value_t = 30.0)]
+    pub max_speed: f64,
+    /// One frame per `control` received, as fast as the client answers, instead of paced to
+    /// the wall clock as the real simulator is.
+    #[arg(long)]
+    pub lockstep: bool,
 }
 
 /// `pitwall sim render`

@@ -169,3 +169,40 @@ pub(super) fn connect(args: &ConnectArgs) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+/// `pitwall sim serve-donkey`: the built-in simulator behind the Donkey simulator's protocol,
+/// until killed; what happens on each connection goes to stderr.
+pub(super) fn serve_donkey(args: &super::args::ServeDonkeyArgs) -> anyhow::Result<()> {
+    use crate::link::donkey::server::{DonkeyEvent, DonkeyServerConfig, Pacing, serve};
+    if !(1.0..=150.0).contains(&args.max_speed) {
+        bail!("--max-speed {} is out of range (1 to 150 mph)", args.max_speed);
+    }
+    let sim =
+        SimConfig { speed_cap_mph: args.max_speed, frame_hz: args.rate, ..SimConfig::default() };
+    if !sim.physics_hz.is_multiple_of(sim.frame_hz) {
+        bail!("--rate {} must divide the physics rate, {} Hz", args.rate, sim.physics_hz);
+    }
+    let listener = std::net::TcpListener::bind(&args.listen)
+        .with_context(|| format!("cannot listen on {}", args.listen))?;
+    eprintln!(
+        "pitwall: the Donkey simulator protocol listening on {} ({} Hz{})",
+        listener.local_addr()?,
+        args.rate,
+        if args.lockstep { ", lockstep" } else { "" }
+    );
+    let config = DonkeyServerConfig {
+        sim,
+        pacing: if args.lockstep { Pacing::Lockstep } else { Pacing::Realtime },
+    };
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    serve(&listener, config, &stop, |event| match event {
+        DonkeyEvent::Connected(peer) => eprintln!("pitwall: {peer} connected"),
+        DonkeyEvent::SceneLoaded(what) => eprintln!("pitwall: {what} loaded"),
+        DonkeyEvent::Lap { peer, time_s } => eprintln!("pitwall: {peer}: lap {time_s:.2} s"),
+        DonkeyEvent::BadMessage(what) => eprintln!("pitwall: {what}"),
+        DonkeyEvent::Closed { peer, reason, telemetry } => {
+            eprintln!("pitwall: {peer}: {reason} after {telemetry} telemetry messages");
+        }
+    })?;
+    Ok(())
+}

@@ -177,6 +177,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sim(SimCommand::Render(args)) => sim_cmd::render(&args),
         Command::Sim(SimCommand::Run(args)) => sim_cmd::run(&args),
         Command::Sim(SimCommand::Connect(args)) => link_cmd::connect(&args),
+        Command::Sim(SimCommand::ServeDonkey(args)) => link_cmd::serve_donkey(&args),
         Command::Serve(args) => link_cmd::serve(&args),
         Command::Train(args) => train_cmd::train(&args),
         Command::Study(args) => study_cmd::study(&args),

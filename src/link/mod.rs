@@ -6,10 +6,12 @@
 //!   ([`udacity::server`]); center camera only and no ground truth.
 //! - [`udacity`]: the wire protocol, in both roles (server for the Unity sim, client for
 //!   drive.py-style servers).
+//! - [`donkey`]: the Donkey simulator's protocol, the built-in simulator behind it.
 //!
 //! The autonomous control path stays inside the link: the link hands each frame to the pilot
 //! and applies its decision itself, so a slow redraw never delays the car. The TUI sees a copy.
 
+pub mod donkey;
 pub mod embedded;
 pub mod speed_hold;
 pub mod udacity;
