@@ -134,6 +134,34 @@ const DONKEY_CLIENT: &str = concat!(
     r#"{"msg_type": "exit_scene"}"#,
 );
 
+/// Every input a fuzz target ever crashed on, kept under `tests/fixtures/fuzz/TARGET/`, goes
+/// through its harness again; a track point 4.4e21 m out once made the centerline's sample
+/// count overflow its allocation.
+#[test]
+fn inputs_that_once_crashed_a_fuzz_target_no_longer_do() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz");
+    let mut cases = 0;
+    for target in std::fs::read_dir(&root).unwrap().flatten() {
+        let name = target.file_name().to_string_lossy().into_owned();
+        for case in std::fs::read_dir(target.path()).unwrap().flatten() {
+            let data = std::fs::read(case.path()).unwrap();
+            match name.as_str() {
+                "track_file" => {
+                    let err = pitwall::sim::track::Track::from_toml(
+                        &String::from_utf8_lossy(&data),
+                        "case.toml",
+                    )
+                    .unwrap_err();
+                    assert!(err.to_string().contains("points"), "{err}");
+                }
+                other => panic!("no harness for fuzz target {other}"),
+            }
+            cases += 1;
+        }
+    }
+    assert!(cases > 0, "no regression cases under {}", root.display());
+}
+
 #[test]
 fn the_donkey_server_plays_a_whole_conversation() {
     assert_eq!(

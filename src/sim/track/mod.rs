@@ -106,6 +106,11 @@ pub struct Track {
     field: OnceLock<TrackField>,
 }
 
+/// How far from the origin a track's points may lie, metres.
+const MAX_COORDINATE_M: f64 = 20_000.0;
+/// The longest lap a track file may describe, metres (the Nordschleife is 20.8 km).
+const MAX_LAP_M: f64 = 50_000.0;
+
 impl Track {
     /// Names of the built-in tracks.
     pub fn builtin_names() -> Vec<&'static str> {
@@ -182,17 +187,38 @@ impl Track {
                 format!("has {} points; a closed track needs at least 4", spec.points.len()),
             ));
         }
+        // The centerline is resampled every metre or so: a length bound is a memory bound.
+        let mut perimeter = 0.0;
         for (i, p) in spec.points.iter().enumerate() {
             if !p[0].is_finite() || !p[1].is_finite() {
                 return Err(invalid("points", format!("point {i} is not a finite number")));
             }
+            if p[0].abs().max(p[1].abs()) > MAX_COORDINATE_M {
+                return Err(invalid(
+                    "points",
+                    format!("point {i} lies beyond {MAX_COORDINATE_M} m of the origin"),
+                ));
+            }
             let next = spec.points[(i + 1) % spec.points.len()];
+            perimeter += (p[0] - next[0]).hypot(p[1] - next[1]);
             if (p[0] - next[0]).hypot(p[1] - next[1]) < 0.5 {
                 return Err(invalid(
                     "points",
                     format!("points {i} and {} are closer than 0.5 m", (i + 1) % spec.points.len()),
                 ));
             }
+        }
+        if perimeter > MAX_LAP_M {
+            return Err(invalid(
+                "points",
+                format!("make a lap of {:.0} km; at most {} km", perimeter / 1e3, MAX_LAP_M / 1e3),
+            ));
+        }
+        if !spec.start.position.iter().all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE_M) {
+            return Err(invalid(
+                "start.position",
+                format!("must be finite and within {MAX_COORDINATE_M} m of the origin"),
+            ));
         }
         let mut controls = spec.points.clone();
         let mut line = Centerline::from_controls(&controls, spec.start.position);
