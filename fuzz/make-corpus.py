@@ -180,6 +180,16 @@ def main():
         '{"msg_type": "control", "steering": "0.25", "throttle": "0.3", "brake": "0.0"}\n',
         '{"msg_type": "reset_car"}', '{"msg_type": "control", "steering": "-0,5", '
         '"throttle": "-0.2", "brake": "0.0"}', '{"msg_type": "exit_scene"}']))
+    image = base64.b64encode(jpegs["center"]).decode()
+    put("donkey_client", "sdsandbox", "".join([
+        '{"msg_type":"scene_selection_ready","loaded":"1"}\n',
+        '{"msg_type":"scene_names","scene_names":["generated_road","warehouse"]}\n',
+        '{"msg_type":"car_loaded"}\n',
+        '{"msg_type":"telemetry","steering_angle":-0,25,"throttle":0,3,"speed":1,5,"image":"'
+        + image + '","hit":"none","pos_x":1,5,"cte":0,125}\n',
+        '{"msg_type":"telemetry","steering_angle":0.1,"throttle":0.3,"speed":2.0,"image":"'
+        + image + '","hit":"wall","cte":-0.5}\n',
+        '{"msg_type":"cross_start","lap_time":12.5}\n', '{"msg_type":"ping"}\n']))
     shutil.rmtree(work)
 
 

@@ -10,6 +10,7 @@
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, OnceLock};
 
 use crate::input::{Keymap, KeymapChoice};
@@ -68,6 +69,20 @@ pub fn donkey_server(data: &[u8]) -> String {
     let sim = SimConfig { frame_hz: 20, ..SimConfig::default() };
     let config = DonkeyServerConfig { sim, pacing: Pacing::Lockstep };
     converse(stream, config, &std::sync::atomic::AtomicBool::new(false), "fuzz", &|_| {}).0
+}
+
+/// pitwall's Donkey-simulator client (the drive screen's link) reading `data` from a
+/// simulator, in pieces; returns why the conversation ended.
+pub fn donkey_client(data: &[u8]) -> String {
+    use crate::link::donkey::client::converse;
+    use crate::link::external::Responder;
+    let stream = ScriptedStream { input: data, pause_at: 0, at: 0 };
+    let Ok(responder) = Responder::spawn(30.0, 25.0, std::time::Instant::now(), Box::new(drop))
+    else {
+        return "no model-loader thread".into();
+    };
+    let (reset, stop) = (AtomicBool::new(true), AtomicBool::default());
+    converse(stream, None, &responder, &reset, &stop)
 }
 
 /// The session files a harness can replace.

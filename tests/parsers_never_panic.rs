@@ -162,8 +162,22 @@ fn inputs_that_once_crashed_a_fuzz_target_no_longer_do() {
     assert!(cases > 0, "no regression cases under {}", root.display());
 }
 
+/// The Donkey simulator's side: newline-terminated, a telemetry with comma decimals.
+const DONKEY_SIM: &str = concat!(
+    "{\"msg_type\":\"scene_selection_ready\",\"loaded\":\"1\"}\n",
+    "{\"msg_type\":\"scene_names\",\"scene_names\":[\"generated_road\",\"warehouse\"]}\n",
+    "{\"msg_type\":\"car_loaded\"}\n",
+    "{\"msg_type\":\"telemetry\",\"steering_angle\":-0,25,\"throttle\":0,3,\"speed\":1,5,",
+    "\"image\":\"/9j/4AAQSkZJRg==\",\"hit\":\"none\",\"cte\":0,125}\n",
+    "{\"msg_type\":\"cross_start\",\"lap_time\":12.5}\n",
+);
+
 #[test]
-fn the_donkey_server_plays_a_whole_conversation() {
+fn both_donkey_harnesses_play_a_whole_conversation() {
+    assert_eq!(
+        fuzzing::donkey_client(DONKEY_SIM.as_bytes()),
+        "the Donkey sim closed the connection"
+    );
     assert_eq!(
         fuzzing::donkey_server(DONKEY_CLIENT.as_bytes()),
         "the client closed the connection"
@@ -216,6 +230,12 @@ proptest! {
         let ended = fuzzing::donkey_server(&near);
         prop_assert!(!ended.is_empty());
         let _ = fuzzing::donkey_server(&raw);
+    }
+
+    #[test]
+    fn the_donkey_client_takes_any_bytes_from_a_simulator(near in damaged_bytes(DONKEY_SIM.as_bytes()), raw in proptest::collection::vec(any::<u8>(), 0..256)) {
+        prop_assert!(!fuzzing::donkey_client(&near).is_empty());
+        let _ = fuzzing::donkey_client(&raw);
     }
 
     #[test]

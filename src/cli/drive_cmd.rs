@@ -12,7 +12,8 @@ use crate::tui::{DriveOptions, SimChoice};
 /// `pitwall drive`
 #[derive(Debug, Clone, Args)]
 pub struct DriveArgs {
-    /// Which simulator: the built-in one, or the Unity sim (which connects to --listen).
+    /// Which simulator: the built-in one, the Unity sim (which connects to --listen), or the
+    /// Donkey sim (which pitwall connects to at --connect).
     #[arg(long, value_enum, default_value_t = SimChoice::Builtin)]
     pub sim: SimChoice,
     /// Track of the built-in simulator: a name from `pitwall tracks` or a track file.
@@ -21,6 +22,12 @@ pub struct DriveArgs {
     /// Where the Unity simulator connects (its autonomous mode dials 127.0.0.1:4567).
     #[arg(long, default_value = "127.0.0.1:4567")]
     pub listen: SocketAddr,
+    /// Where the Donkey simulator listens (its port is 9091).
+    #[arg(long, default_value = "127.0.0.1:9091")]
+    pub connect: String,
+    /// The Donkey simulator's scene to load (default: the first it lists).
+    #[arg(long)]
+    pub scene: Option<String>,
     /// A model to load: it drives in autonomous mode, and shows its prediction meanwhile.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -50,6 +57,8 @@ impl Default for DriveArgs {
             sim: SimChoice::Builtin,
             track: "speedway".into(),
             listen: SocketAddr::from(([127, 0, 0, 1], 4567)),
+            connect: "127.0.0.1:9091".into(),
+            scene: None,
             model: None,
             max_speed: 30.0,
             set_speed: 25.0,
@@ -76,6 +85,8 @@ pub(super) fn drive(args: &DriveArgs) -> anyhow::Result<()> {
         sim: args.sim,
         track: args.track.clone(),
         listen: args.listen,
+        connect: args.connect.clone(),
+        scene: args.scene.clone(),
         model: args.model.clone(),
         max_speed_mph: args.max_speed,
         set_speed_mph: args.set_speed,

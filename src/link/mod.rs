@@ -13,6 +13,7 @@
 
 pub mod donkey;
 pub mod embedded;
+pub mod external;
 pub mod speed_hold;
 pub mod udacity;
 pub mod unity;

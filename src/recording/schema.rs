@@ -94,6 +94,11 @@ impl SessionInfo {
         Self { cameras: vec!["center".into()], ..Self::started_now("udacity", driver) }
     }
 
+    /// A session of the Donkey simulator: center camera only, no track known.
+    pub fn donkey(driver: SessionDriver) -> Self {
+        Self { cameras: vec!["center".into()], ..Self::started_now("donkey", driver) }
+    }
+
     fn started_now(simulator: &str, driver: SessionDriver) -> Self {
         let now = crate::recording::clock::now_unix_ms();
         Self {

@@ -20,6 +20,7 @@ use super::command::Command;
 use super::event::{Event, EventSender};
 use super::widgets::camera::{CameraPane, Graphics};
 use crate::input::keymap::Keymap;
+use crate::link::donkey::client::{DonkeyLink, DonkeyLinkConfig};
 use crate::link::embedded::{EmbeddedConfig, EmbeddedLink};
 use crate::link::unity::UnityLink;
 use crate::link::{LinkCommand, SimLink};
@@ -35,6 +36,8 @@ pub enum SimChoice {
     Builtin,
     /// The Unity simulator, which connects to `--listen`.
     Udacity,
+    /// The Donkey simulator (sdsandbox), which pitwall connects to at `--connect`.
+    Donkey,
 }
 
 /// What `pitwall drive` was asked for.
@@ -46,6 +49,10 @@ pub struct DriveOptions {
     pub track: String,
     /// Where the Unity sim connects.
     pub listen: SocketAddr,
+    /// Where the Donkey sim listens.
+    pub connect: String,
+    /// The Donkey sim's scene to load (its first when `None`).
+    pub scene: Option<String>,
     /// A model to load at start.
     pub model: Option<PathBuf>,
     /// Speed cap, mph.
@@ -71,6 +78,8 @@ impl DriveOptions {
             sim: SimChoice::Builtin,
             track: track.into(),
             listen: ([127, 0, 0, 1], 4567).into(),
+            connect: "127.0.0.1:9091".into(),
+            scene: None,
             model: None,
             max_speed_mph: 30.0,
             set_speed_mph: 25.0,
@@ -217,6 +226,17 @@ fn connect(
             )
             .with_context(|| format!("cannot listen on {}", options.listen))?;
             Ok((Box::new(link), session(SessionInfo::udacity(SessionDriver::Human))))
+        }
+        SimChoice::Donkey => {
+            let config = DonkeyLinkConfig {
+                connect: options.connect.clone(),
+                scene: options.scene.clone(),
+                speed_cap_mph: options.max_speed_mph,
+                set_speed_mph: options.set_speed_mph,
+                origin: events.origin(),
+            };
+            let link = DonkeyLink::spawn(config, sink)?;
+            Ok((Box::new(link), session(SessionInfo::donkey(SessionDriver::Human))))
         }
     }
 }
