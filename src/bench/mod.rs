@@ -2,6 +2,7 @@
 //! (the README's "Benchmarks" names each; each capability adds its own as it lands).
 
 pub mod conv;
+mod donkey;
 mod drive;
 mod eval;
 mod link;
@@ -119,6 +120,11 @@ pub struct BenchReport {
     pub link_unity_roundtrip_ms_p50: Option<f64>,
     /// 99th percentile of the same.
     pub link_unity_roundtrip_ms_p99: Option<f64>,
+    /// Median round trip of the Donkey link over loopback: a simulator's telemetry (a real
+    /// 160x120 JPEG) out, pitwall's `control` back.
+    pub link_donkey_roundtrip_ms_p50: Option<f64>,
+    /// 99th percentile of the same.
+    pub link_donkey_roundtrip_ms_p99: Option<f64>,
     /// Drive screen: key event to the simulator thread receiving the command, median.
     pub drive_key_to_sim_ms_p50: Option<f64>,
     /// The same, 99th percentile.
@@ -133,6 +139,8 @@ pub struct BenchReport {
     pub drive_frames_per_s: Option<f64>,
     /// Review: open a 50,000-frame three-camera session (index, effective view, marks).
     pub review_open_50k_ms: Option<f64>,
+    /// Review: open a 50,000-record donkeycar tub (index, effective view, marks).
+    pub review_open_tub_50k_ms: Option<f64>,
     /// Review: one frame step, key to the new frame's image drawn, median.
     pub review_step_ms_p50: Option<f64>,
     /// The same, 99th percentile.
@@ -177,6 +185,8 @@ impl BenchReport {
             ("link_messages_per_s", self.link_messages_per_s, "messages/s"),
             ("link_unity_roundtrip_ms_p50", self.link_unity_roundtrip_ms_p50, "ms"),
             ("link_unity_roundtrip_ms_p99", self.link_unity_roundtrip_ms_p99, "ms"),
+            ("link_donkey_roundtrip_ms_p50", self.link_donkey_roundtrip_ms_p50, "ms"),
+            ("link_donkey_roundtrip_ms_p99", self.link_donkey_roundtrip_ms_p99, "ms"),
             ("drive_key_to_sim_ms_p50", self.drive_key_to_sim_ms_p50, "ms"),
             ("drive_key_to_sim_ms_p99", self.drive_key_to_sim_ms_p99, "ms"),
             ("drive_redraw_ms_p50", self.drive_redraw_ms_p50, "ms"),
@@ -184,6 +194,7 @@ impl BenchReport {
             ("drive_cpu_pct_10hz_recording", self.drive_cpu_pct_10hz_recording, "% of a core"),
             ("drive_frames_per_s", self.drive_frames_per_s, "frames/s"),
             ("review_open_50k_ms", self.review_open_50k_ms, "ms"),
+            ("review_open_tub_50k_ms", self.review_open_tub_50k_ms, "ms"),
             ("review_step_ms_p50", self.review_step_ms_p50, "ms"),
             ("review_step_ms_p99", self.review_step_ms_p99, "ms"),
             ("review_play_4x_fps", self.review_play_4x_fps, "frames/s"),
@@ -267,18 +278,21 @@ pub fn run(parts: &[BenchPart], effort: Effort) -> BenchReport {
                     eprintln!("pitwall bench: the drive screen's loop failed; drive_* left out");
                 }
             },
-            BenchPart::Review => match review::measure(&track, effort) {
-                Some(r) => {
-                    report.review_open_50k_ms = Some(r.open_ms);
-                    report.review_step_ms_p50 = Some(r.step_ms_p50);
-                    report.review_step_ms_p99 = Some(r.step_ms_p99);
-                    report.review_play_4x_fps = Some(r.play_4x_fps);
-                    report.review_play_4x_dropped = Some(r.play_4x_dropped);
+            BenchPart::Review => {
+                donkey::review_tub(&track, effort, &mut report);
+                match review::measure(&track, effort) {
+                    Some(r) => {
+                        report.review_open_50k_ms = Some(r.open_ms);
+                        report.review_step_ms_p50 = Some(r.step_ms_p50);
+                        report.review_step_ms_p99 = Some(r.step_ms_p99);
+                        report.review_play_4x_fps = Some(r.play_4x_fps);
+                        report.review_play_4x_dropped = Some(r.play_4x_dropped);
+                    }
+                    None => eprintln!(
+                        "pitwall bench: the review session could not be made; review_* left out"
+                    ),
                 }
-                None => eprintln!(
-                    "pitwall bench: the review session could not be made; review_* left out"
-                ),
-            },
+            }
             BenchPart::Eval => {
                 match with_own_binary("eval", |exe, dir| eval::measure(exe, dir, effort)) {
                     Ok(e) => {
@@ -385,6 +399,7 @@ fn link_parts(track: &Track, effort: Effort, report: &mut BenchReport) {
         }
         Err(e) => eprintln!("pitwall bench: link_unity_roundtrip_* left out: {e:#}"),
     }
+    donkey::link_parts(&jpeg, effort, report);
 }
 
 /// Runs `measure` with this binary (the parts that run `pitwall serve`, `record` and `train`
