@@ -59,7 +59,15 @@ pub fn export_as(
     let staging = out.with_file_name(format!(".{name}.partial-{}", std::process::id()));
     let result = match format {
         ExportFormat::Udacity => write_folder(session, &staging),
-        ExportFormat::Tub => super::tub_export::write_tub(session, &staging),
+        ExportFormat::Tub => {
+            super::tub_export::write_tub(session, &staging).map(|w| ExportReport {
+                out: staging.clone(),
+                frames: w.frames,
+                deleted: w.deleted,
+                missing_images: w.missing_images,
+                revision: w.revision,
+            })
+        }
     };
     let report = match result {
         Ok(r) => r,

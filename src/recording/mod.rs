@@ -17,9 +17,11 @@
 //! moment a crash picked.
 
 pub mod clock;
+mod editing;
 pub mod edits;
 pub mod export;
 pub mod journal;
+mod open;
 pub mod reader;
 mod repair;
 pub mod schema;

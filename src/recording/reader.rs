@@ -132,13 +132,11 @@ pub struct Session {
 }
 
 impl Session {
-    /// Reads the index of the session in `dir`.
-    pub fn open(dir: impl AsRef<Path>) -> Result<Self, RecordingError> {
+    /// Reads the index of the pitwall or Udacity session in `dir` ([`Session::open`] takes
+    /// donkeycar tubs too).
+    pub fn open_folder(dir: impl AsRef<Path>) -> Result<Self, RecordingError> {
         let dir = dir.as_ref().to_owned();
         let log_path = dir.join(DRIVING_LOG);
-        if !log_path.is_file() && super::tub::is_tub(&dir) {
-            return super::tub::open_session(dir);
-        }
         if !log_path.is_file() {
             return Err(if dir.is_dir() {
                 RecordingError::NotASession { path: dir }

@@ -8,19 +8,14 @@
 //! Records are read as donkeycar's own `Tub` iterates them: the catalogs in the manifest's
 //! order, line by line, a record's tub index counting every line (an unreadable one too, which
 //! is skipped with a warning), and `deleted_indexes` naming those indexes. The tub's files are
-//! only read here, never rewritten.
+//! only read here, never rewritten; [`super::open`] makes a session of them.
 
-use std::collections::{BTreeSet, HashSet};
-use std::ffi::OsString;
-use std::path::{Path, PathBuf};
+use std::collections::BTreeSet;
+use std::path::Path;
 
 use serde_json::{Map, Value};
 
 use super::RecordingError;
-use super::journal::Journal;
-use super::reader::{FrameEntry, ImageRef, Session, TimeSource};
-use super::schema::{ControlMode, FrameRecord};
-use super::tub_write::DeletionRecord;
 
 /// The tub's index file.
 pub const MANIFEST: &str = "manifest.json";
@@ -242,86 +237,33 @@ impl TubLink {
     }
 }
 
-/// donkeycar's default drive loop rate, for tubs whose records carry no timestamps.
-const DONKEY_LOOP_HZ: f64 = 20.0;
+/// The manifest-metadata key under which pitwall keeps its record of the deletions.
+pub const PITWALL_KEY: &str = "pitwall";
 
-/// The tub in `dir` as a session: one frame per readable record, the center camera its
-/// `cam/image_array`, the labels the driver's (`user/angle`, `user/throttle`), the model's
-/// prediction the pilot's, who drove from `user/mode`, times from `_timestamp_ms`.
-pub(super) fn open_session(dir: PathBuf) -> Result<Session, RecordingError> {
-    let mut warnings = Vec::new();
-    let tub = read(&dir, &mut warnings)?;
-    let images = dir.join(IMAGES);
-    let listing: HashSet<OsString> = std::fs::read_dir(&images)
-        .map(|entries| entries.filter_map(Result::ok).map(|e| e.file_name()).collect())
-        .unwrap_or_default();
-    let first_ms = tub.records.iter().find_map(|r| r.timestamp_ms);
-    let stamped = tub.records.iter().all(|r| r.timestamp_ms.is_some());
-    let mut frames = Vec::with_capacity(tub.records.len());
-    let mut indexes = Vec::with_capacity(tub.records.len());
-    for (i, r) in tub.records.iter().enumerate() {
-        let t = match (stamped, r.timestamp_ms, first_ms) {
-            (true, Some(ms), Some(first)) => (ms - first) as f64 / 1000.0,
-            _ => i as f64 / DONKEY_LOOP_HZ,
+/// What pitwall last knew of a tub's deletions: those it found (`before`) and those it wrote.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct DeletionRecord {
+    /// Deleted by someone else, before or between pitwall's edits.
+    pub before: BTreeSet<u64>,
+    /// The `deleted_indexes` pitwall last wrote.
+    pub written: BTreeSet<u64>,
+}
+
+impl DeletionRecord {
+    /// Reads the record from the manifest metadata; `None` when pitwall never wrote one.
+    pub fn from_metadata(metadata: &Value) -> Option<Self> {
+        let record = metadata.get(PITWALL_KEY)?;
+        let set = |key: &str| -> Option<BTreeSet<u64>> {
+            record.get(key)?.as_array()?.iter().map(Value::as_u64).collect()
         };
-        let image = r.image.as_ref().map(|name| ImageRef {
-            path: images.join(name),
-            present: listing.contains(std::ffi::OsStr::new(name)),
-        });
-        let steering = r.user_angle.unwrap_or(0.0);
-        let throttle = r.user_throttle.unwrap_or(0.0);
-        let control = match r.user_mode.as_deref() {
-            Some("local" | "local_angle") => ControlMode::Autonomous,
-            _ => ControlMode::Manual,
-        };
-        frames.push(FrameEntry {
-            line: r.index as usize + 1,
-            t,
-            images: [image.filter(|i| i.present), None, None],
-            steering,
-            throttle,
-            brake: 0.0,
-            speed_mph: 0.0,
-            record: Some(FrameRecord {
-                frame: r.index,
-                t,
-                control,
-                expert_steering: r.user_angle,
-                expert_throttle: r.user_throttle,
-                model_steering: r.pilot_angle,
-                model_throttle: r.pilot_throttle,
-                steering,
-                throttle,
-                ..FrameRecord::default()
-            }),
-        });
-        indexes.push(r.index);
+        Some(Self { before: set("deleted_before")?, written: set("deleted_written")? })
     }
-    let missing = frames.iter().filter(|f| f.images[0].is_none()).count();
-    if missing > 0 {
-        warnings.push(format!(
-            "{missing} of {} records have no image under {IMAGES}/; they are kept out of training",
-            frames.len()
-        ));
+
+    /// The deletions that are not pitwall's, given the manifest's `deleted` now: those found
+    /// before, plus any deleted since pitwall wrote, less any restored since.
+    pub fn others(&self, deleted: &BTreeSet<u64>) -> BTreeSet<u64> {
+        let added = deleted.difference(&self.written);
+        let removed: BTreeSet<u64> = self.written.difference(deleted).copied().collect();
+        self.before.iter().chain(added).filter(|i| !removed.contains(i)).copied().collect()
     }
-    let journal = Journal::load_for(&dir, Some(frames.len()), &mut warnings)?;
-    Ok(Session {
-        dir,
-        info: None,
-        frames,
-        times: if stamped {
-            TimeSource::RecordStamps
-        } else {
-            TimeSource::Assumed { rate_hz: DONKEY_LOOP_HZ }
-        },
-        journal,
-        lock: None,
-        warnings,
-        tub: Some(TubLink {
-            before: DeletionRecord::from_metadata(&tub.manifest.metadata)
-                .map_or_else(|| tub.manifest.deleted.clone(), |r| r.others(&tub.manifest.deleted)),
-            manifest: tub.manifest,
-            indexes,
-        }),
-    })
 }

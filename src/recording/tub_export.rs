@@ -7,14 +7,26 @@ use std::path::Path;
 
 use serde_json::{Map, Value, json};
 
-use super::export::ExportReport;
 use super::reader::{FrameEntry, Session};
 use super::schema::ControlMode;
-use super::tub::{IMAGES, MANIFEST};
-use super::tub_write::{PITWALL_KEY, python_json};
+use super::tub::{IMAGES, MANIFEST, PITWALL_KEY};
+use super::tub_write::python_json;
 use super::view::EffectiveFrame;
 use super::{RecordingError, write_atomic};
 use crate::sim::camera::donkey::donkey_jpeg;
+
+/// What [`write_tub`] wrote.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(super) struct TubWritten {
+    /// Records written.
+    pub frames: usize,
+    /// Frames left out because they are deleted.
+    pub deleted: usize,
+    /// Frames left out because the center image is missing.
+    pub missing_images: usize,
+    /// The journal revision written.
+    pub revision: u64,
+}
 
 /// Records per catalog file, donkeycar's default.
 const CATALOG_LEN: usize = 1000;
@@ -23,17 +35,11 @@ const CATALOG_LEN: usize = 1000;
 /// camera at 160x120 (copied when it already is, otherwise resized: [`donkey_jpeg`]), the effective labels as
 /// `user/angle` and `user/throttle`, who drove as `user/mode`, the model's prediction, when the
 /// session has one, as `pilot/angle` and `pilot/throttle`.
-pub(super) fn write_tub(session: &Session, dir: &Path) -> Result<ExportReport, RecordingError> {
+pub(super) fn write_tub(session: &Session, dir: &Path) -> Result<TubWritten, RecordingError> {
     let images = dir.join(IMAGES);
     std::fs::create_dir_all(&images).map_err(RecordingError::io(&images))?;
     let view = session.effective();
-    let mut report = ExportReport {
-        out: dir.to_owned(),
-        frames: 0,
-        deleted: 0,
-        missing_images: 0,
-        revision: view.revision,
-    };
+    let mut report = TubWritten { revision: view.revision, ..TubWritten::default() };
     let started_ms = session.info.as_ref().map_or(0, |i| i.started_unix_ms);
     let session_id = tub_session_id(started_ms);
     let piloted = session

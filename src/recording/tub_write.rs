@@ -15,40 +15,9 @@ use serde_json::{Map, Value, json};
 
 use super::journal::Journal;
 use super::reader::Session;
-use super::tub::MANIFEST;
+use super::tub::{DeletionRecord, MANIFEST, PITWALL_KEY};
 use super::view::EffectiveView;
 use super::{RecordingError, write_atomic};
-
-/// The manifest-metadata key under which pitwall keeps its record of the deletions.
-pub const PITWALL_KEY: &str = "pitwall";
-
-/// What pitwall last knew of a tub's deletions: those it found (`before`) and those it wrote.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct DeletionRecord {
-    /// Deleted by someone else, before or between pitwall's edits.
-    pub before: BTreeSet<u64>,
-    /// The `deleted_indexes` pitwall last wrote.
-    pub written: BTreeSet<u64>,
-}
-
-impl DeletionRecord {
-    /// Reads the record from the manifest metadata; `None` when pitwall never wrote one.
-    pub fn from_metadata(metadata: &Value) -> Option<Self> {
-        let record = metadata.get(PITWALL_KEY)?;
-        let set = |key: &str| -> Option<BTreeSet<u64>> {
-            record.get(key)?.as_array()?.iter().map(Value::as_u64).collect()
-        };
-        Some(Self { before: set("deleted_before")?, written: set("deleted_written")? })
-    }
-
-    /// The deletions that are not pitwall's, given the manifest's `deleted` now: those found
-    /// before, plus any deleted since pitwall wrote, less any restored since.
-    pub fn others(&self, deleted: &BTreeSet<u64>) -> BTreeSet<u64> {
-        let added = deleted.difference(&self.written);
-        let removed: BTreeSet<u64> = self.written.difference(deleted).copied().collect();
-        self.before.iter().chain(added).filter(|i| !removed.contains(i)).copied().collect()
-    }
-}
 
 /// Writes the deletions of `journal`'s view of `session` into its tub's manifest, when the
 /// session is a tub; returns the number of deleted indexes written.
