@@ -115,4 +115,17 @@ mod tests {
         assert_eq!((listed[0].frames, listed[0].revision), (3, 2));
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    #[test]
+    fn donkeycar_tubs_are_listed_with_their_manifests_record_count() {
+        let dir = std::env::temp_dir().join(format!("pitwall-ws-tub-{}", std::process::id()));
+        let tub = dir.join("tub_3_26-12-22");
+        std::fs::create_dir_all(&tub).unwrap();
+        std::fs::write(tub.join(tub::MANIFEST), crate::fuzzing::TUB_MANIFEST).unwrap();
+        std::fs::create_dir_all(dir.join("not-a-session")).unwrap();
+        let listed = sessions(&dir);
+        assert_eq!(listed.len(), 1, "{listed:?}");
+        assert_eq!((listed[0].name.as_str(), listed[0].frames), ("tub_3_26-12-22", 3));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
