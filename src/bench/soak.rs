@@ -50,6 +50,10 @@ pub struct SoakReport {
     pub frames_recorded: usize,
     /// Frames the recorder was too far behind to take.
     pub frames_not_recorded: u64,
+    /// Frames missing between the session's first and last recorded frame, counted from the
+    /// steps in their frame times longer than one frame period (the frames before the
+    /// recording started, and after it stopped, are not in it).
+    pub frames_missing_in_recording: u64,
     /// Takeovers by the scripted expert.
     pub interventions: u32,
     /// Per minute.
@@ -62,7 +66,8 @@ impl SoakReport {
         let fmt = |v: Option<f64>| v.map_or_else(|| "-".to_owned(), |v| format!("{v:.3}"));
         let mut out = format!(
             "soak: {:.0} s, rss {:.1} -> {:.1} MiB after the first minute ({:+.2} %), frames \
-             simulated {} received {} recorded {} not recorded {}, {} takeovers\n\
+             simulated {} received {} recorded {} not recorded {} missing in the recording {}, \
+             {} takeovers\n\
              minute  rss MiB  key->sim p99 ms  redraw p99 ms  redraws\n",
             self.seconds,
             self.rss_after_first_minute_mib,
@@ -72,6 +77,7 @@ impl SoakReport {
             self.frames_received,
             self.frames_recorded,
             self.frames_not_recorded,
+            self.frames_missing_in_recording,
             self.interventions,
         );
         for m in &self.minutes {
@@ -114,7 +120,7 @@ pub fn run(seconds: f64) -> anyhow::Result<SoakReport> {
     let script = Box::new(move |events: EventSender| expert(&events, seconds, &sampled));
     let mut trace = Trace::timings_for(seconds);
     let app = super::drive::drive_scripted(&options, (100, 30), script, Some(&mut trace))?;
-    let session = recorded_session(&workspace.0)?;
+    let session = crate::recording::Session::open(&recorded_session(&workspace.0)?)?;
     let rss = rss.lock().map_err(|_| anyhow::anyhow!("the script thread panicked"))?.clone();
     let minutes = per_minute(&trace, &rss);
     let first = rss.first().copied().unwrap_or(f64::NAN);
@@ -126,8 +132,9 @@ pub fn run(seconds: f64) -> anyhow::Result<SoakReport> {
         rss_growth_pct: 100.0 * (end - first) / first,
         frames_simulated: app.last_frame.as_ref().map_or(0, |f| f.frame.seq + 1),
         frames_received: app.timing.frames_received,
-        frames_recorded: crate::recording::Session::open(&session)?.frames.len(),
+        frames_recorded: session.frames.len(),
         frames_not_recorded: trace.frames_not_recorded,
+        frames_missing_in_recording: frames_missing(&session),
         interventions: app.control.interventions,
         minutes,
     })
@@ -178,6 +185,24 @@ fn recorded_session(workspace: &std::path::Path) -> anyhow::Result<PathBuf> {
         .context("the soak recorded no session")
 }
 
+/// Frames missing between consecutive recorded frames, from their frame times.
+fn frames_missing(session: &crate::recording::Session) -> u64 {
+    let rate_hz = session.info.as_ref().and_then(|i| i.frame_rate_hz).unwrap_or(10.0);
+    let times: Vec<f64> = session.frames.iter().map(|f| f.t).collect();
+    frames_missing_between(&times, rate_hz)
+}
+
+/// Frame periods skipped between consecutive times (a step of one period skips none).
+fn frames_missing_between(times: &[f64], rate_hz: f64) -> u64 {
+    times
+        .windows(2)
+        .map(|pair| {
+            let periods = ((pair[1] - pair[0]) * rate_hz).round();
+            if periods > 1.0 { periods as u64 - 1 } else { 0 }
+        })
+        .sum()
+}
+
 fn per_minute(trace: &Trace, rss: &[f64]) -> Vec<SoakMinute> {
     let p99 = |mut samples: Vec<f64>| {
         (!samples.is_empty()).then(|| super::percentile(&mut samples, 0.99) * 1e3)
@@ -199,4 +224,24 @@ fn per_minute(trace: &Trace, rss: &[f64]) -> Vec<SoakMinute> {
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::frames_missing_between;
+
+    #[test]
+    fn missing_frames_are_counted_from_the_steps_in_frame_time() {
+        let whole: Vec<f64> = (0..50).map(|i| f64::from(i) * 0.1).collect();
+        assert_eq!(frames_missing_between(&whole, 10.0), 0);
+        // Frames 10 and 30..33 gone.
+        let torn: Vec<f64> = whole
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != 10 && !(30..33).contains(i))
+            .map(|(_, t)| *t)
+            .collect();
+        assert_eq!(frames_missing_between(&torn, 10.0), 4);
+        assert_eq!(frames_missing_between(&[], 10.0), 0);
+    }
 }
