@@ -3,7 +3,7 @@
 //! presses a driving key every 125 ms, for a fixed time with recording on.
 //!
 //! Measured: key event (stamped when sent, as the terminal-input thread stamps a real key) to
-//! the simulator thread receiving the command; the cost of one redraw (layout, widgets, the
+//! its command entering the simulator thread's channel; the cost of one redraw (layout, widgets, the
 //! camera's half-block encoding, the buffer diff; a real terminal adds its write); the
 //! process's CPU use (all threads: sim, renderer, recorder, UI) while driving at 10 Hz.
 

@@ -125,7 +125,7 @@ pub struct BenchReport {
     pub link_donkey_roundtrip_ms_p50: Option<f64>,
     /// 99th percentile of the same.
     pub link_donkey_roundtrip_ms_p99: Option<f64>,
-    /// Drive screen: key event to the simulator thread receiving the command, median.
+    /// Drive screen: key event to its command entering the simulator thread's channel, median.
     pub drive_key_to_sim_ms_p50: Option<f64>,
     /// The same, 99th percentile.
     pub drive_key_to_sim_ms_p99: Option<f64>,

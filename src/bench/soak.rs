@@ -27,6 +27,9 @@ pub struct SoakMinute {
     pub key_to_sim_ms_p99: Option<f64>,
     /// Redraw time, 99th percentile, ms.
     pub redraw_ms_p99: Option<f64>,
+    /// The control: a bare thread-to-thread channel hop sampled at the keys' rate beside the
+    /// run, 99th percentile, ms. What the machine's scheduling alone costs a wake-up.
+    pub channel_hop_ms_p99: Option<f64>,
     /// Redraws in the minute.
     pub redraws: usize,
 }
@@ -68,7 +71,7 @@ impl SoakReport {
             "soak: {:.0} s, rss {:.1} -> {:.1} MiB after the first minute ({:+.2} %), frames \
              simulated {} received {} recorded {} not recorded {} missing in the recording {}, \
              {} takeovers\n\
-             minute  rss MiB  key->sim p99 ms  redraw p99 ms  redraws\n",
+             minute  rss MiB  key->sim p99 ms  redraw p99 ms  hop p99 ms  redraws\n",
             self.seconds,
             self.rss_after_first_minute_mib,
             self.rss_end_mib,
@@ -83,11 +86,12 @@ impl SoakReport {
         for m in &self.minutes {
             let _ = writeln!(
                 out,
-                "{:>6}  {:>7.1}  {:>15}  {:>13}  {:>7}",
+                "{:>6}  {:>7.1}  {:>15}  {:>13}  {:>10}  {:>7}",
                 m.minute,
                 m.rss_mib,
                 fmt(m.key_to_sim_ms_p99),
                 fmt(m.redraw_ms_p99),
+                fmt(m.channel_hop_ms_p99),
                 m.redraws
             );
         }
@@ -119,10 +123,12 @@ pub fn run(seconds: f64) -> anyhow::Result<SoakReport> {
     let sampled = rss.clone();
     let script = Box::new(move |events: EventSender| expert(&events, seconds, &sampled));
     let mut trace = Trace::timings_for(seconds);
+    let control = ChannelHop::start()?;
     let app = super::drive::drive_scripted(&options, (100, 30), script, Some(&mut trace))?;
+    let hops = control.stop()?;
     let session = crate::recording::Session::open(&recorded_session(&workspace.0)?)?;
     let rss = rss.lock().map_err(|_| anyhow::anyhow!("the script thread panicked"))?.clone();
-    let minutes = per_minute(&trace, &rss);
+    let minutes = per_minute(&trace, &hops, &rss);
     let first = rss.first().copied().unwrap_or(f64::NAN);
     let end = rss.last().copied().unwrap_or(f64::NAN);
     Ok(SoakReport {
@@ -203,7 +209,50 @@ fn frames_missing_between(times: &[f64], rate_hz: f64) -> u64 {
         .sum()
 }
 
-fn per_minute(trace: &Trace, rss: &[f64]) -> Vec<SoakMinute> {
+/// The control beside the run: one thread sends the time every 125 ms (as the scripted expert
+/// sends its keys), another blocks on the channel and notes how late each arrives.
+struct ChannelHop {
+    running: Arc<std::sync::atomic::AtomicBool>,
+    sender: std::thread::JoinHandle<()>,
+    receiver: std::thread::JoinHandle<Vec<(f64, f64)>>,
+}
+
+impl ChannelHop {
+    fn start() -> anyhow::Result<Self> {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let origin = Instant::now();
+        let running = Arc::new(AtomicBool::new(true));
+        let (tx, rx) = std::sync::mpsc::channel::<Instant>();
+        let still = running.clone();
+        let sender = std::thread::Builder::new().name("soak-hop-send".into()).spawn(move || {
+            while still.load(Ordering::Relaxed) {
+                if tx.send(Instant::now()).is_err() {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(125));
+            }
+        })?;
+        let receiver =
+            std::thread::Builder::new().name("soak-hop-recv".into()).spawn(move || {
+                rx.iter()
+                    .map(|sent| {
+                        let late = sent.elapsed().as_secs_f64();
+                        (sent.saturating_duration_since(origin).as_secs_f64(), late)
+                    })
+                    .collect()
+            })?;
+        Ok(Self { running, sender, receiver })
+    }
+
+    /// Stops the control and returns its samples: when each was sent and how late it arrived.
+    fn stop(self) -> anyhow::Result<Vec<(f64, f64)>> {
+        self.running.store(false, std::sync::atomic::Ordering::Relaxed);
+        self.sender.join().map_err(|_| anyhow::anyhow!("the control's sender panicked"))?;
+        self.receiver.join().map_err(|_| anyhow::anyhow!("the control's receiver panicked"))
+    }
+}
+
+fn per_minute(trace: &Trace, hops: &[(f64, f64)], rss: &[f64]) -> Vec<SoakMinute> {
     let p99 = |mut samples: Vec<f64>| {
         (!samples.is_empty()).then(|| super::percentile(&mut samples, 0.99) * 1e3)
     };
@@ -221,6 +270,7 @@ fn per_minute(trace: &Trace, rss: &[f64]) -> Vec<SoakMinute> {
                 key_to_sim_ms_p99: p99(in_minute(&trace.key_to_sim, m)),
                 redraws: redraws.len(),
                 redraw_ms_p99: p99(redraws),
+                channel_hop_ms_p99: p99(in_minute(hops, m)),
             }
         })
         .collect()
