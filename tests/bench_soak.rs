@@ -19,9 +19,15 @@ fn a_one_minute_soak_drives_records_and_reports_each_minute() {
     assert!(received > 400.0, "about 600 frames at 10 Hz: {report}");
     assert!(number("frames_simulated") >= received, "{report}");
     assert!(number("frames_recorded") > 300.0, "recorded from the second second: {report}");
+    // Counted from the recorded frame times: every frame missing inside the recording is one
+    // the drive screen never received or the recorder could not take.
+    let lost = number("frames_simulated") - received + number("frames_not_recorded");
+    assert!(number("frames_missing_in_recording") <= lost, "{report}");
     assert!(number("interventions") >= 3.0, "takeovers every eight seconds: {report}");
     let minutes = report["minutes"].as_array().expect("per minute");
     assert_eq!(minutes.len(), 1, "{report}");
     assert!(minutes[0]["redraws"].as_u64().unwrap() > 100, "{report}");
     assert!(minutes[0]["key_to_sim_ms_p99"].as_f64().is_some(), "takeover keys reached the sim");
+    let hop = minutes[0]["channel_hop_ms_p99"].as_f64().expect("the control was sampled");
+    assert!(hop > 0.0 && hop < 1000.0, "a channel hop takes time, far under a second: {report}");
 }
