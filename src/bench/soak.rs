@@ -27,8 +27,11 @@ pub struct SoakMinute {
     pub key_to_sim_ms_p99: Option<f64>,
     /// Redraw time, 99th percentile, ms.
     pub redraw_ms_p99: Option<f64>,
-    /// The control: a bare thread-to-thread channel hop sampled at the keys' rate beside the
-    /// run, 99th percentile, ms. What the machine's scheduling alone costs a wake-up.
+    /// Driving keys whose latency reached the simulator's frames in the minute (the p99 of a
+    /// few dozen is close to their maximum).
+    pub key_samples: usize,
+    /// The control: a bare thread-to-thread channel hop sent with each driving key, 99th
+    /// percentile, ms. What the machine's scheduling alone costs a wake-up at those moments.
     pub channel_hop_ms_p99: Option<f64>,
     /// Redraws in the minute.
     pub redraws: usize,
@@ -71,7 +74,7 @@ impl SoakReport {
             "soak: {:.0} s, rss {:.1} -> {:.1} MiB after the first minute ({:+.2} %), frames \
              simulated {} received {} recorded {} not recorded {} missing in the recording {}, \
              {} takeovers\n\
-             minute  rss MiB  key->sim p99 ms  redraw p99 ms  hop p99 ms  redraws\n",
+             minute  rss MiB  keys  key->sim p99 ms  hop p99 ms  redraw p99 ms  redraws\n",
             self.seconds,
             self.rss_after_first_minute_mib,
             self.rss_end_mib,
@@ -86,12 +89,13 @@ impl SoakReport {
         for m in &self.minutes {
             let _ = writeln!(
                 out,
-                "{:>6}  {:>7.1}  {:>15}  {:>13}  {:>10}  {:>7}",
+                "{:>6}  {:>7.1}  {:>4}  {:>15}  {:>10}  {:>13}  {:>7}",
                 m.minute,
                 m.rss_mib,
+                m.key_samples,
                 fmt(m.key_to_sim_ms_p99),
-                fmt(m.redraw_ms_p99),
                 fmt(m.channel_hop_ms_p99),
+                fmt(m.redraw_ms_p99),
                 m.redraws
             );
         }
@@ -121,9 +125,10 @@ pub fn run(seconds: f64) -> anyhow::Result<SoakReport> {
     };
     let rss: Arc<Mutex<Vec<f64>>> = Arc::default();
     let sampled = rss.clone();
-    let script = Box::new(move |events: EventSender| expert(&events, seconds, &sampled));
-    let mut trace = Trace::timings_for(seconds);
     let control = ChannelHop::start()?;
+    let hop = control.sender.clone();
+    let script = Box::new(move |events: EventSender| expert(&events, &hop, seconds, &sampled));
+    let mut trace = Trace::timings_for(seconds);
     let app = super::drive::drive_scripted(&options, (100, 30), script, Some(&mut trace))?;
     let hops = control.stop()?;
     let session = crate::recording::Session::open(&recorded_session(&workspace.0)?)?;
@@ -149,7 +154,12 @@ pub fn run(seconds: f64) -> anyhow::Result<SoakReport> {
 /// The scripted expert: records, hands the car to the model, takes over with a few steering
 /// presses every eight seconds (the hand-back follows after the quiet time), puts the car back
 /// on the line each minute, samples the resident memory at each minute's end, and quits.
-fn expert(events: &EventSender, seconds: f64, rss: &Mutex<Vec<f64>>) {
+fn expert(
+    events: &EventSender,
+    hop: &std::sync::mpsc::Sender<Instant>,
+    seconds: f64,
+    rss: &Mutex<Vec<f64>>,
+) {
     let key = |c| Event::Input(Input::Key(KeyEvent::new(c, KeyModifiers::NONE)));
     let started = Instant::now();
     // The model loads on the simulator's thread as the screen opens.
@@ -173,6 +183,7 @@ fn expert(events: &EventSender, seconds: f64, rss: &Mutex<Vec<f64>>) {
         if t >= next_takeover {
             for k in [KeyCode::Left, KeyCode::Left, KeyCode::Right, KeyCode::Right] {
                 events.send(key(k));
+                let _ = hop.send(Instant::now());
                 std::thread::sleep(Duration::from_millis(120));
             }
             next_takeover += 8.0;
@@ -209,46 +220,34 @@ fn frames_missing_between(times: &[f64], rate_hz: f64) -> u64 {
         .sum()
 }
 
-/// The control beside the run: one thread sends the time every 125 ms (as the scripted expert
-/// sends its keys), another blocks on the channel and notes how late each arrives.
+/// The control beside the run: each time the script sends a key it also sends the time down a
+/// bare channel to a thread that blocks on it and notes how late each arrives, so both see the
+/// same moments and the same number of samples.
 struct ChannelHop {
-    running: Arc<std::sync::atomic::AtomicBool>,
-    sender: std::thread::JoinHandle<()>,
+    sender: std::sync::mpsc::Sender<Instant>,
     receiver: std::thread::JoinHandle<Vec<(f64, f64)>>,
 }
 
 impl ChannelHop {
     fn start() -> anyhow::Result<Self> {
-        use std::sync::atomic::{AtomicBool, Ordering};
         let origin = Instant::now();
-        let running = Arc::new(AtomicBool::new(true));
-        let (tx, rx) = std::sync::mpsc::channel::<Instant>();
-        let still = running.clone();
-        let sender = std::thread::Builder::new().name("soak-hop-send".into()).spawn(move || {
-            while still.load(Ordering::Relaxed) {
-                if tx.send(Instant::now()).is_err() {
-                    break;
-                }
-                std::thread::sleep(Duration::from_millis(125));
-            }
+        let (sender, rx) = std::sync::mpsc::channel::<Instant>();
+        let receiver = std::thread::Builder::new().name("soak-hop".into()).spawn(move || {
+            rx.iter()
+                .map(|sent| {
+                    let late = sent.elapsed().as_secs_f64();
+                    (sent.saturating_duration_since(origin).as_secs_f64(), late)
+                })
+                .collect()
         })?;
-        let receiver =
-            std::thread::Builder::new().name("soak-hop-recv".into()).spawn(move || {
-                rx.iter()
-                    .map(|sent| {
-                        let late = sent.elapsed().as_secs_f64();
-                        (sent.saturating_duration_since(origin).as_secs_f64(), late)
-                    })
-                    .collect()
-            })?;
-        Ok(Self { running, sender, receiver })
+        Ok(Self { sender, receiver })
     }
 
-    /// Stops the control and returns its samples: when each was sent and how late it arrived.
+    /// Stops the control (once every clone of its sender is gone) and returns its samples:
+    /// when each was sent and how late it arrived.
     fn stop(self) -> anyhow::Result<Vec<(f64, f64)>> {
-        self.running.store(false, std::sync::atomic::Ordering::Relaxed);
-        self.sender.join().map_err(|_| anyhow::anyhow!("the control's sender panicked"))?;
-        self.receiver.join().map_err(|_| anyhow::anyhow!("the control's receiver panicked"))
+        drop(self.sender);
+        self.receiver.join().map_err(|_| anyhow::anyhow!("the control's thread panicked"))
     }
 }
 
@@ -267,6 +266,7 @@ fn per_minute(trace: &Trace, hops: &[(f64, f64)], rss: &[f64]) -> Vec<SoakMinute
             SoakMinute {
                 minute: m as u32 + 1,
                 rss_mib,
+                key_samples: in_minute(&trace.key_to_sim, m).len(),
                 key_to_sim_ms_p99: p99(in_minute(&trace.key_to_sim, m)),
                 redraws: redraws.len(),
                 redraw_ms_p99: p99(redraws),
