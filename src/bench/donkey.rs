@@ -13,14 +13,11 @@ use std::time::{Duration, Instant};
 
 use super::recording::Scratch;
 use super::{BenchReport, Effort, lap_poses};
-use crate::input::Keymap;
 use crate::link::donkey::client::{DonkeyLink, DonkeyLinkConfig};
 use crate::link::donkey::wire;
-use crate::recording::reader::Session;
 use crate::recording::tub_write::python_json;
 use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Renderer, WIDTH, encode_jpeg};
 use crate::sim::track::Track;
-use crate::tui::review::ReviewApp;
 
 /// The review screen's open time on a 50,000-record donkeycar tub of real rendered frames.
 pub(super) fn review_tub(track: &Track, effort: Effort, report: &mut BenchReport) {
@@ -103,16 +100,7 @@ pub fn tub_open_ms(jpeg: &[u8], records: usize) -> Option<f64> {
     ];
     let text: String = manifest.iter().map(|l| python_json(l) + "\n").collect();
     std::fs::write(scratch.0.join("manifest.json"), text).ok()?;
-    let mut opens: Vec<f64> = (0..3)
-        .map(|_| {
-            let t = Instant::now();
-            let s = Session::open(&scratch.0).map(std::sync::Arc::new);
-            let app = s.map(|s| ReviewApp::new(Keymap::default_keymap(), s, None, None));
-            let ms = t.elapsed().as_secs_f64() * 1e3;
-            if app.is_ok_and(|a| a.len() == records) { ms } else { f64::NAN }
-        })
-        .collect();
-    Some(super::median(&mut opens))
+    Some(super::review::review_open_ms(&scratch.0, records))
 }
 
 /// Median and 99th percentile (ms) of `round_trips` telemetry-to-control round trips.

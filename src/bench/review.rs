@@ -77,16 +77,7 @@ pub fn measure(track: &Track, effort: super::Effort) -> Option<ReviewBench> {
             std::fs::hard_link(&real[(i % 20) * 3 + c], &image.path).ok()?;
         }
     }
-    let mut opens: Vec<f64> = (0..3)
-        .map(|_| {
-            let t = Instant::now();
-            let s = Session::open(&scratch.0).map(std::sync::Arc::new);
-            let app = s.map(|s| ReviewApp::new(Keymap::default_keymap(), s, None, None));
-            let ms = t.elapsed().as_secs_f64() * 1e3;
-            if app.is_ok_and(|a| a.len() == frames) { ms } else { f64::NAN }
-        })
-        .collect();
-    let open_ms = super::median(&mut opens);
+    let open_ms = review_open_ms(&scratch.0, frames);
 
     let script = Box::new(move |events: EventSender| {
         let key = |c| Event::Input(Input::Key(KeyEvent::new(c, KeyModifiers::NONE)));
@@ -140,4 +131,19 @@ pub fn measure(track: &Track, effort: super::Effort) -> Option<ReviewBench> {
         play_4x_fps: shown.len() as f64 / (play_to - play_from),
         play_4x_dropped: passed.saturating_sub(shown.len()) as f64,
     })
+}
+
+/// Median of three opens of the session in `dir` in the review screen (index, effective view,
+/// marks and diagnostics), ms; NaN when an open fails or shows other than `frames` frames.
+pub(super) fn review_open_ms(dir: &std::path::Path, frames: usize) -> f64 {
+    let mut opens: Vec<f64> = (0..3)
+        .map(|_| {
+            let t = Instant::now();
+            let s = Session::open(dir).map(std::sync::Arc::new);
+            let app = s.map(|s| ReviewApp::new(Keymap::default_keymap(), s, None, None));
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            if app.is_ok_and(|a| a.len() == frames) { ms } else { f64::NAN }
+        })
+        .collect();
+    super::median(&mut opens)
 }

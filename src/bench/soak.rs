@@ -204,7 +204,11 @@ fn recorded_session(workspace: &std::path::Path) -> anyhow::Result<PathBuf> {
 
 /// Frames missing between consecutive recorded frames, from their frame times.
 fn frames_missing(session: &crate::recording::Session) -> u64 {
-    let rate_hz = session.info.as_ref().and_then(|i| i.frame_rate_hz).unwrap_or(10.0);
+    let rate_hz = session
+        .info
+        .as_ref()
+        .and_then(|i| i.frame_rate_hz)
+        .unwrap_or(crate::recording::reader::ASSUMED_RATE_HZ);
     let times: Vec<f64> = session.frames.iter().map(|f| f.t).collect();
     frames_missing_between(&times, rate_hz)
 }

@@ -88,6 +88,22 @@ pub struct LinkInfo {
     pub map: Option<std::sync::Arc<crate::sim::track::TrackMap>>,
 }
 
+impl LinkInfo {
+    /// An external simulator that sends its center camera and no ground truth, and that the
+    /// link can neither pause nor reset (the Unity and Donkey simulators).
+    pub fn camera_only(name: String) -> Self {
+        Self {
+            name,
+            truth: false,
+            controls_sim: false,
+            cameras: "center only, no ground truth",
+            side_cameras: false,
+            lap_length_m: None,
+            map: None,
+        }
+    }
+}
+
 /// One frame as the link delivers it.
 #[derive(Debug, Clone)]
 pub struct LinkFrame {

@@ -33,15 +33,7 @@ impl UnityLink {
         origin: Instant,
         mut sink: LinkSink,
     ) -> std::io::Result<Self> {
-        sink(LinkEvent::Ready(LinkInfo {
-            name: format!("Unity ({listen})"),
-            truth: false,
-            controls_sim: false,
-            cameras: "center only, no ground truth",
-            side_cameras: false,
-            lap_length_m: None,
-            map: None,
-        }));
+        sink(LinkEvent::Ready(LinkInfo::camera_only(format!("Unity ({listen})"))));
         let responder = Responder::spawn(speed_cap_mph, set_speed_mph, origin, sink)?;
         let answering = responder.clone();
         let answer = move |t: &Telemetry| {

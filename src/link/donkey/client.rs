@@ -53,15 +53,7 @@ impl std::fmt::Debug for DonkeyLink {
 impl DonkeyLink {
     /// Starts the "donkey-link" thread, which connects and reconnects.
     pub fn spawn(config: DonkeyLinkConfig, mut sink: LinkSink) -> std::io::Result<Self> {
-        sink(LinkEvent::Ready(LinkInfo {
-            name: format!("Donkey sim ({})", config.connect),
-            truth: false,
-            controls_sim: false,
-            cameras: "center only, no ground truth",
-            side_cameras: false,
-            lap_length_m: None,
-            map: None,
-        }));
+        sink(LinkEvent::Ready(LinkInfo::camera_only(format!("Donkey sim ({})", config.connect))));
         let responder =
             Responder::spawn(config.speed_cap_mph, config.set_speed_mph, config.origin, sink)?;
         let (reset, stop) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
