@@ -14,7 +14,7 @@ use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 use crate::model::{Model, ModelMeta, PilotNet};
 use crate::tui::event::{Event, EventSender, Input};
-use crate::tui::{DriveOptions, Trace};
+use crate::tui::{DriveOptions, KeyWait, Trace};
 
 /// One minute of the run.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -23,18 +23,45 @@ pub struct SoakMinute {
     pub minute: u32,
     /// Resident memory at its end, MiB.
     pub rss_mib: f64,
-    /// Key-to-simulator latency, 99th percentile, ms (`None`: no key reached the sim).
+    /// Key-to-simulator latency, 99th percentile, ms (`None`: no key reached the sim): from
+    /// each driving key's stamp to its command entering the simulator thread's channel, as
+    /// the loop saw it (every key counts, not only the last before each frame).
     pub key_to_sim_ms_p99: Option<f64>,
     /// Redraw time, 99th percentile, ms.
     pub redraw_ms_p99: Option<f64>,
-    /// Driving keys whose latency reached the simulator's frames in the minute (the p99 of a
-    /// few dozen is close to their maximum).
+    /// Driving keys in the minute.
     pub key_samples: usize,
+    /// Of those, the keys that took over a millisecond.
+    pub keys_over_1ms: usize,
     /// The control: a bare thread-to-thread channel hop sent with each driving key, 99th
     /// percentile, ms. What the machine's scheduling alone costs a wake-up at those moments.
     pub channel_hop_ms_p99: Option<f64>,
+    /// Of the control's hops, those that took over a millisecond.
+    pub hops_over_1ms: usize,
     /// Redraws in the minute.
     pub redraws: usize,
+    /// The key that took longest from its stamp to its command's leaving the loop, and where
+    /// that time went.
+    pub slowest_key: Option<KeyBreakdown>,
+}
+
+/// Where one key's time went in the loop, ms.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct KeyBreakdown {
+    /// From its stamp to the loop's waking for it (a redraw or other work in progress, or the
+    /// thread waiting to be scheduled).
+    pub to_wake_ms: f64,
+    /// From the wake to its turn (events ahead of it in the channel).
+    pub queued_ms: f64,
+    /// The app's update on it.
+    pub update_ms: f64,
+    /// From the update to the send of the command carrying its input time (the commands
+    /// executed before it).
+    pub send_ms: f64,
+    /// The redraw in progress at its stamp, if one was: its length.
+    pub behind_redraw_ms: Option<f64>,
+    /// Events handled before it after the wake.
+    pub queued_before: u32,
 }
 
 /// What the soak found.
@@ -74,7 +101,8 @@ impl SoakReport {
             "soak: {:.0} s, rss {:.1} -> {:.1} MiB after the first minute ({:+.2} %), frames \
              simulated {} received {} recorded {} not recorded {} missing in the recording {}, \
              {} takeovers\n\
-             minute  rss MiB  keys  key->sim p99 ms  hop p99 ms  redraw p99 ms  redraws\n",
+             minute  rss MiB  keys  key->sim p99 ms  >1ms  hop p99 ms  >1ms  redraw p99 ms  \
+             redraws  slowest key: to wake, queued, update, send ms (behind a redraw of)\n",
             self.seconds,
             self.rss_after_first_minute_mib,
             self.rss_end_mib,
@@ -87,14 +115,26 @@ impl SoakReport {
             self.interventions,
         );
         for m in &self.minutes {
+            let slowest = m.slowest_key.as_ref().map_or_else(String::new, |k| {
+                format!(
+                    "{:.3} {:.3} {:.3} {:.3}{}",
+                    k.to_wake_ms,
+                    k.queued_ms,
+                    k.update_ms,
+                    k.send_ms,
+                    k.behind_redraw_ms.map_or_else(String::new, |r| format!(" ({r:.3})"))
+                )
+            });
             let _ = writeln!(
                 out,
-                "{:>6}  {:>7.1}  {:>4}  {:>15}  {:>10}  {:>13}  {:>7}",
+                "{:>6}  {:>7.1}  {:>4}  {:>15}  {:>4}  {:>10}  {:>4}  {:>13}  {:>7}  {slowest}",
                 m.minute,
                 m.rss_mib,
                 m.key_samples,
                 fmt(m.key_to_sim_ms_p99),
+                m.keys_over_1ms,
                 fmt(m.channel_hop_ms_p99),
+                m.hops_over_1ms,
                 fmt(m.redraw_ms_p99),
                 m.redraws
             );
@@ -151,9 +191,10 @@ pub fn run(seconds: f64) -> anyhow::Result<SoakReport> {
     })
 }
 
-/// The scripted expert: records, hands the car to the model, takes over with a few steering
-/// presses every eight seconds (the hand-back follows after the quiet time), puts the car back
-/// on the line each minute, samples the resident memory at each minute's end, and quits.
+/// The scripted expert: records, hands the car to the model, takes over every eight seconds by
+/// holding left then right for 0.4 s each (a terminal repeats a held key as presses, every
+/// 33 ms here), so the hand-back follows after the quiet time; puts the car back on the line
+/// each minute, samples the resident memory at each minute's end, and quits.
 fn expert(
     events: &EventSender,
     hop: &std::sync::mpsc::Sender<Instant>,
@@ -181,10 +222,12 @@ fn expert(
             break;
         }
         if t >= next_takeover {
-            for k in [KeyCode::Left, KeyCode::Left, KeyCode::Right, KeyCode::Right] {
-                events.send(key(k));
-                let _ = hop.send(Instant::now());
-                std::thread::sleep(Duration::from_millis(120));
+            for k in [KeyCode::Left, KeyCode::Right] {
+                for _ in 0..HELD_KEY_REPEATS {
+                    events.send(key(k));
+                    let _ = hop.send(Instant::now());
+                    std::thread::sleep(KEY_REPEAT);
+                }
             }
             next_takeover += 8.0;
         }
@@ -192,6 +235,10 @@ fn expert(
     }
     events.send(key(KeyCode::Char('q')));
 }
+
+/// A held key's repeats in a takeover, and their interval (a terminal's autorepeat rate).
+const HELD_KEY_REPEATS: usize = 12;
+const KEY_REPEAT: Duration = Duration::from_millis(33);
 
 /// The one session the run recorded.
 fn recorded_session(workspace: &std::path::Path) -> anyhow::Result<PathBuf> {
@@ -263,21 +310,44 @@ fn per_minute(trace: &Trace, hops: &[(f64, f64)], rss: &[f64]) -> Vec<SoakMinute
         let (from, to) = (m as f64 * 60.0, (m + 1) as f64 * 60.0);
         samples.iter().filter(|(t, _)| (from..to).contains(t)).map(|(_, v)| *v).collect()
     };
+    let keys: Vec<(f64, f64)> = trace.key_waits.iter().map(|w| (w.t, w.sent - w.t)).collect();
+    let over_1ms = |samples: &[f64]| samples.iter().filter(|&&s| s > 1e-3).count();
     rss.iter()
         .enumerate()
         .map(|(m, &rss_mib)| {
             let redraws = in_minute(&trace.redraws, m);
+            let (keys, hops) = (in_minute(&keys, m), in_minute(hops, m));
             SoakMinute {
                 minute: m as u32 + 1,
                 rss_mib,
-                key_samples: in_minute(&trace.key_to_sim, m).len(),
-                key_to_sim_ms_p99: p99(in_minute(&trace.key_to_sim, m)),
+                key_samples: keys.len(),
+                keys_over_1ms: over_1ms(&keys),
+                key_to_sim_ms_p99: p99(keys),
                 redraws: redraws.len(),
                 redraw_ms_p99: p99(redraws),
-                channel_hop_ms_p99: p99(in_minute(hops, m)),
+                hops_over_1ms: over_1ms(&hops),
+                channel_hop_ms_p99: p99(hops),
+                slowest_key: slowest_key(&trace.key_waits, m),
             }
         })
         .collect()
+}
+
+/// The slowest key of minute `m` (0-based), broken down.
+fn slowest_key(waits: &[KeyWait], m: usize) -> Option<KeyBreakdown> {
+    let (from, to) = (m as f64 * 60.0, (m + 1) as f64 * 60.0);
+    waits
+        .iter()
+        .filter(|w| (from..to).contains(&w.t))
+        .max_by(|a, b| (a.sent - a.t).total_cmp(&(b.sent - b.t)))
+        .map(|w| KeyBreakdown {
+            to_wake_ms: (w.woke - w.t).max(0.0) * 1e3,
+            queued_ms: (w.dequeued - w.woke.max(w.t)) * 1e3,
+            update_ms: (w.updated - w.dequeued) * 1e3,
+            send_ms: (w.sent - w.updated) * 1e3,
+            behind_redraw_ms: w.behind_redraw_s.map(|s| s * 1e3),
+            queued_before: w.queued_before,
+        })
 }
 
 #[cfg(test)]

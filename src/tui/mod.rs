@@ -31,4 +31,4 @@ pub mod widgets;
 
 pub use app::App;
 pub use command::Command;
-pub use session::{DriveOptions, Inputs, ReviewOptions, SimChoice, Trace, drive, run};
+pub use session::{DriveOptions, Inputs, KeyWait, ReviewOptions, SimChoice, Trace, drive, run};

@@ -12,7 +12,7 @@ use ratatui::Terminal;
 use ratatui::backend::Backend;
 
 use super::Inputs;
-use super::trace::{Drawn, TickSeen, Trace};
+use super::trace::{Drawn, KeyWait, TickSeen, Trace};
 use super::workspace_reader::{ReadRequest, WorkspaceReader};
 use crate::link::{LinkCommand, LinkEvent, SimLink};
 use crate::recording::{Recorder, SessionInfo};
@@ -65,6 +65,10 @@ pub(crate) struct Loop {
     /// The training run's thread, while one runs (or until the next starts).
     pub(super) trainer: Option<crate::tui::training::TrainWorker>,
     trace: Option<Trace>,
+    /// The last redraw's start and end, seconds on the events' clock (for the trace).
+    last_draw_span: (f64, f64),
+    /// When the loop last woke, and how many events it has handled since (for the trace).
+    batch: (f64, u32),
 }
 
 impl Loop {
@@ -104,6 +108,8 @@ impl Loop {
             track: parts.track,
             trainer: None,
             trace: None,
+            last_draw_span: (f64::NAN, f64::NAN),
+            batch: (0.0, 0),
         };
         let mut trace = trace;
         state.trace = trace.as_mut().map(|t| std::mem::take(*t));
@@ -152,7 +158,9 @@ impl Loop {
                 Some(at) if dirty => frame_gap.saturating_sub(at.elapsed()),
                 _ => Duration::from_millis(100),
             };
-            match rx.recv_timeout(wait) {
+            let received = rx.recv_timeout(wait);
+            self.batch = (self.events.origin().elapsed().as_secs_f64(), 0);
+            match received {
                 Ok(stamped) => dirty |= self.handle(app, stamped),
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => return Ok(()),
@@ -174,8 +182,10 @@ impl Loop {
     /// Applies one event and executes its commands; returns whether the screen may have changed.
     fn handle(&mut self, app: &mut App, stamped: Stamped) -> bool {
         let tick = matches!(stamped.event, Event::Tick);
+        let is_key = matches!(stamped.event, Event::Input(crate::tui::event::Input::Key(_)));
+        let dequeued = self.events.origin().elapsed().as_secs_f64();
         if let Some(trace) = &mut self.trace {
-            let now = self.events.origin().elapsed().as_secs_f64();
+            let now = dequeued;
             match &stamped.event {
                 Event::Link(LinkEvent::Frame(f)) => {
                     if let Some(latency) = f.input_latency_s {
@@ -194,11 +204,33 @@ impl Loop {
             }
         }
         let cursor = review_cursor(app);
+        let stamped_t = stamped.t;
         let commands = app.update(stamped.t, stamped.event);
+        let updated = self.events.origin().elapsed().as_secs_f64();
+        let carries_input = commands
+            .iter()
+            .any(|c| matches!(c, Command::Link(LinkCommand::Expert { input_t: Some(_), .. })));
         let changed = !tick || !commands.is_empty() || review_cursor(app) != cursor;
+        let mut sent = f64::NAN;
         for command in commands {
+            if matches!(&command, Command::Link(LinkCommand::Expert { input_t: Some(_), .. })) {
+                sent = self.events.origin().elapsed().as_secs_f64();
+            }
             self.execute(app, command);
         }
+        if let (true, true, Some(trace)) = (is_key, carries_input, &mut self.trace) {
+            let (start, end) = self.last_draw_span;
+            trace.key_waits.push(KeyWait {
+                t: stamped_t,
+                woke: self.batch.0,
+                dequeued,
+                updated,
+                sent,
+                behind_redraw_s: (start <= stamped_t && stamped_t < end).then_some(end - start),
+                queued_before: self.batch.1,
+            });
+        }
+        self.batch.1 += 1;
         changed
     }
 
@@ -223,6 +255,8 @@ impl Loop {
         })?;
         self.last_draw = Some(Instant::now());
         let seconds = started.elapsed().as_secs_f64();
+        let finished = self.events.origin().elapsed().as_secs_f64();
+        self.last_draw_span = (finished - seconds, finished);
         if let Some(trace) = &mut self.trace {
             let t = self.events.origin().elapsed().as_secs_f64();
             trace.redraws.push((t, seconds));

@@ -22,6 +22,29 @@ pub struct Trace {
     pub key_to_sim: Vec<(f64, f64)>,
     /// Frames the recorder was too far behind to take.
     pub frames_not_recorded: u64,
+    /// Every key whose command carried its input time to the simulator: where its time in the
+    /// loop went.
+    pub key_waits: Vec<KeyWait>,
+}
+
+/// Where one key's time in the loop went, in seconds on the events' clock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeyWait {
+    /// Its stamp.
+    pub t: f64,
+    /// When the loop woke for the batch of events it came in.
+    pub woke: f64,
+    /// When the loop took it from the channel.
+    pub dequeued: f64,
+    /// When the app had updated on it.
+    pub updated: f64,
+    /// When the command carrying its input time went to the simulator's thread (where the
+    /// key-to-simulator latency ends).
+    pub sent: f64,
+    /// The redraw in progress at its stamp, if one was: how long that redraw took.
+    pub behind_redraw_s: Option<f64>,
+    /// Events handled before it in the same batch.
+    pub queued_before: u32,
 }
 
 impl Default for Trace {
@@ -50,6 +73,7 @@ impl Trace {
             redraws: Vec::new(),
             key_to_sim: Vec::new(),
             frames_not_recorded: 0,
+            key_waits: Vec::new(),
         }
     }
 }
