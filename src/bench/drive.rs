@@ -14,7 +14,6 @@ use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 
 use crate::input::Keymap;
-use crate::sim::track::Track;
 use crate::tui::event::{Event, EventSender, Input};
 use crate::tui::session::drive_traced;
 use crate::tui::widgets::camera::CameraPane;
@@ -45,7 +44,7 @@ pub(super) fn drive_scripted(
     script: Box<dyn FnOnce(EventSender) + Send>,
     trace: Option<&mut Trace>,
 ) -> anyhow::Result<App> {
-    let track = Track::resolve(&options.track)?;
+    let track = options.track_in_world()?;
     let mut terminal = Terminal::new(TestBackend::new(width, height))?;
     drive_traced(
         &mut terminal,

@@ -11,6 +11,7 @@ mod recording;
 mod review;
 pub mod soak;
 pub mod unity_link;
+mod world;
 
 use std::fmt::Write as _;
 use std::ops::ControlFlow;
@@ -46,6 +47,8 @@ pub enum BenchPart {
     Review,
     /// Evaluation and sweeps with a model trained for the purpose (about two minutes).
     Eval,
+    /// The world's features, one at a time, and the `realistic` world's lap and cameras.
+    World,
 }
 
 /// How much work each part does.
@@ -156,6 +159,22 @@ pub struct BenchReport {
     pub sweep_6_speeds_s: Option<f64>,
     /// The same sweep one speed after the other (`eval --jobs 1`).
     pub sweep_6_speeds_serial_s: Option<f64>,
+    /// Median time to render the center camera with the sun and its shadows on.
+    pub render_1cam_ms_p50_sun: Option<f64>,
+    /// The same with rain (a wet road, puddles, drops on the lens).
+    pub render_1cam_ms_p50_rain: Option<f64>,
+    /// The same with the road's wear and worn lines.
+    pub render_1cam_ms_p50_wear: Option<f64>,
+    /// The same with the camera's faults (exposure, white balance, noise, vignette, bounce).
+    pub render_1cam_ms_p50_camera: Option<f64>,
+    /// The same in the `realistic` world.
+    pub render_1cam_ms_p50_realistic: Option<f64>,
+    /// The same in the `hard` world.
+    pub render_1cam_ms_p50_hard: Option<f64>,
+    /// Three-camera frames rendered per second in the `realistic` world.
+    pub render_fps_3cam_realistic: Option<f64>,
+    /// `sim_realtime_factor` in the `realistic` world.
+    pub sim_realtime_factor_realistic: Option<f64>,
 }
 
 impl BenchReport {
@@ -202,6 +221,14 @@ impl BenchReport {
             ("eval_realtime_factor", self.eval_realtime_factor, "x"),
             ("sweep_6_speeds_s", self.sweep_6_speeds_s, "s"),
             ("sweep_6_speeds_serial_s", self.sweep_6_speeds_serial_s, "s"),
+            ("render_1cam_ms_p50_sun", self.render_1cam_ms_p50_sun, "ms"),
+            ("render_1cam_ms_p50_rain", self.render_1cam_ms_p50_rain, "ms"),
+            ("render_1cam_ms_p50_wear", self.render_1cam_ms_p50_wear, "ms"),
+            ("render_1cam_ms_p50_camera", self.render_1cam_ms_p50_camera, "ms"),
+            ("render_1cam_ms_p50_realistic", self.render_1cam_ms_p50_realistic, "ms"),
+            ("render_1cam_ms_p50_hard", self.render_1cam_ms_p50_hard, "ms"),
+            ("render_fps_3cam_realistic", self.render_fps_3cam_realistic, "frames/s"),
+            ("sim_realtime_factor_realistic", self.sim_realtime_factor_realistic, "x"),
         ];
         for (k, v, unit) in rows {
             let _ = match v {
@@ -303,6 +330,7 @@ pub fn run(parts: &[BenchPart], effort: Effort) -> BenchReport {
                     Err(e) => eprintln!("pitwall bench: eval_* and sweep_* left out: {e:#}"),
                 }
             }
+            BenchPart::World => world::run(&track, effort, &mut report),
         }
     }
     report

@@ -199,6 +199,19 @@ pub struct RenderArgs {
     /// Built-in track name or track file.
     #[arg(long, default_value = "speedway")]
     pub track: String,
+    /// The world the cameras see: a preset (clean, realistic, hard) or a world file; the
+    /// track's own `[world]` (clean when it has none) otherwise.
+    #[arg(long, value_name = "PRESET|FILE")]
+    pub world: Option<String>,
+    /// The seed of a randomised world (none: the world's own, or one chosen and recorded).
+    #[arg(long)]
+    pub world_seed: Option<u64>,
+    /// Render as on this lap (a world randomised per lap draws a look for each; 0-based).
+    #[arg(long, default_value_t = 0)]
+    pub lap: u32,
+    /// Render at this time, seconds (the camera's drifts follow it).
+    #[arg(long, default_value_t = 0.0)]
+    pub time: f64,
     /// Distance along the centerline from the start/finish line, metres.
     #[arg(long, default_value_t = 0.0)]
     pub at: f64,
@@ -250,6 +263,13 @@ pub struct ExpertArgs {
     /// Built-in track name or track file.
     #[arg(long, default_value = "speedway")]
     pub track: String,
+    /// The world the cameras see: a preset (clean, realistic, hard) or a world file; the
+    /// track's own `[world]` (clean when it has none) otherwise.
+    #[arg(long, value_name = "PRESET|FILE")]
+    pub world: Option<String>,
+    /// The seed of a randomised world (none: the world's own, or one chosen and recorded).
+    #[arg(long)]
+    pub world_seed: Option<u64>,
     /// Laps to drive.
     #[arg(long, default_value_t = 1)]
     pub laps: u32,

@@ -19,6 +19,10 @@ pub struct DriveArgs {
     /// Track of the built-in simulator: a name from `pitwall tracks` or a track file.
     #[arg(long, default_value = "speedway")]
     pub track: String,
+    /// The world the cameras see: a preset (clean, realistic, hard) or a world file; the
+    /// track's own `[world]` (clean when it has none) otherwise.
+    #[arg(long, value_name = "PRESET|FILE")]
+    pub world: Option<String>,
     /// Where the Unity simulator connects (its autonomous mode dials 127.0.0.1:4567).
     #[arg(long, default_value = "127.0.0.1:4567")]
     pub listen: SocketAddr,
@@ -56,6 +60,7 @@ impl Default for DriveArgs {
         Self {
             sim: SimChoice::Builtin,
             track: "speedway".into(),
+            world: None,
             listen: SocketAddr::from(([127, 0, 0, 1], 4567)),
             connect: "127.0.0.1:9091".into(),
             scene: None,
@@ -84,6 +89,7 @@ pub(super) fn drive(args: &DriveArgs) -> anyhow::Result<()> {
     crate::tui::run(&DriveOptions {
         sim: args.sim,
         track: args.track.clone(),
+        world: args.world.as_deref().map(crate::sim::world::World::choose).transpose()?,
         listen: args.listen,
         connect: args.connect.clone(),
         scene: args.scene.clone(),

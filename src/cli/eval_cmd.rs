@@ -9,7 +9,6 @@ use clap::Args;
 
 use crate::eval::history;
 use crate::eval::{EvalConfig, EvalReport, evaluate, sweep};
-use crate::sim::track::Track;
 
 /// `pitwall eval`
 #[derive(Debug, Clone, Args)]
@@ -20,6 +19,13 @@ pub struct EvalArgs {
     /// Track: a name from `pitwall tracks` or a track file.
     #[arg(long, default_value = "speedway")]
     pub track: String,
+    /// The world to evaluate in (to test generalisation: another than the one trained in): a preset (clean, realistic, hard) or a world file; the
+    /// track's own `[world]` (clean when it has none) otherwise.
+    #[arg(long, value_name = "PRESET|FILE")]
+    pub world: Option<String>,
+    /// The seed of a randomised world (none: the world's own, or one chosen and recorded).
+    #[arg(long)]
+    pub world_seed: Option<u64>,
     /// Laps to drive (the method's protocol is 5).
     #[arg(long, default_value_t = 5)]
     pub laps: u32,
@@ -89,7 +95,7 @@ fn row(r: &EvalReport) -> String {
 const HEADER: &str = "     mph  pass   ALT s  edges   edge s  max mph  verdict";
 
 pub(super) fn eval(args: &EvalArgs) -> anyhow::Result<()> {
-    let track = Track::resolve(&args.track)?;
+    let track = super::sim_cmd::track_in(&args.track, args.world.as_deref(), args.world_seed)?;
     for &s in args.set_speed.iter().chain(&args.max_speed).chain(&args.sweep) {
         check_speed("speed", s)?;
     }

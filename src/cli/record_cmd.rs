@@ -206,7 +206,7 @@ fn open_recorder(args: &RecordArgs, options: &RunOptions) -> anyhow::Result<Reco
                 RecordCamerasArg::Center => vec!["center".into()],
                 RecordCamerasArg::All => builtin.cameras.clone(),
             },
-            ..builtin
+            ..builtin.in_world(&options.track.world)
         };
         Ok(Recorder::create_synced(&args.out, &info, progress_sink(), args.sync.policy())?)
     }

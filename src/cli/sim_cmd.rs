@@ -6,12 +6,15 @@ use std::io::Write as _;
 use anyhow::{Context, bail};
 
 use super::{CamerasArg, ExpertArgs, LineArg, RenderArgs, RunArgs};
-use crate::sim::camera::{CameraId, CameraSpec, HEIGHT, Pose, Renderer, WIDTH, encode_jpeg};
+use std::sync::Arc;
+
+use crate::sim::camera::{CameraId, HEIGHT, Moment, Pose, Renderer, WIDTH};
 use crate::sim::car::MPS_PER_MPH;
 use crate::sim::expert::{ExpertConfig, LinePolicy, SpeedMode};
 use crate::sim::run::{Pacing, RunOptions, RunReport, run_expert};
 use crate::sim::simulator::{CameraRequest, SimConfig};
 use crate::sim::track::{Track, TrackPoint};
+use crate::sim::world::World;
 
 /// One row of `pitwall tracks`.
 #[derive(Debug, serde::Serialize)]
@@ -47,8 +50,28 @@ pub(super) fn tracks(json: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `--track` in `--world` (the track's own world without one), seeded for the session it
+/// may record.
+pub(super) fn track_in(
+    track: &str,
+    world: Option<&str>,
+    seed: Option<u64>,
+) -> anyhow::Result<Arc<Track>> {
+    let world = world.map(World::choose).transpose()?;
+    let track = Track::resolve_in(track, world.as_ref())?;
+    let mut seeded = track.world.clone();
+    if seed.is_some() {
+        seeded.seed = seed;
+    }
+    let seeded = seeded.seeded(crate::recording::clock::session_seed);
+    Ok(if seeded == track.world { track } else { track.in_world(seeded) })
+}
+
 pub(super) fn render(args: &RenderArgs) -> anyhow::Result<()> {
-    let track = Track::resolve(&args.track)?;
+    let track = track_in(&args.track, args.world.as_deref(), args.world_seed)?;
+    if !args.time.is_finite() || args.time < 0.0 {
+        bail!("--time must be 0 seconds or more");
+    }
     if !args.at.is_finite() || args.at < 0.0 {
         bail!("--at must be a distance in metres, 0 or more (the lap is {:.0} m)", track.length());
     }
@@ -58,17 +81,18 @@ pub(super) fn render(args: &RenderArgs) -> anyhow::Result<()> {
     let p = track.line.world(TrackPoint { s, d: args.offset });
     let pose = Pose { x: p[0], y: p[1], heading: track.line.heading_at(s) + args.yaw.to_radians() };
     let mut renderer = Renderer::new();
+    let moment = Moment { t_s: args.time, speed_mps: 0.0, lap: args.lap };
     for id in CameraId::ALL {
-        let mut rgb = vec![0u8; WIDTH * HEIGHT * 3];
-        renderer.render_into(&track, pose, &CameraSpec::dashboard(id), &mut rgb);
+        let image = renderer.render_at(&track, pose, moment, id, true);
+        let rgb = &image.rgb;
         let jpg = args.out.join(format!("{}.jpg", id.name()));
-        std::fs::write(&jpg, encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32))
+        std::fs::write(&jpg, image.jpeg.as_deref().unwrap_or_default())
             .with_context(|| format!("cannot write {}", jpg.display()))?;
         if args.png {
             let png = args.out.join(format!("{}.png", id.name()));
             image::save_buffer(
                 &png,
-                &rgb,
+                rgb,
                 WIDTH as u32,
                 HEIGHT as u32,
                 image::ExtendedColorType::Rgb8,
@@ -77,8 +101,9 @@ pub(super) fn render(args: &RenderArgs) -> anyhow::Result<()> {
         }
     }
     println!(
-        "wrote center, left and right at {s:.1} m of {} to {}",
+        "wrote center, left and right at {s:.1} m of {} ({}) to {}",
         track.name,
+        track.world.describe(),
         args.out.display()
     );
     Ok(())
@@ -86,7 +111,7 @@ pub(super) fn render(args: &RenderArgs) -> anyhow::Result<()> {
 
 /// The run that `args` describe, with `cameras` rendered.
 pub(super) fn expert_run(args: &ExpertArgs, cameras: CameraRequest) -> anyhow::Result<RunOptions> {
-    let track = Track::resolve(&args.track)?;
+    let track = track_in(&args.track, args.world.as_deref(), args.world_seed)?;
     if args.laps == 0 {
         bail!("--laps must be at least 1");
     }

@@ -11,7 +11,6 @@ use anyhow::Context as _;
 use super::{ExpertArgs, LineArg, RecordArgs, RecordCamerasArg, StageArg, TrainArgs};
 use crate::eval::{EvalConfig, EvalReport, SweepReport, history, max_stable_speed, sweep};
 use crate::files::read_json;
-use crate::sim::track::Track;
 use crate::study::plan::Amount;
 use crate::study::report::{SweepDone, TrainDone};
 use crate::study::spec::{Cameras, Judge, Line, StudyStage};
@@ -118,7 +117,11 @@ pub(super) fn sweep_judged(
         format!("{}: {} sweep resumed", cell.condition(), judge.name()),
     );
     let config = EvalConfig {
-        track: Track::resolve(&study.track)?,
+        track: super::sim_cmd::track_in(
+            &study.track,
+            study.world.as_deref(),
+            study_world_seed(study, cell),
+        )?,
         laps: study.eval.laps,
         set_speed_mph: None,
         speed_cap_mph: 0.0,
@@ -278,11 +281,21 @@ pub(super) fn ensure_recording(opened: &StudyFolder, cell: &Cell) -> anyhow::Res
     Ok(final_dir)
 }
 
+/// A study's randomised world without a seed of its own draws from the cell's seed, so that a
+/// study reruns exactly.
+fn study_world_seed(study: &Study, cell: &Cell) -> Option<u64> {
+    let world = study.world.as_deref().and_then(|w| crate::sim::world::World::choose(w).ok())?;
+    (world.seed.is_none() && world.randomise != crate::sim::world::Randomise::Off)
+        .then_some(cell.seed)
+}
+
 pub(super) fn record_args(study: &Study, cell: &Cell, laps: u32, out: &Path) -> RecordArgs {
     RecordArgs {
         drive: ExpertArgs {
             expert: true,
             track: study.track.clone(),
+            world: study.world.clone(),
+            world_seed: study_world_seed(study, cell),
             laps,
             speed: Some(cell.speed_mph),
             race: false,

@@ -17,6 +17,15 @@ pub fn now_unix_ms() -> i64 {
     }
 }
 
+/// A seed for a session's randomised world, from the clock (small enough to read and type).
+pub fn session_seed() -> u64 {
+    let nanos = match SystemTime::now().duration_since(UNIX_EPOCH) {
+        Ok(d) => d.as_nanos() as u64,
+        Err(_) => 0,
+    };
+    crate::sim::rng::SplitMix64::new(nanos).next_u64() >> 40
+}
+
 /// A calendar time with millisecond precision, UTC.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Civil {

@@ -76,9 +76,18 @@ pub struct SessionInfo {
     /// Set when the session was written by `pitwall export`: the source folder and revision.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exported_from: Option<String>,
+    /// The world the built-in simulator rendered (its seed included), when not the plain one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<crate::sim::world::World>,
 }
 
 impl SessionInfo {
+    /// The same session, recording `world` when it is not the plain one.
+    #[must_use]
+    pub fn in_world(self, world: &crate::sim::world::World) -> Self {
+        Self { world: (!world.is_plain()).then(|| world.clone()), ..self }
+    }
+
     /// A session of pitwall's own simulator on `track`, all three cameras, started now.
     pub fn builtin(track: &str, frame_rate_hz: f64, driver: SessionDriver) -> Self {
         Self {
@@ -115,6 +124,7 @@ impl SessionInfo {
             frame_rate_hz: None,
             cameras: Vec::new(),
             exported_from: None,
+            world: None,
         }
     }
 

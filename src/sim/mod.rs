@@ -14,6 +14,7 @@ pub mod run;
 pub mod simulator;
 pub mod snapshot;
 pub mod track;
+pub mod world;
 
 pub use controls::{CameraImage, Cameras, Controls, Frame, Truth};
 pub use simulator::{SimConfig, Simulator};

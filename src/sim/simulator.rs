@@ -7,7 +7,7 @@
 
 use std::sync::Arc;
 
-use super::camera::{CameraId, Pose, Renderer};
+use super::camera::{CameraId, Moment, Pose, Renderer};
 use super::car::{Car, CarParams, MPS_PER_MPH};
 use super::controls::{Cameras, Controls, Frame, Truth};
 use super::race::{Footprint, Incident, IncidentKind, RaceControl, RaceEvents};
@@ -241,7 +241,9 @@ impl Simulator {
     /// The current frame: telemetry, truth, and the requested camera images.
     pub fn frame(&mut self, renderer: &mut Renderer, request: CameraRequest) -> Frame {
         let pose = self.pose();
-        let render = |r: &mut Renderer, id| r.render(&self.track, pose, id, request.jpeg);
+        let moment = self.moment();
+        let render =
+            |r: &mut Renderer, id| r.render_at(&self.track, pose, moment, id, request.jpeg);
         let cameras = Cameras {
             center: request.center.then(|| render(renderer, CameraId::Center)),
             left: request.sides.then(|| render(renderer, CameraId::Left)),
@@ -260,6 +262,15 @@ impl Simulator {
         self.frame_seq += 1;
         self.collided_since_frame = false;
         frame
+    }
+
+    /// When and how fast the car is, for rendering (the camera's drifts and bounce follow it).
+    pub fn moment(&self) -> Moment {
+        Moment {
+            t_s: self.time(),
+            speed_mps: self.car.state.speed,
+            lap: self.race.laps().len() as u32,
+        }
     }
 
     /// Where the car is, for rendering.

@@ -33,6 +33,10 @@ impl StudyFolder {
         let study = Study::load(&file)?;
         let track = Track::resolve(&study.track)
             .with_context(|| format!("study file {}: `track`", file.display()))?;
+        if let Some(world) = &study.world {
+            crate::sim::world::World::choose(world)
+                .with_context(|| format!("study file {}: `world`", file.display()))?;
+        }
         let cells = cells(&study, track.length());
         Ok(Self { dir: dir.to_owned(), study, cells })
     }

@@ -80,6 +80,9 @@ impl Amount {
 pub struct DataKey {
     /// Track name or file.
     pub track: String,
+    /// The world, when the study names one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub world: Option<String>,
     /// The expert's cruise speed.
     pub speed_mph: f64,
     /// Its line.
@@ -233,6 +236,7 @@ pub fn cells(study: &Study, track_length_m: f64) -> Vec<Cell> {
             for amount in amounts(study) {
                 let data = DataKey {
                     track: study.track.clone(),
+                    world: study.world.clone(),
                     speed_mph: speed,
                     line: study.data.line,
                     cameras: study.data.cameras,

@@ -135,6 +135,10 @@ pub struct Study {
     pub name: String,
     /// Track name or file.
     pub track: String,
+    /// The world recorded and evaluated in: a preset or a world file (the track's own when
+    /// omitted). A randomised world without a seed draws from each cell's seed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<String>,
     /// Seeds.
     pub seeds: Vec<u64>,
     /// The method's table to print beside.

@@ -47,6 +47,8 @@ pub struct DriveOptions {
     pub sim: SimChoice,
     /// Track name or file (built-in sim).
     pub track: String,
+    /// The world its cameras see, when not the track's own.
+    pub world: Option<crate::sim::world::World>,
     /// Where the Unity sim connects.
     pub listen: SocketAddr,
     /// Where the Donkey sim listens.
@@ -70,6 +72,13 @@ pub struct DriveOptions {
 }
 
 impl DriveOptions {
+    /// The track, in the world asked for, seeded for the session it may record.
+    pub fn track_in_world(&self) -> Result<std::sync::Arc<Track>, crate::sim::track::TrackError> {
+        let track = Track::resolve_in(&self.track, self.world.as_ref())?;
+        let seeded = track.world.clone().seeded(crate::recording::clock::session_seed);
+        Ok(if seeded == track.world { track } else { track.in_world(seeded) })
+    }
+
     /// The built-in simulator on `track`, recording into `workspace`, with the command line's
     /// defaults otherwise (30 mph cap, 25 mph set speed, no model, the default keymap, half
     /// blocks): what the benchmarks and tests drive.
@@ -77,6 +86,7 @@ impl DriveOptions {
         Self {
             sim: SimChoice::Builtin,
             track: track.into(),
+            world: None,
             listen: ([127, 0, 0, 1], 4567).into(),
             connect: "127.0.0.1:9091".into(),
             scene: None,
@@ -107,7 +117,7 @@ pub fn run(options: &DriveOptions) -> anyhow::Result<()> {
     // Everything that can fail on bad input fails here, before the screen changes, and with
     // or without a terminal.
     let keymap = Keymap::for_user(options.keymap.clone())?;
-    let track = Track::resolve(&options.track)?;
+    let track = options.track_in_world()?;
     if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
         bail!(
             "the drive screen needs a terminal; headless work has `pitwall record`, `serve` and `train`"
@@ -207,7 +217,8 @@ fn connect(
         SimChoice::Builtin => {
             let sim = SimConfig { speed_cap_mph: options.max_speed_mph, ..SimConfig::default() };
             let info =
-                SessionInfo::builtin(&track.name, f64::from(sim.frame_hz), SessionDriver::Human);
+                SessionInfo::builtin(&track.name, f64::from(sim.frame_hz), SessionDriver::Human)
+                    .in_world(&track.world);
             let config = EmbeddedConfig {
                 track: track.clone(),
                 sim,

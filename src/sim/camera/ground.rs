@@ -1,13 +1,12 @@
 //! Sky, hills and the ground plane: road surface, lane and edge lines, curbs, grass and water.
 
+use super::ground_map::{GroundMap, GroundSample};
+use super::light::{Look, lit};
+use super::sky::SkyColumns;
 use super::texture::{MipLevel, TexelPos};
 use super::{Band, HEIGHT, Textures, View, WIDTH, coverage, lerp3, periodic_coverage};
 use crate::sim::track::Track;
 
-const SKY_TOP: [f32; 3] = [0.30, 0.50, 0.82];
-const SKY_HORIZON: [f32; 3] = [0.72, 0.80, 0.90];
-const HAZE: [f32; 3] = [0.66, 0.72, 0.76];
-const HILLS: [f32; 3] = [0.36, 0.47, 0.42];
 const ASPHALT: [f32; 3] = [0.36, 0.36, 0.38];
 const GRASS: [f32; 3] = [0.30, 0.52, 0.22];
 const ROUGH: [f32; 3] = [0.22, 0.40, 0.17];
@@ -26,6 +25,12 @@ const DASH_PERIOD_M: f32 = 9.0;
 const CURB_PERIOD_M: f32 = 2.0;
 /// Beyond this the ground is haze.
 const FOG_M: f32 = 700.0;
+/// The car's body as its shadow sees it: half length, half width, roof height, metres.
+const CAR_HALF_LENGTH_M: f32 = 2.3;
+const CAR_HALF_WIDTH_M: f32 = 0.95;
+const CAR_ROOF_M: f32 = 1.45;
+/// Rows nearer than this may show the car's shadow.
+const CAR_SHADOW_RANGE_M: f32 = 18.0;
 
 /// One pixel corner on the ground.
 #[derive(Debug, Clone, Copy, Default)]
@@ -58,6 +63,7 @@ struct RowShade<'a> {
 /// Fills every pixel of the band with sky, hills or ground.
 pub(super) fn draw_sky_and_ground(
     tex: &Textures,
+    look: &Look,
     scratch: &mut Scratch,
     track: &Track,
     view: &View,
@@ -86,12 +92,19 @@ pub(super) fn draw_sky_and_ground(
                 asphalt: tex.asphalt.level(footprint),
                 grass: tex.grass.level(footprint),
             };
-            let fog = 1.0 - (-z_mid / 350.0).exp();
+            let fog = look.fog(z_mid);
+            let rain = look.world.rain > 0.0;
+            let map = look.ground.as_deref().map(|m| (m, m.level_for(footprint)));
             let a0 = view.a(cols.start as f32 + 0.5);
             let row_x0 = view.x + view.fwd[0] * z_mid + view.right[0] * z_mid * a0;
             let row_y0 = view.y + view.fwd[1] * z_mid + view.right[1] * z_mid * a0;
             let step = z_mid / view.focal;
             let (dx, dy) = (view.right[0] * step, view.right[1] * step);
+            let car_shadow = if look.shadow_depth > 0.0 && z_mid < CAR_SHADOW_RANGE_M {
+                car_shadow_columns(view, look, [row_x0, row_y0], [dx, dy], cols.len())
+            } else {
+                0..0
+            };
             let mut at = TexAt {
                 asphalt: shade.asphalt.position(row_x0, row_y0),
                 grass: shade.grass.position(row_x0, row_y0),
@@ -101,12 +114,29 @@ pub(super) fn draw_sky_and_ground(
             for (u, px) in row.iter_mut().enumerate() {
                 let quad =
                     [scratch.top[u], scratch.top[u + 1], scratch.bottom[u], scratch.bottom[u + 1]];
-                let color = if quad[0].valid && quad[1].valid && quad[2].valid && quad[3].valid {
-                    shade_ground(&shade, track, lap, &quad, at)
+                let on_field = quad[0].valid && quad[1].valid && quad[2].valid && quad[3].valid;
+                let ground = match map {
+                    Some((map, level)) if on_field => sample(map, level, lap, &quad),
+                    _ => GroundSample::NONE,
+                };
+                let mut color = if on_field {
+                    shade_ground(&shade, track, lap, &quad, at, &ground)
                 } else {
                     lerp3(GRASS, ROUGH, 0.6 + 0.4 * shade.grass.sample_at(at.grass))
                 };
-                *px = lerp3(color, HAZE, fog);
+                if look.lit_by_sun {
+                    let mut shadow = ground.shadow;
+                    if car_shadow.contains(&u) {
+                        let x = row_x0 + dx * u as f32;
+                        let y = row_y0 + dy * u as f32;
+                        shadow = shadow.max(car_shadow_at(view, look, x, y));
+                    }
+                    color = lit(color, look.ground_light(shadow));
+                }
+                if rain {
+                    color = weather(look, color, &ground);
+                }
+                *px = lerp3(color, look.haze, fog);
                 at.asphalt.advance(step.asphalt);
                 at.grass.advance(step.grass);
             }
@@ -114,7 +144,7 @@ pub(super) fn draw_sky_and_ground(
             if sky_frac > 0.0 {
                 let mut sky_row = [[0f32; 3]; WIDTH];
                 let sky_row = &mut sky_row[..cols.len()];
-                sky.fill_row(view, b_top, b_bot, cols.start, sky_row);
+                sky.fill_row(look, view, b_top, b_bot, cols.start, sky_row);
                 for (px, &s) in row.iter_mut().zip(sky_row.iter()) {
                     *px = lerp3(*px, s, sky_frac);
                 }
@@ -122,10 +152,10 @@ pub(super) fn draw_sky_and_ground(
         } else {
             // Entirely above the horizon, or so far out that the ground is haze.
             let ground_frac = ((v + 1) as f32 - horizon).clamp(0.0, 1.0);
-            sky.fill_row(view, b_top, b_bot, cols.start, row);
+            sky.fill_row(look, view, b_top, b_bot, cols.start, row);
             if ground_frac > 0.0 {
                 for px in row.iter_mut() {
-                    *px = lerp3(*px, HAZE, ground_frac);
+                    *px = lerp3(*px, look.haze, ground_frac);
                 }
             }
         }
@@ -184,6 +214,7 @@ fn shade_ground(
     lap: f32,
     quad: &[Corner; 4],
     at: TexAt,
+    ground: &GroundSample,
 ) -> [f32; 3] {
     let d0 = quad[0].d.min(quad[1].d).min(quad[2].d).min(quad[3].d);
     let d1 = quad[0].d.max(quad[1].d).max(quad[2].d).max(quad[3].d);
@@ -198,7 +229,7 @@ fn shade_ground(
             d1 > at - DIVIDER_M && d0 < at + DIVIDER_M
         });
         if !touches_divider {
-            return asphalt(shade, at);
+            return asphalt(shade, at, ground);
         }
     }
     let cw = track.curb_width as f32;
@@ -242,18 +273,18 @@ fn shade_ground(
     }
     let road = coverage(-hw, hw, d0, d1);
     if road > 0.0 {
-        color = lerp3(color, asphalt(shade, at), road);
+        color = lerp3(color, asphalt(shade, at, ground), road);
         let edge =
             coverage(hw - EDGE_LINE_M, hw, d0, d1) + coverage(-hw, -hw + EDGE_LINE_M, d0, d1);
         if edge > 0.0 {
-            color = lerp3(color, PAINT, edge.min(1.0));
+            color = lerp3(color, PAINT, edge.min(1.0) * ground.paint);
         }
         for k in 1..track.lanes {
             let at = hw - lane_w * k as f32;
             let across = coverage(at - DIVIDER_M * 0.5, at + DIVIDER_M * 0.5, d0, d1);
             if across > 0.0 {
                 let along = periodic_coverage(DASH_PERIOD_M, DASH_M, s0, s1);
-                color = lerp3(color, PAINT, across * along);
+                color = lerp3(color, PAINT, across * along * ground.paint);
             }
         }
     }
@@ -274,67 +305,77 @@ fn shade_ground(
 }
 
 #[inline]
-fn asphalt(shade: &RowShade<'_>, at: TexAt) -> [f32; 3] {
-    let n = 0.07 * shade.asphalt.sample_at(at.asphalt);
+fn asphalt(shade: &RowShade<'_>, at: TexAt, ground: &GroundSample) -> [f32; 3] {
+    let n = 0.07 * shade.asphalt.sample_at(at.asphalt) + ground.tone;
     [ASPHALT[0] + n, ASPHALT[1] + n, ASPHALT[2] + n]
+}
+
+/// The ground map at a pixel's centre, from its four corners.
+#[inline]
+fn sample(map: &GroundMap, level: usize, lap: f32, quad: &[Corner; 4]) -> GroundSample {
+    let (a, b) = (quad[0].s, quad[3].s);
+    let s = if (a - b).abs() < 0.5 * lap { 0.5 * (a + b) } else { a };
+    map.sample(s, 0.25 * (quad[0].d + quad[1].d + quad[2].d + quad[3].d), level)
+}
+
+/// Rain on the ground: everything darker when wet, the sky mirrored in the puddles.
+#[inline]
+fn weather(look: &Look, color: [f32; 3], ground: &GroundSample) -> [f32; 3] {
+    let rain = look.world.rain as f32;
+    let k = 1.0 - 0.3 * rain;
+    let wet = [color[0] * k, color[1] * k, color[2] * k];
+    if ground.puddle <= 0.0 {
+        return wet;
+    }
+    let mirror = [look.sky_horizon[0] * 0.8, look.sky_horizon[1] * 0.8, look.sky_horizon[2] * 0.8];
+    lerp3(wet, mirror, 0.7 * ground.puddle)
+}
+
+/// The columns of a row (its ground points `start + k * step`) that the car's shadow may
+/// reach: those within a circle around the shadow's middle that holds all of it.
+fn car_shadow_columns(
+    view: &View,
+    look: &Look,
+    start: [f32; 2],
+    step: [f32; 2],
+    len: usize,
+) -> std::ops::Range<usize> {
+    let run = CAR_ROOF_M / look.tan_elevation;
+    let centre =
+        [view.car[0] - look.sun_h[0] * 0.55 * run, view.car[1] - look.sun_h[1] * 0.55 * run];
+    let radius = CAR_HALF_LENGTH_M.hypot(CAR_HALF_WIDTH_M) + 0.35 * run + 0.3;
+    let rel = [start[0] - centre[0], start[1] - centre[1]];
+    let a = step[0] * step[0] + step[1] * step[1];
+    let b = 2.0 * (rel[0] * step[0] + rel[1] * step[1]);
+    let c = rel[0] * rel[0] + rel[1] * rel[1] - radius * radius;
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 || a <= 0.0 {
+        return 0..0;
+    }
+    let root = disc.sqrt();
+    let (lo, hi) = ((-b - root) / (2.0 * a), (-b + root) / (2.0 * a));
+    (lo.max(0.0) as usize).min(len)..(hi.max(0.0).ceil() as usize + 1).min(len)
+}
+
+/// The share of the sun the car's own body blocks at ground point `(x, y)`: the points whose
+/// ray towards the sun passes through the body, sampled at three heights.
+#[inline]
+fn car_shadow_at(view: &View, look: &Look, x: f32, y: f32) -> f32 {
+    let mut blocked = 0.0f32;
+    for k in [0.2f32, 0.55, 0.9] {
+        let run = k * CAR_ROOF_M / look.tan_elevation;
+        let px = x + look.sun_h[0] * run - view.car[0];
+        let py = y + look.sun_h[1] * run - view.car[1];
+        let along = (px * view.fwd[0] + py * view.fwd[1]).abs();
+        let side = (px * view.right[0] + py * view.right[1]).abs();
+        let inside = ((CAR_HALF_LENGTH_M - along) / 0.2 + 0.5).clamp(0.0, 1.0)
+            * ((CAR_HALF_WIDTH_M - side) / 0.2 + 0.5).clamp(0.0, 1.0);
+        blocked = blocked.max(inside);
+    }
+    blocked
 }
 
 #[inline]
 fn grass(shade: &RowShade<'_>, at: TexAt) -> [f32; 3] {
     lerp3(GRASS, ROUGH, 0.5 + 0.5 * shade.grass.sample_at(at.grass))
-}
-
-/// Per-column sky data for one frame: the hill silhouette (a fixed function of world azimuth,
-/// so it turns with the car and gives a rotation cue) and the horizontal length of each column's
-/// ray, which turns a row's vertical ray component into an elevation angle.
-struct SkyColumns {
-    hill: [f32; WIDTH],
-    a2: [f32; WIDTH],
-    a2_max: f32,
-}
-
-/// The hill profile's highest elevation (the sum of its amplitudes), radians.
-const HILL_MAX: f32 = 0.028 + 0.012 + 0.008 + 0.004;
-
-impl SkyColumns {
-    /// The profile for columns `cols` (others stay zero).
-    fn new(view: &View, cols: std::ops::Range<usize>) -> Self {
-        let mut hill = [0f32; WIDTH];
-        let mut a2 = [0f32; WIDTH];
-        for u in cols {
-            let a = view.a(u as f32 + 0.5);
-            let az = view.heading - a.atan();
-            hill[u] = 0.028
-                + 0.012 * (3.0 * az + 1.0).sin()
-                + 0.008 * (7.0 * az + 2.0).sin()
-                + 0.004 * (17.0 * az).sin();
-            a2[u] = a * a;
-        }
-        let a2_max = a2.iter().copied().fold(0.0, f32::max);
-        Self { hill, a2, a2_max }
-    }
-
-    /// Sky gradient and hills for the pixels of the row between normalised rows `b_top..b_bot`.
-    /// `row[k]` is column `first + k`.
-    fn fill_row(&self, view: &View, b_top: f32, b_bot: f32, first: usize, row: &mut [[f32; 3]]) {
-        let b_mid = 0.5 * (b_top + b_bot);
-        let center_elevation = (-view.descent(b_mid)).atan2(view.cos_p - b_mid * view.sin_p);
-        let sky = lerp3(SKY_HORIZON, SKY_TOP, (center_elevation / 0.6).clamp(0.0, 1.0).sqrt());
-        let hills = lerp3(HILLS, HAZE, 0.35);
-        let (h_top, h_bot) = (view.cos_p - b_top * view.sin_p, view.cos_p - b_bot * view.sin_p);
-        let (up_top, up_bot) = (-view.descent(b_top), -view.descent(b_bot));
-        // Rows wholly above the highest hill are plain sky (the widest column sees lowest).
-        if up_bot / (h_bot * h_bot + self.a2_max).sqrt() > HILL_MAX {
-            row.fill(sky);
-            return;
-        }
-        for (k, px) in row.iter_mut().enumerate() {
-            let u = first + k;
-            // Small-angle elevation: the hills stand a few degrees above the horizon at most.
-            let e_top = up_top / (h_top * h_top + self.a2[u]).sqrt();
-            let e_bot = up_bot / (h_bot * h_bot + self.a2[u]).sqrt();
-            let cover = coverage(f32::MIN, self.hill[u], e_bot, e_top);
-            *px = if cover > 0.0 { lerp3(sky, hills, cover) } else { sky };
-        }
-    }
 }

@@ -22,14 +22,25 @@
 
 pub mod donkey;
 mod ground;
+mod ground_map;
+mod lens;
+mod light;
 mod scene;
+mod shadows;
+mod sky;
 mod texture;
+mod view;
+mod wear;
+
+pub use lens::Moment;
+use light::Look;
 
 use std::sync::Arc;
 
 use super::controls::CameraImage;
 use super::track::Track;
 use texture::NoiseTexture;
+use view::{View, coverage, lerp3, periodic_coverage};
 
 /// Image width, as the Udacity simulator's cameras.
 pub const WIDTH: usize = 320;
@@ -107,39 +118,47 @@ pub struct Pose {
 pub struct Renderer {
     textures: Textures,
     strips: [Strip; STRIPS],
+    /// The look last painted, and what it was painted for (track and look).
+    look: Option<(u64, Arc<Look>)>,
 }
 
 /// Vertical strips an image is painted in.
 const STRIPS: usize = 8;
 const STRIP_WIDTH: usize = WIDTH / STRIPS;
 
+/// What every strip of one frame reads.
+struct FrameParts<'a> {
+    textures: &'a Textures,
+    track: &'a Track,
+    look: &'a Look,
+    sensor: &'a lens::Sensor,
+    view: &'a View,
+    spec: &'a CameraSpec,
+    visible: &'a [usize],
+}
+
 /// Paints one vertical strip, walls, sprites and all, and writes it out as RGB8 rows.
-#[expect(
-    clippy::too_many_arguments,
-    reason = "the strip worker reads each of these once; a struct would only rename them"
-)]
 fn paint_strip(
-    textures: &Textures,
-    track: &Track,
-    view: &View,
-    spec: &CameraSpec,
-    visible: &[usize],
+    f: &FrameParts<'_>,
     cols: std::ops::Range<usize>,
     strip: &mut Strip,
     out: Vec<&mut [u8]>,
 ) {
     strip.pixels.resize(cols.len() * HEIGHT, [0.0; 3]);
-    strip.walls.resize(cols.len(), scene::WallHit { t: f32::INFINITY, s: 0.0 });
-    scene::trace_walls(track, view, cols.start, &mut strip.walls);
-    let hood_row = scene::hood_full_row(spec, cols.clone());
+    strip.walls.resize(cols.len(), scene::WallHit::NONE);
+    scene::trace_walls(f.track, f.view, cols.start, &mut strip.walls);
+    let hood_row = scene::hood_full_row(f.spec, cols.clone());
     let mut band = Band { cols, hood_row, pixels: &mut strip.pixels };
-    ground::draw_sky_and_ground(textures, &mut strip.scratch, track, view, &mut band);
-    scene::paint_walls(track, view, &strip.walls, &mut band);
-    scene::draw_objects(track, view, visible, &strip.walls, &mut band);
-    scene::draw_hood(spec, &mut band);
+    ground::draw_sky_and_ground(f.textures, f.look, &mut strip.scratch, f.track, f.view, &mut band);
+    scene::paint_walls(f.track, f.look, f.view, &strip.walls, &mut band);
+    scene::draw_objects(f.track, f.look, f.view, f.visible, &strip.walls, &mut band);
+    scene::draw_hood(f.spec, f.look, &mut band);
     let width = band.cols.len();
+    let first = band.cols.start;
     for (v, o) in out.into_iter().enumerate() {
-        for (px, c) in band.pixels[v * width..(v + 1) * width].iter().zip(o.chunks_exact_mut(3)) {
+        let row = &mut band.pixels[v * width..(v + 1) * width];
+        f.sensor.develop(v, first, row);
+        for (px, c) in row.iter().zip(o.chunks_exact_mut(3)) {
             // Through i32: the float-to-int conversion vectorises, the integer clamp is cheap.
             for k in 0..3 {
                 c[k] = ((px[k] * 255.0 + 0.5) as i32).clamp(0, 255) as u8;
@@ -195,16 +214,50 @@ impl Renderer {
                 grass: NoiseTexture::new(0x6A55, 0.08, 6),
             },
             strips: Default::default(),
+            look: None,
         }
     }
 
-    /// Renders one camera of a car at `pose` into `rgb` (RGB8, `WIDTH * HEIGHT * 3` bytes).
+    /// The look of lap `lap` of the track's world, from the last frame's when it is the same.
+    fn look_for(&mut self, track: &Track, lap: u32) -> Arc<Look> {
+        let drawn = track.world.look(lap);
+        let key = drawn.key ^ ground_map::track_key(track).rotate_left(17);
+        match &self.look {
+            Some((k, look)) if *k == key => look.clone(),
+            _ => {
+                let look = Arc::new(Look::new(track, &drawn));
+                self.look = Some((key, look.clone()));
+                look
+            }
+        }
+    }
+
+    /// Renders one camera of a car at `pose` into `rgb` (RGB8, `WIDTH * HEIGHT * 3` bytes), at
+    /// the start of the first lap, standing still.
     ///
     /// # Panics
     /// If `rgb` has the wrong size, or the OS refuses the helper thread.
     pub fn render_into(&mut self, track: &Track, pose: Pose, spec: &CameraSpec, rgb: &mut [u8]) {
+        self.render_into_at(track, pose, Moment::default(), spec, rgb);
+    }
+
+    /// Renders one camera of a car at `pose` at `moment` into `rgb` (RGB8).
+    ///
+    /// # Panics
+    /// If `rgb` has the wrong size, or the OS refuses the helper thread.
+    pub fn render_into_at(
+        &mut self,
+        track: &Track,
+        pose: Pose,
+        moment: Moment,
+        spec: &CameraSpec,
+        rgb: &mut [u8],
+    ) {
         assert_eq!(rgb.len(), WIDTH * HEIGHT * 3, "render target must be {WIDTH}x{HEIGHT} RGB");
-        let view = View::new(pose, spec);
+        let look = self.look_for(track, moment.lap);
+        let spec = lens::bounced(spec, &look, moment);
+        let view = View::new(pose, &spec);
+        let sensor = lens::Sensor::new(&look, &view, &spec, moment);
         let _ = track.field();
         let visible = scene::visible_objects(track, &view);
         // Vertical strips, taken from a shared queue by this thread and one scoped helper.
@@ -220,13 +273,20 @@ impl Renderer {
         }
         let jobs: Vec<_> = self.strips.iter_mut().zip(rows).enumerate().collect();
         let queue = std::sync::Mutex::new(jobs);
-        let textures = &self.textures;
+        let parts = FrameParts {
+            textures: &self.textures,
+            track,
+            look: &look,
+            sensor: &sensor,
+            view: &view,
+            spec: &spec,
+            visible: &visible,
+        };
         let work = || {
             loop {
                 let job = queue.lock().expect("a render thread panicked").pop();
                 let Some((i, (strip, out))) = job else { break };
-                let cols = i * STRIP_WIDTH..(i + 1) * STRIP_WIDTH;
-                paint_strip(textures, track, &view, spec, &visible, cols, strip, out);
+                paint_strip(&parts, i * STRIP_WIDTH..(i + 1) * STRIP_WIDTH, strip, out);
             }
         };
         // One core (`--threads 1`, or a sweep's share) renders on this thread alone.
@@ -241,11 +301,27 @@ impl Renderer {
         });
     }
 
-    /// Renders one camera, optionally JPEG-encoding it.
+    /// Renders one camera, optionally JPEG-encoding it, at the start of the first lap.
     pub fn render(&mut self, track: &Track, pose: Pose, id: CameraId, jpeg: bool) -> CameraImage {
+        self.render_at(track, pose, Moment::default(), id, jpeg)
+    }
+
+    /// Renders camera `id` of the world's rig at `moment`, optionally JPEG-encoding it at the
+    /// world's quality.
+    pub fn render_at(
+        &mut self,
+        track: &Track,
+        pose: Pose,
+        moment: Moment,
+        id: CameraId,
+        jpeg: bool,
+    ) -> CameraImage {
+        let look = self.look_for(track, moment.lap);
+        let spec = lens::rig(CameraSpec::dashboard(id), id, &look);
         let mut rgb = vec![0u8; WIDTH * HEIGHT * 3];
-        self.render_into(track, pose, &CameraSpec::dashboard(id), &mut rgb);
-        let jpeg = jpeg.then(|| encode_jpeg(&rgb, WIDTH as u32, HEIGHT as u32));
+        self.render_into_at(track, pose, moment, &spec, &mut rgb);
+        let quality = look.world.jpeg_quality;
+        let jpeg = jpeg.then(|| encode_jpeg_at(&rgb, WIDTH as u32, HEIGHT as u32, quality));
         CameraImage { width: WIDTH as u32, height: HEIGHT as u32, rgb: rgb.into(), jpeg }
     }
 }
@@ -266,134 +342,22 @@ struct Textures {
 /// on this machine (AVX2 at run time, portable code otherwise), and the center camera is encoded
 /// every frame of every headless run.
 pub fn encode_jpeg(rgb: &[u8], width: u32, height: u32) -> Arc<[u8]> {
+    encode_jpeg_at(rgb, width, height, JPEG_QUALITY)
+}
+
+/// [`encode_jpeg`] at another quality (1 to 100).
+///
+/// # Panics
+/// As [`encode_jpeg`].
+pub fn encode_jpeg_at(rgb: &[u8], width: u32, height: u32, quality: u8) -> Arc<[u8]> {
     let mut out = Vec::with_capacity(16 * 1024);
-    let encoder = jpeg_encoder::Encoder::new(&mut out, JPEG_QUALITY);
+    let encoder = jpeg_encoder::Encoder::new(&mut out, quality);
     let w = u16::try_from(width).expect("camera images are far below 65536 pixels wide");
     let h = u16::try_from(height).expect("camera images are far below 65536 pixels high");
     encoder
         .encode(rgb, w, h, jpeg_encoder::ColorType::Rgb)
         .expect("encoding a well-formed RGB buffer into memory cannot fail");
     out.into()
-}
-
-/// Camera geometry for one frame: position, basis and the per-row ray parameters.
-#[derive(Debug, Clone, Copy)]
-struct View {
-    /// Camera position on the ground plane.
-    x: f32,
-    y: f32,
-    height: f32,
-    /// Ground-plane forward and right unit vectors.
-    fwd: [f32; 2],
-    right: [f32; 2],
-    sin_p: f32,
-    cos_p: f32,
-    focal: f32,
-    cx: f32,
-    cy: f32,
-    heading: f32,
-}
-
-impl View {
-    fn new(pose: Pose, spec: &CameraSpec) -> Self {
-        let (sh, ch) = pose.heading.sin_cos();
-        let fwd = [ch, sh];
-        let right = [sh, -ch];
-        let x = pose.x + fwd[0] * spec.forward_m + right[0] * spec.right_m;
-        let y = pose.y + fwd[1] * spec.forward_m + right[1] * spec.right_m;
-        let (sin_p, cos_p) = spec.pitch_deg.to_radians().sin_cos();
-        Self {
-            x: x as f32,
-            y: y as f32,
-            height: spec.height_m as f32,
-            fwd: [fwd[0] as f32, fwd[1] as f32],
-            right: [right[0] as f32, right[1] as f32],
-            sin_p: sin_p as f32,
-            cos_p: cos_p as f32,
-            focal: spec.focal_px as f32,
-            cx: WIDTH as f32 / 2.0,
-            cy: HEIGHT as f32 / 2.0,
-            heading: pose.heading as f32,
-        }
-    }
-
-    /// Normalised row coordinate of image row edge or centre `v`.
-    fn b(&self, v: f32) -> f32 {
-        (v - self.cy) / self.focal
-    }
-
-    /// Normalised column coordinate.
-    fn a(&self, u: f32) -> f32 {
-        (u - self.cx) / self.focal
-    }
-
-    /// How fast a ray of row `b` descends per unit of its forward ground distance; positive
-    /// below the horizon.
-    fn descent(&self, b: f32) -> f32 {
-        self.sin_p + b * self.cos_p
-    }
-
-    /// Forward ground distance where a ray of row `b` meets the ground (below the horizon).
-    fn ground_z(&self, b: f32) -> f32 {
-        self.height * (self.cos_p - b * self.sin_p) / self.descent(b)
-    }
-
-    /// Image row of the horizon.
-    fn horizon_row(&self) -> f32 {
-        self.cy - self.focal * self.sin_p / self.cos_p
-    }
-
-    /// Projects a world point at height `z` to image `(u, v)` and its depth along the axis.
-    fn project(&self, wx: f32, wy: f32, z: f32) -> Option<(f32, f32, f32)> {
-        let dx = wx - self.x;
-        let dy = wy - self.y;
-        let ahead = dx * self.fwd[0] + dy * self.fwd[1];
-        let side = dx * self.right[0] + dy * self.right[1];
-        let up = z - self.height;
-        let depth = ahead * self.cos_p - up * self.sin_p;
-        if depth < 0.5 {
-            return None;
-        }
-        let cam_up = ahead * self.sin_p + up * self.cos_p;
-        Some((self.cx + self.focal * side / depth, self.cy - self.focal * cam_up / depth, depth))
-    }
-}
-
-fn lerp3(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
-    [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t]
-}
-
-/// `floor` without a libm call (baseline x86-64 has no rounding instruction); exact for the
-/// magnitudes a frame sees.
-#[inline]
-fn fast_floor(x: f32) -> f32 {
-    let i = x as i32 as f32;
-    if i > x { i - 1.0 } else { i }
-}
-
-/// Fraction of `[lo, hi]` covered by `[a, b]`; a point sample when the interval is degenerate.
-#[inline]
-fn coverage(a: f32, b: f32, lo: f32, hi: f32) -> f32 {
-    let width = hi - lo;
-    if width < 1e-4 {
-        let mid = 0.5 * (lo + hi);
-        return if mid >= a && mid <= b { 1.0 } else { 0.0 };
-    }
-    ((b.min(hi) - a.max(lo)) / width).clamp(0.0, 1.0)
-}
-
-/// Fraction of `[lo, hi]` covered by a square wave that is on for `[0, duty)` of every `period`.
-#[inline]
-fn periodic_coverage(period: f32, duty: f32, lo: f32, hi: f32) -> f32 {
-    let integral = |x: f32| {
-        let k = fast_floor(x / period);
-        k * duty + (x - k * period).min(duty)
-    };
-    let width = hi - lo;
-    if width < 1e-4 {
-        return if (lo.rem_euclid(period)) < duty { 1.0 } else { 0.0 };
-    }
-    ((integral(hi) - integral(lo)) / width).clamp(0.0, 1.0)
 }
 
 #[cfg(test)]

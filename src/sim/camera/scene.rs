@@ -1,13 +1,13 @@
 //! Everything that stands up from the ground: walls (traced per column), roadside objects
 //! (sprites with box-filtered edges, drawn far to near) and the car's hood.
 
+use super::light::{Look, lit};
 use super::{Band, CameraSpec, HEIGHT, View, WIDTH, coverage, lerp3};
 use crate::sim::track::{ObjectKind, Track};
 
 const WALL: [f32; 3] = [0.78, 0.78, 0.76];
 const WALL_SEAM: [f32; 3] = [0.55, 0.55, 0.54];
 const WALL_STRIPE: [f32; 3] = [0.85, 0.20, 0.15];
-const HAZE: [f32; 3] = [0.66, 0.72, 0.76];
 const TRUNK: [f32; 3] = [0.33, 0.24, 0.15];
 const LEAVES: [f32; 3] = [0.12, 0.33, 0.14];
 const POST: [f32; 3] = [0.45, 0.45, 0.45];
@@ -25,12 +25,19 @@ pub(super) struct WallHit {
     pub t: f32,
     /// Lap position of the hit.
     pub s: f32,
+    /// The side of the road the wall stands on (+1 left, -1 right).
+    pub side: f32,
+}
+
+impl WallHit {
+    /// No wall in the column.
+    pub const NONE: Self = Self { t: f32::INFINITY, s: 0.0, side: 1.0 };
 }
 
 /// Traces the ground rays of columns `first..first + hits.len()` to the first wall face;
 /// `INFINITY` where there is none.
 pub(super) fn trace_walls(track: &Track, view: &View, first: usize, hits: &mut [WallHit]) {
-    hits.fill(WallHit { t: f32::INFINITY, s: 0.0 });
+    hits.fill(WallHit::NONE);
     if track.walls.is_empty() {
         return;
     }
@@ -66,7 +73,7 @@ pub(super) fn trace_walls(track: &Track, view: &View, first: usize, hits: &mut [
                 if let Some(offset) = profile.side(f64::from(side)).wall {
                     let g = offset - side * d;
                     if g <= 0.02 && g > -1.0 {
-                        hit = Some((t, s, offset));
+                        hit = Some((t, s, side));
                     }
                     gap = gap.min(g.abs());
                 }
@@ -76,15 +83,21 @@ pub(super) fn trace_walls(track: &Track, view: &View, first: usize, hits: &mut [
             }
             t += gap.clamp(0.4, 5.0).max(t * 0.02);
         }
-        if let Some((t, s, _)) = hit {
-            *slot = WallHit { t, s };
+        if let Some((t, s, side)) = hit {
+            *slot = WallHit { t, s, side };
         }
     }
 }
 
 /// Paints the walls found by [`trace_walls`] into the band.
 /// `hits[k]` belongs to column `band.cols.start + k`.
-pub(super) fn paint_walls(track: &Track, view: &View, hits: &[WallHit], band: &mut Band<'_>) {
+pub(super) fn paint_walls(
+    track: &Track,
+    look: &Look,
+    view: &View,
+    hits: &[WallHit],
+    band: &mut Band<'_>,
+) {
     let first = band.cols.start;
     for (k, hit) in hits.iter().enumerate() {
         if !hit.t.is_finite() {
@@ -93,8 +106,13 @@ pub(super) fn paint_walls(track: &Track, view: &View, hits: &[WallHit], band: &m
         let u = first + k;
         let (t_wall, s_wall) = (hit.t, hit.s);
         let a = view.a(u as f32 + 0.5);
-        let height = wall_height(track, f64::from(s_wall));
-        let fog = 1.0 - (-t_wall / 350.0).exp();
+        let height = super::wear::wall_height(track, f64::from(s_wall));
+        let fog = look.fog(t_wall);
+        // The face looks back at the road: its normal points away from the wall's side.
+        let light = look.lit_by_sun.then(|| {
+            let heading = track.line.heading_at(f64::from(s_wall)) as f32;
+            look.face_light([hit.side * heading.sin(), -hit.side * heading.cos()])
+        });
         // Ray height at the wall for a row edge: camera height minus the descent over distance.
         let z_at = |b: f32| {
             let horizontal = ((view.cos_p - b * view.sin_p).powi(2) + a * a).sqrt();
@@ -121,15 +139,15 @@ pub(super) fn paint_walls(track: &Track, view: &View, hits: &[WallHit], band: &m
                 continue;
             }
             let stripe = coverage(height - 0.18, height, z_bot, z_top) / cover.max(1e-6);
-            let color = lerp3(lerp3(base, WALL_STRIPE, stripe.min(1.0)), HAZE, fog);
+            let mut color = lerp3(base, WALL_STRIPE, stripe.min(1.0));
+            if let Some(light) = light {
+                color = lit(color, light);
+            }
+            let color = lerp3(color, look.haze, fog);
             let px = band.px(v, u);
             *px = lerp3(*px, color, cover);
         }
     }
-}
-
-fn wall_height(track: &Track, s: f64) -> f32 {
-    track.walls.iter().filter(|w| w.range.contains(s)).map(|w| w.height).fold(1.0, f64::max) as f32
 }
 
 /// The objects in view, far to near.
@@ -156,23 +174,31 @@ pub(super) fn visible_objects(track: &Track, view: &View) -> Vec<usize> {
 /// hidden behind nearer walls.
 pub(super) fn draw_objects(
     track: &Track,
+    look: &Look,
     view: &View,
     visible: &[usize],
     walls: &[WallHit],
     band: &mut Band<'_>,
 ) {
     let mut ctx = BoxCtx { view, walls, band };
+    // Roadside objects face the camera: their light is that of a face turned towards it.
+    let light = look.lit_by_sun.then(|| look.face_light([-view.fwd[0], -view.fwd[1]]));
+    let haze = look.haze;
+    let shade = |c: [f32; 3], fog: f32| {
+        let c = light.map_or(c, |l| lit(c, l));
+        lerp3(c, haze, fog)
+    };
     for &i in visible {
         let o = &track.objects[i];
         let (ox, oy) = (o.position[0] as f32, o.position[1] as f32);
         let (w, h) = (o.size[0] as f32, o.size[1] as f32);
         let distance = (ox - view.x).hypot(oy - view.y);
-        let fog = 1.0 - (-distance / 350.0).exp();
+        let fog = look.fog(distance);
         let tint = o.tint as f32;
         match o.kind {
             ObjectKind::Tree => {
                 let leaves = lerp3(LEAVES, [0.20, 0.40, 0.16], tint);
-                draw_box(&mut ctx, ox, oy, 0.35, 0.0, h * 0.3, lerp3(TRUNK, HAZE, fog), distance);
+                draw_box(&mut ctx, ox, oy, 0.35, 0.0, h * 0.3, shade(TRUNK, fog), distance);
                 // A conifer: stacked tiers narrowing upwards.
                 for tier in 0..4 {
                     let t0 = tier as f32 / 4.0;
@@ -185,7 +211,7 @@ pub(super) fn draw_objects(
                         width,
                         z0,
                         z0 + h * 0.22,
-                        lerp3(leaves, HAZE, fog),
+                        shade(leaves, fog),
                         distance,
                     );
                 }
@@ -194,18 +220,9 @@ pub(super) fn draw_objects(
                 let panel = lerp3([0.85, 0.75, 0.20], [0.20, 0.45, 0.80], tint);
                 for post in [-0.35f32, 0.35] {
                     let (px, py) = (ox + view.right[0] * post * w, oy + view.right[1] * post * w);
-                    draw_box(
-                        &mut ctx,
-                        px,
-                        py,
-                        0.25,
-                        0.0,
-                        h * 0.45,
-                        lerp3(POST, HAZE, fog),
-                        distance,
-                    );
+                    draw_box(&mut ctx, px, py, 0.25, 0.0, h * 0.45, shade(POST, fog), distance);
                 }
-                draw_box(&mut ctx, ox, oy, w, h * 0.45, h, lerp3(panel, HAZE, fog), distance);
+                draw_box(&mut ctx, ox, oy, w, h * 0.45, h, shade(panel, fog), distance);
                 draw_box(
                     &mut ctx,
                     ox,
@@ -213,22 +230,13 @@ pub(super) fn draw_objects(
                     w * 0.8,
                     h * 0.62,
                     h * 0.8,
-                    lerp3([0.95, 0.95, 0.95], HAZE, fog),
+                    shade([0.95, 0.95, 0.95], fog),
                     distance,
                 );
             }
             ObjectKind::Marker => {
-                draw_box(&mut ctx, ox, oy, 0.12, 0.0, h * 0.5, lerp3(POST, HAZE, fog), distance);
-                draw_box(
-                    &mut ctx,
-                    ox,
-                    oy,
-                    w,
-                    h * 0.5,
-                    h,
-                    lerp3([0.95, 0.95, 0.95], HAZE, fog),
-                    distance,
-                );
+                draw_box(&mut ctx, ox, oy, 0.12, 0.0, h * 0.5, shade(POST, fog), distance);
+                draw_box(&mut ctx, ox, oy, w, h * 0.5, h, shade([0.95, 0.95, 0.95], fog), distance);
                 draw_box(
                     &mut ctx,
                     ox,
@@ -236,7 +244,7 @@ pub(super) fn draw_objects(
                     w,
                     h * 0.68,
                     h * 0.82,
-                    lerp3([0.1, 0.1, 0.1], HAZE, fog),
+                    shade([0.1, 0.1, 0.1], fog),
                     distance,
                 );
             }
@@ -304,14 +312,18 @@ pub(super) fn hood_full_row(spec: &CameraSpec, cols: std::ops::Range<usize>) -> 
 }
 
 /// The car's hood along the bottom of the image, curved, seen from where the camera sits.
-pub(super) fn draw_hood(spec: &CameraSpec, band: &mut Band<'_>) {
+pub(super) fn draw_hood(spec: &CameraSpec, look: &Look, band: &mut Band<'_>) {
+    let light = look.lit_by_sun.then(|| look.ground_light(0.0));
     for u in band.cols.clone() {
         let (edge, x) = hood_edge(spec, u);
         for v in (edge.floor() as usize).min(HEIGHT)..HEIGHT {
             let cover = coverage(edge, f32::MAX, v as f32, v as f32 + 1.0);
             let shade = 1.0 - 0.25 * ((v as f32 - edge) / 20.0).clamp(0.0, 1.0)
                 + 0.15 * (1.0 - x.abs()).max(0.0);
-            let color = [HOOD[0] * shade, HOOD[1] * shade, HOOD[2] * shade];
+            let mut color = [HOOD[0] * shade, HOOD[1] * shade, HOOD[2] * shade];
+            if let Some(light) = light {
+                color = lit(color, light);
+            }
             let px = band.px(v, u);
             *px = lerp3(*px, color, cover);
         }

@@ -18,7 +18,7 @@ pub const FIELD_BAND_M: f64 = 48.0;
 const CELL_M: f64 = 2.0;
 
 /// The `(s, d)` grid of one track.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct TrackField {
     origin: [f64; 2],
     width: usize,

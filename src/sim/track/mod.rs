@@ -25,6 +25,8 @@ use profile::build_profile;
 pub use profile::{Profile, SideProfile};
 use spec::{SideRangeSpec, SideSpec, TrackSpec};
 
+use crate::sim::world::{World, WorldError};
+
 /// Metres in a mile.
 pub const METERS_PER_MILE: f64 = 1609.344;
 
@@ -75,7 +77,7 @@ pub enum TrackError {
 }
 
 /// A resolved track, ready to drive and render.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Track {
     /// Short name.
     pub name: String,
@@ -99,6 +101,8 @@ pub struct Track {
     pub water: Vec<(SideSign, LapRange)>,
     /// Roadside objects.
     pub objects: Vec<SceneryObject>,
+    /// How the cameras see it: light, weather, wear, the camera's faults.
+    pub world: World,
     /// Walls, curbs and water per metre of lap, for O(1) lookups.
     profile: Vec<Profile>,
     /// The turns, in numbering order.
@@ -337,6 +341,15 @@ impl Track {
                 .map(|(side, range)| Curb { side, range }),
         );
         let water = sided(&spec.scenery.water, "scenery.water")?;
+        let world = match &spec.world {
+            None => World::default(),
+            Some(world) => world.resolve(origin).map_err(|e| match e {
+                WorldError::OutOfRange { field, value, range, .. } => {
+                    invalid(&format!("world.{field}"), format!("is {value}; it must be {range}"))
+                }
+                other => TrackError::Parse { path: origin.to_owned(), message: other.to_string() },
+            })?,
+        };
         let mut track = Self {
             name: spec.name.clone(),
             description: spec.description.clone(),
@@ -349,6 +362,7 @@ impl Track {
             curb_width: spec.curbs.width_m,
             water,
             objects: Vec::new(),
+            world,
             profile: Vec::new(),
             turns: Vec::new(),
             field: OnceLock::new(),
@@ -362,6 +376,20 @@ impl Track {
         track.profile = build_profile(track.length(), &track.walls, &track.curbs, &track.water);
         track.objects = scenery::place(&track, &spec.scenery);
         Ok(track)
+    }
+
+    /// The same track seen in another world.
+    pub fn in_world(&self, world: World) -> Arc<Self> {
+        Arc::new(Self { world, ..self.clone() })
+    }
+
+    /// A built-in name or track file, in `world` when one is given (else the track's own).
+    pub fn resolve_in(name_or_path: &str, world: Option<&World>) -> Result<Arc<Self>, TrackError> {
+        let track = Self::resolve(name_or_path)?;
+        Ok(match world {
+            Some(w) if *w != track.world => track.in_world(w.clone()),
+            _ => track,
+        })
     }
 
     /// Lap length in metres.

@@ -35,6 +35,9 @@
 //! billboards_per_km = 3
 //! markers_every_m = 100   # distance boards beside the road
 //! water = [{ side = "left", from_m = 300, to_m = 700 }]  # a lake beyond the run-off
+//!
+//! [world]                 # how the cameras see it (see `crate::sim::world`); omitted: clean
+//! preset = "realistic"
 //! ```
 
 use serde::Deserialize;
@@ -70,6 +73,9 @@ pub struct TrackSpec {
     /// Roadside objects and surroundings.
     #[serde(default)]
     pub scenery: ScenerySpec,
+    /// Light, weather, wear and the camera's faults (`crate::sim::world`); omitted: `clean`.
+    #[serde(default)]
+    pub world: Option<crate::sim::world::WorldSpec>,
 }
 
 /// Where the start/finish line is and which way the cars go.
