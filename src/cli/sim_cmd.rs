@@ -58,13 +58,8 @@ pub(super) fn track_in(
     seed: Option<u64>,
 ) -> anyhow::Result<Arc<Track>> {
     let world = world.map(World::choose).transpose()?;
-    let track = Track::resolve_in(track, world.as_ref())?;
-    let mut seeded = track.world.clone();
-    if seed.is_some() {
-        seeded.seed = seed;
-    }
-    let seeded = seeded.seeded(crate::recording::clock::session_seed);
-    Ok(if seeded == track.world { track } else { track.in_world(seeded) })
+    let chosen = crate::recording::clock::session_seed;
+    Ok(Track::resolve_for_session(track, world.as_ref(), seed, chosen)?)
 }
 
 pub(super) fn render(args: &RenderArgs) -> anyhow::Result<()> {

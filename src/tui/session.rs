@@ -74,9 +74,8 @@ pub struct DriveOptions {
 impl DriveOptions {
     /// The track, in the world asked for, seeded for the session it may record.
     pub fn track_in_world(&self) -> Result<std::sync::Arc<Track>, crate::sim::track::TrackError> {
-        let track = Track::resolve_in(&self.track, self.world.as_ref())?;
-        let seeded = track.world.clone().seeded(crate::recording::clock::session_seed);
-        Ok(if seeded == track.world { track } else { track.in_world(seeded) })
+        let chosen = crate::recording::clock::session_seed;
+        Track::resolve_for_session(&self.track, self.world.as_ref(), None, chosen)
     }
 
     /// The built-in simulator on `track`, recording into `workspace`, with the command line's

@@ -76,6 +76,19 @@ struct Drop {
 
 impl Sensor {
     pub(super) fn new(look: &Look, view: &View, spec: &CameraSpec, moment: Moment) -> Self {
+        if look.plain {
+            // The plain look develops nothing: no per-frame work on its hot path.
+            return Self {
+                active: false,
+                gain: [1.0; 3],
+                vignette: 0.0,
+                column_r2: [0.0; WIDTH],
+                noise: 0.0,
+                noise_seed: 0,
+                glare: None,
+                drops: Vec::new(),
+            };
+        }
         let w = &look.world;
         let t = moment.t_s;
         let mut phases = SplitMix64::new(look.layout_seed ^ spec.pitch_deg.to_bits());
@@ -101,7 +114,7 @@ impl Sensor {
         };
         let glare = glare(look, view);
         Self {
-            active: !look.plain,
+            active: true,
             gain,
             vignette: w.vignette as f32,
             column_r2: std::array::from_fn(|u| {

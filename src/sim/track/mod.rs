@@ -392,6 +392,23 @@ impl Track {
         })
     }
 
+    /// [`Self::resolve_in`] for a session: `seed` (when given) seeds the world, and a
+    /// randomised world still without one takes `chosen()` (the session records it).
+    pub fn resolve_for_session(
+        name_or_path: &str,
+        world: Option<&World>,
+        seed: Option<u64>,
+        chosen: impl FnOnce() -> u64,
+    ) -> Result<Arc<Self>, TrackError> {
+        let track = Self::resolve_in(name_or_path, world)?;
+        let mut seeded = track.world.clone();
+        if seed.is_some() {
+            seeded.seed = seed;
+        }
+        let seeded = seeded.seeded(chosen);
+        Ok(if seeded == track.world { track } else { track.in_world(seeded) })
+    }
+
     /// Lap length in metres.
     pub fn length(&self) -> f64 {
         self.line.length

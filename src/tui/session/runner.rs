@@ -14,7 +14,7 @@ use ratatui::backend::Backend;
 use super::Inputs;
 use super::trace::{Drawn, KeyWait, TickSeen, Trace};
 use super::workspace_reader::{ReadRequest, WorkspaceReader};
-use crate::link::{LinkCommand, LinkEvent, SimLink};
+use crate::link::{LinkCommand, SimLink};
 use crate::recording::{Recorder, SessionInfo};
 use crate::tui::app::App;
 use crate::tui::command::Command;
@@ -187,11 +187,6 @@ impl Loop {
         if let Some(trace) = &mut self.trace {
             let now = dequeued;
             match &stamped.event {
-                Event::Link(LinkEvent::Frame(f)) => {
-                    if let Some(latency) = f.input_latency_s {
-                        trace.key_to_sim.push((stamped.t, latency));
-                    }
-                }
                 Event::Tick if trace.every_event => trace.ticks.push(TickSeen {
                     t: stamped.t,
                     lag_s: now - stamped.t,

@@ -1,10 +1,10 @@
 //! What the loop records when asked to, for tests and benchmarks: keys, review draws, each
-//! tick's lag, each redraw's time, each frame's key-to-simulator latency, and the frames the
+//! tick's lag, each redraw's time, where each driving key's time went, and the frames the
 //! recorder could not take.
 
 /// What the loop did, for tests and benchmarks: when keys arrived, what each review draw
-/// showed, how late each tick was handled, how long each redraw took, the key-to-simulator
-/// latency each frame reported, and the frames the recorder could not take.
+/// showed, how late each tick was handled, how long each redraw took, where each driving
+/// key's time went, and the frames the recorder could not take.
 #[derive(Debug, Clone)]
 pub struct Trace {
     /// Record keys, review draws and ticks too (a long run leaves them out: ticks come 100 a
@@ -18,8 +18,6 @@ pub struct Trace {
     pub ticks: Vec<TickSeen>,
     /// Every redraw: when it finished and how long it took, seconds.
     pub redraws: Vec<(f64, f64)>,
-    /// Every frame that reported a key-to-simulator latency: its stamp and the latency, seconds.
-    pub key_to_sim: Vec<(f64, f64)>,
     /// Frames the recorder was too far behind to take.
     pub frames_not_recorded: u64,
     /// Every key whose command carried its input time to the simulator: where its time in the
@@ -57,11 +55,7 @@ impl Trace {
     /// Timings only, with room for `seconds` of them: what a long run records.
     pub fn timings_for(seconds: f64) -> Self {
         let draws = (seconds.max(0.0) * 31.0) as usize;
-        Self {
-            redraws: Vec::with_capacity(draws),
-            key_to_sim: Vec::with_capacity(draws / 3),
-            ..Self::with_events(false)
-        }
+        Self { redraws: Vec::with_capacity(draws), ..Self::with_events(false) }
     }
 
     fn with_events(every_event: bool) -> Self {
@@ -71,7 +65,6 @@ impl Trace {
             draws: Vec::new(),
             ticks: Vec::new(),
             redraws: Vec::new(),
-            key_to_sim: Vec::new(),
             frames_not_recorded: 0,
             key_waits: Vec::new(),
         }
