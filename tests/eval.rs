@@ -55,6 +55,7 @@ fn report(model: &str, mph: f64, pass: bool, alt: f64) -> EvalReport {
     EvalReport {
         model: model.into(),
         track: "speedway".into(),
+        world: None,
         laps_requested: 5,
         set_speed_mph: Some(mph),
         speed_cap_mph: mph,

@@ -59,6 +59,7 @@ fn evaluated(model: &str, mph: f64, pass: bool, alt_s: f64) -> EvalReport {
     EvalReport {
         model: model.into(),
         track: "lake".into(),
+        world: None,
         laps_requested: 5,
         set_speed_mph: Some(mph),
         speed_cap_mph: mph,

@@ -125,6 +125,7 @@ fn practice_needs_the_built_in_simulator() {
         side_cameras: false,
         lap_length_m: None,
         map: None,
+        world: None,
     };
     app.update(0.0, Event::Link(LinkEvent::Ready(unity)));
     load_model(&mut app, 0.1);

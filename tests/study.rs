@@ -119,6 +119,7 @@ fn eval(mph: f64, pass: bool, alt_s: f64, edges: u32) -> EvalReport {
     EvalReport {
         model: "m.safetensors".into(),
         track: "lake".into(),
+        world: None,
         laps_requested: 5,
         set_speed_mph: Some(mph),
         speed_cap_mph: mph,

@@ -52,6 +52,7 @@ fn previous_eval() -> EvalReport {
     EvalReport {
         model: "recordings/models/lap3.safetensors".into(),
         track: "speedway".into(),
+        world: None,
         laps_requested: 5,
         set_speed_mph: Some(30.0),
         speed_cap_mph: 30.0,

@@ -181,6 +181,9 @@ const GOLDEN: &[(&str, &str, &str, f64)] = &[
     ("rain", "speedway", "rain = 0.8\n", 300.0),
     ("surface-wear", "speedway", "surface_wear = 1\n", 520.0),
     ("line-wear", "lake", "line_wear = 0.8\n", 1400.0),
+    ("verge", "lake", "verge_variety = 1\n", 1400.0),
+    ("kerb-wear", "technical", "surface_wear = 1\n", KERB_TURN_M),
+    ("motion", "speedway", "shutter_ms = 20\nsuspension_roll_deg = 3\n", 300.0),
     (
         "camera",
         "lake",
@@ -190,6 +193,9 @@ const GOLDEN: &[(&str, &str, &str, f64)] = &[
     ("realistic", "technical", "preset = \"realistic\"\n", 300.0),
     ("hard", "technical", "preset = \"hard\"\n", 300.0),
 ];
+
+/// Inside a turn of the technical track, with kerbs on both sides in view.
+const KERB_TURN_M: f64 = 1200.0;
 
 fn golden_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/world")
@@ -219,7 +225,7 @@ fn each_feature_matches_its_golden_image() {
     let mut failures = Vec::new();
     for (name, track, fields, at) in GOLDEN {
         let track = Track::builtin(track).unwrap().in_world(world(fields));
-        let moment = Moment { t_s: 12.5, speed_mps: 20.0, lap: 0 };
+        let moment = Moment { t_s: 12.5, speed_mps: 20.0, lap: 0, lateral_mps2: 3.0 };
         let image = half(&render_at(&track, *at, 0.5, CameraId::Center, moment));
         let path = golden_dir().join(format!("{name}.png"));
         let (w, h) = ((WIDTH / 2) as u32, (HEIGHT / 2) as u32);
@@ -312,4 +318,31 @@ fn a_recording_keeps_its_world_and_seed_in_session_toml() {
     let recorded: World = toml::Value::Table(world.clone()).try_into().unwrap();
     assert_eq!(recorded, World { seed: Some(5), ..World::preset(WorldPreset::Realistic) });
     let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn eval_drives_in_another_world_and_reports_which() {
+    let dir = std::env::temp_dir().join(format!("pitwall-world-eval-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("seeded.safetensors");
+    let m = model.to_str().unwrap();
+    let run =
+        |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_pitwall")).args(args).output().unwrap();
+    assert!(run(&["model", "init", "--seed", "1", "--out", m]).status.success());
+    let eval = ["eval", "--model", m, "--set-speed", "30", "--laps", "1", "--no-history"];
+    let report = |extra: &[&str]| -> serde_json::Value {
+        let done = run(&[&eval[..], extra, &["--json"]].concat());
+        // An untrained network fails the protocol, and says so after its report.
+        assert!(!done.status.success());
+        serde_json::from_slice(&done.stdout).expect("a JSON report")
+    };
+    let plain = report(&[]);
+    assert!(plain.get("world").is_none(), "the plain world is not recorded: {plain}");
+    let hard = report(&["--world", "hard", "--world-seed", "9"]);
+    assert_eq!(hard["world"]["preset"], "hard", "{hard}");
+    assert_eq!(hard["world"]["seed"], 9);
+    let text = run(&[&eval[..], &["--world", "realistic"]].concat());
+    let said = String::from_utf8_lossy(&text.stdout);
+    assert!(said.starts_with("world: realistic"), "{said}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

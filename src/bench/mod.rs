@@ -167,6 +167,10 @@ pub struct BenchReport {
     pub render_1cam_ms_p50_wear: Option<f64>,
     /// The same with the camera's faults (exposure, white balance, noise, vignette, bounce).
     pub render_1cam_ms_p50_camera: Option<f64>,
+    /// The same with the verge's variety (mowing stripes, dry patches, ruts).
+    pub render_1cam_ms_p50_verge: Option<f64>,
+    /// The same with the body's roll and motion blur at speed.
+    pub render_1cam_ms_p50_motion: Option<f64>,
     /// The same in the `realistic` world.
     pub render_1cam_ms_p50_realistic: Option<f64>,
     /// The same in the `hard` world.
@@ -225,6 +229,8 @@ impl BenchReport {
             ("render_1cam_ms_p50_rain", self.render_1cam_ms_p50_rain, "ms"),
             ("render_1cam_ms_p50_wear", self.render_1cam_ms_p50_wear, "ms"),
             ("render_1cam_ms_p50_camera", self.render_1cam_ms_p50_camera, "ms"),
+            ("render_1cam_ms_p50_verge", self.render_1cam_ms_p50_verge, "ms"),
+            ("render_1cam_ms_p50_motion", self.render_1cam_ms_p50_motion, "ms"),
             ("render_1cam_ms_p50_realistic", self.render_1cam_ms_p50_realistic, "ms"),
             ("render_1cam_ms_p50_hard", self.render_1cam_ms_p50_hard, "ms"),
             ("render_fps_3cam_realistic", self.render_fps_3cam_realistic, "frames/s"),

@@ -12,7 +12,7 @@ use crate::sim::track::Track;
 use crate::sim::world::{World, WorldPreset};
 
 /// The features one at a time, as world-file fields over the plain world.
-const FEATURES: [(&str, &str); 4] = [
+const FEATURES: [(&str, &str); 6] = [
     ("sun", "light = \"sun\"\nshadows = 1\nsun_elevation_deg = 30\n"),
     ("rain", "rain = 0.8\n"),
     ("wear", "surface_wear = 1\nline_wear = 0.7\n"),
@@ -21,6 +21,8 @@ const FEATURES: [(&str, &str); 4] = [
         "exposure_drift_stops = 0.5\nwhite_balance_drift = 0.1\nsensor_noise = 0.03\n\
          vignette = 0.6\nsuspension_pitch_deg = 0.8\ncamera_mismatch = 1\n",
     ),
+    ("verge", "verge_variety = 1\n"),
+    ("motion", "suspension_roll_deg = 3\nshutter_ms = 12\n"),
 ];
 
 /// Median milliseconds to render the center camera around the lap in `world`.
@@ -34,7 +36,8 @@ fn one_camera_ms(track: &Track, world: World, effort: Effort) -> f64 {
     let started = Instant::now();
     while started.elapsed().as_secs_f64() < effort.seconds(1.5) {
         let i = times.len();
-        let moment = Moment { t_s: i as f64 * 0.1, speed_mps: 30.0, lap: 0 };
+        // At speed in a steady turn (0.4 g), so the body rolls and the ground smears.
+        let moment = Moment { t_s: i as f64 * 0.1, speed_mps: 30.0, lap: 0, lateral_mps2: 4.0 };
         let t = Instant::now();
         let image =
             renderer.render_at(&track, poses[i % poses.len()], moment, CameraId::Center, false);
@@ -53,6 +56,8 @@ pub(super) fn run(track: &Track, effort: Effort, report: &mut BenchReport) {
             "sun" => &mut report.render_1cam_ms_p50_sun,
             "rain" => &mut report.render_1cam_ms_p50_rain,
             "wear" => &mut report.render_1cam_ms_p50_wear,
+            "verge" => &mut report.render_1cam_ms_p50_verge,
+            "motion" => &mut report.render_1cam_ms_p50_motion,
             _ => &mut report.render_1cam_ms_p50_camera,
         };
         *slot = measured(&format!("render_1cam_ms_p50_{name}"), ms);
@@ -70,7 +75,8 @@ pub(super) fn run(track: &Track, effort: Effort, report: &mut BenchReport) {
     let started = Instant::now();
     let mut frames = 0usize;
     while started.elapsed().as_secs_f64() < effort.seconds(3.0) {
-        let moment = Moment { t_s: frames as f64 * 0.1, speed_mps: 30.0, lap: 0 };
+        let moment =
+            Moment { t_s: frames as f64 * 0.1, speed_mps: 30.0, lap: 0, lateral_mps2: 4.0 };
         for id in CameraId::ALL {
             std::hint::black_box(renderer.render_at(
                 &track,

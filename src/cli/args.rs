@@ -212,6 +212,10 @@ pub struct RenderArgs {
     /// Render at this time, seconds (the camera's drifts follow it).
     #[arg(long, default_value_t = 0.0)]
     pub time: f64,
+    /// Render as driving at this speed along the track's line, mph (the suspension's motion,
+    /// the body's roll in turns and the motion blur follow it).
+    #[arg(long, default_value_t = 0.0)]
+    pub speed: f64,
     /// Distance along the centerline from the start/finish line, metres.
     #[arg(long, default_value_t = 0.0)]
     pub at: f64,

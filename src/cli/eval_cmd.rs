@@ -109,6 +109,9 @@ pub(super) fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         speed_cap_mph: args.max_speed.or(args.set_speed).unwrap_or(120.0),
     };
     let tty = std::io::stderr().is_terminal() && !args.json;
+    if !args.json && !config.track.world.is_plain() {
+        println!("world: {}", config.track.world.describe());
+    }
     let record = |r: &EvalReport| -> anyhow::Result<()> {
         if !args.no_history {
             history::record_eval(&args.workspace, r).with_context(|| {

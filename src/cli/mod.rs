@@ -81,7 +81,7 @@ pub enum Command {
     /// Train a model on sessions: steering first, then a throttle head on the frozen backbone.
     Train(TrainArgs),
     /// The method's experiment: record, train and sweep every condition of a study file (or a
-    /// preset: table3, table4, insight2), resumable, on every core or a Slurm cluster, and
+    /// preset: table3, table4, table4-realistic, insight2, dagger), resumable, on every core or a Slurm cluster, and
     /// report the tables beside the method's.
     Study(study_cmd::StudyArgs),
     /// Model files: inspect one, or write a new untrained one.

@@ -67,6 +67,9 @@ pub(super) fn render(args: &RenderArgs) -> anyhow::Result<()> {
     if !args.time.is_finite() || args.time < 0.0 {
         bail!("--time must be 0 seconds or more");
     }
+    if !args.speed.is_finite() || !(0.0..=200.0).contains(&args.speed) {
+        bail!("--speed must be between 0 and 200 mph");
+    }
     if !args.at.is_finite() || args.at < 0.0 {
         bail!("--at must be a distance in metres, 0 or more (the lap is {:.0} m)", track.length());
     }
@@ -76,7 +79,14 @@ pub(super) fn render(args: &RenderArgs) -> anyhow::Result<()> {
     let p = track.line.world(TrackPoint { s, d: args.offset });
     let pose = Pose { x: p[0], y: p[1], heading: track.line.heading_at(s) + args.yaw.to_radians() };
     let mut renderer = Renderer::new();
-    let moment = Moment { t_s: args.time, speed_mps: 0.0, lap: args.lap };
+    let speed_mps = args.speed * crate::sim::car::MPS_PER_MPH;
+    let moment = Moment {
+        t_s: args.time,
+        speed_mps,
+        lap: args.lap,
+        // Following the line: the sideways acceleration of its curve at this speed.
+        lateral_mps2: speed_mps * speed_mps * track.line.curvature_at(s),
+    };
     for id in CameraId::ALL {
         let image = renderer.render_at(&track, pose, moment, id, true);
         let rgb = &image.rgb;

@@ -34,7 +34,7 @@ pub struct StudySource {
     /// The study file (see tests/fixtures/tiny-study.toml); without it and --preset, the
     /// study already in --out.
     pub file: Option<PathBuf>,
-    /// A built-in study: table3, table4 or insight2.
+    /// A built-in study: table3, table4, table4-realistic, insight2 or dagger.
     #[arg(long, conflicts_with = "file")]
     pub preset: Option<String>,
     /// The study folder (created; an existing one resumes, redoing only what changed).

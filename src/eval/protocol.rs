@@ -99,6 +99,9 @@ pub struct EvalReport {
     pub model: String,
     /// The track.
     pub track: String,
+    /// The world evaluated in, when it is not the plain one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<crate::sim::world::World>,
     /// Laps asked for.
     pub laps_requested: u32,
     /// Set speed, mph, or `None` on the model's own throttle.
@@ -173,6 +176,7 @@ pub fn evaluate(path: &Path, config: &EvalConfig) -> anyhow::Result<EvalReport> 
     Ok(EvalReport {
         model: path.display().to_string(),
         track: config.track.name.clone(),
+        world: (!config.track.world.is_plain()).then(|| config.track.world.clone()),
         laps_requested: config.laps,
         set_speed_mph: (config.set_speed_mph.is_some() || !two_heads).then_some(set_speed),
         speed_cap_mph: config.speed_cap_mph,

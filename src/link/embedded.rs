@@ -68,6 +68,7 @@ impl EmbeddedLink {
                 side_cameras: true,
                 lap_length_m: Some(config.track.length()),
                 map: Some(std::sync::Arc::new(crate::sim::track::TrackMap::of(&config.track))),
+                world: (!config.track.world.is_plain()).then(|| config.track.world.clone()),
             }));
             SimThread::new(config, sink, pilot_tx).run(&rx);
         })?;

@@ -86,6 +86,8 @@ pub struct LinkInfo {
     pub lap_length_m: Option<f64>,
     /// The track's plan view, when the simulator knows the track.
     pub map: Option<std::sync::Arc<crate::sim::track::TrackMap>>,
+    /// The world its cameras see, when it is pitwall's own and not the plain one.
+    pub world: Option<crate::sim::world::World>,
 }
 
 impl LinkInfo {
@@ -100,6 +102,7 @@ impl LinkInfo {
             side_cameras: false,
             lap_length_m: None,
             map: None,
+            world: None,
         }
     }
 }

@@ -138,6 +138,14 @@ impl Car {
         st.speed = new_speed;
     }
 
+    /// The sideways acceleration the car turns with now, m/s², positive turning left: the
+    /// curvature its wheels ask for, as far as the tyres' grip allows.
+    pub fn lateral_accel(&self) -> f64 {
+        let v = self.state.speed;
+        let wanted = -self.state.steer.tan() / self.params.wheelbase_m * v * v;
+        wanted.clamp(-self.params.grip_mps2, self.params.grip_mps2)
+    }
+
     /// Puts the car at rest at a pose (after a collision).
     pub fn reset_to(&mut self, x: f64, y: f64, heading: f64) {
         self.state = CarState { x, y, heading, ..CarState::default() };

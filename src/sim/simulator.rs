@@ -270,6 +270,7 @@ impl Simulator {
             t_s: self.time(),
             speed_mps: self.car.state.speed,
             lap: self.race.laps().len() as u32,
+            lateral_mps2: self.car.lateral_accel(),
         }
     }
 

@@ -52,9 +52,10 @@ pub use super::sections::{
 };
 
 /// The built-in presets, by name, with their TOML.
-pub const PRESETS: [(&str, &str); 4] = [
+pub const PRESETS: [(&str, &str); 5] = [
     ("table3", include_str!("../../studies/table3.toml")),
     ("table4", include_str!("../../studies/table4.toml")),
+    ("table4-realistic", include_str!("../../studies/table4-realistic.toml")),
     ("insight2", include_str!("../../studies/insight2.toml")),
     ("dagger", include_str!("../../studies/dagger.toml")),
 ];
@@ -89,7 +90,7 @@ pub enum SpecError {
         problem: String,
     },
     /// No preset of that name.
-    #[error("no study preset `{0}` (presets: table3, table4, insight2, dagger)")]
+    #[error("no study preset `{0}` (presets: table3, table4, table4-realistic, insight2, dagger)")]
     UnknownPreset(String),
 }
 

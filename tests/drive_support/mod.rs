@@ -40,6 +40,7 @@ pub fn speedway_info(
         side_cameras: true,
         lap_length_m: Some(lap_length_m),
         map,
+        world: None,
     }
 }
 

@@ -14,6 +14,9 @@ const WATER: [f32; 3] = [0.20, 0.38, 0.55];
 const PAINT: [f32; 3] = [0.92, 0.92, 0.90];
 const CURB_RED: [f32; 3] = [0.78, 0.12, 0.10];
 const CURB_WHITE: [f32; 3] = [0.90, 0.90, 0.88];
+/// A kerb with its paint worn off, and grass worn down to dry earth.
+const CURB_BARE: [f32; 3] = [0.52, 0.50, 0.48];
+const BARE_EARTH: [f32; 3] = [0.46, 0.40, 0.28];
 
 /// Edge line width (painted inside the road edge).
 const EDGE_LINE_M: f32 = 0.20;
@@ -236,7 +239,7 @@ fn shade_ground(
     let runoff_edge = hw + track.runoff as f32;
     // Fast path: plain grass between the curbs and the end of the run-off.
     if (d0 > hw + cw && d1 < runoff_edge) || (d1 < -hw - cw && d0 > -runoff_edge) {
-        return grass(shade, at);
+        return grass(shade, at, ground);
     }
 
     let base = quad[0].s;
@@ -260,7 +263,7 @@ fn shade_ground(
     let side = if d_mid >= 0.0 { 1.0 } else { -1.0 };
     let profile = track.profile_at(f64::from(s_mid));
 
-    let mut color = grass(shade, at);
+    let mut color = grass(shade, at, ground);
     // Beyond the run-off: rough ground, or the lake.
     let beyond = if side > 0.0 {
         coverage(runoff_edge, f32::MAX, d0, d1)
@@ -297,7 +300,10 @@ fn shade_ground(
             };
             if cov > 0.0 {
                 let red = periodic_coverage(CURB_PERIOD_M, CURB_PERIOD_M * 0.5, s0, s1);
-                color = lerp3(color, lerp3(CURB_WHITE, CURB_RED, red), cov);
+                let paint = lerp3(CURB_WHITE, CURB_RED, red);
+                let kerb = worn(CURB_BARE, paint, ground.paint);
+                let kerb = [kerb[0] + ground.tone, kerb[1] + ground.tone, kerb[2] + ground.tone];
+                color = lerp3(color, kerb, cov);
             }
         }
     }
@@ -375,7 +381,16 @@ fn car_shadow_at(view: &View, look: &Look, x: f32, y: f32) -> f32 {
     blocked
 }
 
+/// Grass, as varied as the ground map says: its tone, and how much of its green is left.
 #[inline]
-fn grass(shade: &RowShade<'_>, at: TexAt) -> [f32; 3] {
-    lerp3(GRASS, ROUGH, 0.5 + 0.5 * shade.grass.sample_at(at.grass))
+fn grass(shade: &RowShade<'_>, at: TexAt, ground: &GroundSample) -> [f32; 3] {
+    let lawn = lerp3(GRASS, ROUGH, 0.5 + 0.5 * shade.grass.sample_at(at.grass));
+    let c = worn(BARE_EARTH, lawn, ground.paint);
+    [c[0] + ground.tone, c[1] + ground.tone, c[2] + ground.tone]
+}
+
+/// A surface's colour with `left` of it (0 to 1) left over `bare`; exactly `fresh` when all is.
+#[inline]
+fn worn(bare: [f32; 3], fresh: [f32; 3], left: f32) -> [f32; 3] {
+    if left >= 1.0 { fresh } else { lerp3(bare, fresh, left) }
 }

@@ -3,8 +3,9 @@
 //! pre-averaged cells and neither shadow edges nor worn paint shimmer as the car moves.
 //!
 //! Each cell holds four bytes: the share of the sun that objects and walls block there, the
-//! asphalt's tone (patches, cracks, tyre marks, the rubbered wheel tracks), how much of the
-//! line paint is left, and how deep a puddle stands. A bake takes tens of milliseconds; the
+//! surface's tone (on the asphalt patches, cracks, tyre marks and the rubbered wheel tracks;
+//! rubber on the kerbs; mowing stripes on the grass), how much of its own colour is left (line
+//! paint, kerb paint, green grass), and how deep a puddle stands. A bake takes tens of milliseconds; the
 //! maps are shared between renderers through a cache of the ones alive.
 
 use std::sync::{Arc, Mutex, Weak};
@@ -20,7 +21,7 @@ const D_CELL_M: f32 = 0.25;
 /// The map reaches this far beyond the run-off.
 const MARGIN_M: f32 = 2.0;
 
-/// One ground sample: blocked sun, asphalt tone, paint left, puddle depth.
+/// One ground sample: blocked sun, surface tone, colour left, puddle depth.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct GroundSample {
     pub shadow: f32,

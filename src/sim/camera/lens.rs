@@ -17,6 +17,8 @@ pub struct Moment {
     pub speed_mps: f64,
     /// Laps completed (a world randomised per lap draws its look from it).
     pub lap: u32,
+    /// The car's sideways acceleration, m/s², positive turning left (the body rolls with it).
+    pub lateral_mps2: f64,
 }
 
 /// `id`'s camera as this rig mounts it: up to 2 % of focal length, 3 cm of height and half a

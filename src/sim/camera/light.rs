@@ -52,7 +52,7 @@ pub(super) struct Look {
     pub sun: [f32; 3],
     /// Colour of the sun's glow in the sky (zero when there is none).
     pub glow: [f32; 3],
-    /// The road's wear, shadows and puddles (none in the plain look).
+    /// The road's and the verge's wear, shadows and puddles (none in the plain look).
     pub ground: Option<Arc<GroundMap>>,
 }
 
@@ -119,6 +119,7 @@ impl Look {
         let on_the_ground = (w.light == LightModel::Sun && w.shadows > 0.0)
             || w.surface_wear > 0.0
             || w.line_wear > 0.0
+            || w.verge_variety > 0.0
             || w.rain > 0.0;
         if on_the_ground {
             out.ground = Some(GroundMap::for_look(track, look));

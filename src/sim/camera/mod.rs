@@ -25,10 +25,12 @@ mod ground;
 mod ground_map;
 mod lens;
 mod light;
+mod motion;
 mod scene;
 mod shadows;
 mod sky;
 mod texture;
+mod verge;
 mod view;
 mod wear;
 
@@ -120,6 +122,8 @@ pub struct Renderer {
     strips: [Strip; STRIPS],
     /// The look last painted, and what it was painted for (track and look).
     look: Option<(u64, Arc<Look>)>,
+    /// A copy of the painted frame that its motion resamples.
+    unmoved: Vec<u8>,
 }
 
 /// Vertical strips an image is painted in.
@@ -215,6 +219,7 @@ impl Renderer {
             },
             strips: Default::default(),
             look: None,
+            unmoved: Vec::new(),
         }
     }
 
@@ -258,6 +263,7 @@ impl Renderer {
         let spec = lens::bounced(spec, &look, moment);
         let view = View::new(pose, &spec);
         let sensor = lens::Sensor::new(&look, &view, &spec, moment);
+        let motion = motion::Motion::new(&look, &view, &spec, moment);
         let _ = track.field();
         let visible = scene::visible_objects(track, &view);
         // Vertical strips, taken from a shared queue by this thread and one scoped helper.
@@ -292,13 +298,16 @@ impl Renderer {
         // One core (`--threads 1`, or a sweep's share) renders on this thread alone.
         if crate::threads::cores() < 2 {
             work();
-            return;
+        } else {
+            // The helper is a thread of rayon's pool, started once, not one per frame.
+            rayon::in_place_scope(|scope| {
+                scope.spawn(|_| work());
+                work();
+            });
         }
-        // The helper is a thread of rayon's pool, started once, not one per frame.
-        rayon::in_place_scope(|scope| {
-            scope.spawn(|_| work());
-            work();
-        });
+        if let Some(motion) = motion {
+            motion.apply(rgb, &mut self.unmoved);
+        }
     }
 
     /// Renders one camera, optionally JPEG-encoding it, at the start of the first lap.

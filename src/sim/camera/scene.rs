@@ -300,7 +300,7 @@ struct BoxCtx<'v, 'w, 'b> {
 
 /// Where the hood's top edge crosses column `u` (an image row, fractional): a curve, shifted
 /// for the side cameras.
-fn hood_edge(spec: &CameraSpec, u: usize) -> (f32, f32) {
+pub(super) fn hood_edge(spec: &CameraSpec, u: usize) -> (f32, f32) {
     let shift = (spec.right_m * 60.0) as f32;
     let x = (u as f32 + 0.5 - WIDTH as f32 / 2.0 + shift) / (WIDTH as f32 / 2.0);
     (141.0 + 9.0 * x * x, x)

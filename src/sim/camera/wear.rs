@@ -1,7 +1,9 @@
 //! The road's wear, procedural and seeded: the rubbered wheel tracks of each lane, repair
 //! patches and long repaired strips, cracks, skid marks before the turns, faded and broken line
-//! paint, and puddles where the rain collects at the edges. Baked into the ground map.
+//! paint, and puddles where the rain collects at the edges; and, from [`Verge`], the kerbs and
+//! grass beside it. Baked into the ground map.
 
+use super::verge::Verge;
 use crate::sim::rng::SplitMix64;
 use crate::sim::track::Track;
 use crate::sim::world::WorldLook;
@@ -45,6 +47,8 @@ pub(super) struct Marks {
     half_width: f32,
     lane_centres: Vec<f32>,
     lines: Vec<f32>,
+    lap: f32,
+    verge: Verge,
 }
 
 /// Marks are filed in stretches this long.
@@ -124,6 +128,8 @@ impl Marks {
                 .chain((1..lanes).map(|k| hw - lane_w * k as f32))
                 .chain(std::iter::once(-hw + 0.1))
                 .collect(),
+            lap,
+            verge: Verge::new(track, look),
         }
     }
 
@@ -131,7 +137,8 @@ impl Marks {
     pub(super) fn at(&self, _track: &Track, s: f32, d: f32) -> Surface {
         let mut out = Surface { tone: 0.0, paint: 1.0, puddle: 0.0 };
         let hw = self.half_width;
-        if d.abs() > hw + 0.05 {
+        if d.abs() > hw {
+            (out.tone, out.paint) = self.verge.at(self.lap, s, d, d.abs() - hw);
             return out;
         }
         let stretches = self.patches.len();

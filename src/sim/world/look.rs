@@ -56,7 +56,15 @@ pub(super) fn draw(world: &World, lap: u32) -> WorldLook {
             drawn.sun_azimuth_deg = rng.range(0.0, 360.0);
             let q = f64::from(world.jpeg_quality);
             drawn.jpeg_quality = rng.range(q - 15.0, q + 10.0).round().clamp(20.0, 95.0) as u8;
-            rng.next_u64()
+            let layout = rng.next_u64();
+            // These draw from a stream of their own, so that a field added here never changes
+            // what the fields above draw from a seed, and a recorded seed keeps its look.
+            let mut more = SplitMix64::new(layout ^ 0x5EC0_4D57_BEA4_0001);
+            let mut around = |v: f64, lo: f64, hi: f64| (v * more.range(0.5, 1.5)).clamp(lo, hi);
+            drawn.suspension_roll_deg = around(world.suspension_roll_deg, 0.0, 6.0);
+            drawn.shutter_ms = around(world.shutter_ms, 0.0, 40.0);
+            drawn.verge_variety = around(world.verge_variety, 0.0, 1.0);
+            layout
         }
     };
     drawn.seed = Some(layout_seed);

@@ -97,6 +97,9 @@ pub struct World {
     pub surface_wear: f64,
     /// Faded, broken and missing paint on the lane and edge lines, 0 (fresh) to 1.
     pub line_wear: f64,
+    /// How varied the verge is: mowing stripes, dry and bare patches, tyre tracks across the
+    /// grass, 0 (a uniform lawn) to 1.
+    pub verge_variety: f64,
     /// Slow drift of the exposure, stops (amplitude).
     pub exposure_drift_stops: f64,
     /// Slow drift of the white balance, as a fraction of each channel's gain (amplitude).
@@ -107,6 +110,12 @@ pub struct World {
     pub vignette: f64,
     /// Pitch of the camera from the suspension, degrees (amplitude, at speed).
     pub suspension_pitch_deg: f64,
+    /// Roll of the body, and the camera with it, per g of cornering, degrees (and a quarter of
+    /// it from the road at speed).
+    pub suspension_roll_deg: f64,
+    /// How long the shutter stays open, milliseconds: the picture smears along the way the
+    /// ground flows past at speed (0: no motion blur).
+    pub shutter_ms: f64,
     /// How different the three cameras are (focal length, mounting angles), 0 (identical) to 1.
     pub camera_mismatch: f64,
     /// JPEG quality of the delivered frames, 20 to 95.
@@ -138,11 +147,14 @@ impl World {
             rain: 0.0,
             surface_wear: 0.0,
             line_wear: 0.0,
+            verge_variety: 0.0,
             exposure_drift_stops: 0.0,
             white_balance_drift: 0.0,
             sensor_noise: 0.0,
             vignette: 0.0,
             suspension_pitch_deg: 0.0,
+            suspension_roll_deg: 0.0,
+            shutter_ms: 0.0,
             camera_mismatch: 0.0,
             jpeg_quality: crate::sim::camera::JPEG_QUALITY,
             randomise: Randomise::Off,
@@ -159,11 +171,14 @@ impl World {
                 visibility_m: 900.0,
                 surface_wear: 0.5,
                 line_wear: 0.3,
+                verge_variety: 0.5,
                 exposure_drift_stops: 0.25,
                 white_balance_drift: 0.04,
                 sensor_noise: 0.012,
                 vignette: 0.25,
                 suspension_pitch_deg: 0.35,
+                suspension_roll_deg: 1.5,
+                shutter_ms: 4.0,
                 camera_mismatch: 0.5,
                 jpeg_quality: 60,
                 ..clean
@@ -178,11 +193,14 @@ impl World {
                 rain: 0.6,
                 surface_wear: 0.9,
                 line_wear: 0.7,
+                verge_variety: 0.9,
                 exposure_drift_stops: 0.5,
                 white_balance_drift: 0.08,
                 sensor_noise: 0.03,
                 vignette: 0.45,
                 suspension_pitch_deg: 0.8,
+                suspension_roll_deg: 3.0,
+                shutter_ms: 12.0,
                 camera_mismatch: 1.0,
                 jpeg_quality: 45,
                 ..clean
@@ -238,6 +256,9 @@ impl World {
             self.vignette,
             self.suspension_pitch_deg,
             self.camera_mismatch,
+            self.suspension_roll_deg,
+            self.shutter_ms,
+            self.verge_variety,
         ] {
             mix(v.to_bits());
         }

@@ -13,11 +13,14 @@
 //! rain = 0.0
 //! surface_wear = 0.6
 //! line_wear = 0.4
+//! verge_variety = 0.5       # mowing stripes, dry and bare patches on the grass
 //! exposure_drift_stops = 0.3
 //! white_balance_drift = 0.05
 //! sensor_noise = 0.015
 //! vignette = 0.3
 //! suspension_pitch_deg = 0.4
+//! suspension_roll_deg = 1.5 # body roll per g of cornering
+//! shutter_ms = 4            # motion blur at speed; 0 is none
 //! camera_mismatch = 0.5
 //! jpeg_quality = 60
 //! randomise = "lap"         # off | session | lap
@@ -45,11 +48,14 @@ pub struct WorldSpec {
     pub rain: Option<f64>,
     pub surface_wear: Option<f64>,
     pub line_wear: Option<f64>,
+    pub verge_variety: Option<f64>,
     pub exposure_drift_stops: Option<f64>,
     pub white_balance_drift: Option<f64>,
     pub sensor_noise: Option<f64>,
     pub vignette: Option<f64>,
     pub suspension_pitch_deg: Option<f64>,
+    pub suspension_roll_deg: Option<f64>,
+    pub shutter_ms: Option<f64>,
     pub camera_mismatch: Option<f64>,
     pub jpeg_quality: Option<u8>,
     pub randomise: Option<Randomise>,
@@ -123,6 +129,7 @@ impl WorldSpec {
             rain: unit("rain", self.rain, base.rain)?,
             surface_wear: unit("surface_wear", self.surface_wear, base.surface_wear)?,
             line_wear: unit("line_wear", self.line_wear, base.line_wear)?,
+            verge_variety: unit("verge_variety", self.verge_variety, base.verge_variety)?,
             exposure_drift_stops: check(
                 origin,
                 "exposure_drift_stops",
@@ -155,6 +162,22 @@ impl WorldSpec {
                 0.0,
                 3.0,
                 "between 0 and 3 degrees",
+            )?,
+            suspension_roll_deg: check(
+                origin,
+                "suspension_roll_deg",
+                self.suspension_roll_deg.unwrap_or(base.suspension_roll_deg),
+                0.0,
+                6.0,
+                "between 0 and 6 degrees",
+            )?,
+            shutter_ms: check(
+                origin,
+                "shutter_ms",
+                self.shutter_ms.unwrap_or(base.shutter_ms),
+                0.0,
+                40.0,
+                "between 0 and 40 milliseconds",
             )?,
             camera_mismatch: unit("camera_mismatch", self.camera_mismatch, base.camera_mismatch)?,
             jpeg_quality: {

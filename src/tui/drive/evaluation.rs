@@ -150,6 +150,7 @@ impl App {
                 .as_ref()
                 .map(|l| l.map.as_ref().map_or_else(|| l.name.clone(), |m| m.name.clone()))
                 .unwrap_or_default(),
+            world: self.link.as_ref().and_then(|l| l.world.clone()),
             laps_requested: LAPS,
             set_speed_mph: steering_only.then_some(self.set_speed_mph),
             speed_cap_mph: self.speed_cap_mph,
