@@ -16,7 +16,7 @@ use super::view::View;
 use super::{CameraSpec, HEIGHT, WIDTH};
 
 /// At most this many samples along one pixel's smear.
-const MAX_SAMPLES: usize = 16;
+const MAX_SAMPLES: usize = 8;
 /// Rolls smaller than this (radians) move no corner by a tenth of a pixel: not worth a pass.
 const MIN_ROLL_RAD: f32 = 5e-4;
 
