@@ -35,6 +35,8 @@ pub(super) struct Motion {
     blurred: bool,
     /// Per column: the row where the hood's top edge crosses it.
     hood: [f32; WIDTH],
+    /// Per column: the lowest sample row that stays clear of the hood (two rows above it).
+    lowest: [f32; WIDTH],
 }
 
 impl Motion {
@@ -63,6 +65,7 @@ impl Motion {
             return None;
         }
         let (sin, cos) = roll.sin_cos();
+        let hood: [f32; WIDTH] = std::array::from_fn(|u| hood_edge(spec, u).0);
         Some(Self {
             sin,
             cos,
@@ -70,14 +73,18 @@ impl Motion {
             focus,
             flow,
             blurred,
-            hood: std::array::from_fn(|u| hood_edge(spec, u).0),
+            hood,
+            lowest: hood.map(|edge| (edge - 2.0).max(0.0)),
         })
     }
 
     /// Moves the frame `rgb` (RGB8), using `source` as scratch.
-    pub(super) fn apply(&self, rgb: &mut [u8], source: &mut Vec<u8>) {
+    pub(super) fn apply(&self, rgb: &mut [u8], source: &mut Vec<[f32; 3]>) {
+        // The painted frame in floats once, rather than each byte again at every sample.
         source.clear();
-        source.extend_from_slice(rgb);
+        source.extend(
+            rgb.chunks_exact(3).map(|c| [f32::from(c[0]), f32::from(c[1]), f32::from(c[2])]),
+        );
         let src = source.as_slice();
         let row = |(v, out): (usize, &mut [u8])| self.row(src, v, out);
         if crate::threads::cores() < 2 {
@@ -89,7 +96,7 @@ impl Motion {
     }
 
     /// Row `v` of the moved frame.
-    fn row(&self, src: &[u8], v: usize, out: &mut [u8]) {
+    fn row(&self, src: &[[f32; 3]], v: usize, out: &mut [u8]) {
         let (cx, cy) = (WIDTH as f32 / 2.0, HEIGHT as f32 / 2.0);
         let y = v as f32 + 0.5 - cy;
         for (u, px) in out.chunks_exact_mut(3).enumerate() {
@@ -130,18 +137,14 @@ impl Motion {
 
     /// The painted image at `(x, y)` (pixel centres at halves), bilinear, kept off the hood.
     #[inline]
-    fn sample(&self, src: &[u8], x: f32, y: f32) -> [f32; 3] {
+    fn sample(&self, src: &[[f32; 3]], x: f32, y: f32) -> [f32; 3] {
         let x = (x - 0.5).clamp(0.0, (WIDTH - 1) as f32);
-        let column = (x + 0.5) as usize;
-        let lowest = (self.hood[column.min(WIDTH - 1)] - 2.0).max(0.0);
-        let y = (y - 0.5).clamp(0.0, lowest);
+        let column = ((x + 0.5) as usize).min(WIDTH - 1);
+        let y = (y - 0.5).clamp(0.0, self.lowest[column]);
         let (x0, y0) = (x as usize, y as usize);
         let (x1, y1) = ((x0 + 1).min(WIDTH - 1), (y0 + 1).min(HEIGHT - 1));
         let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-        let at = |u: usize, v: usize| {
-            let i = (v * WIDTH + u) * 3;
-            [f32::from(src[i]), f32::from(src[i + 1]), f32::from(src[i + 2])]
-        };
+        let at = |u: usize, v: usize| src[v * WIDTH + u];
         let (a, b, c, e) = (at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1));
         std::array::from_fn(|k| {
             let top = a[k] + (b[k] - a[k]) * fx;
