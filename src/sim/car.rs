@@ -39,6 +39,14 @@ pub struct CarParams {
     pub rolling_n: f64,
 }
 
+impl CarParams {
+    /// The path curvature the wheels ask for at wheel angle `steer` (radians; right is
+    /// negative curvature), before the tyres' grip limits it.
+    pub fn curvature_of(&self, steer: f64) -> f64 {
+        -steer.tan() / self.wheelbase_m
+    }
+}
+
 impl Default for CarParams {
     fn default() -> Self {
         Self {
@@ -116,7 +124,7 @@ impl Car {
 
         // Friction circle: what the tyres spend on accelerating or braking is not there to turn.
         let lat_limit = (p.grip_mps2.powi(2) - tyre_long.powi(2)).max(0.0).sqrt();
-        let wanted_curvature = -st.steer.tan() / p.wheelbase_m;
+        let wanted_curvature = p.curvature_of(st.steer);
         let v_mid = v.max(0.1);
         let limit_curvature = lat_limit / (v_mid * v_mid);
         let curvature = wanted_curvature.clamp(-limit_curvature, limit_curvature);
@@ -142,7 +150,7 @@ impl Car {
     /// curvature its wheels ask for, as far as the tyres' grip allows.
     pub fn lateral_accel(&self) -> f64 {
         let v = self.state.speed;
-        let wanted = -self.state.steer.tan() / self.params.wheelbase_m * v * v;
+        let wanted = self.params.curvature_of(self.state.steer) * v * v;
         wanted.clamp(-self.params.grip_mps2, self.params.grip_mps2)
     }
 
