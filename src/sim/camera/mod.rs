@@ -123,7 +123,7 @@ pub struct Renderer {
     /// The look last painted, and what it was painted for (track and look).
     look: Option<(u64, Arc<Look>)>,
     /// A copy of the painted frame that its motion resamples.
-    unmoved: Vec<[f32; 3]>,
+    unmoved: Vec<motion::Texel>,
 }
 
 /// Vertical strips an image is painted in.

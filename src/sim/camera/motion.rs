@@ -20,6 +20,28 @@ const MAX_SAMPLES: usize = 8;
 /// Rolls smaller than this (radians) move no corner by a tenth of a pixel: not worth a pass.
 const MIN_ROLL_RAD: f32 = 5e-4;
 
+/// A painted pixel in floats, padded and aligned to four lanes so that a sample's arithmetic
+/// on its three channels is one vector operation (the fourth lane carries zeros through).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(16))]
+pub(super) struct Texel([f32; 4]);
+
+/// `STEPS[n][i]`: how far back along the smear sample `i` of `n` lies, `i / n`. A table, since a
+/// division per sample costs more than the rest of the sample's position.
+const STEPS: [[f32; MAX_SAMPLES]; MAX_SAMPLES + 1] = {
+    let mut steps = [[0.0; MAX_SAMPLES]; MAX_SAMPLES + 1];
+    let mut n = 1;
+    while n <= MAX_SAMPLES {
+        let mut i = 0;
+        while i < n {
+            steps[n][i] = i as f32 / n as f32;
+            i += 1;
+        }
+        n += 1;
+    }
+    steps
+};
+
 /// What the motion does to one frame.
 #[derive(Debug, Clone)]
 pub(super) struct Motion {
@@ -27,6 +49,9 @@ pub(super) struct Motion {
     sin: f32,
     cos: f32,
     rolled: bool,
+    /// Per column: its offset from the image's centre times `cos` and times `sin`, the column's
+    /// half of the turn.
+    turned: [[f32; 2]; WIDTH],
     /// The point the ground flows away from (where the car is heading, on the horizon).
     focus: [f32; 2],
     /// Per row: how far the ground there moves while the shutter is open, as a share of its
@@ -66,10 +91,15 @@ impl Motion {
         }
         let (sin, cos) = roll.sin_cos();
         let hood: [f32; WIDTH] = std::array::from_fn(|u| hood_edge(spec, u).0);
+        let turned = std::array::from_fn(|u| {
+            let x = u as f32 + 0.5 - WIDTH as f32 / 2.0;
+            [x * cos, x * sin]
+        });
         Some(Self {
             sin,
             cos,
             rolled,
+            turned,
             focus,
             flow,
             blurred,
@@ -79,11 +109,12 @@ impl Motion {
     }
 
     /// Moves the frame `rgb` (RGB8), using `source` as scratch.
-    pub(super) fn apply(&self, rgb: &mut [u8], source: &mut Vec<[f32; 3]>) {
+    pub(super) fn apply(&self, rgb: &mut [u8], source: &mut Vec<Texel>) {
         // The painted frame in floats once, rather than each byte again at every sample.
         source.clear();
         source.extend(
-            rgb.chunks_exact(3).map(|c| [f32::from(c[0]), f32::from(c[1]), f32::from(c[2])]),
+            rgb.chunks_exact(3)
+                .map(|c| Texel([f32::from(c[0]), f32::from(c[1]), f32::from(c[2]), 0.0])),
         );
         let src = source.as_slice();
         let row = |(v, out): (usize, &mut [u8])| self.row(src, v, out);
@@ -96,35 +127,35 @@ impl Motion {
     }
 
     /// Row `v` of the moved frame.
-    fn row(&self, src: &[[f32; 3]], v: usize, out: &mut [u8]) {
+    fn row(&self, src: &[Texel], v: usize, out: &mut [u8]) {
         let (cx, cy) = (WIDTH as f32 / 2.0, HEIGHT as f32 / 2.0);
         let y = v as f32 + 0.5 - cy;
+        let (y_sin, y_cos) = (y * self.sin, y * self.cos);
         for (u, px) in out.chunks_exact_mut(3).enumerate() {
             // The hood, its edge included, rolls with the camera: it stays where it is.
             if v as f32 + 1.0 > self.hood[u] {
                 continue;
             }
-            let x = u as f32 + 0.5 - cx;
             // Where this pixel's light enters the camera before the roll.
             let (sx, sy) = if self.rolled {
-                (x * self.cos - y * self.sin + cx, x * self.sin + y * self.cos + cy)
+                let [x_cos, x_sin] = self.turned[u];
+                (x_cos - y_sin + cx, x_sin + y_cos + cy)
             } else {
                 (u as f32 + 0.5, v as f32 + 0.5)
             };
             let share =
                 if self.blurred { self.flow[(sy.max(0.0) as usize).min(HEIGHT - 1)] } else { 0.0 };
             let d = [(sx - self.focus[0]) * share, (sy - self.focus[1]) * share];
-            let samples = (d[0].hypot(d[1]).ceil() as usize).clamp(1, MAX_SAMPLES);
+            let samples = sample_count(d[0], d[1]);
             if samples == 1 && !self.rolled {
                 continue;
             }
             // The light that reached this pixel while the shutter was open came from nearer the
             // focus at first: sample back along the flow.
-            let mut sum = [0f32; 3];
-            for i in 0..samples {
-                let t = i as f32 / samples as f32;
+            let mut sum = [0f32; 4];
+            for &t in &STEPS[samples][..samples] {
                 let c = self.sample(src, sx - d[0] * t, sy - d[1] * t);
-                for k in 0..3 {
+                for k in 0..4 {
                     sum[k] += c[k];
                 }
             }
@@ -137,21 +168,46 @@ impl Motion {
 
     /// The painted image at `(x, y)` (pixel centres at halves), bilinear, kept off the hood.
     #[inline]
-    fn sample(&self, src: &[[f32; 3]], x: f32, y: f32) -> [f32; 3] {
+    fn sample(&self, src: &[Texel], x: f32, y: f32) -> [f32; 4] {
         let x = (x - 0.5).clamp(0.0, (WIDTH - 1) as f32);
         let column = ((x + 0.5) as usize).min(WIDTH - 1);
         let y = (y - 0.5).clamp(0.0, self.lowest[column]);
         let (x0, y0) = (x as usize, y as usize);
         let (x1, y1) = ((x0 + 1).min(WIDTH - 1), (y0 + 1).min(HEIGHT - 1));
         let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-        let at = |u: usize, v: usize| src[v * WIDTH + u];
-        let (a, b, c, e) = (at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1));
-        std::array::from_fn(|k| {
+        let (upper, lower) = (y0 * WIDTH, y1 * WIDTH);
+        let (a, b, c, e) =
+            (src[upper + x0].0, src[upper + x1].0, src[lower + x0].0, src[lower + x1].0);
+        let mut out = [0f32; 4];
+        for k in 0..4 {
             let top = a[k] + (b[k] - a[k]) * fx;
             let bottom = c[k] + (e[k] - c[k]) * fx;
-            top + (bottom - top) * fy
-        })
+            out[k] = top + (bottom - top) * fy;
+        }
+        out
     }
+}
+
+/// `ceil(hypot(dx, dy))`, clamped to `1..=MAX_SAMPLES`: how many samples a smear of that
+/// length takes. The length in f64 decides it exactly unless it lies within a hair of a whole
+/// number, where the platform's `hypot` decides, as it alone would; so the count never depends
+/// on the shortcut, and the libm call is made for almost no pixel.
+#[inline]
+fn sample_count(dx: f32, dy: f32) -> usize {
+    // A hair far wider than any libm's hypot error (a few ulp) for lengths up to MAX_SAMPLES.
+    const HAIR: f64 = 1e-5;
+    let squared = f64::from(dx) * f64::from(dx) + f64::from(dy) * f64::from(dy);
+    if squared == 0.0 {
+        return 1;
+    }
+    let length = squared.sqrt();
+    if length > MAX_SAMPLES as f64 + HAIR {
+        return MAX_SAMPLES;
+    }
+    if (length - length.round()).abs() < HAIR {
+        return (dx.hypot(dy).ceil() as usize).clamp(1, MAX_SAMPLES);
+    }
+    (length.ceil() as usize).clamp(1, MAX_SAMPLES)
 }
 
 /// The body's roll at `moment`, degrees, positive with the right side down: outwards in a
@@ -168,4 +224,146 @@ fn roll_deg(look: &Look, moment: Moment) -> f64 {
     let at_speed = (moment.speed_mps / 25.0).clamp(0.0, 1.0);
     let road = 0.7 * (tau * 1.1 * t + phase).sin() + 0.3 * (tau * 2.9 * t + 3.0 * phase).sin();
     amplitude * (cornering + 0.25 * at_speed * road)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pass written plainly, one pixel and one channel at a time with the libm length and a
+    /// division per sample: the fast pass must give its bytes exactly.
+    fn plain(motion: &Motion, rgb: &[u8]) -> Vec<u8> {
+        let src: Vec<[f32; 3]> = rgb
+            .chunks_exact(3)
+            .map(|c| [f32::from(c[0]), f32::from(c[1]), f32::from(c[2])])
+            .collect();
+        let at = |x: f32, y: f32| {
+            let x = (x - 0.5).clamp(0.0, (WIDTH - 1) as f32);
+            let y = (y - 0.5).clamp(0.0, motion.lowest[((x + 0.5) as usize).min(WIDTH - 1)]);
+            let (x0, y0) = (x as usize, y as usize);
+            let (x1, y1) = ((x0 + 1).min(WIDTH - 1), (y0 + 1).min(HEIGHT - 1));
+            let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+            let p = |u: usize, v: usize| src[v * WIDTH + u];
+            std::array::from_fn::<f32, 3, _>(|k| {
+                let top = p(x0, y0)[k] + (p(x1, y0)[k] - p(x0, y0)[k]) * fx;
+                let bottom = p(x0, y1)[k] + (p(x1, y1)[k] - p(x0, y1)[k]) * fx;
+                top + (bottom - top) * fy
+            })
+        };
+        let mut out = rgb.to_vec();
+        let (cx, cy) = (WIDTH as f32 / 2.0, HEIGHT as f32 / 2.0);
+        for v in 0..HEIGHT {
+            for u in 0..WIDTH {
+                if v as f32 + 1.0 > motion.hood[u] {
+                    continue;
+                }
+                let (x, y) = (u as f32 + 0.5 - cx, v as f32 + 0.5 - cy);
+                let (sx, sy) = if motion.rolled {
+                    (x * motion.cos - y * motion.sin + cx, x * motion.sin + y * motion.cos + cy)
+                } else {
+                    (u as f32 + 0.5, v as f32 + 0.5)
+                };
+                let share = if motion.blurred {
+                    motion.flow[(sy.max(0.0) as usize).min(HEIGHT - 1)]
+                } else {
+                    0.0
+                };
+                let d = [(sx - motion.focus[0]) * share, (sy - motion.focus[1]) * share];
+                let n = (d[0].hypot(d[1]).ceil() as usize).clamp(1, MAX_SAMPLES);
+                if n == 1 && !motion.rolled {
+                    continue;
+                }
+                let mut sum = [0f32; 3];
+                for i in 0..n {
+                    let t = i as f32 / n as f32;
+                    let c = at(sx - d[0] * t, sy - d[1] * t);
+                    (0..3).for_each(|k| sum[k] += c[k]);
+                }
+                for k in 0..3 {
+                    out[(v * WIDTH + u) * 3 + k] = (sum[k] * (1.0 / n as f32) + 0.5) as u8;
+                }
+            }
+        }
+        out
+    }
+
+    /// A frame of seeded noise over smooth gradients, so neighbours differ and every rounding
+    /// of the interpolation shows in the bytes.
+    fn frame(seed: u64) -> Vec<u8> {
+        let mut state = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+        (0..WIDTH * HEIGHT * 3)
+            .map(|i| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                ((i % 251) as u64 / 2 + (state >> 58)) as u8
+            })
+            .collect()
+    }
+
+    fn motion(roll_rad: f32, travel_share: f32) -> Motion {
+        let spec = CameraSpec::dashboard(super::super::CameraId::Center);
+        let hood: [f32; WIDTH] = std::array::from_fn(|u| hood_edge(&spec, u).0);
+        let (sin, cos) = roll_rad.sin_cos();
+        // A flow that grows towards the bottom as the ground's nearness does.
+        let flow = std::array::from_fn(|v| {
+            if v < 60 { 0.0 } else { (travel_share * (v - 59) as f32 / 40.0).min(0.25) }
+        });
+        Motion {
+            sin,
+            cos,
+            rolled: roll_rad.abs() > MIN_ROLL_RAD,
+            turned: std::array::from_fn(|u| {
+                let x = u as f32 + 0.5 - WIDTH as f32 / 2.0;
+                [x * cos, x * sin]
+            }),
+            focus: [WIDTH as f32 / 2.0 + 3.3, 59.6],
+            flow,
+            blurred: travel_share > 0.0,
+            hood,
+            lowest: hood.map(|edge| (edge - 2.0).max(0.0)),
+        }
+    }
+
+    #[test]
+    fn the_fast_pass_gives_the_plain_pass_bytes_exactly() {
+        let cases = [(0.0, 0.05), (0.03, 0.0), (-0.05, 0.02), (0.08, 0.12), (0.011, 0.25)];
+        for (seed, (roll, share)) in cases.into_iter().enumerate() {
+            let motion = motion(roll, share);
+            let painted = frame(seed as u64);
+            let mut fast = painted.clone();
+            motion.apply(&mut fast, &mut Vec::new());
+            let expected = plain(&motion, &painted);
+            let differing = fast.iter().zip(&expected).filter(|(a, b)| a != b).count();
+            assert_eq!(differing, 0, "roll {roll}, flow share {share}: bytes differ");
+            assert_ne!(fast, painted, "roll {roll}, flow share {share}: nothing moved");
+        }
+    }
+
+    #[test]
+    fn the_sample_count_is_the_libm_length_rounded_up() {
+        let libm = |dx: f32, dy: f32| (dx.hypot(dy).ceil() as usize).clamp(1, MAX_SAMPLES);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for _ in 0..200_000 {
+            let (dx, dy) = (next() * 20.0 - 10.0, next() * 20.0 - 10.0);
+            assert_eq!(sample_count(dx, dy), libm(dx, dy), "({dx}, {dy})");
+        }
+        // Lengths on and a hair either side of whole numbers, where rounding decides.
+        for n in 0..=9u8 {
+            let whole = f32::from(n);
+            for dx in [whole, whole.next_up(), whole.next_down(), whole + 1e-6, whole - 1e-6] {
+                for dy in [0.0, 1e-4, -3e-4] {
+                    assert_eq!(sample_count(dx, dy), libm(dx, dy), "({dx}, {dy})");
+                }
+            }
+        }
+        assert_eq!(sample_count(3.0, 4.0), 5);
+        assert_eq!(sample_count(0.0, 0.0), 1);
+    }
 }
