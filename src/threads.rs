@@ -67,6 +67,15 @@ pub fn with_cores<R>(n: usize, work: impl FnOnce() -> R) -> R {
     work()
 }
 
+/// The cores a program's workers may use beside a thread that a person waits on (the terminal
+/// UI's event loop): all but one, and at least one. When the simulator's renderer and the
+/// network take every core for a few milliseconds each frame, a key that arrives then waits for
+/// one of them to finish its slice (1 to 2 ms on two cores, against a tenth of a millisecond
+/// with a core free); at 10 frames a second they have the time to spare.
+pub fn cores_beside_loop() -> usize {
+    cores().saturating_sub(1).max(1)
+}
+
 /// Fixes the thread count of every kernel for the whole process (`--threads N`): pitwall's own
 /// and candle's matrix multiplies. Call it before any thread starts, as
 /// [`fix_matmul_threads`].

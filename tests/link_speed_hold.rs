@@ -30,6 +30,7 @@ fn a_held_speed_stays_within_2_mph_while_the_expert_only_steers() {
         sim: SimConfig { speed_cap_mph: 80.0, ..SimConfig::default() },
         set_speed_mph: 25.0,
         origin: Instant::now(),
+        cores: pitwall::threads::cores_beside_loop(),
     };
     let mut link = EmbeddedLink::spawn(config, Box::new(move |e| drop(tx.send(e)))).unwrap();
     let throttle = Controls { throttle: 1.0, ..Controls::default() };

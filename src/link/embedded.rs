@@ -52,6 +52,9 @@ pub struct EmbeddedConfig {
     pub set_speed_mph: f64,
     /// The clock that `input_t` in [`LinkCommand::Expert`] is measured on.
     pub origin: Instant,
+    /// Cores the renderer and the model may use ([`crate::threads::with_cores`]): the drive
+    /// screen leaves one to its event loop ([`crate::threads::cores_beside_loop`]).
+    pub cores: usize,
 }
 
 impl EmbeddedLink {
@@ -70,7 +73,8 @@ impl EmbeddedLink {
                 map: Some(std::sync::Arc::new(crate::sim::track::TrackMap::of(&config.track))),
                 world: (!config.track.world.is_plain()).then(|| config.track.world.clone()),
             }));
-            SimThread::new(config, sink, pilot_tx).run(&rx);
+            let cores = config.cores;
+            crate::threads::with_cores(cores, || SimThread::new(config, sink, pilot_tx).run(&rx));
         })?;
         Ok(Self { tx, worker: Some(worker) })
     }

@@ -223,6 +223,7 @@ fn connect(
                 sim,
                 set_speed_mph: options.set_speed_mph,
                 origin: events.origin(),
+                cores: crate::threads::cores_beside_loop(),
             };
             Ok((Box::new(EmbeddedLink::spawn(config, sink)?), session(info)))
         }
