@@ -89,3 +89,17 @@ pub fn set_process_threads(n: usize) {
         std::env::set_var("RAYON_NUM_THREADS", &n);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_loop_keeps_one_core_and_the_workers_keep_at_least_one() {
+        assert_eq!(with_cores(8, cores_beside_loop), 7);
+        assert_eq!(with_cores(2, cores_beside_loop), 1);
+        assert_eq!(with_cores(1, cores_beside_loop), 1);
+        // The simulator thread's cap, as the renderer and the network read it there.
+        assert_eq!(with_cores(2, || with_cores(cores_beside_loop(), cores)), 1);
+    }
+}
