@@ -76,6 +76,16 @@ pub fn cores_beside_loop() -> usize {
     cores().saturating_sub(1).max(1)
 }
 
+/// Starts a thread named `name` that keeps the calling thread's cap of [`with_cores`] (a cap is
+/// per thread, so a plain spawn would see every core): for workers that a capped thread starts.
+pub fn spawn_keeping_cores<T: Send + 'static>(
+    name: &str,
+    work: impl FnOnce() -> T + Send + 'static,
+) -> std::io::Result<std::thread::JoinHandle<T>> {
+    let n = cores();
+    std::thread::Builder::new().name(name.into()).spawn(move || with_cores(n, work))
+}
+
 /// Fixes the thread count of every kernel for the whole process (`--threads N`): pitwall's own
 /// and candle's matrix multiplies. Call it before any thread starts, as
 /// [`fix_matmul_threads`].
@@ -99,7 +109,13 @@ mod tests {
         assert_eq!(with_cores(8, cores_beside_loop), 7);
         assert_eq!(with_cores(2, cores_beside_loop), 1);
         assert_eq!(with_cores(1, cores_beside_loop), 1);
-        // The simulator thread's cap, as the renderer and the network read it there.
-        assert_eq!(with_cores(2, || with_cores(cores_beside_loop(), cores)), 1);
+    }
+
+    #[test]
+    fn a_thread_started_under_a_cap_keeps_it_and_a_plain_one_does_not() {
+        let kept = with_cores(3, || spawn_keeping_cores("kept", cores));
+        assert_eq!(kept.unwrap().join().unwrap(), 3);
+        let plain = with_cores(3, || std::thread::spawn(cores));
+        assert_eq!(plain.join().unwrap(), cores(), "a cap crossed a plain spawn");
     }
 }

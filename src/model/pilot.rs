@@ -274,6 +274,49 @@ pub struct Pilot {
     worker: Option<JoinHandle<()>>,
 }
 
+/// The pilot thread: answers frames, reloads and set-speed changes from `mailbox` until told
+/// to stop.
+fn serve(mailbox: &(Mutex<Mailbox>, Condvar), policy: &mut Policy, sink: &mut PilotSink) {
+    let (lock, wake) = mailbox;
+    loop {
+        let (frame, reload, speed) = {
+            let mut m = lock.lock().unwrap_or_else(PoisonError::into_inner);
+            while !m.stop && m.frame.is_none() && m.reload.is_none() && m.set_speed.is_none() {
+                m = wake.wait(m).unwrap_or_else(PoisonError::into_inner);
+            }
+            if m.stop {
+                return;
+            }
+            (m.frame.take(), m.reload.take(), m.set_speed.take())
+        };
+        if let Some(mph) = speed {
+            policy.set_speed(mph);
+        }
+        if let Some(path) = reload {
+            match Model::load(&path) {
+                Ok(model) => {
+                    let heads = model.meta.heads.trained();
+                    policy.replace_model(model);
+                    sink(PilotEvent::Loaded { path, heads });
+                }
+                Err(e) => {
+                    sink(PilotEvent::Failed(format!("reload kept the old model: {e}")));
+                }
+            }
+        }
+        if let Some((f, queued)) = frame {
+            match policy.decide_jpeg(f.seq, f.t, &f.jpeg, f.speed_mph) {
+                Ok(decision) => sink(PilotEvent::Decision {
+                    seq: f.seq,
+                    decision,
+                    latency_s: queued.elapsed().as_secs_f64(),
+                }),
+                Err(e) => sink(PilotEvent::Failed(e.to_string())),
+            }
+        }
+    }
+}
+
 impl std::fmt::Debug for Pilot {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Pilot").finish_non_exhaustive()
@@ -285,53 +328,9 @@ impl Pilot {
     pub fn spawn(mut policy: Policy, mut sink: PilotSink) -> std::io::Result<Self> {
         let mailbox: Arc<(Mutex<Mailbox>, Condvar)> = Arc::default();
         let shared = mailbox.clone();
-        // The thread keeps the cores its starter may use (the drive screen leaves one free).
-        let cores = crate::threads::cores();
-        let worker = std::thread::Builder::new().name("pilot".into()).spawn(move || {
-            crate::threads::with_cores(cores, move || {
-                let (lock, wake) = &*shared;
-                loop {
-                    let (frame, reload, speed) = {
-                        let mut m = lock.lock().unwrap_or_else(PoisonError::into_inner);
-                        while !m.stop
-                            && m.frame.is_none()
-                            && m.reload.is_none()
-                            && m.set_speed.is_none()
-                        {
-                            m = wake.wait(m).unwrap_or_else(PoisonError::into_inner);
-                        }
-                        if m.stop {
-                            return;
-                        }
-                        (m.frame.take(), m.reload.take(), m.set_speed.take())
-                    };
-                    if let Some(mph) = speed {
-                        policy.set_speed(mph);
-                    }
-                    if let Some(path) = reload {
-                        match Model::load(&path) {
-                            Ok(model) => {
-                                let heads = model.meta.heads.trained();
-                                policy.replace_model(model);
-                                sink(PilotEvent::Loaded { path, heads });
-                            }
-                            Err(e) => {
-                                sink(PilotEvent::Failed(format!("reload kept the old model: {e}")));
-                            }
-                        }
-                    }
-                    if let Some((f, queued)) = frame {
-                        match policy.decide_jpeg(f.seq, f.t, &f.jpeg, f.speed_mph) {
-                            Ok(decision) => sink(PilotEvent::Decision {
-                                seq: f.seq,
-                                decision,
-                                latency_s: queued.elapsed().as_secs_f64(),
-                            }),
-                            Err(e) => sink(PilotEvent::Failed(e.to_string())),
-                        }
-                    }
-                }
-            });
+        // Started by the drive screen's simulator thread, it keeps that thread's cap.
+        let worker = crate::threads::spawn_keeping_cores("pilot", move || {
+            serve(&shared, &mut policy, &mut sink);
         })?;
         Ok(Self { mailbox, worker: Some(worker) })
     }

@@ -89,23 +89,35 @@ impl Motion {
         if !rolled && !blurred {
             return None;
         }
+        let hood = std::array::from_fn(|u| hood_edge(spec, u).0);
+        Some(Self::with(roll, focus, &flow, blurred, &hood))
+    }
+
+    /// The motion of a roll by `roll` radians and a flow of `flow` away from `focus` (blurring
+    /// when `blurred`), above the hood edge `hood`: what the rest is derived from.
+    fn with(
+        roll: f32,
+        focus: [f32; 2],
+        flow: &[f32; HEIGHT],
+        blurred: bool,
+        hood: &[f32; WIDTH],
+    ) -> Self {
         let (sin, cos) = roll.sin_cos();
-        let hood: [f32; WIDTH] = std::array::from_fn(|u| hood_edge(spec, u).0);
         let turned = std::array::from_fn(|u| {
             let x = u as f32 + 0.5 - WIDTH as f32 / 2.0;
             [x * cos, x * sin]
         });
-        Some(Self {
+        Self {
             sin,
             cos,
-            rolled,
+            rolled: roll.abs() > MIN_ROLL_RAD,
             turned,
             focus,
-            flow,
+            flow: *flow,
             blurred,
-            hood,
+            hood: *hood,
             lowest: hood.map(|edge| (edge - 2.0).max(0.0)),
-        })
+        }
     }
 
     /// Moves the frame `rgb` (RGB8), using `source` as scratch.
@@ -304,25 +316,11 @@ mod tests {
     fn motion(roll_rad: f32, travel_share: f32) -> Motion {
         let spec = CameraSpec::dashboard(super::super::CameraId::Center);
         let hood: [f32; WIDTH] = std::array::from_fn(|u| hood_edge(&spec, u).0);
-        let (sin, cos) = roll_rad.sin_cos();
         // A flow that grows towards the bottom as the ground's nearness does.
-        let flow = std::array::from_fn(|v| {
+        let flow: [f32; HEIGHT] = std::array::from_fn(|v| {
             if v < 60 { 0.0 } else { (travel_share * (v - 59) as f32 / 40.0).min(0.25) }
         });
-        Motion {
-            sin,
-            cos,
-            rolled: roll_rad.abs() > MIN_ROLL_RAD,
-            turned: std::array::from_fn(|u| {
-                let x = u as f32 + 0.5 - WIDTH as f32 / 2.0;
-                [x * cos, x * sin]
-            }),
-            focus: [WIDTH as f32 / 2.0 + 3.3, 59.6],
-            flow,
-            blurred: travel_share > 0.0,
-            hood,
-            lowest: hood.map(|edge| (edge - 2.0).max(0.0)),
-        }
+        Motion::with(roll_rad, [WIDTH as f32 / 2.0 + 3.3, 59.6], &flow, travel_share > 0.0, &hood)
     }
 
     #[test]
