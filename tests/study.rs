@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::io::BufRead as _;
 use std::os::unix::process::CommandExt as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 
 use pitwall::eval::{EvalReport, SweepReport, Verdict};
 use pitwall::sim::race::LapRecord;
@@ -299,9 +299,10 @@ fn the_tiny_study_runs_end_to_end_and_resumes_after_sigkill() {
             break;
         }
     }
-    let status =
-        Command::new("kill").args(["-KILL", &format!("-{}", child.id())]).status().unwrap();
-    assert!(status.success());
+    let group = rustix::process::Pid::from_child(&child);
+    // Pid 1 as a group would mean every process this user may signal.
+    assert!(!group.is_init());
+    rustix::process::kill_process_group(group, rustix::process::Signal::KILL).unwrap();
     let _ = child.wait();
     assert!(seen.iter().any(|l| l.contains("cell_finished")), "{seen:?}");
     let survivors: Vec<_> = finished_files(&killed)
