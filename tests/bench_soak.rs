@@ -1,5 +1,6 @@
 //! `pitwall bench --soak`: the shortest soak (one minute) runs the real drive loop and reports
-//! what it measured. Its numbers are checked only for being measured and plausible here; the
+//! what it measured, with its controls (a fixed redraw, the machine's CPU shares; Linux, where
+//! CI runs). Its numbers are checked only for being measured and plausible here; the
 //! limits (memory growth, no drops, steady p99) are judged on a quiet machine by hand.
 
 use std::process::Command;
@@ -32,4 +33,21 @@ fn a_one_minute_soak_drives_records_and_reports_each_minute() {
     assert!(minutes[0]["key_samples"].as_u64().unwrap() >= 12, "{report}");
     let hop = minutes[0]["channel_hop_ms_p99"].as_f64().expect("the control was sampled");
     assert!(hop > 0.0 && hop < 1000.0, "a channel hop takes time, far under a second: {report}");
+    if cfg!(target_os = "linux") {
+        the_controls_were_measured(&minutes[0]);
+    }
+}
+
+/// The CPU clocks and `/proc/stat` the controls read are Linux's.
+fn the_controls_were_measured(minute: &serde_json::Value) {
+    let ms = |k: &str| minute[k].as_f64().unwrap_or_else(|| panic!("{k} in {minute}"));
+    // Four fixed redraws a second, each encoding the camera again: it works, so it takes time.
+    for key in ["fixed_redraw_ms_p99", "fixed_redraw_cpu_ms_p99", "redraw_cpu_ms_p99"] {
+        assert!(ms(key) > 0.0 && ms(key) < 1000.0, "{key}: {minute}");
+    }
+    let machine = &minute["machine"];
+    for key in ["steal_pct", "other_processes_pct"] {
+        let pct = machine[key].as_f64().unwrap_or_else(|| panic!("{key} in {minute}"));
+        assert!((0.0..=100.0).contains(&pct), "{key}: {minute}");
+    }
 }

@@ -10,6 +10,7 @@ mod model;
 mod recording;
 mod review;
 pub mod soak;
+mod soak_control;
 pub mod unity_link;
 mod world;
 

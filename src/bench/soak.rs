@@ -2,7 +2,8 @@
 //! leaves it running: the built-in simulator, three cameras recorded, a model driving, the
 //! expert taking over every few seconds and handing back, the screen redrawn into a test
 //! buffer. It reports resident memory each minute, frames dropped anywhere on the way, and the
-//! key-to-simulator and redraw 99th percentiles per minute, beside the first minute's.
+//! key-to-simulator and redraw 99th percentiles per minute, beside the first minute's, with
+//! controls that show what the machine alone did in the same minutes ([`super::soak_control`]).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -12,6 +13,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
+use super::soak_control::{CpuTicks, MachineShares, RedrawControl};
 use crate::model::{Model, ModelMeta, PilotNet};
 use crate::tui::event::{Event, EventSender, Input};
 use crate::tui::{DriveOptions, KeyWait, Trace};
@@ -29,6 +31,16 @@ pub struct SoakMinute {
     pub key_to_sim_ms_p99: Option<f64>,
     /// Redraw time, 99th percentile, ms.
     pub redraw_ms_p99: Option<f64>,
+    /// The CPU time of those redraws on the loop's thread, 99th percentile, ms (`None` where
+    /// the OS keeps no per-thread count): what the redraw worked, without the time it waited.
+    pub redraw_cpu_ms_p99: Option<f64>,
+    /// The control: a fixed redraw (a frozen app's screen, the camera encoded afresh each
+    /// time) drawn four times a second beside the loop, wall time, 99th percentile, ms.
+    pub fixed_redraw_ms_p99: Option<f64>,
+    /// The fixed redraw's CPU time, 99th percentile, ms.
+    pub fixed_redraw_cpu_ms_p99: Option<f64>,
+    /// How the machine's CPU time went in the minute (`None` where `/proc` does not say).
+    pub machine: Option<MachineShares>,
     /// Driving keys in the minute.
     pub key_samples: usize,
     /// Of those, the keys that took over a millisecond.
@@ -102,7 +114,8 @@ impl SoakReport {
              simulated {} received {} recorded {} not recorded {} missing in the recording {}, \
              {} takeovers\n\
              minute  rss MiB  keys  key->sim p99 ms  >1ms  hop p99 ms  >1ms  redraw p99 ms  \
-             redraws  slowest key: to wake, queued, update, send ms (behind a redraw of)\n",
+             cpu  fixed  cpu  steal %  others %  redraws  slowest key: to wake, queued, \
+             update, send ms (behind a redraw of)\n",
             self.seconds,
             self.rss_after_first_minute_mib,
             self.rss_end_mib,
@@ -125,9 +138,13 @@ impl SoakReport {
                     k.behind_redraw_ms.map_or_else(String::new, |r| format!(" ({r:.3})"))
                 )
             });
+            let share = |f: fn(&MachineShares) -> f64| {
+                m.machine.as_ref().map_or_else(|| "-".to_owned(), |s| format!("{:.1}", f(s)))
+            };
             let _ = writeln!(
                 out,
-                "{:>6}  {:>7.1}  {:>4}  {:>15}  {:>4}  {:>10}  {:>4}  {:>13}  {:>7}  {slowest}",
+                "{:>6}  {:>7.1}  {:>4}  {:>15}  {:>4}  {:>10}  {:>4}  {:>13}  {:>5}  {:>5}  {:>5}  \
+                 {:>7}  {:>8}  {:>7}  {slowest}",
                 m.minute,
                 m.rss_mib,
                 m.key_samples,
@@ -136,6 +153,11 @@ impl SoakReport {
                 fmt(m.channel_hop_ms_p99),
                 m.hops_over_1ms,
                 fmt(m.redraw_ms_p99),
+                fmt(m.redraw_cpu_ms_p99),
+                fmt(m.fixed_redraw_ms_p99),
+                fmt(m.fixed_redraw_cpu_ms_p99),
+                share(|s| s.steal_pct),
+                share(|s| s.other_processes_pct),
                 m.redraws
             );
         }
@@ -163,17 +185,25 @@ pub fn run(seconds: f64) -> anyhow::Result<SoakReport> {
         set_speed_mph: 20.0,
         ..DriveOptions::builtin("speedway", workspace.0.clone())
     };
-    let rss: Arc<Mutex<Vec<f64>>> = Arc::default();
-    let sampled = rss.clone();
+    let samples: Arc<Mutex<Samples>> = Arc::default();
+    let sampled = samples.clone();
     let control = ChannelHop::start()?;
     let hop = control.sender.clone();
-    let script = Box::new(move |events: EventSender| expert(&events, &hop, seconds, &sampled));
+    let fixed = RedrawControl::new(&options.track_in_world()?, SCREEN, Instant::now())?;
+    let script =
+        Box::new(move |events: EventSender| expert(&events, &hop, fixed, seconds, &sampled));
     let mut trace = Trace::timings_for(seconds);
-    let app = super::drive::drive_scripted(&options, (100, 30), script, Some(&mut trace))?;
+    let app = super::drive::drive_scripted(&options, SCREEN, script, Some(&mut trace))?;
     let hops = control.stop()?;
     let session = crate::recording::Session::open(&recorded_session(&workspace.0)?)?;
-    let rss = rss.lock().map_err(|_| anyhow::anyhow!("the script thread panicked"))?.clone();
-    let minutes = per_minute(&trace, &hops, &rss);
+    let samples = std::mem::take(
+        &mut *samples.lock().map_err(|_| anyhow::anyhow!("the script thread panicked"))?,
+    );
+    if let Some(error) = &samples.control_error {
+        anyhow::bail!("the soak's fixed redraw failed: {error}");
+    }
+    let minutes = per_minute(&trace, &hops, &samples);
+    let rss = &samples.rss;
     let first = rss.first().copied().unwrap_or(f64::NAN);
     let end = rss.last().copied().unwrap_or(f64::NAN);
     Ok(SoakReport {
@@ -191,35 +221,62 @@ pub fn run(seconds: f64) -> anyhow::Result<SoakReport> {
     })
 }
 
+/// The drive screen's size, cells.
+const SCREEN: (u16, u16) = (100, 30);
+
+/// What the script's thread samples for the report.
+#[derive(Debug, Default)]
+struct Samples {
+    /// Resident memory at each minute's end, MiB.
+    rss: Vec<f64>,
+    /// The machine's CPU ticks at the start and at each minute's end.
+    ticks: Vec<Option<CpuTicks>>,
+    /// The fixed redraw's samples: when each finished, wall seconds.
+    fixed_wall: Vec<(f64, f64)>,
+    /// The same redraws' CPU seconds.
+    fixed_cpu: Vec<(f64, f64)>,
+    /// Why the fixed redraw stopped, if it failed.
+    control_error: Option<String>,
+}
+
 /// The scripted expert: records, hands the car to the model, takes over every eight seconds by
 /// holding left then right for 0.4 s each (a terminal repeats a held key as presses, every
 /// 33 ms here), so the hand-back follows after the quiet time; puts the car back on the line
-/// each minute, samples the resident memory at each minute's end, and quits.
+/// each minute, draws the fixed redraw four times a second, samples the resident memory and
+/// the machine's CPU ticks at each minute's end, and quits.
 fn expert(
     events: &EventSender,
     hop: &std::sync::mpsc::Sender<Instant>,
+    mut fixed: RedrawControl,
     seconds: f64,
-    rss: &Mutex<Vec<f64>>,
+    samples: &Mutex<Samples>,
 ) {
     let key = |c| Event::Input(Input::Key(KeyEvent::new(c, KeyModifiers::NONE)));
     let started = Instant::now();
+    let mut ticks = vec![CpuTicks::now()];
+    let mut rss = Vec::new();
+    let mut control_error = None;
     // The model loads on the simulator's thread as the screen opens.
     std::thread::sleep(Duration::from_secs(2));
     events.send(key(KeyCode::Char('r')));
     events.send(key(KeyCode::Char(' ')));
     let mut next_takeover = 8.0;
     let mut next_minute = 60.0;
+    let mut next_fixed = 0.0;
     loop {
         let t = started.elapsed().as_secs_f64();
         if t >= next_minute {
-            if let Ok(mut samples) = rss.lock() {
-                samples.push(rss_mib());
-            }
+            rss.push(rss_mib());
+            ticks.push(CpuTicks::now());
             events.send(key(KeyCode::Backspace));
             next_minute += 60.0;
         }
         if t >= seconds {
             break;
+        }
+        if t >= next_fixed && control_error.is_none() {
+            control_error = fixed.sample().err().map(|e| format!("{e:#}"));
+            next_fixed += 0.25;
         }
         if t >= next_takeover {
             for k in [KeyCode::Left, KeyCode::Right] {
@@ -232,6 +289,15 @@ fn expert(
             next_takeover += 8.0;
         }
         std::thread::sleep(Duration::from_millis(50));
+    }
+    if let Ok(mut samples) = samples.lock() {
+        *samples = Samples {
+            rss,
+            ticks,
+            fixed_wall: std::mem::take(&mut fixed.wall),
+            fixed_cpu: std::mem::take(&mut fixed.cpu),
+            control_error,
+        };
     }
     events.send(key(KeyCode::Char('q')));
 }
@@ -302,7 +368,7 @@ impl ChannelHop {
     }
 }
 
-fn per_minute(trace: &Trace, hops: &[(f64, f64)], rss: &[f64]) -> Vec<SoakMinute> {
+fn per_minute(trace: &Trace, hops: &[(f64, f64)], samples: &Samples) -> Vec<SoakMinute> {
     let p99 = |mut samples: Vec<f64>| {
         (!samples.is_empty()).then(|| super::percentile(&mut samples, 0.99) * 1e3)
     };
@@ -312,10 +378,16 @@ fn per_minute(trace: &Trace, hops: &[(f64, f64)], rss: &[f64]) -> Vec<SoakMinute
     };
     let keys: Vec<(f64, f64)> = trace.key_waits.iter().map(|w| (w.t, w.sent - w.t)).collect();
     let over_1ms = |samples: &[f64]| samples.iter().filter(|&&s| s > 1e-3).count();
-    rss.iter()
+    samples
+        .rss
+        .iter()
         .enumerate()
         .map(|(m, &rss_mib)| {
             let redraws = in_minute(&trace.redraws, m);
+            let machine = match (samples.ticks.get(m), samples.ticks.get(m + 1)) {
+                (Some(Some(start)), Some(Some(end))) => Some(start.shares_until(*end)),
+                _ => None,
+            };
             let (keys, hops) = (in_minute(&keys, m), in_minute(hops, m));
             SoakMinute {
                 minute: m as u32 + 1,
@@ -325,6 +397,10 @@ fn per_minute(trace: &Trace, hops: &[(f64, f64)], rss: &[f64]) -> Vec<SoakMinute
                 key_to_sim_ms_p99: p99(keys),
                 redraws: redraws.len(),
                 redraw_ms_p99: p99(redraws),
+                redraw_cpu_ms_p99: p99(in_minute(&trace.redraw_cpu, m)),
+                fixed_redraw_ms_p99: p99(in_minute(&samples.fixed_wall, m)),
+                fixed_redraw_cpu_ms_p99: p99(in_minute(&samples.fixed_cpu, m)),
+                machine,
                 hops_over_1ms: over_1ms(&hops),
                 channel_hop_ms_p99: p99(hops),
                 slowest_key: slowest_key(&trace.key_waits, m),

@@ -233,6 +233,7 @@ impl Loop {
     where
         B::Error: Send + Sync + 'static,
     {
+        let cpu_before = self.trace.as_ref().and_then(|_| super::thread_cpu_seconds());
         let started = Instant::now();
         let (camera, panes) = (&mut self.camera, &mut self.review_panes);
         terminal.draw(|f| {
@@ -255,6 +256,9 @@ impl Loop {
         if let Some(trace) = &mut self.trace {
             let t = self.events.origin().elapsed().as_secs_f64();
             trace.redraws.push((t, seconds));
+            if let (Some(before), Some(after)) = (cpu_before, super::thread_cpu_seconds()) {
+                trace.redraw_cpu.push((t, after - before));
+            }
             if let (true, Screen::Review(review)) = (trace.every_event, &app.screen) {
                 let image =
                     matches!(review.images.get(&review.cursor), Some([ImageSlot::Loaded(_), ..]));

@@ -18,6 +18,10 @@ pub struct Trace {
     pub ticks: Vec<TickSeen>,
     /// Every redraw: when it finished and how long it took, seconds.
     pub redraws: Vec<(f64, f64)>,
+    /// Every redraw's CPU time on the loop's thread, where the OS tells it: when it finished
+    /// and the seconds. Beside `redraws`, whose wall time also holds any time the thread was
+    /// not running, it says whether a slow redraw worked longer or waited.
+    pub redraw_cpu: Vec<(f64, f64)>,
     /// Frames the recorder was too far behind to take.
     pub frames_not_recorded: u64,
     /// Every key whose command carried its input time to the simulator: where its time in the
@@ -55,7 +59,11 @@ impl Trace {
     /// Timings only, with room for `seconds` of them: what a long run records.
     pub fn timings_for(seconds: f64) -> Self {
         let draws = (seconds.max(0.0) * 31.0) as usize;
-        Self { redraws: Vec::with_capacity(draws), ..Self::with_events(false) }
+        Self {
+            redraws: Vec::with_capacity(draws),
+            redraw_cpu: Vec::with_capacity(draws),
+            ..Self::with_events(false)
+        }
     }
 
     fn with_events(every_event: bool) -> Self {
@@ -65,9 +73,24 @@ impl Trace {
             draws: Vec::new(),
             ticks: Vec::new(),
             redraws: Vec::new(),
+            redraw_cpu: Vec::new(),
             frames_not_recorded: 0,
             key_waits: Vec::new(),
         }
+    }
+}
+
+/// CPU seconds the calling thread has used, where the OS keeps the count (Linux); `None`
+/// elsewhere.
+pub fn thread_cpu_seconds() -> Option<f64> {
+    #[cfg(any(target_os = "linux", target_os = "android"))]
+    {
+        let t = rustix::time::clock_gettime(rustix::time::ClockId::ThreadCPUTime);
+        Some(t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9)
+    }
+    #[cfg(not(any(target_os = "linux", target_os = "android")))]
+    {
+        None
     }
 }
 
