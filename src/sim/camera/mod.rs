@@ -162,13 +162,25 @@ fn paint_strip(
     for (v, o) in out.into_iter().enumerate() {
         let row = &mut band.pixels[v * width..(v + 1) * width];
         f.sensor.develop(v, first, row);
-        for (px, c) in row.iter().zip(o.chunks_exact_mut(3)) {
-            // Through i32: the float-to-int conversion vectorises, the integer clamp is cheap.
-            for k in 0..3 {
-                c[k] = ((px[k] * 255.0 + 0.5) as i32).clamp(0, 255) as u8;
-            }
+        for (c, &x) in o.iter_mut().zip(row.as_flattened()) {
+            *c = channel_byte(x);
         }
     }
+}
+
+/// A channel's value in 0..=1 as a byte: `((x * 255 + 0.5) as i32).clamp(0, 255)`, the same
+/// byte for every `f32` (NaN gives 0), in operations that vectorise. Rust's `as` from a float
+/// saturates and maps NaN to 0, which x86 does with scalar tests per value; clamped first, the
+/// value is floored exactly by rounding it to an integer with 2^23 added (the float's spacing
+/// there is 1) and stepping down where that rounded up.
+#[inline]
+#[expect(clippy::manual_clamp, reason = "clamp keeps a NaN, which must become 0 here")]
+fn channel_byte(x: f32) -> u8 {
+    const SHIFT: f32 = 8_388_608.0;
+    let y = (x * 255.0 + 0.5).max(0.0).min(255.0);
+    let shifted = y + SHIFT;
+    let rounded_up = shifted - SHIFT > y;
+    ((shifted.to_bits() - SHIFT.to_bits()) as u8).wrapping_sub(u8::from(rounded_up))
 }
 
 /// What a thread works in while it paints one strip of the image.

@@ -26,3 +26,23 @@ fn projection_and_ground_rays_agree() {
     }
     assert!(view.horizon_row() > 50.0 && view.horizon_row() < 60.0, "{}", view.horizon_row());
 }
+
+#[test]
+fn a_channel_becomes_the_byte_of_the_saturating_cast() {
+    let cast = |x: f32| ((x * 255.0 + 0.5) as i32).clamp(0, 255) as u8;
+    // Every 4099th bit pattern (signs, NaNs, infinities, subnormals), and each byte's edges:
+    // a few spacings either side of k/255 and of (k + 0.5)/255, where rounding decides.
+    let strided = (0..=u32::MAX).step_by(4099).map(f32::from_bits);
+    let edges = (0..=256).flat_map(|k| {
+        [k as f32 / 255.0, (k as f32 + 0.5) / 255.0, (k as f32 - 0.5) / 255.0].into_iter().flat_map(
+            |x| (-8i32..=8).map(move |step| f32::from_bits(x.to_bits().wrapping_add_signed(step))),
+        )
+    });
+    let specials = [f32::NAN, -f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 0.0, -0.0, 1.0, 1e30];
+    let mut checked = 0;
+    for x in strided.chain(edges).chain(specials) {
+        assert_eq!(channel_byte(x), cast(x), "{x:e} ({:#010x})", x.to_bits());
+        checked += 1;
+    }
+    assert!(checked > 1_000_000, "{checked}");
+}
