@@ -24,12 +24,12 @@ fn a_one_minute_soak_drives_records_and_reports_each_minute() {
     // the drive screen never received or the recorder could not take.
     let lost = number("frames_simulated") - received + number("frames_not_recorded");
     assert!(number("frames_missing_in_recording") <= lost, "{report}");
-    assert!(number("interventions") >= 3.0, "takeovers every eight seconds: {report}");
+    assert!(number("interventions") >= 3.0, "takeovers every six seconds: {report}");
     let minutes = report["minutes"].as_array().expect("per minute");
     assert_eq!(minutes.len(), 1, "{report}");
     assert!(minutes[0]["redraws"].as_u64().unwrap() > 100, "{report}");
     assert!(minutes[0]["key_to_sim_ms_p99"].as_f64().is_some(), "takeover keys reached the sim");
-    // Four keys a takeover, every eight seconds from the eighth.
+    // 48 keys a takeover, every six seconds from the sixth.
     assert!(minutes[0]["key_samples"].as_u64().unwrap() >= 12, "{report}");
     let hop = minutes[0]["channel_hop_ms_p99"].as_f64().expect("the control was sampled");
     assert!(hop > 0.0 && hop < 1000.0, "a channel hop takes time, far under a second: {report}");

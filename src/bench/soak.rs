@@ -239,8 +239,8 @@ struct Samples {
     control_error: Option<String>,
 }
 
-/// The scripted expert: records, hands the car to the model, takes over every eight seconds by
-/// holding left then right for 0.4 s each (a terminal repeats a held key as presses, every
+/// The scripted expert: records, hands the car to the model, takes over every six seconds by
+/// holding left then right for 0.8 s each (a terminal repeats a held key as presses, every
 /// 33 ms here), so the hand-back follows after the quiet time; puts the car back on the line
 /// each minute, draws the fixed redraw four times a second, samples the resident memory and
 /// the machine's CPU ticks at each minute's end, and quits.
@@ -260,7 +260,7 @@ fn expert(
     std::thread::sleep(Duration::from_secs(2));
     events.send(key(KeyCode::Char('r')));
     events.send(key(KeyCode::Char(' ')));
-    let mut next_takeover = 8.0;
+    let mut next_takeover = TAKEOVER_EVERY_S;
     let mut next_minute = 60.0;
     let mut next_fixed = 0.0;
     loop {
@@ -286,7 +286,7 @@ fn expert(
                     std::thread::sleep(KEY_REPEAT);
                 }
             }
-            next_takeover += 8.0;
+            next_takeover += TAKEOVER_EVERY_S;
         }
         std::thread::sleep(Duration::from_millis(50));
     }
@@ -302,8 +302,14 @@ fn expert(
     events.send(key(KeyCode::Char('q')));
 }
 
-/// A held key's repeats in a takeover, and their interval (a terminal's autorepeat rate).
-const HELD_KEY_REPEATS: usize = 12;
+/// Takeovers start this often, seconds: the hand-back's two quiet seconds after the keys leave
+/// the model over two seconds of each to drive.
+const TAKEOVER_EVERY_S: f64 = 6.0;
+/// A held key's repeats in a takeover, and their interval (a terminal's autorepeat rate). With
+/// the takeovers above, about 480 keys a minute: a minute's 99th percentile is then its
+/// fifth-slowest key, not its second, so it says something of the minute rather than of one
+/// or two keys.
+const HELD_KEY_REPEATS: usize = 24;
 const KEY_REPEAT: Duration = Duration::from_millis(33);
 
 /// The one session the run recorded.
