@@ -210,9 +210,12 @@ fn review_delete_relabel_quit_and_reopen_in_a_real_terminal() {
     // Reopen: the journal is there, and undo would undo the relabel.
     let script = format!("'{bin}' review s1; echo \"exit=$?\"; sleep 60");
     let tmux = Tmux::start(dir.path(), &script, "review2");
-    let pane =
-        tmux.wait_for("the review screen again", wait, |p| p.contains("pitwall review │ s1"));
-    assert!(pane.contains("rev 2") && pane.contains("undo: set 0.5 on 50..53"), "{pane}");
+    // Waited for whole: a capture can land while the first draw is still being written.
+    tmux.wait_for("the review screen again, with its journal", wait, |p| {
+        p.contains("pitwall review │ s1")
+            && p.contains("rev 2")
+            && p.contains("undo: set 0.5 on 50..53")
+    });
     tmux.keys(&["q"]);
     tmux.wait_for("review to exit", wait, |p| p.contains("exit=0"));
 
