@@ -60,9 +60,7 @@ pub(super) fn drive_scripted(
 /// User plus system CPU seconds of this process (Linux), from /proc/self/stat.
 fn cpu_seconds() -> Option<f64> {
     let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
-    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
+    Some(super::process_cpu_ticks(&stat)? as f64 / 100.0)
 }
 
 /// Drives for `seconds` with recording on; `None` if the loop failed.

@@ -450,6 +450,13 @@ fn with_own_binary<T>(
 }
 
 /// The value at quantile `q` (0.5: the median) of `values`, which it sorts; `NaN` when empty.
+/// User plus system clock ticks of a process from its `/proc/PID/stat` line: the 14th and 15th
+/// fields, counted after the name's closing parenthesis (a name may hold spaces).
+fn process_cpu_ticks(stat: &str) -> Option<u64> {
+    let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
+    Some(fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?)
+}
+
 fn percentile(values: &mut [f64], q: f64) -> f64 {
     values.sort_by(f64::total_cmp);
     values.get(((values.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN)

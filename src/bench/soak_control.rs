@@ -46,17 +46,7 @@ impl RedrawControl {
         origin: Instant,
     ) -> anyhow::Result<Self> {
         let mut app = App::new(Keymap::default_keymap(), 30.0, 20.0);
-        let info = LinkInfo {
-            name: format!("built-in {}", track.name),
-            truth: true,
-            controls_sim: true,
-            cameras: "center, left, right",
-            side_cameras: true,
-            lap_length_m: Some(track.length()),
-            map: None,
-            world: None,
-        };
-        app.update(0.0, Event::Link(LinkEvent::Ready(info)));
+        app.update(0.0, Event::Link(LinkEvent::Ready(LinkInfo::built_in(track))));
         let mut sim = Simulator::new(track.clone(), SimConfig::default());
         let mut renderer = Renderer::new();
         let mut frame_after = |steps: u32| {
@@ -143,14 +133,11 @@ impl CpuTicks {
         let [user, nice, system, idle, iowait, irq, softirq, steal] = *fields.get(..8)? else {
             return None;
         };
-        let after_name: Vec<&str> = own.rsplit_once(')')?.1.split_whitespace().collect();
-        let own_ticks =
-            after_name.get(11)?.parse::<u64>().ok()? + after_name.get(12)?.parse::<u64>().ok()?;
         Some(Self {
             total: user + nice + system + idle + iowait + irq + softirq + steal,
             idle: idle + iowait,
             steal,
-            own: own_ticks,
+            own: super::process_cpu_ticks(own)?,
         })
     }
 

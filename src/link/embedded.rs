@@ -63,16 +63,7 @@ impl EmbeddedLink {
         let (tx, rx) = channel();
         let pilot_tx = tx.clone();
         let worker = std::thread::Builder::new().name("sim".into()).spawn(move || {
-            sink(LinkEvent::Ready(LinkInfo {
-                name: format!("built-in {}", config.track.name),
-                truth: true,
-                controls_sim: true,
-                cameras: "center, left, right",
-                side_cameras: true,
-                lap_length_m: Some(config.track.length()),
-                map: Some(std::sync::Arc::new(crate::sim::track::TrackMap::of(&config.track))),
-                world: (!config.track.world.is_plain()).then(|| config.track.world.clone()),
-            }));
+            sink(LinkEvent::Ready(LinkInfo::built_in(&config.track)));
             let cores = config.cores;
             crate::threads::with_cores(cores, || SimThread::new(config, sink, pilot_tx).run(&rx));
         })?;

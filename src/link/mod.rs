@@ -91,6 +91,20 @@ pub struct LinkInfo {
 }
 
 impl LinkInfo {
+    /// The built-in simulator on `track`: every camera, the ground truth, its map and world.
+    pub fn built_in(track: &crate::sim::track::Track) -> Self {
+        Self {
+            name: format!("built-in {}", track.name),
+            truth: true,
+            controls_sim: true,
+            cameras: "center, left, right",
+            side_cameras: true,
+            lap_length_m: Some(track.length()),
+            map: Some(std::sync::Arc::new(crate::sim::track::TrackMap::of(track))),
+            world: (!track.world.is_plain()).then(|| track.world.clone()),
+        }
+    }
+
     /// An external simulator that sends its center camera and no ground truth, and that the
     /// link can neither pause nor reset (the Unity and Donkey simulators).
     pub fn camera_only(name: String) -> Self {
