@@ -30,6 +30,10 @@ pub struct DriveBench {
     pub redraw_ms_p50: f64,
     /// One redraw, 99th percentile, ms.
     pub redraw_ms_p99: f64,
+    /// The painter's write of one screen to the test terminal, median, ms.
+    pub paint_ms_p50: f64,
+    /// The same, 99th percentile, ms.
+    pub paint_ms_p99: f64,
     /// Percent of one core the whole process used.
     pub cpu_pct: f64,
     /// Frames the UI received per second.
@@ -83,7 +87,8 @@ pub fn measure(seconds: f64) -> Option<DriveBench> {
     });
     let cpu_before = cpu_seconds();
     let started = Instant::now();
-    let app = drive_scripted(&options, (80, 24), script, None);
+    let mut trace = Trace::timings_for(seconds + 5.0);
+    let app = drive_scripted(&options, (80, 24), script, Some(&mut trace));
     let wall = started.elapsed().as_secs_f64();
     let cpu = cpu_seconds().zip(cpu_before).map_or(f64::NAN, |(a, b)| 100.0 * (a - b) / wall);
     let _ = std::fs::remove_dir_all(&workspace);
@@ -91,11 +96,14 @@ pub fn measure(seconds: f64) -> Option<DriveBench> {
     let t = &app.timing;
     let mut latency: Vec<f64> = t.input_latency_samples.iter().map(|s| s * 1e3).collect();
     let mut redraw: Vec<f64> = t.redraw_samples.iter().map(|s| s * 1e3).collect();
+    let mut paint: Vec<f64> = trace.paints.iter().map(|(_, s)| s * 1e3).collect();
     Some(DriveBench {
         key_to_sim_ms_p50: super::percentile(&mut latency, 0.5),
         key_to_sim_ms_p99: super::percentile(&mut latency, 0.99),
         redraw_ms_p50: super::percentile(&mut redraw, 0.5),
         redraw_ms_p99: super::percentile(&mut redraw, 0.99),
+        paint_ms_p50: super::percentile(&mut paint, 0.5),
+        paint_ms_p99: super::percentile(&mut paint, 0.99),
         cpu_pct: cpu,
         frames_per_s: t.frames_received as f64 / wall,
     })

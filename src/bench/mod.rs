@@ -133,10 +133,14 @@ pub struct BenchReport {
     pub drive_key_to_sim_ms_p50: Option<f64>,
     /// The same, 99th percentile.
     pub drive_key_to_sim_ms_p99: Option<f64>,
-    /// Drive screen: one full redraw at 80x24 (into a test buffer, no terminal write), median.
+    /// Drive screen: one full redraw at 80x24 on the loop's thread (into a buffer), median.
     pub drive_redraw_ms_p50: Option<f64>,
     /// The same, 99th percentile.
     pub drive_redraw_ms_p99: Option<f64>,
+    /// Drive screen: the painter's write of one screen to a test terminal, median.
+    pub drive_paint_ms_p50: Option<f64>,
+    /// The same, 99th percentile.
+    pub drive_paint_ms_p99: Option<f64>,
     /// Percent of one core the whole process uses while driving at 10 Hz with recording on.
     pub drive_cpu_pct_10hz_recording: Option<f64>,
     /// Frames per second the drive screen received meanwhile (the target is 10).
@@ -215,6 +219,8 @@ impl BenchReport {
             ("drive_key_to_sim_ms_p99", self.drive_key_to_sim_ms_p99, "ms"),
             ("drive_redraw_ms_p50", self.drive_redraw_ms_p50, "ms"),
             ("drive_redraw_ms_p99", self.drive_redraw_ms_p99, "ms"),
+            ("drive_paint_ms_p50", self.drive_paint_ms_p50, "ms"),
+            ("drive_paint_ms_p99", self.drive_paint_ms_p99, "ms"),
             ("drive_cpu_pct_10hz_recording", self.drive_cpu_pct_10hz_recording, "% of a core"),
             ("drive_frames_per_s", self.drive_frames_per_s, "frames/s"),
             ("review_open_50k_ms", self.review_open_50k_ms, "ms"),
@@ -304,6 +310,8 @@ pub fn run(parts: &[BenchPart], effort: Effort) -> BenchReport {
                     report.drive_key_to_sim_ms_p99 = Some(d.key_to_sim_ms_p99);
                     report.drive_redraw_ms_p50 = Some(d.redraw_ms_p50);
                     report.drive_redraw_ms_p99 = Some(d.redraw_ms_p99);
+                    report.drive_paint_ms_p50 = measured("drive_paint_ms_p50", d.paint_ms_p50);
+                    report.drive_paint_ms_p99 = measured("drive_paint_ms_p99", d.paint_ms_p99);
                     report.drive_cpu_pct_10hz_recording =
                         measured("drive_cpu_pct_10hz_recording", d.cpu_pct);
                     report.drive_frames_per_s = Some(d.frames_per_s);

@@ -29,8 +29,11 @@ pub struct SoakMinute {
     /// each driving key's stamp to its command entering the simulator thread's channel, as
     /// the loop saw it (every key counts, not only the last before each frame).
     pub key_to_sim_ms_p99: Option<f64>,
-    /// Redraw time, 99th percentile, ms.
+    /// Redraw time, 99th percentile, ms: the loop drawing the screen into a buffer.
     pub redraw_ms_p99: Option<f64>,
+    /// The painter's writes of those screens to the (test) terminal, 99th percentile, ms: on
+    /// its own thread, so keys do not wait for them.
+    pub paint_ms_p99: Option<f64>,
     /// The CPU time of those redraws on the loop's thread, 99th percentile, ms (`None` where
     /// the OS keeps no per-thread count): what the redraw worked, without the time it waited.
     pub redraw_cpu_ms_p99: Option<f64>,
@@ -114,7 +117,7 @@ impl SoakReport {
              simulated {} received {} recorded {} not recorded {} missing in the recording {}, \
              {} takeovers\n\
              minute  rss MiB  keys  key->sim p99 ms  >1ms  hop p99 ms  >1ms  redraw p99 ms  \
-             cpu  fixed  cpu  steal %  others %  redraws  slowest key: to wake, queued, \
+             cpu  paint  fixed  cpu  steal %  others %  redraws  slowest key: to wake, queued, \
              update, send ms (behind a redraw of)\n",
             self.seconds,
             self.rss_after_first_minute_mib,
@@ -143,7 +146,7 @@ impl SoakReport {
             };
             let _ = writeln!(
                 out,
-                "{:>6}  {:>7.1}  {:>4}  {:>15}  {:>4}  {:>10}  {:>4}  {:>13}  {:>5}  {:>5}  {:>5}  \
+                "{:>6}  {:>7.1}  {:>4}  {:>15}  {:>4}  {:>10}  {:>4}  {:>13}  {:>5}  {:>5}  {:>5}  {:>5}  \
                  {:>7}  {:>8}  {:>7}  {slowest}",
                 m.minute,
                 m.rss_mib,
@@ -154,6 +157,7 @@ impl SoakReport {
                 m.hops_over_1ms,
                 fmt(m.redraw_ms_p99),
                 fmt(m.redraw_cpu_ms_p99),
+                fmt(m.paint_ms_p99),
                 fmt(m.fixed_redraw_ms_p99),
                 fmt(m.fixed_redraw_cpu_ms_p99),
                 share(|s| s.steal_pct),
@@ -404,6 +408,7 @@ fn per_minute(trace: &Trace, hops: &[(f64, f64)], samples: &Samples) -> Vec<Soak
                 redraws: redraws.len(),
                 redraw_ms_p99: p99(redraws),
                 redraw_cpu_ms_p99: p99(in_minute(&trace.redraw_cpu, m)),
+                paint_ms_p99: p99(in_minute(&trace.paints, m)),
                 fixed_redraw_ms_p99: p99(in_minute(&samples.fixed_wall, m)),
                 fixed_redraw_cpu_ms_p99: p99(in_minute(&samples.fixed_cpu, m)),
                 machine,

@@ -1,8 +1,9 @@
 //! The one loop of the terminal UI, for every screen: it starts the threads that live as long
 //! as the program (terminal input, tick, gamepad, the simulator link, the workspace reader),
 //! applies each event with the pure [`App::update`], executes the returned commands at once
-//! (so the control path never waits for a redraw), draws the screen on show from `&App`, and
-//! shuts everything down cleanly. `pitwall drive` and `pitwall review` both run it.
+//! (so the control path never waits for a redraw), draws the screen on show from `&App` into a
+//! buffer that the painter thread writes to the terminal (so it never waits for the terminal
+//! either), and shuts everything down cleanly. `pitwall drive` and `pitwall review` both run it.
 
 use std::io::IsTerminal as _;
 use std::net::SocketAddr;
@@ -100,6 +101,7 @@ impl DriveOptions {
     }
 }
 
+mod painter;
 mod recording;
 mod review;
 pub(crate) mod runner;
@@ -152,7 +154,7 @@ pub enum Inputs {
 
 /// Runs the drive loop on `terminal` until the user (or the script) quits; returns the final
 /// state, whose timing samples the benchmark reads.
-pub fn drive<B: Backend>(
+pub fn drive<B: Backend + Send>(
     terminal: &mut Terminal<B>,
     options: &DriveOptions,
     keymap: Keymap,
@@ -167,7 +169,7 @@ where
 }
 
 /// [`drive`], recording what the loop did into `trace` (tests and benchmarks).
-pub fn drive_traced<B: Backend>(
+pub fn drive_traced<B: Backend + Send>(
     terminal: &mut Terminal<B>,
     options: &DriveOptions,
     keymap: Keymap,

@@ -59,7 +59,7 @@ pub fn run_review(options: &ReviewOptions) -> anyhow::Result<()> {
 
 /// Runs the review screen on `terminal`, from frame `start`, until the user (or the script of
 /// `inputs`) quits; returns the final state. `trace`, when given, records keys and draws.
-pub fn review<B: Backend>(
+pub fn review<B: Backend + Send>(
     terminal: &mut Terminal<B>,
     session: Session,
     keymap: Keymap,

@@ -10,8 +10,11 @@ use std::time::{Duration, Instant};
 
 use ratatui::Terminal;
 use ratatui::backend::Backend;
+use ratatui::buffer::Buffer;
+use ratatui::layout::Rect;
 
 use super::Inputs;
+use super::painter::Painter;
 use super::trace::{Drawn, KeyWait, TickSeen, Trace};
 use super::workspace_reader::{ReadRequest, WorkspaceReader};
 use crate::link::{LinkCommand, SimLink};
@@ -56,6 +59,10 @@ pub(crate) struct Loop {
     pub(super) desk: Option<ReviewDesk>,
     camera: CameraPane,
     review_panes: ReviewPanes,
+    /// The terminal's thread, which writes each screen drawn here.
+    painter: Painter,
+    /// The terminal's size as the loop last heard it: the size each screen is drawn at.
+    area: Rect,
     last_draw: Option<Instant>,
     /// The terminal-input thread and its stop flag.
     input: Option<(std::thread::JoinHandle<()>, Arc<AtomicBool>)>,
@@ -75,9 +82,9 @@ impl Loop {
     /// Starts the threads, executes `first`, runs until the app quits, shuts down, and returns
     /// the final state. `trace`, when given, records what the loop did.
     #[expect(clippy::too_many_arguments, reason = "the loop's one entry, called from two places")]
-    pub(crate) fn run<B: Backend>(
+    pub(crate) fn run<B: Backend + Send>(
         terminal: &mut Terminal<B>,
-        mut app: App,
+        app: App,
         parts: Parts,
         camera: CameraPane,
         inputs: Inputs,
@@ -88,47 +95,65 @@ impl Loop {
     where
         B::Error: Send + Sync + 'static,
     {
+        let area = terminal.get_frame().area();
+        let origin = events.origin();
+        std::thread::scope(|scope| {
+            let (painter, painting) = Painter::spawn(scope, terminal, origin, trace.is_some())?;
+            let reader = WorkspaceReader::spawn(parts.workspace.clone(), events.clone())?;
+            let state = Self {
+                link: parts.link,
+                recorder: None,
+                journal: None,
+                submitted: 0,
+                session_info: parts.session_info,
+                reader,
+                workspace: parts.workspace,
+                sync: parts.sync,
+                events: events.clone(),
+                desk: None,
+                camera,
+                review_panes: ReviewPanes::default(),
+                painter,
+                area,
+                last_draw: None,
+                input: None,
+                model: parts.model,
+                track: parts.track,
+                trainer: None,
+                trace: None,
+                last_draw_span: (f64::NAN, f64::NAN),
+                batch: (0.0, 0),
+            };
+            state.run_until_quit(app, inputs, (events, rx), first, trace, painting)
+        })
+    }
+
+    /// [`Loop::run`] once the painter runs: everything but the terminal.
+    fn run_until_quit(
+        mut self,
+        mut app: App,
+        inputs: Inputs,
+        (events, rx): (EventSender, Receiver<Stamped>),
+        first: Vec<Command>,
+        trace: Option<&mut Trace>,
+        painting: std::thread::ScopedJoinHandle<'_, anyhow::Result<()>>,
+    ) -> anyhow::Result<App> {
         let stop = Arc::new(AtomicBool::new(false));
-        let mut state = Self {
-            link: parts.link,
-            recorder: None,
-            journal: None,
-            submitted: 0,
-            session_info: parts.session_info,
-            reader: WorkspaceReader::spawn(parts.workspace.clone(), events.clone())?,
-            workspace: parts.workspace,
-            sync: parts.sync,
-            events: events.clone(),
-            desk: None,
-            camera,
-            review_panes: ReviewPanes::default(),
-            last_draw: None,
-            input: None,
-            model: parts.model,
-            track: parts.track,
-            trainer: None,
-            trace: None,
-            last_draw_span: (f64::NAN, f64::NAN),
-            batch: (0.0, 0),
-        };
         let mut trace = trace;
-        state.trace = trace.as_mut().map(|t| std::mem::take(*t));
+        self.trace = trace.as_mut().map(|t| std::mem::take(*t));
         for command in first {
-            state.execute(&app, command);
+            self.execute(&app, command);
         }
         // The first frame goes out before anything that may wait on the terminal.
-        state.draw(terminal, &app)?;
-        event::spawn_tick(events.clone(), stop.clone())?;
-        match inputs {
-            Inputs::Devices => {
-                state.start_input()?;
-                event::spawn_gamepad(events.clone(), stop.clone())?;
-            }
-            Inputs::Scripted(script) => event::spawn_script(script, events)?,
+        let mut result = self.draw(&app).map(drop);
+        if result.is_ok() {
+            result = self.start_threads(inputs, &events, &stop);
         }
-        let result = state.cycle(terminal, &mut app, &rx);
+        if result.is_ok() {
+            result = self.cycle(&mut app, &rx);
+        }
         stop.store(true, Ordering::Relaxed);
-        state.shut_down();
+        self.shut_down();
         // What the shutdown reported (a recording closed, an edit made just before quitting)
         // belongs in the final state too.
         for stamped in rx.try_iter() {
@@ -136,21 +161,37 @@ impl Loop {
                 app.update(stamped.t, stamped.event);
             }
         }
-        if let (Some(out), Some(recorded)) = (trace, state.trace.take()) {
+        // The terminal's failure, if it failed, is already the loop's error.
+        let painted = self.painter.finish(painting);
+        if let (Some(trace), Ok(Some(log))) = (&mut self.trace, &painted) {
+            trace.paints.clone_from(&log.paints);
+            trace.paints_skipped = log.skipped;
+        }
+        result = result.and(painted.map(drop));
+        if let (Some(out), Some(recorded)) = (trace, self.trace.take()) {
             *out = recorded;
         }
         result.map(|()| app)
     }
 
-    fn cycle<B: Backend>(
+    fn start_threads(
         &mut self,
-        terminal: &mut Terminal<B>,
-        app: &mut App,
-        rx: &Receiver<Stamped>,
-    ) -> anyhow::Result<()>
-    where
-        B::Error: Send + Sync + 'static,
-    {
+        inputs: Inputs,
+        events: &EventSender,
+        stop: &Arc<AtomicBool>,
+    ) -> anyhow::Result<()> {
+        event::spawn_tick(events.clone(), stop.clone())?;
+        match inputs {
+            Inputs::Devices => {
+                self.start_input()?;
+                event::spawn_gamepad(events.clone(), stop.clone())?;
+            }
+            Inputs::Scripted(script) => event::spawn_script(script, events.clone())?,
+        }
+        Ok(())
+    }
+
+    fn cycle(&mut self, app: &mut App, rx: &Receiver<Stamped>) -> anyhow::Result<()> {
         let mut dirty = true;
         loop {
             let frame_gap = Duration::from_secs_f64(1.0 / app.screen.max_fps());
@@ -172,7 +213,7 @@ impl Loop {
                 return Ok(());
             }
             if dirty && self.last_draw.is_none_or(|at| at.elapsed() >= frame_gap) {
-                let seconds = self.draw(terminal, app)?;
+                let seconds = self.draw(app)?;
                 app.update(self.events.origin().elapsed().as_secs_f64(), Event::Redrawn(seconds));
                 dirty = false;
             }
@@ -184,6 +225,9 @@ impl Loop {
         let tick = matches!(stamped.event, Event::Tick);
         let is_key = matches!(stamped.event, Event::Input(crate::tui::event::Input::Key(_)));
         let dequeued = self.events.origin().elapsed().as_secs_f64();
+        if let Event::Input(crate::tui::event::Input::Resize(width, height)) = stamped.event {
+            self.area = Rect::new(0, 0, width, height);
+        }
         if let Some(trace) = &mut self.trace {
             let now = dequeued;
             match &stamped.event {
@@ -229,26 +273,14 @@ impl Loop {
         changed
     }
 
-    fn draw<B: Backend>(&mut self, terminal: &mut Terminal<B>, app: &App) -> anyhow::Result<f64>
-    where
-        B::Error: Send + Sync + 'static,
-    {
+    /// Draws the screen on show into a buffer and hands it to the painter; returns the seconds
+    /// the drawing took on this thread.
+    fn draw(&mut self, app: &App) -> anyhow::Result<f64> {
         let cpu_before = self.trace.as_ref().and_then(|_| super::thread_cpu_seconds());
         let started = Instant::now();
-        let (camera, panes) = (&mut self.camera, &mut self.review_panes);
-        terminal.draw(|f| {
-            let (area, buf) = (f.area(), f.buffer_mut());
-            match &app.screen {
-                Screen::Train => crate::tui::screens::train::render(app, area, buf),
-                Screen::History(_) => crate::tui::screens::history::render(app, area, buf),
-                Screen::Review(review) => {
-                    crate::tui::review::render::render(review, panes, area, buf);
-                }
-                Screen::Drive | Screen::Picker(_) => {
-                    crate::tui::screens::drive::render(app, camera, area, buf);
-                }
-            }
-        })?;
+        let mut buffer = self.painter.buffer(self.area);
+        render(app, (&mut self.camera, &mut self.review_panes), &mut buffer);
+        self.painter.submit(buffer)?;
         self.last_draw = Some(Instant::now());
         let seconds = started.elapsed().as_secs_f64();
         let finished = self.events.origin().elapsed().as_secs_f64();
@@ -369,6 +401,19 @@ impl Loop {
         self.finish_recording();
         if let Some(desk) = self.desk.take() {
             desk.close();
+        }
+    }
+}
+
+/// Draws the screen on show into `buf`, reading `app` only (the panes are the images' caches).
+fn render(app: &App, (camera, panes): (&mut CameraPane, &mut ReviewPanes), buf: &mut Buffer) {
+    let area = buf.area;
+    match &app.screen {
+        Screen::Train => crate::tui::screens::train::render(app, area, buf),
+        Screen::History(_) => crate::tui::screens::history::render(app, area, buf),
+        Screen::Review(review) => crate::tui::review::render::render(review, panes, area, buf),
+        Screen::Drive | Screen::Picker(_) => {
+            crate::tui::screens::drive::render(app, camera, area, buf);
         }
     }
 }

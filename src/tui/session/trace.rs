@@ -22,6 +22,12 @@ pub struct Trace {
     /// and the seconds. Beside `redraws`, whose wall time also holds any time the thread was
     /// not running, it says whether a slow redraw worked longer or waited.
     pub redraw_cpu: Vec<(f64, f64)>,
+    /// Every write of a screen to the terminal, on the painter's thread: when it finished and
+    /// how long it took, seconds. A redraw above is the loop drawing the screen into a buffer;
+    /// this is the terminal taking what changed.
+    pub paints: Vec<(f64, f64)>,
+    /// Screens the painter skipped because a newer one came before it could write them.
+    pub paints_skipped: u64,
     /// Frames the recorder was too far behind to take.
     pub frames_not_recorded: u64,
     /// Every key whose command carried its input time to the simulator: where its time in the
@@ -62,6 +68,7 @@ impl Trace {
         Self {
             redraws: Vec::with_capacity(draws),
             redraw_cpu: Vec::with_capacity(draws),
+            paints: Vec::with_capacity(draws),
             ..Self::with_events(false)
         }
     }
@@ -74,6 +81,8 @@ impl Trace {
             ticks: Vec::new(),
             redraws: Vec::new(),
             redraw_cpu: Vec::new(),
+            paints: Vec::new(),
+            paints_skipped: 0,
             frames_not_recorded: 0,
             key_waits: Vec::new(),
         }
