@@ -16,6 +16,7 @@ use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use super::soak_control::{CpuTicks, MachineShares, RedrawControl};
 use crate::model::{Model, ModelMeta, PilotNet};
 use crate::tui::event::{Event, EventSender, Input};
+use crate::tui::session::resident_vec;
 use crate::tui::{DriveOptions, KeyWait, Trace};
 
 /// One minute of the run.
@@ -191,9 +192,13 @@ pub fn run(seconds: f64) -> anyhow::Result<SoakReport> {
     };
     let samples: Arc<Mutex<Samples>> = Arc::default();
     let sampled = samples.clone();
-    let control = ChannelHop::start()?;
+    // The controls' samples have their room made resident up front, as the trace's have, so
+    // that the measuring grows no memory: 10 keys and 4 fixed redraws a second, and a spare.
+    let control = ChannelHop::start((seconds * 10.0) as usize)?;
     let hop = control.sender.clone();
-    let fixed = RedrawControl::new(&options.track_in_world()?, SCREEN, Instant::now())?;
+    let fixed_samples = (seconds * 5.0) as usize;
+    let fixed =
+        RedrawControl::new(&options.track_in_world()?, SCREEN, Instant::now(), fixed_samples)?;
     let script =
         Box::new(move |events: EventSender| expert(&events, &hop, fixed, seconds, &sampled));
     let mut trace = Trace::timings_for(seconds);
@@ -356,16 +361,17 @@ struct ChannelHop {
 }
 
 impl ChannelHop {
-    fn start() -> anyhow::Result<Self> {
+    /// Starts the control with room for `capacity` samples.
+    fn start(capacity: usize) -> anyhow::Result<Self> {
         let origin = Instant::now();
         let (sender, rx) = std::sync::mpsc::channel::<Instant>();
         let receiver = std::thread::Builder::new().name("soak-hop".into()).spawn(move || {
-            rx.iter()
-                .map(|sent| {
-                    let late = sent.elapsed().as_secs_f64();
-                    (sent.saturating_duration_since(origin).as_secs_f64(), late)
-                })
-                .collect()
+            let mut samples = resident_vec(capacity, (0.0, 0.0));
+            for sent in rx {
+                let late = sent.elapsed().as_secs_f64();
+                samples.push((sent.saturating_duration_since(origin).as_secs_f64(), late));
+            }
+            samples
         })?;
         Ok(Self { sender, receiver })
     }

@@ -22,7 +22,7 @@ use crate::sim::simulator::{CameraRequest, SimConfig, Simulator};
 use crate::sim::track::Track;
 use crate::tui::App;
 use crate::tui::event::Event;
-use crate::tui::session::thread_cpu_seconds;
+use crate::tui::session::{resident_vec, thread_cpu_seconds};
 use crate::tui::widgets::camera::CameraPane;
 
 /// The fixed redraw and its samples: when each finished (seconds from the soak's start), its
@@ -39,11 +39,13 @@ pub(super) struct RedrawControl {
 }
 
 impl RedrawControl {
-    /// The drive screen at `size` of an app that has seen `track` from two points of a lap.
+    /// The drive screen at `size` of an app that has seen `track` from two points of a lap,
+    /// with room for `samples` samples made up front (the soak watches the memory).
     pub(super) fn new(
         track: &Arc<Track>,
         size: (u16, u16),
         origin: Instant,
+        samples: usize,
     ) -> anyhow::Result<Self> {
         let mut app = App::new(Keymap::default_keymap(), 30.0, 20.0);
         app.update(0.0, Event::Link(LinkEvent::Ready(LinkInfo::built_in(track))));
@@ -74,8 +76,8 @@ impl RedrawControl {
             pane,
             draws: 0,
             origin,
-            wall: Vec::new(),
-            cpu: Vec::new(),
+            wall: resident_vec(samples, (0.0, 0.0)),
+            cpu: resident_vec(samples, (0.0, 0.0)),
         })
     }
 

@@ -111,7 +111,7 @@ pub mod workspace_reader;
 
 pub use review::{ReviewOptions, review, run_review};
 use runner::{Loop, Parts};
-pub use trace::{Drawn, KeyWait, TickSeen, Trace, thread_cpu_seconds};
+pub use trace::{Drawn, KeyWait, TickSeen, Trace, resident_vec, thread_cpu_seconds};
 
 /// Runs the drive screen until the user quits.
 pub fn run(options: &DriveOptions) -> anyhow::Result<()> {

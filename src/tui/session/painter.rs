@@ -50,23 +50,21 @@ struct Mailbox {
 }
 
 impl Painter {
-    /// Starts the painter on `terminal` within `scope`; `traced` keeps a [`PaintLog`], timed on
-    /// the clock that starts at `origin`.
+    /// Starts the painter on `terminal` within `scope`. With `log`, it records its writes there
+    /// (whose vectors the caller sizes, so that a long run's log grows no memory), timed on the
+    /// clock that starts at `origin`.
     pub(crate) fn spawn<'scope, 'env, B>(
         scope: &'scope Scope<'scope, 'env>,
         terminal: &'env mut Terminal<B>,
         origin: Instant,
-        traced: bool,
+        log: Option<PaintLog>,
     ) -> std::io::Result<(Self, ScopedJoinHandle<'scope, anyhow::Result<()>>)>
     where
         B: Backend + Send,
         B::Error: Send + Sync + 'static,
     {
         let shared = Arc::new(Shared {
-            mailbox: Mutex::new(Mailbox {
-                log: traced.then(PaintLog::default),
-                ..Mailbox::default()
-            }),
+            mailbox: Mutex::new(Mailbox { log, ..Mailbox::default() }),
             wake: Condvar::new(),
         });
         let theirs = shared.clone();
@@ -200,7 +198,8 @@ mod tests {
         let area = Rect::new(0, 0, 20, 3);
         let log = std::thread::scope(|scope| {
             let (painter, handle) =
-                Painter::spawn(scope, &mut terminal, Instant::now(), true).unwrap();
+                Painter::spawn(scope, &mut terminal, Instant::now(), Some(PaintLog::default()))
+                    .unwrap();
             for n in 0..50 {
                 painter.submit(screen(area, &format!("screen {n}"))).unwrap();
             }
@@ -226,7 +225,7 @@ mod tests {
         let area = Rect::new(0, 0, 8, 2);
         std::thread::scope(|scope| {
             let (painter, handle) =
-                Painter::spawn(scope, &mut terminal, Instant::now(), false).unwrap();
+                Painter::spawn(scope, &mut terminal, Instant::now(), None).unwrap();
             painter.submit(screen(area, "drawn")).unwrap();
             assert!(painter.finish(handle).unwrap().is_none(), "no log unless traced");
             assert_eq!(painter.buffer(area), Buffer::empty(area));

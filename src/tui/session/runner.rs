@@ -14,7 +14,7 @@ use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 
 use super::Inputs;
-use super::painter::Painter;
+use super::painter::{PaintLog, Painter};
 use super::trace::{Drawn, KeyWait, TickSeen, Trace};
 use super::workspace_reader::{ReadRequest, WorkspaceReader};
 use crate::link::{LinkCommand, SimLink};
@@ -90,15 +90,18 @@ impl Loop {
         inputs: Inputs,
         (events, rx): (EventSender, Receiver<Stamped>),
         first: Vec<Command>,
-        trace: Option<&mut Trace>,
+        mut trace: Option<&mut Trace>,
     ) -> anyhow::Result<App>
     where
         B::Error: Send + Sync + 'static,
     {
         let area = terminal.get_frame().area();
         let origin = events.origin();
+        // The painter logs into the trace's own vector, sized for the run.
+        let log =
+            trace.as_mut().map(|t| PaintLog { paints: std::mem::take(&mut t.paints), skipped: 0 });
         std::thread::scope(|scope| {
-            let (painter, painting) = Painter::spawn(scope, terminal, origin, trace.is_some())?;
+            let (painter, painting) = Painter::spawn(scope, terminal, origin, log)?;
             let reader = WorkspaceReader::spawn(parts.workspace.clone(), events.clone())?;
             let state = Self {
                 link: parts.link,
@@ -163,11 +166,13 @@ impl Loop {
         }
         // The terminal's failure, if it failed, is already the loop's error.
         let painted = self.painter.finish(painting);
-        if let (Some(trace), Ok(Some(log))) = (&mut self.trace, &painted) {
-            trace.paints.clone_from(&log.paints);
-            trace.paints_skipped = log.skipped;
-        }
-        result = result.and(painted.map(drop));
+        let painted = painted.map(|log| {
+            if let (Some(trace), Some(log)) = (&mut self.trace, log) {
+                trace.paints = log.paints;
+                trace.paints_skipped = log.skipped;
+            }
+        });
+        result = result.and(painted);
         if let (Some(out), Some(recorded)) = (trace, self.trace.take()) {
             *out = recorded;
         }

@@ -62,13 +62,27 @@ impl Default for Trace {
 }
 
 impl Trace {
-    /// Timings only, with room for `seconds` of them: what a long run records.
+    /// Timings only, with room for `seconds` of them: what a long run records. The room is
+    /// made, and its memory made resident, up front, so that the trace does not grow the memory
+    /// a long run watches: up to 31 draws a second (the drive screen's 30 and a spare) and 10
+    /// driving keys.
     pub fn timings_for(seconds: f64) -> Self {
-        let draws = (seconds.max(0.0) * 31.0) as usize;
+        let seconds = seconds.max(0.0);
+        let draws = (seconds * 31.0) as usize;
+        let no_key = KeyWait {
+            t: 0.0,
+            woke: 0.0,
+            dequeued: 0.0,
+            updated: 0.0,
+            sent: 0.0,
+            behind_redraw_s: None,
+            queued_before: 0,
+        };
         Self {
-            redraws: Vec::with_capacity(draws),
-            redraw_cpu: Vec::with_capacity(draws),
-            paints: Vec::with_capacity(draws),
+            redraws: resident_vec(draws, (0.0, 0.0)),
+            redraw_cpu: resident_vec(draws, (0.0, 0.0)),
+            paints: resident_vec(draws, (0.0, 0.0)),
+            key_waits: resident_vec((seconds * 10.0) as usize, no_key),
             ..Self::with_events(false)
         }
     }
@@ -87,6 +101,16 @@ impl Trace {
             key_waits: Vec::new(),
         }
     }
+}
+
+/// An empty vector with room for `capacity` values whose memory is already resident: each
+/// place is written once with `fill` first, since a fresh allocation's pages only count in the
+/// resident memory when first written. A run that watches its resident memory grow keeps its
+/// own samples in these, so that the samples do not show as growth.
+pub fn resident_vec<T: Copy>(capacity: usize, fill: T) -> Vec<T> {
+    let mut values = vec![fill; capacity];
+    values.clear();
+    values
 }
 
 /// CPU seconds the calling thread has used, where the OS keeps the count (Linux); `None`
