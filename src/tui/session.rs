@@ -101,6 +101,7 @@ impl DriveOptions {
     }
 }
 
+mod lifecycle;
 mod painter;
 mod recording;
 mod review;

@@ -1,27 +1,25 @@
 //! The loop itself: its state (the link, the recorder, the workspace reader, the open review's
-//! desk, the training worker, the renderers' caches), the wait-drain-update-execute-draw cycle,
-//! and the execution of every [`Command`].
+//! desk, the training worker, the renderers' caches, the painter), the wait-drain-update-
+//! execute-draw cycle, and the execution of every [`Command`]. Its start and end are in
+//! `lifecycle`.
 
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
-use ratatui::Terminal;
-use ratatui::backend::Backend;
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 
-use super::Inputs;
-use super::painter::{PaintLog, Painter};
+use super::painter::Painter;
 use super::trace::{Drawn, KeyWait, TickSeen, Trace};
 use super::workspace_reader::{ReadRequest, WorkspaceReader};
 use crate::link::{LinkCommand, SimLink};
 use crate::recording::{Recorder, SessionInfo};
 use crate::tui::app::App;
 use crate::tui::command::Command;
-use crate::tui::event::{self, Event, EventSender, Notice, Stamped};
+use crate::tui::event::{Event, EventSender, Notice, Stamped};
 use crate::tui::review::desk::ReviewDesk;
 use crate::tui::review::loader::ImageSlot;
 use crate::tui::review::render::ReviewPanes;
@@ -57,146 +55,29 @@ pub(crate) struct Loop {
     pub(super) reader: WorkspaceReader,
     /// The open review's journal and workers.
     pub(super) desk: Option<ReviewDesk>,
-    camera: CameraPane,
-    review_panes: ReviewPanes,
+    pub(super) camera: CameraPane,
+    pub(super) review_panes: ReviewPanes,
     /// The terminal's thread, which writes each screen drawn here.
-    painter: Painter,
+    pub(super) painter: Painter,
     /// The terminal's size as the loop last heard it: the size each screen is drawn at.
-    area: Rect,
-    last_draw: Option<Instant>,
+    pub(super) area: Rect,
+    pub(super) last_draw: Option<Instant>,
     /// The terminal-input thread and its stop flag.
-    input: Option<(std::thread::JoinHandle<()>, Arc<AtomicBool>)>,
+    pub(super) input: Option<(std::thread::JoinHandle<()>, Arc<AtomicBool>)>,
     /// The model loaded last (review's predictions follow it).
     pub(super) model: Option<PathBuf>,
     pub(super) track: String,
     /// The training run's thread, while one runs (or until the next starts).
     pub(super) trainer: Option<crate::tui::training::TrainWorker>,
-    trace: Option<Trace>,
+    pub(super) trace: Option<Trace>,
     /// The last redraw's start and end, seconds on the events' clock (for the trace).
-    last_draw_span: (f64, f64),
+    pub(super) last_draw_span: (f64, f64),
     /// When the loop last woke, and how many events it has handled since (for the trace).
-    batch: (f64, u32),
+    pub(super) batch: (f64, u32),
 }
 
 impl Loop {
-    /// Starts the threads, executes `first`, runs until the app quits, shuts down, and returns
-    /// the final state. `trace`, when given, records what the loop did.
-    #[expect(clippy::too_many_arguments, reason = "the loop's one entry, called from two places")]
-    pub(crate) fn run<B: Backend + Send>(
-        terminal: &mut Terminal<B>,
-        app: App,
-        parts: Parts,
-        camera: CameraPane,
-        inputs: Inputs,
-        (events, rx): (EventSender, Receiver<Stamped>),
-        first: Vec<Command>,
-        mut trace: Option<&mut Trace>,
-    ) -> anyhow::Result<App>
-    where
-        B::Error: Send + Sync + 'static,
-    {
-        let area = terminal.get_frame().area();
-        let origin = events.origin();
-        // The painter logs into the trace's own vector, sized for the run.
-        let log =
-            trace.as_mut().map(|t| PaintLog { paints: std::mem::take(&mut t.paints), skipped: 0 });
-        std::thread::scope(|scope| {
-            let (painter, painting) = Painter::spawn(scope, terminal, origin, log)?;
-            let reader = WorkspaceReader::spawn(parts.workspace.clone(), events.clone())?;
-            let state = Self {
-                link: parts.link,
-                recorder: None,
-                journal: None,
-                submitted: 0,
-                session_info: parts.session_info,
-                reader,
-                workspace: parts.workspace,
-                sync: parts.sync,
-                events: events.clone(),
-                desk: None,
-                camera,
-                review_panes: ReviewPanes::default(),
-                painter,
-                area,
-                last_draw: None,
-                input: None,
-                model: parts.model,
-                track: parts.track,
-                trainer: None,
-                trace: None,
-                last_draw_span: (f64::NAN, f64::NAN),
-                batch: (0.0, 0),
-            };
-            state.run_until_quit(app, inputs, (events, rx), first, trace, painting)
-        })
-    }
-
-    /// [`Loop::run`] once the painter runs: everything but the terminal.
-    fn run_until_quit(
-        mut self,
-        mut app: App,
-        inputs: Inputs,
-        (events, rx): (EventSender, Receiver<Stamped>),
-        first: Vec<Command>,
-        trace: Option<&mut Trace>,
-        painting: std::thread::ScopedJoinHandle<'_, anyhow::Result<()>>,
-    ) -> anyhow::Result<App> {
-        let stop = Arc::new(AtomicBool::new(false));
-        let mut trace = trace;
-        self.trace = trace.as_mut().map(|t| std::mem::take(*t));
-        for command in first {
-            self.execute(&app, command);
-        }
-        // The first frame goes out before anything that may wait on the terminal.
-        let mut result = self.draw(&app).map(drop);
-        if result.is_ok() {
-            result = self.start_threads(inputs, &events, &stop);
-        }
-        if result.is_ok() {
-            result = self.cycle(&mut app, &rx);
-        }
-        stop.store(true, Ordering::Relaxed);
-        self.shut_down();
-        // What the shutdown reported (a recording closed, an edit made just before quitting)
-        // belongs in the final state too.
-        for stamped in rx.try_iter() {
-            if matches!(stamped.event, Event::Notice(_) | Event::Review(_)) {
-                app.update(stamped.t, stamped.event);
-            }
-        }
-        // The terminal's failure, if it failed, is already the loop's error.
-        let painted = self.painter.finish(painting);
-        let painted = painted.map(|log| {
-            if let (Some(trace), Some(log)) = (&mut self.trace, log) {
-                trace.paints = log.paints;
-                trace.paints_skipped = log.skipped;
-            }
-        });
-        result = result.and(painted);
-        if let (Some(out), Some(recorded)) = (trace, self.trace.take()) {
-            *out = recorded;
-        }
-        result.map(|()| app)
-    }
-
-    fn start_threads(
-        &mut self,
-        inputs: Inputs,
-        events: &EventSender,
-        stop: &Arc<AtomicBool>,
-    ) -> anyhow::Result<()> {
-        event::spawn_tick(events.clone(), stop.clone())?;
-        match inputs {
-            Inputs::Devices => {
-                self.start_input()?;
-                event::spawn_gamepad(events.clone(), stop.clone())?;
-            }
-            Inputs::Scripted(script) => event::spawn_script(script, events.clone())?,
-        }
-        Ok(())
-    }
-
-    fn cycle(&mut self, app: &mut App, rx: &Receiver<Stamped>) -> anyhow::Result<()> {
+    pub(super) fn cycle(&mut self, app: &mut App, rx: &Receiver<Stamped>) -> anyhow::Result<()> {
         let mut dirty = true;
         loop {
             let frame_gap = Duration::from_secs_f64(1.0 / app.screen.max_fps());
@@ -280,7 +161,7 @@ impl Loop {
 
     /// Draws the screen on show into a buffer and hands it to the painter; returns the seconds
     /// the drawing took on this thread.
-    fn draw(&mut self, app: &App) -> anyhow::Result<f64> {
+    pub(super) fn draw(&mut self, app: &App) -> anyhow::Result<f64> {
         let cpu_before = self.trace.as_ref().and_then(|_| super::thread_cpu_seconds());
         let started = Instant::now();
         let mut buffer = self.painter.buffer(self.area);
@@ -305,7 +186,7 @@ impl Loop {
         Ok(seconds)
     }
 
-    fn execute(&mut self, app: &App, command: Command) {
+    pub(super) fn execute(&mut self, app: &App, command: Command) {
         match command {
             Command::Link(c) => {
                 if let LinkCommand::LoadModel(path) = &c {
@@ -383,30 +264,6 @@ impl Loop {
     /// Tells the screen on show, through the event channel.
     pub(super) fn tell(&self, notice: Notice) {
         self.events.send(Event::Notice(notice));
-    }
-
-    fn start_input(&mut self) -> std::io::Result<()> {
-        let stop = Arc::new(AtomicBool::new(false));
-        let handle = event::spawn_terminal_input(self.events.clone(), stop.clone())?;
-        self.input = Some((handle, stop));
-        Ok(())
-    }
-
-    /// Stops every worker this loop started and waits for those that hold data: the training
-    /// run (its checkpoint of the last epoch stays for --resume), the recorder, the review's.
-    fn shut_down(&mut self) {
-        if let Some(worker) = self.trainer.take() {
-            worker.stop();
-        }
-        if let Some((handle, stop)) = self.input.take() {
-            // It polls every 100 ms.
-            stop.store(true, Ordering::Relaxed);
-            let _ = handle.join();
-        }
-        self.finish_recording();
-        if let Some(desk) = self.desk.take() {
-            desk.close();
-        }
     }
 }
 

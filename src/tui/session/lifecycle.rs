@@ -1,0 +1,164 @@
+//! The loop's start and end: the painter's thread around it, the threads that feed its
+//! channel, the first screen, and the shutdown that stops every worker and waits for those that
+//! hold data.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Receiver;
+
+use ratatui::Terminal;
+use ratatui::backend::Backend;
+
+use super::Inputs;
+use super::painter::{PaintLog, Painter};
+use super::runner::{Loop, Parts};
+use super::trace::Trace;
+use super::workspace_reader::WorkspaceReader;
+use crate::tui::app::App;
+use crate::tui::command::Command;
+use crate::tui::event::{self, Event, EventSender, Stamped};
+use crate::tui::review::render::ReviewPanes;
+use crate::tui::widgets::camera::CameraPane;
+
+impl Loop {
+    /// Starts the threads, executes `first`, runs until the app quits, shuts down, and returns
+    /// the final state. `trace`, when given, records what the loop did.
+    #[expect(clippy::too_many_arguments, reason = "the loop's one entry, called from two places")]
+    pub(crate) fn run<B: Backend + Send>(
+        terminal: &mut Terminal<B>,
+        app: App,
+        parts: Parts,
+        camera: CameraPane,
+        inputs: Inputs,
+        (events, rx): (EventSender, Receiver<Stamped>),
+        first: Vec<Command>,
+        mut trace: Option<&mut Trace>,
+    ) -> anyhow::Result<App>
+    where
+        B::Error: Send + Sync + 'static,
+    {
+        let area = terminal.get_frame().area();
+        let origin = events.origin();
+        // The painter logs into the trace's own vector, sized for the run.
+        let log =
+            trace.as_mut().map(|t| PaintLog { paints: std::mem::take(&mut t.paints), skipped: 0 });
+        std::thread::scope(|scope| {
+            let (painter, painting) = Painter::spawn(scope, terminal, origin, log)?;
+            let reader = WorkspaceReader::spawn(parts.workspace.clone(), events.clone())?;
+            let state = Self {
+                link: parts.link,
+                recorder: None,
+                journal: None,
+                submitted: 0,
+                session_info: parts.session_info,
+                reader,
+                workspace: parts.workspace,
+                sync: parts.sync,
+                events: events.clone(),
+                desk: None,
+                camera,
+                review_panes: ReviewPanes::default(),
+                painter,
+                area,
+                last_draw: None,
+                input: None,
+                model: parts.model,
+                track: parts.track,
+                trainer: None,
+                trace: None,
+                last_draw_span: (f64::NAN, f64::NAN),
+                batch: (0.0, 0),
+            };
+            state.run_until_quit(app, inputs, (events, rx), first, trace, painting)
+        })
+    }
+
+    /// [`Loop::run`] once the painter runs: everything but the terminal.
+    fn run_until_quit(
+        mut self,
+        mut app: App,
+        inputs: Inputs,
+        (events, rx): (EventSender, Receiver<Stamped>),
+        first: Vec<Command>,
+        trace: Option<&mut Trace>,
+        painting: std::thread::ScopedJoinHandle<'_, anyhow::Result<()>>,
+    ) -> anyhow::Result<App> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let mut trace = trace;
+        self.trace = trace.as_mut().map(|t| std::mem::take(*t));
+        for command in first {
+            self.execute(&app, command);
+        }
+        // The first frame goes out before anything that may wait on the terminal.
+        let mut result = self.draw(&app).map(drop);
+        if result.is_ok() {
+            result = self.start_threads(inputs, &events, &stop);
+        }
+        if result.is_ok() {
+            result = self.cycle(&mut app, &rx);
+        }
+        stop.store(true, Ordering::Relaxed);
+        self.shut_down();
+        // What the shutdown reported (a recording closed, an edit made just before quitting)
+        // belongs in the final state too.
+        for stamped in rx.try_iter() {
+            if matches!(stamped.event, Event::Notice(_) | Event::Review(_)) {
+                app.update(stamped.t, stamped.event);
+            }
+        }
+        // The terminal's failure, if it failed, is already the loop's error.
+        let painted = self.painter.finish(painting);
+        let painted = painted.map(|log| {
+            if let (Some(trace), Some(log)) = (&mut self.trace, log) {
+                trace.paints = log.paints;
+                trace.paints_skipped = log.skipped;
+            }
+        });
+        result = result.and(painted);
+        if let (Some(out), Some(recorded)) = (trace, self.trace.take()) {
+            *out = recorded;
+        }
+        result.map(|()| app)
+    }
+
+    fn start_threads(
+        &mut self,
+        inputs: Inputs,
+        events: &EventSender,
+        stop: &Arc<AtomicBool>,
+    ) -> anyhow::Result<()> {
+        event::spawn_tick(events.clone(), stop.clone())?;
+        match inputs {
+            Inputs::Devices => {
+                self.start_input()?;
+                event::spawn_gamepad(events.clone(), stop.clone())?;
+            }
+            Inputs::Scripted(script) => event::spawn_script(script, events.clone())?,
+        }
+        Ok(())
+    }
+
+    fn start_input(&mut self) -> std::io::Result<()> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let handle = event::spawn_terminal_input(self.events.clone(), stop.clone())?;
+        self.input = Some((handle, stop));
+        Ok(())
+    }
+
+    /// Stops every worker this loop started and waits for those that hold data: the training
+    /// run (its checkpoint of the last epoch stays for --resume), the recorder, the review's.
+    fn shut_down(&mut self) {
+        if let Some(worker) = self.trainer.take() {
+            worker.stop();
+        }
+        if let Some((handle, stop)) = self.input.take() {
+            // It polls every 100 ms.
+            stop.store(true, Ordering::Relaxed);
+            let _ = handle.join();
+        }
+        self.finish_recording();
+        if let Some(desk) = self.desk.take() {
+            desk.close();
+        }
+    }
+}
