@@ -6,7 +6,9 @@
 //! The hand-over holds one screen. A screen drawn while the painter is still writing the one
 //! before replaces the one waiting, if any, so a slow terminal skips to the newest screen
 //! instead of falling behind; the last screen handed over is always written before the
-//! painter stops.
+//! painter stops. Anything else written to the terminal while the loop runs (asking it for key
+//! releases) is handed over too and written between two screens, since bytes written from
+//! another thread could land in the middle of an escape sequence of a screen.
 
 use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use std::thread::{Scope, ScopedJoinHandle};
@@ -27,6 +29,9 @@ pub(crate) struct PaintLog {
     pub skipped: u64,
 }
 
+/// Something written to the terminal between two screens; it reports its own failure.
+pub(crate) type TerminalJob = Box<dyn FnOnce() + Send>;
+
 /// The loop's side of the hand-over.
 pub(crate) struct Painter {
     shared: Arc<Shared>,
@@ -41,6 +46,8 @@ struct Shared {
 struct Mailbox {
     /// The screen waiting to be written.
     next: Option<Buffer>,
+    /// What to write before it, in order.
+    jobs: Vec<TerminalJob>,
     /// A buffer the painter is done with, for the loop's next screen.
     spare: Option<Buffer>,
     closing: bool,
@@ -108,6 +115,12 @@ impl Painter {
         Ok(())
     }
 
+    /// Has the painter run `job` before it writes the next screen (or stops).
+    pub(crate) fn between_screens(&self, job: TerminalJob) {
+        self.shared.lock().jobs.push(job);
+        self.shared.wake.notify_one();
+    }
+
     /// Asks the painter to write the screen waiting, if any, and stop; waits for its thread
     /// and returns what it logged, or why the terminal failed.
     pub(crate) fn finish(
@@ -138,17 +151,21 @@ where
     B::Error: Send + Sync + 'static,
 {
     loop {
-        let mut screen = {
+        let (jobs, next, closing) = {
             let mut mailbox = shared.lock();
-            loop {
-                if let Some(screen) = mailbox.next.take() {
-                    break screen;
-                }
-                if mailbox.closing {
-                    return Ok(());
-                }
+            while mailbox.next.is_none() && mailbox.jobs.is_empty() && !mailbox.closing {
                 mailbox = shared.wake.wait(mailbox).unwrap_or_else(PoisonError::into_inner);
             }
+            (std::mem::take(&mut mailbox.jobs), mailbox.next.take(), mailbox.closing)
+        };
+        for job in jobs {
+            job();
+        }
+        let Some(mut screen) = next else {
+            if closing {
+                return Ok(());
+            }
+            continue;
         };
         let started = Instant::now();
         terminal.draw(|frame| {
@@ -208,6 +225,30 @@ mod tests {
         terminal.backend().assert_buffer_lines(["screen 49           ", "", ""]);
         assert_eq!(log.paints.len() as u64 + log.skipped, 50, "each screen written or skipped");
         assert!(!log.paints.is_empty());
+    }
+
+    #[test]
+    fn jobs_run_once_each_in_order_on_the_painter_thread_even_with_no_screen_after_them() {
+        let mut terminal = Terminal::new(TestBackend::new(8, 2)).unwrap();
+        let ran = Arc::new(Mutex::new(Vec::new()));
+        std::thread::scope(|scope| {
+            let (painter, handle) =
+                Painter::spawn(scope, &mut terminal, Instant::now(), None).unwrap();
+            painter.submit(screen(Rect::new(0, 0, 8, 2), "drawn")).unwrap();
+            for n in 0..3 {
+                let ran = ran.clone();
+                painter.between_screens(Box::new(move || {
+                    let thread = std::thread::current().name().map(str::to_owned);
+                    ran.lock().unwrap().push((n, thread));
+                }));
+            }
+            painter.finish(handle).unwrap();
+        });
+        let painter = Some("painter".to_owned());
+        assert_eq!(
+            *ran.lock().unwrap(),
+            [(0, painter.clone()), (1, painter.clone()), (2, painter)]
+        );
     }
 
     #[test]

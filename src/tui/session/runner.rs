@@ -247,9 +247,15 @@ impl Loop {
                 }
             }
             Command::EnableKeyboardEnhancement => {
-                if let Err(e) = crate::tui::terminal::enable_key_releases() {
-                    self.tell(Notice::warning(format!("cannot enable key releases: {e}")));
-                }
+                // On the painter's thread, between two screens: an escape sequence written from
+                // here could land in the middle of one of the screen's own.
+                let events = self.events.clone();
+                self.painter.between_screens(Box::new(move || {
+                    if let Err(e) = crate::tui::terminal::enable_key_releases() {
+                        let warning = format!("cannot enable key releases: {e}");
+                        events.send(Event::Notice(Notice::warning(warning)));
+                    }
+                }));
             }
             Command::RecordEval(report) => {
                 if let Err(e) = crate::eval::history::record_eval(&self.workspace, &report) {
