@@ -137,6 +137,16 @@ impl Painter {
     }
 }
 
+impl Drop for Painter {
+    /// The painter stops when the loop's side goes, however it goes: the scope around the loop
+    /// waits for the painter's thread, so a loop that returned early or panicked would
+    /// otherwise wait for it forever.
+    fn drop(&mut self) {
+        self.shared.lock().closing = true;
+        self.shared.wake.notify_one();
+    }
+}
+
 impl Shared {
     fn lock(&self) -> MutexGuard<'_, Mailbox> {
         // The mailbox holds buffers and counters only: a panic elsewhere leaves it whole.
@@ -249,6 +259,20 @@ mod tests {
             *ran.lock().unwrap(),
             [(0, painter.clone()), (1, painter.clone()), (2, painter)]
         );
+    }
+
+    #[test]
+    fn the_painter_stops_when_its_loop_panics_instead_of_holding_the_scope_open() {
+        let mut terminal = Terminal::new(TestBackend::new(8, 2)).unwrap();
+        let unwound = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            std::thread::scope(|scope| {
+                let (painter, _handle) =
+                    Painter::spawn(scope, &mut terminal, Instant::now(), None).unwrap();
+                painter.submit(screen(Rect::new(0, 0, 8, 2), "drawn")).unwrap();
+                panic!("the loop failed");
+            });
+        }));
+        assert!(unwound.is_err(), "the panic came through the scope");
     }
 
     #[test]
