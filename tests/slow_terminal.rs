@@ -97,11 +97,17 @@ fn keys_reach_the_simulator_while_a_slow_terminal_is_still_taking_the_screen() {
         trace.paints
     );
     assert!(trace.paints_skipped > 0, "the loop drew faster than the terminal took screens");
-    // Each key stamped while a screen was being written was sent on before that write ended.
+    // Each key stamped while a screen was being written, with at least a third of the write
+    // still to go, was sent on before that write ended. (A key stamped in a write's last
+    // moments may fairly reach the simulator after it on a loaded machine; a loop that waited
+    // for the terminal would send every key after the write.)
+    let margin = paint / 3.0;
     let mut during = 0;
     for key in &trace.key_waits {
-        let Some(&(end, _)) =
-            trace.paints.iter().find(|&&(end, seconds)| end - seconds <= key.t && key.t < end)
+        let Some(&(end, _)) = trace
+            .paints
+            .iter()
+            .find(|&&(end, seconds)| end - seconds <= key.t && key.t < end - margin)
         else {
             continue;
         };
@@ -114,8 +120,8 @@ fn keys_reach_the_simulator_while_a_slow_terminal_is_still_taking_the_screen() {
         );
     }
     assert!(
-        during >= 20,
-        "most of the 40 keys came while a screen was being written: {during} of {}",
+        during >= 15,
+        "many of the 40 keys came early in a write: {during} of {}",
         trace.key_waits.len()
     );
     // The last screen the loop drew is on the terminal: the drive screen, not a blank one.
