@@ -10,13 +10,8 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
-use pitwall::input::Keymap;
-use pitwall::sim::track::Track;
 use pitwall::tui::event::{Event, EventSender, Input};
 use pitwall::tui::screen::Screen;
-use pitwall::tui::session::drive_traced;
-use pitwall::tui::widgets::camera::CameraPane;
-use pitwall::tui::{DriveOptions, Inputs, Trace};
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 
@@ -27,7 +22,6 @@ type Snapshot = (&'static str, Vec<String>);
 fn review_opens_in_the_drive_loop_and_leaves_its_threads_and_ticks_as_they_were() {
     let workspace = tempfile::tempdir().unwrap();
     common::write_session(&workspace.path().join("20261221T100000Z_speedway"), 60);
-    let options = DriveOptions::builtin("speedway", workspace.path().to_owned());
     let seen: Arc<Mutex<Vec<Snapshot>>> = Arc::default();
     let record = seen.clone();
     let script = Box::new(move |events: EventSender| {
@@ -45,19 +39,8 @@ fn review_opens_in_the_drive_loop_and_leaves_its_threads_and_ticks_as_they_were(
         record.lock().unwrap().push(("after", common::thread_names("self")));
         events.send(key(KeyCode::Char('q')));
     });
-    let track = Track::builtin("speedway").unwrap();
     let mut terminal = Terminal::new(TestBackend::new(100, 30)).unwrap();
-    let mut trace = Trace::default();
-    let app = drive_traced(
-        &mut terminal,
-        &options,
-        Keymap::default_keymap(),
-        &track,
-        CameraPane::halfblocks(),
-        Inputs::Scripted(script),
-        Some(&mut trace),
-    )
-    .unwrap();
+    let (app, trace) = common::drive_scripted(&mut terminal, workspace.path(), script);
     assert!(matches!(app.screen, Screen::Drive), "quit from the drive screen");
     let log: Vec<&str> = app.log.iter().map(|(_, line)| line.as_str()).collect();
     let back = PathBuf::from("20261221T100000Z_speedway");

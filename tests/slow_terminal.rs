@@ -2,15 +2,12 @@
 //! and never the expert's keys: the drive loop sends each key on to the simulator while the
 //! painter thread is still writing the screen before.
 
+mod common;
+
 use std::time::Duration;
 
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
-use pitwall::input::Keymap;
-use pitwall::sim::track::Track;
 use pitwall::tui::event::{Event, EventSender, Input};
-use pitwall::tui::session::drive_traced;
-use pitwall::tui::widgets::camera::CameraPane;
-use pitwall::tui::{DriveOptions, Inputs, Trace};
 use ratatui::Terminal;
 use ratatui::backend::{Backend, ClearType, TestBackend, WindowSize};
 use ratatui::buffer::Cell;
@@ -64,7 +61,6 @@ impl Backend for SlowTerminal {
 #[test]
 fn keys_reach_the_simulator_while_a_slow_terminal_is_still_taking_the_screen() {
     let workspace = tempfile::tempdir().unwrap();
-    let options = DriveOptions::builtin("speedway", workspace.path().to_owned());
     let script = Box::new(move |events: EventSender| {
         let key = |c| Event::Input(Input::Key(KeyEvent::new(c, KeyModifiers::NONE)));
         // The simulator connects and its frames start the redraws.
@@ -75,19 +71,8 @@ fn keys_reach_the_simulator_while_a_slow_terminal_is_still_taking_the_screen() {
         }
         events.send(key(KeyCode::Char('q')));
     });
-    let track = Track::builtin("speedway").unwrap();
     let mut terminal = Terminal::new(SlowTerminal(TestBackend::new(100, 30))).unwrap();
-    let mut trace = Trace::default();
-    drive_traced(
-        &mut terminal,
-        &options,
-        Keymap::default_keymap(),
-        &track,
-        CameraPane::halfblocks(),
-        Inputs::Scripted(script),
-        Some(&mut trace),
-    )
-    .unwrap();
+    let (_, trace) = common::drive_scripted(&mut terminal, workspace.path(), script);
 
     let paint = PAINT.as_secs_f64();
     assert!(trace.paints.len() >= 5, "the screen was written: {:?}", trace.paints);

@@ -1,5 +1,5 @@
-//! Helpers shared by the recording tests: real JPEG bytes and sessions written by the real
-//! recorder.
+//! Helpers shared by the tests: real JPEG bytes, sessions written by the real recorder, and
+//! the drive screen's real loop run by a script.
 
 #![allow(dead_code, reason = "each test binary uses its own subset")]
 
@@ -106,4 +106,32 @@ pub fn thread_names(pid: &str) -> Vec<String> {
         .collect();
     names.sort();
     names
+}
+
+/// Runs the drive screen's real loop on `terminal` with the built-in simulator on the speedway,
+/// the default keymap and half blocks, `script` playing the user, recording what the loop did;
+/// returns the final state and the trace.
+pub fn drive_scripted<B>(
+    terminal: &mut ratatui::Terminal<B>,
+    workspace: &Path,
+    script: Box<dyn FnOnce(pitwall::tui::event::EventSender) + Send>,
+) -> (pitwall::tui::App, pitwall::tui::Trace)
+where
+    B: ratatui::backend::Backend + Send,
+    B::Error: Send + Sync + 'static,
+{
+    let options = pitwall::tui::DriveOptions::builtin("speedway", workspace.to_owned());
+    let track = pitwall::sim::track::Track::builtin("speedway").unwrap();
+    let mut trace = pitwall::tui::Trace::default();
+    let app = pitwall::tui::session::drive_traced(
+        terminal,
+        &options,
+        pitwall::input::Keymap::default_keymap(),
+        &track,
+        pitwall::tui::widgets::camera::CameraPane::halfblocks(),
+        pitwall::tui::Inputs::Scripted(script),
+        Some(&mut trace),
+    )
+    .unwrap();
+    (app, trace)
 }

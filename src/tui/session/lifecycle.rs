@@ -80,11 +80,10 @@ impl Loop {
         inputs: Inputs,
         (events, rx): (EventSender, Receiver<Stamped>),
         first: Vec<Command>,
-        trace: Option<&mut Trace>,
+        mut trace: Option<&mut Trace>,
         painting: std::thread::ScopedJoinHandle<'_, anyhow::Result<()>>,
     ) -> anyhow::Result<App> {
         let stop = Arc::new(AtomicBool::new(false));
-        let mut trace = trace;
         self.trace = trace.as_mut().map(|t| std::mem::take(*t));
         for command in first {
             self.execute(&app, command);

@@ -263,16 +263,23 @@ mod tests {
 
     #[test]
     fn the_painter_stops_when_its_loop_panics_instead_of_holding_the_scope_open() {
-        let mut terminal = Terminal::new(TestBackend::new(8, 2)).unwrap();
-        let unwound = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            std::thread::scope(|scope| {
-                let (painter, _handle) =
-                    Painter::spawn(scope, &mut terminal, Instant::now(), None).unwrap();
-                painter.submit(screen(Rect::new(0, 0, 8, 2), "drawn")).unwrap();
-                panic!("the loop failed");
-            });
-        }));
-        assert!(unwound.is_err(), "the panic came through the scope");
+        // On a thread of its own, so that a scope left waiting fails the test instead of
+        // hanging it.
+        let (done, finished) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut terminal = Terminal::new(TestBackend::new(8, 2)).unwrap();
+            let unwound = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                std::thread::scope(|scope| {
+                    let (painter, _handle) =
+                        Painter::spawn(scope, &mut terminal, Instant::now(), None).unwrap();
+                    painter.submit(screen(Rect::new(0, 0, 8, 2), "drawn")).unwrap();
+                    panic!("the loop failed");
+                });
+            }));
+            let _ = done.send(unwound.is_err());
+        });
+        let unwound = finished.recv_timeout(std::time::Duration::from_secs(30));
+        assert_eq!(unwound, Ok(true), "the panic came through the scope, which did not wait");
     }
 
     #[test]
