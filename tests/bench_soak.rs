@@ -31,6 +31,11 @@ fn a_one_minute_soak_drives_records_and_reports_each_minute() {
     assert!(minutes[0]["key_to_sim_ms_p99"].as_f64().is_some(), "takeover keys reached the sim");
     // 48 keys a takeover, every six seconds from the sixth.
     assert!(minutes[0]["key_samples"].as_u64().unwrap() >= 12, "{report}");
+    // Each screen's parts: the loop's hand-over, the painter's drawing and its write.
+    for key in ["handover_ms_p99", "redraw_ms_p99", "paint_ms_p99"] {
+        let ms = minutes[0][key].as_f64().unwrap_or_else(|| panic!("{key}: {report}"));
+        assert!(ms > 0.0 && ms < 1000.0, "{key}: {report}");
+    }
     let hop = minutes[0]["channel_hop_ms_p99"].as_f64().expect("the control was sampled");
     assert!(hop > 0.0 && hop < 1000.0, "a channel hop takes time, far under a second: {report}");
     if cfg!(target_os = "linux") {

@@ -3,9 +3,11 @@
 //! presses a driving key every 125 ms, for a fixed time with recording on.
 //!
 //! Measured: key event (stamped when sent, as the terminal-input thread stamps a real key) to
-//! its command entering the simulator thread's channel; the cost of one redraw (layout, widgets, the
-//! camera's half-block encoding, the buffer diff; a real terminal adds its write); the
-//! process's CPU use (all threads: sim, renderer, recorder, UI) while driving at 10 Hz.
+//! its command entering the simulator thread's channel; the loop's hand-over of each screen (the
+//! state's snapshot given to the painter thread); the painter's redraw from it (layout, widgets,
+//! the camera's half-block encoding) and its write (the buffer diff; a real terminal adds its
+//! own time); the process's CPU use (all threads: sim, renderer, recorder, UI) while driving at
+//! 10 Hz.
 
 use std::time::{Duration, Instant};
 
@@ -26,7 +28,11 @@ pub struct DriveBench {
     pub key_to_sim_ms_p50: f64,
     /// Key to simulator, 99th percentile, ms.
     pub key_to_sim_ms_p99: f64,
-    /// One redraw at 80x24, median, ms.
+    /// The loop's hand-over of one screen, median, ms.
+    pub handover_ms_p50: f64,
+    /// The same, 99th percentile, ms.
+    pub handover_ms_p99: f64,
+    /// One redraw at 80x24 on the painter's thread, median, ms.
     pub redraw_ms_p50: f64,
     /// One redraw, 99th percentile, ms.
     pub redraw_ms_p99: f64,
@@ -95,11 +101,15 @@ pub fn measure(seconds: f64) -> Option<DriveBench> {
     let app = app.ok()?;
     let t = &app.timing;
     let mut latency: Vec<f64> = t.input_latency_samples.iter().map(|s| s * 1e3).collect();
-    let mut redraw: Vec<f64> = t.redraw_samples.iter().map(|s| s * 1e3).collect();
+    let ms = |samples: &[(f64, f64)]| samples.iter().map(|(_, s)| s * 1e3).collect::<Vec<_>>();
+    let mut handover = ms(&trace.handovers);
+    let mut redraw = ms(&trace.redraws);
     let mut paint: Vec<f64> = trace.paints.iter().map(|(_, s)| s * 1e3).collect();
     Some(DriveBench {
         key_to_sim_ms_p50: super::percentile(&mut latency, 0.5),
         key_to_sim_ms_p99: super::percentile(&mut latency, 0.99),
+        handover_ms_p50: super::percentile(&mut handover, 0.5),
+        handover_ms_p99: super::percentile(&mut handover, 0.99),
         redraw_ms_p50: super::percentile(&mut redraw, 0.5),
         redraw_ms_p99: super::percentile(&mut redraw, 0.99),
         paint_ms_p50: super::percentile(&mut paint, 0.5),

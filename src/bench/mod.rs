@@ -133,7 +133,12 @@ pub struct BenchReport {
     pub drive_key_to_sim_ms_p50: Option<f64>,
     /// The same, 99th percentile.
     pub drive_key_to_sim_ms_p99: Option<f64>,
-    /// Drive screen: one full redraw at 80x24 on the loop's thread (into a buffer), median.
+    /// Drive screen: the loop's hand-over of one screen (the state's snapshot given to the
+    /// painter thread), median: the longest a key waits behind a screen.
+    pub drive_handover_ms_p50: Option<f64>,
+    /// The same, 99th percentile.
+    pub drive_handover_ms_p99: Option<f64>,
+    /// Drive screen: one full redraw at 80x24 on the painter's thread (into a buffer), median.
     pub drive_redraw_ms_p50: Option<f64>,
     /// The same, 99th percentile.
     pub drive_redraw_ms_p99: Option<f64>,
@@ -217,6 +222,8 @@ impl BenchReport {
             ("link_donkey_roundtrip_ms_p99", self.link_donkey_roundtrip_ms_p99, "ms"),
             ("drive_key_to_sim_ms_p50", self.drive_key_to_sim_ms_p50, "ms"),
             ("drive_key_to_sim_ms_p99", self.drive_key_to_sim_ms_p99, "ms"),
+            ("drive_handover_ms_p50", self.drive_handover_ms_p50, "ms"),
+            ("drive_handover_ms_p99", self.drive_handover_ms_p99, "ms"),
             ("drive_redraw_ms_p50", self.drive_redraw_ms_p50, "ms"),
             ("drive_redraw_ms_p99", self.drive_redraw_ms_p99, "ms"),
             ("drive_paint_ms_p50", self.drive_paint_ms_p50, "ms"),
@@ -308,8 +315,12 @@ pub fn run(parts: &[BenchPart], effort: Effort) -> BenchReport {
                 Some(d) => {
                     report.drive_key_to_sim_ms_p50 = Some(d.key_to_sim_ms_p50);
                     report.drive_key_to_sim_ms_p99 = Some(d.key_to_sim_ms_p99);
-                    report.drive_redraw_ms_p50 = Some(d.redraw_ms_p50);
-                    report.drive_redraw_ms_p99 = Some(d.redraw_ms_p99);
+                    report.drive_handover_ms_p50 =
+                        measured("drive_handover_ms_p50", d.handover_ms_p50);
+                    report.drive_handover_ms_p99 =
+                        measured("drive_handover_ms_p99", d.handover_ms_p99);
+                    report.drive_redraw_ms_p50 = measured("drive_redraw_ms_p50", d.redraw_ms_p50);
+                    report.drive_redraw_ms_p99 = measured("drive_redraw_ms_p99", d.redraw_ms_p99);
                     report.drive_paint_ms_p50 = measured("drive_paint_ms_p50", d.paint_ms_p50);
                     report.drive_paint_ms_p99 = measured("drive_paint_ms_p99", d.paint_ms_p99);
                     report.drive_cpu_pct_10hz_recording =

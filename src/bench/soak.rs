@@ -1,8 +1,8 @@
 //! `pitwall bench --soak SECONDS`: the drive screen's real loop for a long while, as a user
 //! leaves it running: the built-in simulator, three cameras recorded, a model driving, the
-//! expert taking over every few seconds and handing back, the screen redrawn into a test
-//! buffer. It reports resident memory each minute, frames dropped anywhere on the way, and the
-//! key-to-simulator and redraw 99th percentiles per minute, beside the first minute's, with
+//! expert taking over every few seconds and handing back, the screen redrawn onto a test
+//! terminal. It reports resident memory each minute, frames dropped anywhere on the way, and
+//! the key-to-simulator, hand-over and redraw 99th percentiles per minute, beside the first minute's, with
 //! controls that show what the machine alone did in the same minutes ([`super::soak_control`]).
 
 use std::fmt::Write as _;
@@ -30,12 +30,14 @@ pub struct SoakMinute {
     /// each driving key's stamp to its command entering the simulator thread's channel, as
     /// the loop saw it (every key counts, not only the last before each frame).
     pub key_to_sim_ms_p99: Option<f64>,
-    /// Redraw time, 99th percentile, ms: the loop drawing the screen into a buffer.
+    /// The loop's hand-over of each screen (the state's snapshot given to the painter), 99th
+    /// percentile, ms: the loop's whole share of a screen, the longest a key waits behind one.
+    pub handover_ms_p99: Option<f64>,
+    /// Redraw time, 99th percentile, ms: the painter drawing a screen from its snapshot.
     pub redraw_ms_p99: Option<f64>,
-    /// The painter's writes of those screens to the (test) terminal, 99th percentile, ms: on
-    /// its own thread, so keys do not wait for them.
+    /// The painter's writes of those screens to the (test) terminal, 99th percentile, ms.
     pub paint_ms_p99: Option<f64>,
-    /// The CPU time of those redraws on the loop's thread, 99th percentile, ms (`None` where
+    /// The CPU time of those redraws on the painter's thread, 99th percentile, ms (`None` where
     /// the OS keeps no per-thread count): what the redraw worked, without the time it waited.
     pub redraw_cpu_ms_p99: Option<f64>,
     /// The control: a fixed redraw (a frozen app's screen, the camera encoded afresh each
@@ -64,8 +66,8 @@ pub struct SoakMinute {
 /// Where one key's time went in the loop, ms.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct KeyBreakdown {
-    /// From its stamp to the loop's waking for it (a redraw or other work in progress, or the
-    /// thread waiting to be scheduled).
+    /// From its stamp to the loop's waking for it (a hand-over or other work in progress, or
+    /// the thread waiting to be scheduled).
     pub to_wake_ms: f64,
     /// From the wake to its turn (events ahead of it in the channel).
     pub queued_ms: f64,
@@ -74,8 +76,8 @@ pub struct KeyBreakdown {
     /// From the update to the send of the command carrying its input time (the commands
     /// executed before it).
     pub send_ms: f64,
-    /// The redraw in progress at its stamp, if one was: its length.
-    pub behind_redraw_ms: Option<f64>,
+    /// The hand-over in progress at its stamp, if one was: its length.
+    pub behind_handover_ms: Option<f64>,
     /// Events handled before it after the wake.
     pub queued_before: u32,
 }
@@ -117,9 +119,9 @@ impl SoakReport {
             "soak: {:.0} s, rss {:.1} -> {:.1} MiB after the first minute ({:+.2} %), frames \
              simulated {} received {} recorded {} not recorded {} missing in the recording {}, \
              {} takeovers\n\
-             minute  rss MiB  keys  key->sim p99 ms  >1ms  hop p99 ms  >1ms  redraw p99 ms  \
-             cpu  paint  fixed  cpu  steal %  others %  redraws  slowest key: to wake, queued, \
-             update, send ms (behind a redraw of)\n",
+             minute  rss MiB  keys  key->sim p99 ms  >1ms  hop p99 ms  >1ms  hand-over  \
+             redraw p99 ms  cpu  paint  fixed  cpu  steal %  others %  redraws  slowest key: to \
+             wake, queued, update, send ms (behind a hand-over of)\n",
             self.seconds,
             self.rss_after_first_minute_mib,
             self.rss_end_mib,
@@ -139,7 +141,7 @@ impl SoakReport {
                     k.queued_ms,
                     k.update_ms,
                     k.send_ms,
-                    k.behind_redraw_ms.map_or_else(String::new, |r| format!(" ({r:.3})"))
+                    k.behind_handover_ms.map_or_else(String::new, |r| format!(" ({r:.3})"))
                 )
             });
             let share = |f: fn(&MachineShares) -> f64| {
@@ -147,8 +149,8 @@ impl SoakReport {
             };
             let _ = writeln!(
                 out,
-                "{:>6}  {:>7.1}  {:>4}  {:>15}  {:>4}  {:>10}  {:>4}  {:>13}  {:>5}  {:>5}  {:>5}  {:>5}  \
-                 {:>7}  {:>8}  {:>7}  {slowest}",
+                "{:>6}  {:>7.1}  {:>4}  {:>15}  {:>4}  {:>10}  {:>4}  {:>9}  {:>13}  {:>5}  {:>5}  {:>5}  \
+                 {:>5}  {:>7}  {:>8}  {:>7}  {slowest}",
                 m.minute,
                 m.rss_mib,
                 m.key_samples,
@@ -156,6 +158,7 @@ impl SoakReport {
                 m.keys_over_1ms,
                 fmt(m.channel_hop_ms_p99),
                 m.hops_over_1ms,
+                fmt(m.handover_ms_p99),
                 fmt(m.redraw_ms_p99),
                 fmt(m.redraw_cpu_ms_p99),
                 fmt(m.paint_ms_p99),
@@ -412,6 +415,7 @@ fn per_minute(trace: &Trace, hops: &[(f64, f64)], samples: &Samples) -> Vec<Soak
                 keys_over_1ms: over_1ms(&keys),
                 key_to_sim_ms_p99: p99(keys),
                 redraws: redraws.len(),
+                handover_ms_p99: p99(in_minute(&trace.handovers, m)),
                 redraw_ms_p99: p99(redraws),
                 redraw_cpu_ms_p99: p99(in_minute(&trace.redraw_cpu, m)),
                 paint_ms_p99: p99(in_minute(&trace.paints, m)),
@@ -438,7 +442,7 @@ fn slowest_key(waits: &[KeyWait], m: usize) -> Option<KeyBreakdown> {
             queued_ms: (w.dequeued - w.woke.max(w.t)) * 1e3,
             update_ms: (w.updated - w.dequeued) * 1e3,
             send_ms: (w.sent - w.updated) * 1e3,
-            behind_redraw_ms: w.behind_redraw_s.map(|s| s * 1e3),
+            behind_handover_ms: w.behind_handover_s.map(|s| s * 1e3),
             queued_before: w.queued_before,
         })
 }

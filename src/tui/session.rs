@@ -1,9 +1,10 @@
 //! The one loop of the terminal UI, for every screen: it starts the threads that live as long
 //! as the program (terminal input, tick, gamepad, the simulator link, the workspace reader),
 //! applies each event with the pure [`App::update`], executes the returned commands at once
-//! (so the control path never waits for a redraw), draws the screen on show from `&App` into a
-//! buffer that the painter thread writes to the terminal (so it never waits for the terminal
-//! either), and shuts everything down cleanly. `pitwall drive` and `pitwall review` both run it.
+//! (so the control path never waits for a redraw), hands a snapshot of the state to the
+//! painter thread, which draws the screen on show from it and writes it to the terminal (so
+//! the loop waits for neither the drawing nor the terminal), and shuts everything down
+//! cleanly. `pitwall drive` and `pitwall review` both run it.
 
 use std::io::IsTerminal as _;
 use std::net::SocketAddr;

@@ -84,8 +84,8 @@ pub struct ReviewApp {
     pub keymap: Keymap,
     /// The session index.
     pub session: Arc<Session>,
-    /// Its effective view.
-    pub view: EffectiveView,
+    /// Its effective view (shared: each screen's snapshot of the state holds it too).
+    pub view: Arc<EffectiveView>,
     /// What undo and redo would do.
     pub undo: Option<String>,
     /// What redo would redo.
@@ -110,7 +110,7 @@ pub struct ReviewApp {
     pub images: BTreeMap<usize, [ImageSlot; 3]>,
     requested: BTreeSet<usize>,
     /// The model's steering per frame, where it has been computed.
-    pub predictions: Vec<Option<f64>>,
+    pub predictions: Arc<Vec<Option<f64>>>,
     /// An overdub in progress.
     pub overdub: Option<Overdub>,
     /// Expert input for overdub.
@@ -118,7 +118,7 @@ pub struct ReviewApp {
     /// Dataset diagnostics at the current revision.
     pub diagnostics: Diagnostics,
     /// Each frame's timeline mark at the current revision.
-    pub frame_marks: Vec<char>,
+    pub frame_marks: Arc<[char]>,
     /// The panel over the screen, if one is open.
     pub overlay: Overlay,
     /// Lines the help is scrolled down by.
@@ -170,7 +170,7 @@ impl ReviewApp {
             control: Control::new(&keymap),
             keymap,
             session,
-            view,
+            view: Arc::new(view),
             undo,
             redo,
             cursor: 0,
@@ -183,10 +183,10 @@ impl ReviewApp {
             prompt: None,
             images: BTreeMap::new(),
             requested: BTreeSet::new(),
-            predictions: vec![None; n],
+            predictions: Arc::new(vec![None; n]),
             overdub: None,
             diagnostics,
-            frame_marks: Vec::new(),
+            frame_marks: Arc::from([]),
             overlay: Overlay::None,
             help_scroll: 0,
             track_map,
@@ -194,7 +194,7 @@ impl ReviewApp {
             now: 0.0,
             quitting: false,
         };
-        app.frame_marks = super::marks::marks_of(&app.session, &app.view);
+        app.frame_marks = super::marks::marks_of(&app.session, &app.view).into();
         for w in app.session.warnings.clone().into_iter().take(3) {
             app.say(w);
         }
@@ -236,15 +236,17 @@ impl ReviewApp {
             Event::Review(ReviewEvent::Journal(update)) => {
                 let update = *update;
                 self.diagnostics = super::diagnostics::Diagnostics::of(&self.session, &update.view);
-                self.view = update.view;
-                self.frame_marks = super::marks::marks_of(&self.session, &self.view);
+                self.view = Arc::new(update.view);
+                self.frame_marks = super::marks::marks_of(&self.session, &self.view).into();
                 self.undo = update.undo;
                 self.redo = update.redo;
                 self.say(update.message);
             }
             Event::Review(ReviewEvent::Predictions { start, steering }) => {
+                // Copied only if a screen's snapshot still holds the old ones.
+                let predictions = Arc::make_mut(&mut self.predictions);
                 for (k, v) in steering.into_iter().enumerate() {
-                    if let Some(slot) = self.predictions.get_mut(start + k) {
+                    if let Some(slot) = predictions.get_mut(start + k) {
                         *slot = Some(v);
                     }
                 }

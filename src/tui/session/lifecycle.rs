@@ -12,7 +12,7 @@ use ratatui::backend::Backend;
 use super::Inputs;
 use super::painter::{PaintLog, Painter};
 use super::runner::{Loop, Parts};
-use super::trace::Trace;
+use super::trace::{Drawn, Trace};
 use super::workspace_reader::WorkspaceReader;
 use crate::tui::app::App;
 use crate::tui::command::Command;
@@ -37,13 +37,24 @@ impl Loop {
     where
         B::Error: Send + Sync + 'static,
     {
-        let area = terminal.get_frame().area();
         let origin = events.origin();
-        // The painter logs into the trace's own vector, sized for the run.
-        let log =
-            trace.as_mut().map(|t| PaintLog { paints: std::mem::take(&mut t.paints), skipped: 0 });
+        // The painter logs into the trace's own vectors, sized for the run.
+        let log = trace.as_mut().map(|t| PaintLog {
+            renders: std::mem::take(&mut t.redraws),
+            render_cpu: std::mem::take(&mut t.redraw_cpu),
+            paints: std::mem::take(&mut t.paints),
+            shown: Vec::new(),
+            every_screen: t.every_event,
+            skipped: 0,
+        });
+        // The screens' caches (the camera's encoded image, review's) live on the painter's
+        // thread, where the screens are drawn.
+        let mut caches = (camera, ReviewPanes::default());
+        let draw = move |app: &App, buf: &mut ratatui::buffer::Buffer| {
+            super::runner::render(app, (&mut caches.0, &mut caches.1), buf);
+        };
         std::thread::scope(|scope| {
-            let (painter, painting) = Painter::spawn(scope, terminal, origin, log)?;
+            let (painter, painting) = Painter::spawn(scope, terminal, draw, origin, log)?;
             let reader = WorkspaceReader::spawn(parts.workspace.clone(), events.clone())?;
             let state = Self {
                 link: parts.link,
@@ -56,10 +67,7 @@ impl Loop {
                 sync: parts.sync,
                 events: events.clone(),
                 desk: None,
-                camera,
-                review_panes: ReviewPanes::default(),
                 painter,
-                area,
                 last_draw: None,
                 input: None,
                 model: parts.model,
@@ -67,6 +75,7 @@ impl Loop {
                 trainer: None,
                 trace: None,
                 last_draw_span: (f64::NAN, f64::NAN),
+                review_handed: Vec::new(),
                 batch: (0.0, 0),
             };
             state.run_until_quit(app, inputs, (events, rx), first, trace, painting)
@@ -109,8 +118,11 @@ impl Loop {
         let painted = self.painter.finish(painting);
         let painted = painted.map(|log| {
             if let (Some(trace), Some(log)) = (&mut self.trace, log) {
+                trace.redraws = log.renders;
+                trace.redraw_cpu = log.render_cpu;
                 trace.paints = log.paints;
                 trace.paints_skipped = log.skipped;
+                trace.draws = on_terminal(std::mem::take(&mut self.review_handed), &log.shown);
             }
         });
         result = result.and(painted);
@@ -160,4 +172,18 @@ impl Loop {
             desk.close();
         }
     }
+}
+
+/// The review screens of `handed` (by number) that reached the terminal, as `shown` (numbers
+/// and times, both in order) says, each timed when its write finished.
+fn on_terminal(handed: Vec<(u64, Drawn)>, shown: &[(u64, f64)]) -> Vec<Drawn> {
+    let mut shown = shown.iter().peekable();
+    handed
+        .into_iter()
+        .filter_map(|(number, drawn)| {
+            while shown.next_if(|(n, _)| *n < number).is_some() {}
+            let &(_, t) = shown.next_if(|(n, _)| *n == number)?;
+            Some(Drawn { t, ..drawn })
+        })
+        .collect()
 }

@@ -1,14 +1,19 @@
-//! The terminal's own thread ("painter"): the loop draws each screen into a buffer and hands it
-//! over; the painter writes what changed to the terminal. A terminal that is slow to take its
-//! output (a congested SSH link, a tmux pane in copy mode, a paused terminal) then delays the
-//! picture only: the loop goes on taking keys and sending them to the simulator meanwhile.
+//! The terminal's own thread ("painter"): after each change that shows, the loop hands over a
+//! snapshot of the state, and the painter draws the screen from it and writes what changed to
+//! the terminal. The loop's own share of a screen is taking the snapshot, so a key never waits
+//! for a screen to be drawn, nor for a terminal slow to take its output (a congested SSH link,
+//! a tmux pane in copy mode, a paused terminal): that delays the picture only.
 //!
-//! The hand-over holds one screen. A screen drawn while the painter is still writing the one
-//! before replaces the one waiting, if any, so a slow terminal skips to the newest screen
-//! instead of falling behind; the last screen handed over is always written before the
-//! painter stops. Anything else written to the terminal while the loop runs (asking it for key
+//! The hand-over holds one snapshot. One handed over while the painter is still busy with the
+//! one before replaces the one waiting, if any, so a slow terminal skips to the newest screen
+//! instead of falling behind; the last snapshot handed over is always drawn before the painter
+//! stops. Anything else written to the terminal while the loop runs (asking it for key
 //! releases) is handed over too and written between two screens, since bytes written from
 //! another thread could land in the middle of an escape sequence of a screen.
+//!
+//! The painter knows nothing of the screens: it is given the function that draws one from a
+//! snapshot, with the caches that function keeps (the camera's encoded image) moved onto its
+//! thread.
 
 use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use std::thread::{Scope, ScopedJoinHandle};
@@ -17,67 +22,90 @@ use std::time::Instant;
 use ratatui::Terminal;
 use ratatui::backend::Backend;
 use ratatui::buffer::Buffer;
-use ratatui::layout::Rect;
 
-/// What the painter did, for the loop's trace.
+use super::trace::thread_cpu_seconds;
+
+/// What the painter did, for the loop's trace. Its vectors are the caller's, sized for the run,
+/// so that a long run's log grows no memory.
 #[derive(Debug, Default, Clone)]
 pub(crate) struct PaintLog {
-    /// Every write to the terminal: when it finished (seconds on the events' clock) and how
-    /// long it took, seconds.
+    /// Every screen drawn from a snapshot: when the drawing finished (seconds on the events'
+    /// clock) and how long it took, seconds.
+    pub renders: Vec<(f64, f64)>,
+    /// The same drawings' CPU time on the painter's thread, where the OS keeps the count.
+    pub render_cpu: Vec<(f64, f64)>,
+    /// Every write of a drawn screen to the terminal: when it finished and how long it took.
     pub paints: Vec<(f64, f64)>,
-    /// Screens replaced by a newer one before they were written.
+    /// With `every_screen`, each screen on the terminal: its number (as [`Painter::submit`]
+    /// returned it) and when its write finished.
+    pub shown: Vec<(u64, f64)>,
+    /// Whether to fill `shown` (a long run leaves it out).
+    pub every_screen: bool,
+    /// Snapshots replaced by a newer one before they were drawn.
     pub skipped: u64,
 }
 
 /// Something written to the terminal between two screens; it reports its own failure.
 pub(crate) type TerminalJob = Box<dyn FnOnce() + Send>;
 
-/// The loop's side of the hand-over.
-pub(crate) struct Painter {
-    shared: Arc<Shared>,
+/// The loop's side of the hand-over, for snapshots of type `S`.
+pub(crate) struct Painter<S> {
+    shared: Arc<Shared<S>>,
 }
 
-struct Shared {
-    mailbox: Mutex<Mailbox>,
+struct Shared<S> {
+    mailbox: Mutex<Mailbox<S>>,
     wake: Condvar,
 }
 
-#[derive(Default)]
-struct Mailbox {
-    /// The screen waiting to be written.
-    next: Option<Buffer>,
+struct Mailbox<S> {
+    /// The snapshot waiting to be drawn, and its number.
+    next: Option<(u64, Box<S>)>,
+    /// Snapshots handed over so far.
+    submitted: u64,
     /// What to write before it, in order.
     jobs: Vec<TerminalJob>,
-    /// A buffer the painter is done with, for the loop's next screen.
-    spare: Option<Buffer>,
+    /// How long the painter's last screen took to draw and write, seconds, until the loop
+    /// takes it.
+    last_screen_s: Option<f64>,
     closing: bool,
     /// Why the painter stopped, if the terminal failed.
     failed: Option<String>,
     log: Option<PaintLog>,
 }
 
-impl Painter {
-    /// Starts the painter on `terminal` within `scope`. With `log`, it records its writes there
-    /// (whose vectors the caller sizes, so that a long run's log grows no memory), timed on the
-    /// clock that starts at `origin`.
-    pub(crate) fn spawn<'scope, 'env, B>(
+impl<S: Send> Painter<S> {
+    /// Starts the painter on `terminal` within `scope`, drawing each snapshot with `draw`. With
+    /// `log`, it records what it did there, timed on the clock that starts at `origin`.
+    pub(crate) fn spawn<'scope, 'env, B, D>(
         scope: &'scope Scope<'scope, 'env>,
         terminal: &'env mut Terminal<B>,
+        draw: D,
         origin: Instant,
         log: Option<PaintLog>,
     ) -> std::io::Result<(Self, ScopedJoinHandle<'scope, anyhow::Result<()>>)>
     where
         B: Backend + Send,
         B::Error: Send + Sync + 'static,
+        D: FnMut(&S, &mut Buffer) + Send + 'scope,
+        S: 'scope,
     {
         let shared = Arc::new(Shared {
-            mailbox: Mutex::new(Mailbox { log, ..Mailbox::default() }),
+            mailbox: Mutex::new(Mailbox {
+                next: None,
+                submitted: 0,
+                jobs: Vec::new(),
+                last_screen_s: None,
+                closing: false,
+                failed: None,
+                log,
+            }),
             wake: Condvar::new(),
         });
         let theirs = shared.clone();
         let handle =
             std::thread::Builder::new().name("painter".into()).spawn_scoped(scope, move || {
-                let result = paint(terminal, &theirs, origin);
+                let result = paint(terminal, draw, &theirs, origin);
                 if let Err(e) = &result {
                     theirs.lock().failed = Some(format!("{e:#}"));
                 }
@@ -86,33 +114,27 @@ impl Painter {
         Ok((Self { shared }, handle))
     }
 
-    /// A blank buffer of `area` to draw the next screen into.
-    pub(crate) fn buffer(&self, area: Rect) -> Buffer {
-        match self.shared.lock().spare.take() {
-            Some(mut spare) if spare.area == area => {
-                spare.reset();
-                spare
-            }
-            _ => Buffer::empty(area),
-        }
-    }
-
-    /// Hands `screen` to the painter, in place of any screen still waiting. Fails once the
-    /// terminal has failed, with the reason.
-    pub(crate) fn submit(&self, screen: Buffer) -> anyhow::Result<()> {
+    /// Hands `snapshot` to the painter, in place of any snapshot still waiting; returns its
+    /// number (counting from 0) and, if the painter finished a screen since the last call, how
+    /// long that screen took to draw and write, seconds. Fails once the terminal has failed,
+    /// with the reason.
+    pub(crate) fn submit(&self, snapshot: Box<S>) -> anyhow::Result<(u64, Option<f64>)> {
         let mut mailbox = self.shared.lock();
         if let Some(reason) = &mailbox.failed {
             anyhow::bail!("cannot draw on the terminal: {reason}");
         }
-        if let Some(replaced) = mailbox.next.replace(screen) {
-            mailbox.spare = Some(replaced);
-            if let Some(log) = &mut mailbox.log {
-                log.skipped += 1;
-            }
+        let number = mailbox.submitted;
+        mailbox.submitted += 1;
+        let replaced = mailbox.next.replace((number, snapshot));
+        if let (Some(_), Some(log)) = (&replaced, &mut mailbox.log) {
+            log.skipped += 1;
         }
+        let last_screen_s = mailbox.last_screen_s.take();
         drop(mailbox);
         self.shared.wake.notify_one();
-        Ok(())
+        // Freed here, outside the lock.
+        drop(replaced);
+        Ok((number, last_screen_s))
     }
 
     /// Has the painter run `job` before it writes the next screen (or stops).
@@ -121,7 +143,7 @@ impl Painter {
         self.shared.wake.notify_one();
     }
 
-    /// Asks the painter to write the screen waiting, if any, and stop; waits for its thread
+    /// Asks the painter to draw the snapshot waiting, if any, and stop; waits for its thread
     /// and returns what it logged, or why the terminal failed.
     pub(crate) fn finish(
         &self,
@@ -137,7 +159,7 @@ impl Painter {
     }
 }
 
-impl Drop for Painter {
+impl<S> Drop for Painter<S> {
     /// The painter stops when the loop's side goes, however it goes: the scope around the loop
     /// waits for the painter's thread, so a loop that returned early or panicked would
     /// otherwise wait for it forever.
@@ -147,19 +169,27 @@ impl Drop for Painter {
     }
 }
 
-impl Shared {
-    fn lock(&self) -> MutexGuard<'_, Mailbox> {
-        // The mailbox holds buffers and counters only: a panic elsewhere leaves it whole.
+impl<S> Shared<S> {
+    fn lock(&self) -> MutexGuard<'_, Mailbox<S>> {
+        // The mailbox holds snapshots, jobs and counters, each replaced whole: a panic
+        // elsewhere leaves it consistent.
         self.mailbox.lock().unwrap_or_else(PoisonError::into_inner)
     }
 }
 
-/// The painter's thread: writes each screen handed over until asked to stop.
-fn paint<B>(terminal: &mut Terminal<B>, shared: &Shared, origin: Instant) -> anyhow::Result<()>
+/// The painter's thread: draws and writes each snapshot handed over until asked to stop.
+fn paint<S, B, D>(
+    terminal: &mut Terminal<B>,
+    mut draw: D,
+    shared: &Shared<S>,
+    origin: Instant,
+) -> anyhow::Result<()>
 where
     B: Backend,
     B::Error: Send + Sync + 'static,
+    D: FnMut(&S, &mut Buffer),
 {
+    let traced = shared.lock().log.is_some();
     loop {
         let (jobs, next, closing) = {
             let mut mailbox = shared.lock();
@@ -171,39 +201,38 @@ where
         for job in jobs {
             job();
         }
-        let Some(mut screen) = next else {
+        let Some((number, snapshot)) = next else {
             if closing {
                 return Ok(());
             }
             continue;
         };
         let started = Instant::now();
+        let mut drawn = (0.0, None);
+        // Drawn at the terminal's size as it is now: a resize shows in the next screen.
         terminal.draw(|frame| {
-            let target = frame.buffer_mut();
-            if target.area == screen.area {
-                // The terminal's blank buffer comes back in exchange, ready for the loop.
-                std::mem::swap(target, &mut screen);
-            } else {
-                // The terminal was resized since the loop drew: what fits now, until the loop
-                // draws at the new size (the resize reaches it as an event).
-                copy_overlap(&screen, target);
-            }
+            let cpu = traced.then(thread_cpu_seconds).flatten();
+            let drawing = Instant::now();
+            draw(&snapshot, frame.buffer_mut());
+            let cpu = cpu.zip(traced.then(thread_cpu_seconds).flatten()).map(|(a, b)| b - a);
+            drawn = (drawing.elapsed().as_secs_f64(), cpu);
         })?;
         let seconds = started.elapsed().as_secs_f64();
+        let written = origin.elapsed().as_secs_f64();
+        drop(snapshot);
         let mut mailbox = shared.lock();
+        mailbox.last_screen_s = Some(seconds);
         if let Some(log) = &mut mailbox.log {
-            log.paints.push((origin.elapsed().as_secs_f64(), seconds));
-        }
-        mailbox.spare = Some(screen);
-    }
-}
-
-/// Copies the cells of `from` that lie inside `to`'s area.
-fn copy_overlap(from: &Buffer, to: &mut Buffer) {
-    let overlap = from.area.intersection(to.area);
-    for y in overlap.top()..overlap.bottom() {
-        for x in overlap.left()..overlap.right() {
-            to[(x, y)] = from[(x, y)].clone();
+            let (render_s, render_cpu) = drawn;
+            let rendered = written - (seconds - render_s);
+            log.renders.push((rendered, render_s));
+            if let Some(cpu) = render_cpu {
+                log.render_cpu.push((rendered, cpu));
+            }
+            log.paints.push((written, seconds - render_s));
+            if log.every_screen {
+                log.shown.push((number, written));
+            }
         }
     }
 }
@@ -213,28 +242,65 @@ mod tests {
     use super::*;
     use ratatui::backend::TestBackend;
 
-    fn screen(area: Rect, text: &str) -> Buffer {
-        let mut buffer = Buffer::empty(area);
-        buffer.set_string(0, 0, text, ratatui::style::Style::default());
-        buffer
+    /// Draws a snapshot that is a line of text.
+    fn text(snapshot: &String, buf: &mut Buffer) {
+        buf.set_string(0, 0, snapshot, ratatui::style::Style::default());
     }
 
     #[test]
-    fn the_last_screen_handed_over_is_on_the_terminal_when_the_painter_stops() {
+    fn the_last_snapshot_handed_over_is_on_the_terminal_when_the_painter_stops() {
         let mut terminal = Terminal::new(TestBackend::new(20, 3)).unwrap();
-        let area = Rect::new(0, 0, 20, 3);
+        let log = PaintLog { every_screen: true, ..PaintLog::default() };
         let log = std::thread::scope(|scope| {
             let (painter, handle) =
-                Painter::spawn(scope, &mut terminal, Instant::now(), Some(PaintLog::default()))
-                    .unwrap();
+                Painter::spawn(scope, &mut terminal, text, Instant::now(), Some(log)).unwrap();
             for n in 0..50 {
-                painter.submit(screen(area, &format!("screen {n}"))).unwrap();
+                let (number, _) = painter.submit(Box::new(format!("screen {n}"))).unwrap();
+                assert_eq!(number, n);
             }
             painter.finish(handle).unwrap().unwrap()
         });
         terminal.backend().assert_buffer_lines(["screen 49           ", "", ""]);
-        assert_eq!(log.paints.len() as u64 + log.skipped, 50, "each screen written or skipped");
-        assert!(!log.paints.is_empty());
+        assert_eq!(log.paints.len() as u64 + log.skipped, 50, "each drawn or skipped");
+        assert_eq!(log.renders.len(), log.paints.len());
+        assert_eq!(log.shown.len(), log.paints.len());
+        assert_eq!(log.shown.last().map(|s| s.0), Some(49));
+        assert!(log.shown.windows(2).all(|w| w[0].0 < w[1].0 && w[0].1 <= w[1].1), "in order");
+    }
+
+    #[test]
+    fn the_loop_hears_how_long_each_finished_screen_took_once() {
+        let mut terminal = Terminal::new(TestBackend::new(8, 2)).unwrap();
+        std::thread::scope(|scope| {
+            let (painter, handle) =
+                Painter::spawn(scope, &mut terminal, text, Instant::now(), None).unwrap();
+            assert_eq!(painter.submit(Box::new("one".into())).unwrap(), (0, None));
+            let deadline = Instant::now() + std::time::Duration::from_secs(30);
+            while painter.shared.lock().last_screen_s.is_none() {
+                assert!(Instant::now() < deadline, "the painter never drew the screen");
+                std::thread::yield_now();
+            }
+            let (_, took) = painter.submit(Box::new("two".into())).unwrap();
+            assert!(took.is_some_and(|s| s > 0.0 && s < 30.0), "{took:?}");
+            painter.finish(handle).unwrap();
+        });
+        terminal.backend().assert_buffer_lines(["two     ", ""]);
+    }
+
+    #[test]
+    fn a_screen_is_drawn_at_the_terminals_size_as_it_is_when_drawn() {
+        let mut terminal = Terminal::new(TestBackend::new(8, 2)).unwrap();
+        terminal.backend_mut().resize(5, 3);
+        let sizes = Arc::new(Mutex::new(Vec::new()));
+        let seen = sizes.clone();
+        let draw = move |(): &(), buf: &mut Buffer| seen.lock().unwrap().push(buf.area);
+        std::thread::scope(|scope| {
+            let (painter, handle) =
+                Painter::spawn(scope, &mut terminal, draw, Instant::now(), None).unwrap();
+            painter.submit(Box::new(())).unwrap();
+            painter.finish(handle).unwrap();
+        });
+        assert_eq!(*sizes.lock().unwrap(), [ratatui::layout::Rect::new(0, 0, 5, 3)]);
     }
 
     #[test]
@@ -243,8 +309,8 @@ mod tests {
         let ran = Arc::new(Mutex::new(Vec::new()));
         std::thread::scope(|scope| {
             let (painter, handle) =
-                Painter::spawn(scope, &mut terminal, Instant::now(), None).unwrap();
-            painter.submit(screen(Rect::new(0, 0, 8, 2), "drawn")).unwrap();
+                Painter::spawn(scope, &mut terminal, text, Instant::now(), None).unwrap();
+            painter.submit(Box::new("drawn".into())).unwrap();
             for n in 0..3 {
                 let ran = ran.clone();
                 painter.between_screens(Box::new(move || {
@@ -252,7 +318,7 @@ mod tests {
                     ran.lock().unwrap().push((n, thread));
                 }));
             }
-            painter.finish(handle).unwrap();
+            assert!(painter.finish(handle).unwrap().is_none(), "no log unless traced");
         });
         let painter = Some("painter".to_owned());
         assert_eq!(
@@ -271,8 +337,8 @@ mod tests {
             let unwound = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 std::thread::scope(|scope| {
                     let (painter, _handle) =
-                        Painter::spawn(scope, &mut terminal, Instant::now(), None).unwrap();
-                    painter.submit(screen(Rect::new(0, 0, 8, 2), "drawn")).unwrap();
+                        Painter::spawn(scope, &mut terminal, text, Instant::now(), None).unwrap();
+                    painter.submit(Box::new("drawn".into())).unwrap();
                     panic!("the loop failed");
                 });
             }));
@@ -280,29 +346,5 @@ mod tests {
         });
         let unwound = finished.recv_timeout(std::time::Duration::from_secs(30));
         assert_eq!(unwound, Ok(true), "the panic came through the scope, which did not wait");
-    }
-
-    #[test]
-    fn a_screen_of_another_size_is_written_where_it_fits() {
-        let mut from = screen(Rect::new(0, 0, 6, 2), "abcdef");
-        from.set_string(0, 1, "ghijkl", ratatui::style::Style::default());
-        let mut to = Buffer::empty(Rect::new(0, 0, 4, 3));
-        copy_overlap(&from, &mut to);
-        assert_eq!(to, Buffer::with_lines(["abcd", "ghij", "    "]));
-    }
-
-    #[test]
-    fn a_spare_buffer_comes_back_blank_and_only_at_the_size_asked_for() {
-        let mut terminal = Terminal::new(TestBackend::new(8, 2)).unwrap();
-        let area = Rect::new(0, 0, 8, 2);
-        std::thread::scope(|scope| {
-            let (painter, handle) =
-                Painter::spawn(scope, &mut terminal, Instant::now(), None).unwrap();
-            painter.submit(screen(area, "drawn")).unwrap();
-            assert!(painter.finish(handle).unwrap().is_none(), "no log unless traced");
-            assert_eq!(painter.buffer(area), Buffer::empty(area));
-            let other = Rect::new(0, 0, 3, 3);
-            assert_eq!(painter.buffer(other).area, other);
-        });
     }
 }

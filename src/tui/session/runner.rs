@@ -1,7 +1,7 @@
 //! The loop itself: its state (the link, the recorder, the workspace reader, the open review's
-//! desk, the training worker, the renderers' caches, the painter), the wait-drain-update-
-//! execute-draw cycle, and the execution of every [`Command`]. Its start and end are in
-//! `lifecycle`.
+//! desk, the training worker, the painter), the wait-drain-update-execute-hand-over cycle, the
+//! execution of every [`Command`], and the one function that draws whichever screen is on
+//! show (on the painter's thread). Its start and end are in `lifecycle`.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -10,7 +10,6 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
 use ratatui::buffer::Buffer;
-use ratatui::layout::Rect;
 
 use super::painter::Painter;
 use super::trace::{Drawn, KeyWait, TickSeen, Trace};
@@ -55,12 +54,8 @@ pub(crate) struct Loop {
     pub(super) reader: WorkspaceReader,
     /// The open review's journal and workers.
     pub(super) desk: Option<ReviewDesk>,
-    pub(super) camera: CameraPane,
-    pub(super) review_panes: ReviewPanes,
-    /// The terminal's thread, which writes each screen drawn here.
-    pub(super) painter: Painter,
-    /// The terminal's size as the loop last heard it: the size each screen is drawn at.
-    pub(super) area: Rect,
+    /// The terminal's thread, which draws and writes each snapshot handed over.
+    pub(super) painter: Painter<App>,
     pub(super) last_draw: Option<Instant>,
     /// The terminal-input thread and its stop flag.
     pub(super) input: Option<(std::thread::JoinHandle<()>, Arc<AtomicBool>)>,
@@ -70,8 +65,11 @@ pub(crate) struct Loop {
     /// The training run's thread, while one runs (or until the next starts).
     pub(super) trainer: Option<crate::tui::training::TrainWorker>,
     pub(super) trace: Option<Trace>,
-    /// The last redraw's start and end, seconds on the events' clock (for the trace).
+    /// The last hand-over's start and end, seconds on the events' clock (for the trace).
     pub(super) last_draw_span: (f64, f64),
+    /// Each review screen handed over, by its number, until the painter says which reached
+    /// the terminal and when (for the trace).
+    pub(super) review_handed: Vec<(u64, Drawn)>,
     /// When the loop last woke, and how many events it has handled since (for the trace).
     pub(super) batch: (f64, u32),
 }
@@ -99,8 +97,10 @@ impl Loop {
                 return Ok(());
             }
             if dirty && self.last_draw.is_none_or(|at| at.elapsed() >= frame_gap) {
-                let seconds = self.draw(app)?;
-                app.update(self.events.origin().elapsed().as_secs_f64(), Event::Redrawn(seconds));
+                if let Some(seconds) = self.draw(app)? {
+                    let now = self.events.origin().elapsed().as_secs_f64();
+                    app.update(now, Event::Redrawn(seconds));
+                }
                 dirty = false;
             }
         }
@@ -111,9 +111,6 @@ impl Loop {
         let tick = matches!(stamped.event, Event::Tick);
         let is_key = matches!(stamped.event, Event::Input(crate::tui::event::Input::Key(_)));
         let dequeued = self.events.origin().elapsed().as_secs_f64();
-        if let Event::Input(crate::tui::event::Input::Resize(width, height)) = stamped.event {
-            self.area = Rect::new(0, 0, width, height);
-        }
         if let Some(trace) = &mut self.trace {
             let now = dequeued;
             match &stamped.event {
@@ -151,7 +148,7 @@ impl Loop {
                 dequeued,
                 updated,
                 sent,
-                behind_redraw_s: (start <= stamped_t && stamped_t < end).then_some(end - start),
+                behind_handover_s: (start <= stamped_t && stamped_t < end).then_some(end - start),
                 queued_before: self.batch.1,
             });
         }
@@ -159,31 +156,27 @@ impl Loop {
         changed
     }
 
-    /// Draws the screen on show into a buffer and hands it to the painter; returns the seconds
-    /// the drawing took on this thread.
-    pub(super) fn draw(&mut self, app: &App) -> anyhow::Result<f64> {
-        let cpu_before = self.trace.as_ref().and_then(|_| super::thread_cpu_seconds());
+    /// Hands a snapshot of `app` to the painter, which draws the screen on show from it;
+    /// returns how long the painter's last screen took to draw and write, seconds, if it
+    /// finished one since the last hand-over.
+    pub(super) fn draw(&mut self, app: &App) -> anyhow::Result<Option<f64>> {
         let started = Instant::now();
-        let mut buffer = self.painter.buffer(self.area);
-        render(app, (&mut self.camera, &mut self.review_panes), &mut buffer);
-        self.painter.submit(buffer)?;
+        let (number, painted) = self.painter.submit(Box::new(app.clone()))?;
         self.last_draw = Some(Instant::now());
         let seconds = started.elapsed().as_secs_f64();
         let finished = self.events.origin().elapsed().as_secs_f64();
         self.last_draw_span = (finished - seconds, finished);
         if let Some(trace) = &mut self.trace {
-            let t = self.events.origin().elapsed().as_secs_f64();
-            trace.redraws.push((t, seconds));
-            if let (Some(before), Some(after)) = (cpu_before, super::thread_cpu_seconds()) {
-                trace.redraw_cpu.push((t, after - before));
-            }
+            trace.handovers.push((finished, seconds));
             if let (true, Screen::Review(review)) = (trace.every_event, &app.screen) {
                 let image =
                     matches!(review.images.get(&review.cursor), Some([ImageSlot::Loaded(_), ..]));
-                trace.draws.push(Drawn { t, cursor: review.cursor, image });
+                // Timed when the painter says it reached the terminal.
+                let drawn = Drawn { t: f64::NAN, cursor: review.cursor, image };
+                self.review_handed.push((number, drawn));
             }
         }
-        Ok(seconds)
+        Ok(painted)
     }
 
     pub(super) fn execute(&mut self, app: &App, command: Command) {
@@ -273,8 +266,13 @@ impl Loop {
     }
 }
 
-/// Draws the screen on show into `buf`, reading `app` only (the panes are the images' caches).
-fn render(app: &App, (camera, panes): (&mut CameraPane, &mut ReviewPanes), buf: &mut Buffer) {
+/// Draws the screen on show into `buf`, reading `app` only (the panes are the images' caches,
+/// which live on the painter's thread with it).
+pub(super) fn render(
+    app: &App,
+    (camera, panes): (&mut CameraPane, &mut ReviewPanes),
+    buf: &mut Buffer,
+) {
     let area = buf.area;
     match &app.screen {
         Screen::Train => crate::tui::screens::train::render(app, area, buf),

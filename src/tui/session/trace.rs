@@ -1,6 +1,6 @@
 //! What the loop records when asked to, for tests and benchmarks: keys, review draws, each
-//! tick's lag, each redraw's time, where each driving key's time went, and the frames the
-//! recorder could not take.
+//! tick's lag, each screen's hand-over, drawing and write, where each driving key's time went,
+//! and the frames the recorder could not take.
 
 /// What the loop did, for tests and benchmarks: when keys arrived, what each review draw
 /// showed, how late each tick was handled, how long each redraw took, where each driving
@@ -12,21 +12,25 @@ pub struct Trace {
     pub every_event: bool,
     /// Stamps of key events, seconds.
     pub keys: Vec<f64>,
-    /// One entry per draw of the review screen.
+    /// One entry per review screen that reached the terminal.
     pub draws: Vec<Drawn>,
     /// One entry per tick handled.
     pub ticks: Vec<TickSeen>,
-    /// Every redraw: when it finished and how long it took, seconds.
+    /// Every screen's hand-over on the loop's thread (the state's snapshot given to the
+    /// painter): when it finished and how long it took, seconds. The loop's whole share of a
+    /// screen, and so the longest a key can wait behind one.
+    pub handovers: Vec<(f64, f64)>,
+    /// Every redraw, on the painter's thread: when the screen was drawn from its snapshot and
+    /// how long that took, seconds.
     pub redraws: Vec<(f64, f64)>,
-    /// Every redraw's CPU time on the loop's thread, where the OS tells it: when it finished
+    /// Every redraw's CPU time on the painter's thread, where the OS tells it: when it finished
     /// and the seconds. Beside `redraws`, whose wall time also holds any time the thread was
     /// not running, it says whether a slow redraw worked longer or waited.
     pub redraw_cpu: Vec<(f64, f64)>,
-    /// Every write of a screen to the terminal, on the painter's thread: when it finished and
-    /// how long it took, seconds. A redraw above is the loop drawing the screen into a buffer;
-    /// this is the terminal taking what changed.
+    /// Every write of a drawn screen to the terminal, on the painter's thread: when it finished
+    /// and how long it took, seconds: the terminal taking what changed.
     pub paints: Vec<(f64, f64)>,
-    /// Screens the painter skipped because a newer one came before it could write them.
+    /// Snapshots the painter skipped because a newer one came before it could draw them.
     pub paints_skipped: u64,
     /// Frames the recorder was too far behind to take.
     pub frames_not_recorded: u64,
@@ -49,8 +53,8 @@ pub struct KeyWait {
     /// When the command carrying its input time went to the simulator's thread (where the
     /// key-to-simulator latency ends).
     pub sent: f64,
-    /// The redraw in progress at its stamp, if one was: how long that redraw took.
-    pub behind_redraw_s: Option<f64>,
+    /// The hand-over in progress at its stamp, if one was: how long that hand-over took.
+    pub behind_handover_s: Option<f64>,
     /// Events handled before it in the same batch.
     pub queued_before: u32,
 }
@@ -75,10 +79,11 @@ impl Trace {
             dequeued: 0.0,
             updated: 0.0,
             sent: 0.0,
-            behind_redraw_s: None,
+            behind_handover_s: None,
             queued_before: 0,
         };
         Self {
+            handovers: resident_vec(draws, (0.0, 0.0)),
             redraws: resident_vec(draws, (0.0, 0.0)),
             redraw_cpu: resident_vec(draws, (0.0, 0.0)),
             paints: resident_vec(draws, (0.0, 0.0)),
@@ -93,6 +98,7 @@ impl Trace {
             keys: Vec::new(),
             draws: Vec::new(),
             ticks: Vec::new(),
+            handovers: Vec::new(),
             redraws: Vec::new(),
             redraw_cpu: Vec::new(),
             paints: Vec::new(),
@@ -127,10 +133,10 @@ pub fn thread_cpu_seconds() -> Option<f64> {
     }
 }
 
-/// One draw of the review screen.
+/// One review screen on the terminal.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Drawn {
-    /// When the draw finished, seconds on the events' clock.
+    /// When its write to the terminal finished, seconds on the events' clock.
     pub t: f64,
     /// The frame on screen.
     pub cursor: usize,
