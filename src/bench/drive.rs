@@ -100,7 +100,7 @@ pub fn measure(seconds: f64) -> Option<DriveBench> {
     let _ = std::fs::remove_dir_all(&workspace);
     let app = app.ok()?;
     let t = &app.timing;
-    let mut latency: Vec<f64> = t.input_latency_samples.iter().map(|s| s * 1e3).collect();
+    let mut latency: Vec<f64> = trace.key_waits.iter().map(|w| (w.sent - w.t) * 1e3).collect();
     let ms = |samples: &[(f64, f64)]| samples.iter().map(|(_, s)| s * 1e3).collect::<Vec<_>>();
     let mut handover = ms(&trace.handovers);
     let mut redraw = ms(&trace.redraws);

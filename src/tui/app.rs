@@ -17,7 +17,6 @@ use super::live_eval::LiveEval;
 use super::practice::PracticeRun;
 use super::screen::Screen;
 pub use super::timing::Timing;
-use super::timing::push_sample;
 use super::training::TrainScreen;
 use super::widgets::camera::CameraView;
 use crate::input::Keymap;
@@ -254,10 +253,7 @@ impl App {
                 self.review_update(t, Event::Tick, &mut out);
             }
             Event::Tick => self.refresh(t, false, &mut out),
-            Event::Redrawn(s) => {
-                self.timing.redraw_s = Some(s);
-                push_sample(&mut self.timing.redraw_samples, s);
-            }
+            Event::Redrawn(s) => self.timing.redraw_s = Some(s),
             Event::Link(link) => self.link_event(t, link, &mut out),
             Event::Recorder(r) => self.recorder_event(r),
             Event::Workspace(w) => self.workspace_event(w, &mut out),

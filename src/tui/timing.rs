@@ -11,24 +11,10 @@ pub struct Timing {
     pub input_latency_s: Option<f64>,
     /// Frame to model decision, seconds.
     pub model_latency_s: Option<f64>,
-    /// The last redraw, seconds.
+    /// The painter's last screen (drawn and written), seconds.
     pub redraw_s: Option<f64>,
-    /// Recent key-to-simulator latencies, for benchmarks.
-    pub input_latency_samples: VecDeque<f64>,
-    /// Recent redraw times, for benchmarks.
-    pub redraw_samples: VecDeque<f64>,
     /// Frames received.
     pub frames_received: u64,
-}
-
-/// Samples kept for [`Timing`]'s percentiles.
-const SAMPLES: usize = 4096;
-
-pub(super) fn push_sample(samples: &mut VecDeque<f64>, v: f64) {
-    if samples.len() == SAMPLES {
-        samples.pop_front();
-    }
-    samples.push_back(v);
 }
 
 impl Timing {

@@ -77,7 +77,6 @@ impl App {
         self.number_incidents(&frame.incidents);
         if let Some(latency) = frame.input_latency_s {
             self.timing.input_latency_s = Some(latency);
-            crate::tui::timing::push_sample(&mut self.timing.input_latency_samples, latency);
         }
         if let Some(c) = &frame.frame.cameras.center {
             self.camera = Some(CameraView {
