@@ -13,7 +13,10 @@
 //!
 //! The painter knows nothing of the screens: it is given the function that draws one from a
 //! snapshot, with the caches that function keeps (the camera's encoded image) moved onto its
-//! thread.
+//! thread. A snapshot it is done with goes back to the loop to be freed there, by the thread
+//! that made it: freed on the painter's thread, the snapshots' many small blocks went back to
+//! the allocator from the wrong thread, and a 30-minute soak saw the hand-over's 99th
+//! percentile creep from 0.07 to 0.2 ms.
 
 use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use std::thread::{Scope, ScopedJoinHandle};
@@ -63,6 +66,8 @@ struct Mailbox<S> {
     next: Option<(u64, Box<S>)>,
     /// Snapshots handed over so far.
     submitted: u64,
+    /// The snapshot last drawn, for the loop to free.
+    spent: Option<Box<S>>,
     /// What to write before it, in order.
     jobs: Vec<TerminalJob>,
     /// How long the painter's last screen took to draw and write, seconds, until the loop
@@ -94,6 +99,7 @@ impl<S: Send> Painter<S> {
             mailbox: Mutex::new(Mailbox {
                 next: None,
                 submitted: 0,
+                spent: None,
                 jobs: Vec::new(),
                 last_screen_s: None,
                 closing: false,
@@ -130,10 +136,11 @@ impl<S: Send> Painter<S> {
             log.skipped += 1;
         }
         let last_screen_s = mailbox.last_screen_s.take();
+        let spent = mailbox.spent.take();
         drop(mailbox);
         self.shared.wake.notify_one();
         // Freed here, outside the lock.
-        drop(replaced);
+        drop((replaced, spent));
         Ok((number, last_screen_s))
     }
 
@@ -219,8 +226,10 @@ where
         })?;
         let seconds = started.elapsed().as_secs_f64();
         let written = origin.elapsed().as_secs_f64();
-        drop(snapshot);
         let mut mailbox = shared.lock();
+        // The loop takes the spent snapshot at its next hand-over. One it has not taken yet (it
+        // handed this one over while the one before was drawn, and none since) goes here.
+        let earlier = mailbox.spent.replace(snapshot);
         mailbox.last_screen_s = Some(seconds);
         if let Some(log) = &mut mailbox.log {
             let (render_s, render_cpu) = drawn;
@@ -234,6 +243,8 @@ where
                 log.shown.push((number, written));
             }
         }
+        drop(mailbox);
+        drop(earlier);
     }
 }
 
@@ -285,6 +296,46 @@ mod tests {
             painter.finish(handle).unwrap();
         });
         terminal.backend().assert_buffer_lines(["two     ", ""]);
+    }
+
+    /// A snapshot that notes which thread frees it.
+    struct Noted(usize, Arc<Mutex<Vec<(usize, Option<String>)>>>);
+
+    impl Drop for Noted {
+        fn drop(&mut self) {
+            let thread = std::thread::current().name().map(str::to_owned);
+            self.1.lock().unwrap().push((self.0, thread));
+        }
+    }
+
+    #[test]
+    fn a_drawn_snapshot_is_freed_by_the_thread_that_handed_it_over() {
+        let mut terminal = Terminal::new(TestBackend::new(8, 2)).unwrap();
+        let freed = Arc::new(Mutex::new(Vec::new()));
+        let draw = |n: &Noted, buf: &mut Buffer| text(&n.0.to_string(), buf);
+        std::thread::scope(|scope| {
+            let (painter, handle) =
+                Painter::spawn(scope, &mut terminal, draw, Instant::now(), None).unwrap();
+            let hand_over = || {
+                for n in 0..3 {
+                    painter.submit(Box::new(Noted(n, freed.clone()))).unwrap();
+                    let deadline = Instant::now() + std::time::Duration::from_secs(30);
+                    while painter.shared.lock().spent.is_none() {
+                        assert!(Instant::now() < deadline, "snapshot {n} never drawn");
+                        std::thread::yield_now();
+                    }
+                }
+            };
+            std::thread::scope(|inner| {
+                let handing = std::thread::Builder::new().name("handing".into());
+                handing.spawn_scoped(inner, hand_over).unwrap().join().unwrap();
+            });
+            painter.finish(handle).unwrap();
+        });
+        terminal.backend().assert_buffer_lines(["2       ", ""]);
+        let freed = freed.lock().unwrap();
+        let handing = Some("handing".to_owned());
+        assert_eq!(freed[..2], [(0, handing.clone()), (1, handing)], "{freed:?}");
     }
 
     #[test]
