@@ -298,8 +298,11 @@ mod tests {
         terminal.backend().assert_buffer_lines(["two     ", ""]);
     }
 
+    /// Which snapshot was freed on which thread, in order.
+    type Frees = Arc<Mutex<Vec<(usize, Option<String>)>>>;
+
     /// A snapshot that notes which thread frees it.
-    struct Noted(usize, Arc<Mutex<Vec<(usize, Option<String>)>>>);
+    struct Noted(usize, Frees);
 
     impl Drop for Noted {
         fn drop(&mut self) {
