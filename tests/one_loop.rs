@@ -42,7 +42,7 @@ fn review_opens_in_the_drive_loop_and_leaves_its_threads_and_ticks_as_they_were(
     let mut terminal = Terminal::new(TestBackend::new(100, 30)).unwrap();
     let (app, trace) = common::drive_scripted(&mut terminal, workspace.path(), script);
     assert!(matches!(app.screen, Screen::Drive), "quit from the drive screen");
-    let log: Vec<&str> = app.log.iter().map(|(_, line)| line.as_str()).collect();
+    let log: Vec<&str> = app.log.iter().map(|(_, line)| &**line).collect();
     let back = PathBuf::from("20261221T100000Z_speedway");
     assert!(
         log.iter()

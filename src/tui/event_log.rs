@@ -3,6 +3,7 @@
 //! dismissed. Plain data: the app pushes, the screen reads.
 
 use std::collections::VecDeque;
+use std::sync::Arc;
 
 /// Lines kept; older ones are dropped.
 const LINES: usize = 500;
@@ -21,7 +22,10 @@ pub struct Verdict {
 /// Recent messages with their times, newest last.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct EventLog {
-    lines: VecDeque<(f64, String)>,
+    /// Shared text: each screen's snapshot of the state copies the log, and the lines do not
+    /// change once written (500 strings copied per screen made the loop's hand-over of a
+    /// screen three times as long once the log had filled).
+    lines: VecDeque<(f64, Arc<str>)>,
     /// Lines the view is scrolled back by (0: the latest are shown).
     pub scroll: usize,
     /// The last evaluation's verdict, until dismissed.
@@ -34,7 +38,7 @@ impl EventLog {
         if self.lines.len() == LINES {
             self.lines.pop_front();
         }
-        self.lines.push_back((at, message));
+        self.lines.push_back((at, message.into()));
         if self.scroll > 0 {
             self.scroll = (self.scroll + 1).min(self.lines.len() - 1);
         }
@@ -50,12 +54,12 @@ impl EventLog {
     }
 
     /// Every line kept, oldest first.
-    pub fn iter(&self) -> std::collections::vec_deque::Iter<'_, (f64, String)> {
+    pub fn iter(&self) -> std::collections::vec_deque::Iter<'_, (f64, Arc<str>)> {
         self.lines.iter()
     }
 
     /// The newest line.
-    pub fn back(&self) -> Option<&(f64, String)> {
+    pub fn back(&self) -> Option<&(f64, Arc<str>)> {
         self.lines.back()
     }
 
@@ -71,8 +75,8 @@ impl EventLog {
 }
 
 impl<'a> IntoIterator for &'a EventLog {
-    type Item = &'a (f64, String);
-    type IntoIter = std::collections::vec_deque::Iter<'a, (f64, String)>;
+    type Item = &'a (f64, Arc<str>);
+    type IntoIter = std::collections::vec_deque::Iter<'a, (f64, Arc<str>)>;
 
     fn into_iter(self) -> Self::IntoIter {
         self.lines.iter()
@@ -90,7 +94,7 @@ mod tests {
             log.push(i as f64, format!("line {i}"));
         }
         assert_eq!(log.len(), LINES);
-        assert_eq!(log.iter().next().unwrap().1, "line 3");
+        assert_eq!(&*log.iter().next().unwrap().1, "line 3");
         log.scroll_by(true);
         assert_eq!(log.scroll, SCROLL_STEP);
         log.push(0.0, "new".into());
