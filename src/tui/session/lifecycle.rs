@@ -187,3 +187,19 @@ fn on_terminal(handed: Vec<(u64, Drawn)>, shown: &[(u64, f64)]) -> Vec<Drawn> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_review_screens_that_reached_the_terminal_are_kept_each_at_its_write() {
+        let drawn = |cursor| Drawn { t: f64::NAN, cursor, image: false };
+        // Screens 0, 2 and 5 were review screens; 2 was skipped, and 1, 3, 4 were others.
+        let handed = vec![(0, drawn(10)), (2, drawn(12)), (5, drawn(15))];
+        let shown = [(0, 0.5), (1, 0.6), (3, 0.8), (4, 0.9), (5, 1.0)];
+        let kept = on_terminal(handed, &shown);
+        let got: Vec<(usize, f64)> = kept.iter().map(|d| (d.cursor, d.t)).collect();
+        assert_eq!(got, [(10, 0.5), (15, 1.0)]);
+    }
+}
