@@ -152,7 +152,9 @@ pub fn evaluate(path: &Path, config: &EvalConfig) -> anyhow::Result<EvalReport> 
         sim: SimConfig { speed_cap_mph: config.speed_cap_mph, ..SimConfig::default() },
         expert: ExpertConfig::default(),
         laps: config.laps,
-        cameras: CameraRequest::CENTER_JPEG,
+        // Raw frames: the model sees each through the JPEG round trip of the rows it reads,
+        // which gives the same input as encoding the whole frame, in less time.
+        cameras: CameraRequest::CENTER,
         pacing: Pacing::Headless,
     };
     let mut driver = ModelDriver::new(Policy::new(model, set_speed));

@@ -233,5 +233,7 @@ fn decode(jpeg: &Arc<[u8]>) -> Option<CameraImage> {
         height: rgb.height(),
         rgb: Arc::from(rgb.into_raw()),
         jpeg: Some(jpeg.clone()),
+        // The sender's own JPEG comes with the image; its quality is not needed.
+        jpeg_quality: crate::sim::camera::JPEG_QUALITY,
     })
 }

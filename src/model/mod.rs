@@ -10,6 +10,7 @@ pub mod memory;
 pub mod pilot;
 pub mod pilotnet;
 pub mod preprocess;
+pub mod recorded;
 
 pub use file::{Model, ModelError, ModelMeta, TrainedHeads};
 

@@ -138,8 +138,8 @@ impl Policy {
         self.decide(t, &input, speed_mph)
     }
 
-    /// Decides on a built-in simulator frame from its center camera (JPEG bytes or raw RGB).
-    /// A model trained on donkeycar frames (160 x 120) gets the frame as a donkeycar camera's
+    /// Decides on a built-in simulator frame from its center camera: its JPEG, or raw RGB seen
+    /// as its JPEG would show it ([`Preprocessor::rgb_as_recorded`]). A model trained on donkeycar frames (160 x 120) gets the frame as a donkeycar camera's
     /// ([`donkey_jpeg`]), exactly as a tub recorded on the built-in simulator holds it.
     pub fn decide_frame(&mut self, frame: &Frame) -> Result<Decision, PolicyError> {
         let image = frame.cameras.center.as_ref().ok_or(PolicyError::NoImage(frame.seq))?;
@@ -148,7 +148,8 @@ impl Policy {
             && (image.width, image.height) != DONKEY_FRAME
         {
             let jpeg = image.jpeg.clone().unwrap_or_else(|| {
-                crate::sim::camera::encode_jpeg(&image.rgb, image.width, image.height)
+                let (width, height, quality) = (image.width, image.height, image.jpeg_quality);
+                crate::sim::camera::encode_jpeg_at(&image.rgb, width, height, quality)
             });
             let frame_error = |e: image::ImageError| PolicyError::Frame {
                 seq: frame.seq,
@@ -157,15 +158,14 @@ impl Policy {
             let donkey = donkey_jpeg(&jpeg).map_err(frame_error)?;
             return self.decide_jpeg(frame.seq, frame.t, &donkey, frame.speed_mph);
         }
-        match &image.jpeg {
-            Some(jpeg) => self.decide_jpeg(frame.seq, frame.t, jpeg, frame.speed_mph),
-            None => self.decide_rgb(
-                frame.seq,
-                frame.t,
-                (image.width, image.height, &image.rgb),
-                frame.speed_mph,
-            ),
+        if let Some(jpeg) = &image.jpeg {
+            return self.decide_jpeg(frame.seq, frame.t, jpeg, frame.speed_mph);
         }
+        let input = self
+            .preprocess
+            .rgb_as_recorded(image.width, image.height, &image.rgb, image.jpeg_quality)
+            .map_err(|error| PolicyError::Frame { seq: frame.seq, error })?;
+        self.decide(frame.t, &input, frame.speed_mph)
     }
 
     fn decide(&mut self, t: f64, input: &Input, speed_mph: f64) -> Result<Decision, PolicyError> {

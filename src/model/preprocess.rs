@@ -112,6 +112,14 @@ pub enum PreprocessError {
     },
 }
 
+/// Rows `first..first + count` of a frame `width` pixels wide.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Rows {
+    pub width: u32,
+    pub first: u32,
+    pub count: u32,
+}
+
 /// Reusable decoder and resizer state for one thread.
 pub struct Preprocessor {
     spec: PreprocessSpec,
@@ -138,6 +146,13 @@ impl Preprocessor {
 
     /// JPEG bytes (any colour type; the Unity sim's and pitwall's are baseline RGB) to input.
     pub fn jpeg(&mut self, bytes: &[u8]) -> Result<Input, PreprocessError> {
+        let (width, height) = (self.spec.frame_width, self.spec.frame_height);
+        self.jpeg_rows(bytes, Rows { width, first: 0, count: height })
+    }
+
+    /// A JPEG of `rows` of a frame (all of it, or a band that covers every row the crop's
+    /// resize reads) to input.
+    pub(super) fn jpeg_rows(&mut self, bytes: &[u8], rows: Rows) -> Result<Input, PreprocessError> {
         let options = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGB);
         let mut decoder = JpegDecoder::new_with_options(ZCursor::new(bytes), options);
         decoder.decode_headers().map_err(|e| PreprocessError::Decode(e.to_string()))?;
@@ -145,7 +160,14 @@ impl Preprocessor {
             .info()
             .map(|i| (u32::from(i.width), u32::from(i.height)))
             .ok_or_else(|| PreprocessError::Decode("no image header".into()))?;
-        self.check_size(width, height)?;
+        if (width, height) != (rows.width, rows.count) {
+            return Err(PreprocessError::Size {
+                got_width: width,
+                got_height: height,
+                want_width: rows.width,
+                want_height: rows.count,
+            });
+        }
         let size = decoder
             .output_buffer_size()
             .ok_or_else(|| PreprocessError::Decode("no image header".into()))?;
@@ -154,7 +176,7 @@ impl Preprocessor {
         let result = decoder
             .decode_into(&mut decoded)
             .map_err(|e| PreprocessError::Decode(e.to_string()))
-            .and_then(|()| self.rgb(width, height, &decoded));
+            .and_then(|()| self.crop_resize(rows, &decoded));
         self.decoded = decoded;
         result
     }
@@ -162,8 +184,16 @@ impl Preprocessor {
     /// Raw RGB (row-major, 3 bytes a pixel) to input: crop, then bilinear resize.
     pub fn rgb(&mut self, width: u32, height: u32, rgb: &[u8]) -> Result<Input, PreprocessError> {
         self.check_size(width, height)?;
-        let src = ImageRef::new(width, height, rgb, PixelType::U8x3)
-            .map_err(|_| PreprocessError::Buffer { got: rgb.len(), width, height })?;
+        self.crop_resize(Rows { width, first: 0, count: height }, rgb)
+    }
+
+    /// The crop and resize of `rgb`, which holds `rows` of the frame.
+    fn crop_resize(&mut self, rows: Rows, rgb: &[u8]) -> Result<Input, PreprocessError> {
+        let Rows { width, first, count } = rows;
+        let s = self.spec;
+        let src = ImageRef::new(width, count, rgb, PixelType::U8x3).map_err(|_| {
+            PreprocessError::Buffer { got: rgb.len(), width, height: s.frame_height }
+        })?;
         let mut out = vec![0u8; INPUT_BYTES];
         let mut dst = Image::from_slice_u8(
             INPUT_WIDTH as u32,
@@ -171,12 +201,11 @@ impl Preprocessor {
             &mut out,
             PixelType::U8x3,
         )
-        .map_err(|_| PreprocessError::Buffer { got: INPUT_BYTES, width, height })?;
-        let s = self.spec;
+        .map_err(|_| PreprocessError::Buffer { got: INPUT_BYTES, width, height: count })?;
         let options =
             ResizeOptions::new().resize_alg(ResizeAlg::Interpolation(FilterType::Bilinear)).crop(
                 0.0,
-                f64::from(s.crop_top),
+                f64::from(s.crop_top - first),
                 f64::from(width),
                 f64::from(s.crop_bottom - s.crop_top),
             );
@@ -186,7 +215,7 @@ impl Preprocessor {
         Ok(Input(out))
     }
 
-    fn check_size(&self, width: u32, height: u32) -> Result<(), PreprocessError> {
+    pub(super) fn check_size(&self, width: u32, height: u32) -> Result<(), PreprocessError> {
         if (width, height) == (self.spec.frame_width, self.spec.frame_height) {
             Ok(())
         } else {

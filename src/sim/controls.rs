@@ -37,6 +37,10 @@ pub struct CameraImage {
     pub rgb: Arc<[u8]>,
     /// JPEG bytes (quality about 75), when requested.
     pub jpeg: Option<Arc<[u8]>>,
+    /// The quality the image is recorded at: `jpeg`'s, or, when it was not encoded, the quality
+    /// the built-in simulator's world would encode it at, so that a model can see it exactly as
+    /// recorded ([`crate::model::recorded`]).
+    pub jpeg_quality: u8,
 }
 
 /// The three dashboard cameras; each is optional (the Udacity sim sends only the center).

@@ -55,6 +55,8 @@ pub struct CameraRequest {
 impl CameraRequest {
     /// No images: telemetry only.
     pub const NONE: Self = Self { center: false, sides: false, jpeg: false };
+    /// The center camera, raw (a model driving sees it as recorded: [`crate::model::recorded`]).
+    pub const CENTER: Self = Self { center: true, sides: false, jpeg: false };
     /// The center camera as JPEG.
     pub const CENTER_JPEG: Self = Self { center: true, sides: false, jpeg: true };
     /// All three as JPEG (recording).

@@ -343,7 +343,13 @@ impl Renderer {
         self.render_into_at(track, pose, moment, &spec, &mut rgb);
         let quality = look.world.jpeg_quality;
         let jpeg = jpeg.then(|| encode_jpeg_at(&rgb, WIDTH as u32, HEIGHT as u32, quality));
-        CameraImage { width: WIDTH as u32, height: HEIGHT as u32, rgb: rgb.into(), jpeg }
+        CameraImage {
+            width: WIDTH as u32,
+            height: HEIGHT as u32,
+            rgb: rgb.into(),
+            jpeg,
+            jpeg_quality: quality,
+        }
     }
 }
 
