@@ -86,6 +86,27 @@ pub fn spawn_keeping_cores<T: Send + 'static>(
     std::thread::Builder::new().name(name.into()).spawn(move || with_cores(n, work))
 }
 
+/// Runs `work` on one of rayon's pool threads, keeping this thread's cap of [`with_cores`],
+/// when the kernels would use more than one core: for a long computation that alternates
+/// between one-core work and the kernels' split over the cores (an evaluation's frames).
+///
+/// The renderer and the convolution hand a share of each pass to a pool thread and wait for
+/// it. A thread outside the pool waits on a lock the helper must wake it from, and on a
+/// virtual machine that wake-up took about as long as the helper's share of a one-frame
+/// convolution, so two cores ran it no faster than one. A pool thread waits by looking for
+/// work instead, and finds the helper done in time.
+///
+/// The pool needs a thread to spare for the helpers: with fewer pool threads than [`cores`]
+/// (a `RAYON_NUM_THREADS` below the cap), `work` stays on this thread.
+pub fn on_pool<R: Send>(work: impl FnOnce() -> R + Send) -> R {
+    let n = cores();
+    let pooled = rayon::current_thread_index().is_some();
+    if n < 2 || pooled || rayon::current_num_threads() < n {
+        return work();
+    }
+    rayon::scope(move |_| with_cores(n, work))
+}
+
 /// Fixes the thread count of every kernel for the whole process (`--threads N`): pitwall's own
 /// and candle's matrix multiplies. Call it before any thread starts, as
 /// [`fix_matmul_threads`].
@@ -109,6 +130,18 @@ mod tests {
         assert_eq!(with_cores(8, cores_beside_loop), 7);
         assert_eq!(with_cores(2, cores_beside_loop), 1);
         assert_eq!(with_cores(1, cores_beside_loop), 1);
+    }
+
+    #[test]
+    fn work_moved_to_the_pool_keeps_its_cap_and_its_result() {
+        let (cap, on_pool_thread) =
+            with_cores(2, || on_pool(|| (cores(), rayon::current_thread_index().is_some())));
+        assert_eq!(cap, 2);
+        // Moved only when the pool has a thread to spare for the helpers.
+        assert_eq!(on_pool_thread, rayon::current_num_threads() >= 2);
+        let (cap, on_pool_thread) =
+            with_cores(1, || on_pool(|| (cores(), rayon::current_thread_index().is_some())));
+        assert_eq!((cap, on_pool_thread), (1, false), "one core needs no helper");
     }
 
     #[test]

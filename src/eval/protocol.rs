@@ -136,8 +136,13 @@ pub struct EvalReport {
     pub interventions: Option<u32>,
 }
 
-/// Runs the protocol with the model in `path`.
+/// Runs the protocol with the model in `path`, on a pool thread ([`crate::threads::on_pool`]):
+/// each frame's render and inference are split over the cores.
 pub fn evaluate(path: &Path, config: &EvalConfig) -> anyhow::Result<EvalReport> {
+    crate::threads::on_pool(|| evaluate_here(path, config))
+}
+
+fn evaluate_here(path: &Path, config: &EvalConfig) -> anyhow::Result<EvalReport> {
     let model = Model::load(path)?;
     let two_heads = model.meta.trained(HeadKind::Throttle);
     let set_speed = match config.set_speed_mph {
