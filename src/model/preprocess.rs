@@ -153,29 +153,8 @@ impl Preprocessor {
     /// A JPEG of `rows` of a frame (all of it, or a band that covers every row the crop's
     /// resize reads) to input.
     pub(super) fn jpeg_rows(&mut self, bytes: &[u8], rows: Rows) -> Result<Input, PreprocessError> {
-        let options = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGB);
-        let mut decoder = JpegDecoder::new_with_options(ZCursor::new(bytes), options);
-        decoder.decode_headers().map_err(|e| PreprocessError::Decode(e.to_string()))?;
-        let (width, height) = decoder
-            .info()
-            .map(|i| (u32::from(i.width), u32::from(i.height)))
-            .ok_or_else(|| PreprocessError::Decode("no image header".into()))?;
-        if (width, height) != (rows.width, rows.count) {
-            return Err(PreprocessError::Size {
-                got_width: width,
-                got_height: height,
-                want_width: rows.width,
-                want_height: rows.count,
-            });
-        }
-        let size = decoder
-            .output_buffer_size()
-            .ok_or_else(|| PreprocessError::Decode("no image header".into()))?;
         let mut decoded = std::mem::take(&mut self.decoded);
-        decoded.resize(size, 0);
-        let result = decoder
-            .decode_into(&mut decoded)
-            .map_err(|e| PreprocessError::Decode(e.to_string()))
+        let result = decode_jpeg_into(bytes, (rows.width, rows.count), &mut decoded)
             .and_then(|()| self.crop_resize(rows, &decoded));
         self.decoded = decoded;
         result
@@ -188,7 +167,7 @@ impl Preprocessor {
     }
 
     /// The crop and resize of `rgb`, which holds `rows` of the frame.
-    fn crop_resize(&mut self, rows: Rows, rgb: &[u8]) -> Result<Input, PreprocessError> {
+    pub(super) fn crop_resize(&mut self, rows: Rows, rgb: &[u8]) -> Result<Input, PreprocessError> {
         let Rows { width, first, count } = rows;
         let s = self.spec;
         let src = ImageRef::new(width, count, rgb, PixelType::U8x3).map_err(|_| {
@@ -227,6 +206,35 @@ impl Preprocessor {
             })
         }
     }
+}
+
+/// Decodes JPEG `bytes` of `size` (width, height) pixels into `out` as RGB8; another size is an
+/// error.
+pub(super) fn decode_jpeg_into(
+    bytes: &[u8],
+    size: (u32, u32),
+    out: &mut Vec<u8>,
+) -> Result<(), PreprocessError> {
+    let options = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGB);
+    let mut decoder = JpegDecoder::new_with_options(ZCursor::new(bytes), options);
+    decoder.decode_headers().map_err(|e| PreprocessError::Decode(e.to_string()))?;
+    let (width, height) = decoder
+        .info()
+        .map(|i| (u32::from(i.width), u32::from(i.height)))
+        .ok_or_else(|| PreprocessError::Decode("no image header".into()))?;
+    if (width, height) != size {
+        return Err(PreprocessError::Size {
+            got_width: width,
+            got_height: height,
+            want_width: size.0,
+            want_height: size.1,
+        });
+    }
+    let len = decoder
+        .output_buffer_size()
+        .ok_or_else(|| PreprocessError::Decode("no image header".into()))?;
+    out.resize(len, 0);
+    decoder.decode_into(out).map_err(|e| PreprocessError::Decode(e.to_string()))
 }
 
 /// Inputs to one (n, 3, 80, 160) float tensor of pixel values 0..255 (channels first, as

@@ -11,8 +11,13 @@
 //! bytes as those rows of the whole frame's JPEG. The tests below check exactly that, byte for
 //! byte, on rendered frames, noise and every crop shape.
 
+use std::ops::Range;
+
 use super::pilotnet::INPUT_HEIGHT;
-use super::preprocess::{Input, PreprocessError, PreprocessSpec, Preprocessor, Rows};
+use super::preprocess::{
+    Input, PreprocessError, PreprocessSpec, Preprocessor, Rows, decode_jpeg_into,
+};
+use crate::sim::camera::encode_jpeg_at;
 
 /// Rows of a JPEG block row at 4:2:0 chroma subsampling (the largest a baseline JPEG uses).
 const BLOCK_ROWS: u32 = 16;
@@ -20,7 +25,7 @@ const BLOCK_ROWS: u32 = 16;
 /// The band of the frame's rows to encode so that the crop's resize reads only rows that
 /// decode exactly as in the whole frame's JPEG: whole block rows, with one row more than the
 /// resize's reach above and below the crop (or the frame's own edge).
-pub fn recorded_band(spec: PreprocessSpec) -> std::ops::Range<u32> {
+pub fn recorded_band(spec: PreprocessSpec) -> Range<u32> {
     // Bilinear resampling reads one source row either side of a sample when it enlarges, and
     // as many as the scale when it shrinks; one more for rounding at the crop's edge.
     let crop_rows = spec.crop_bottom - spec.crop_top;
@@ -38,7 +43,8 @@ pub fn recorded_band(spec: PreprocessSpec) -> std::ops::Range<u32> {
 impl Preprocessor {
     /// Raw RGB (a whole frame) to the input that its recording as a JPEG at `quality` gives,
     /// exactly: the band [`recorded_band`] names is encoded with the recorder's encoder and
-    /// decoded as a recorded frame is, and the crop is taken from it.
+    /// decoded as a recorded frame is, and the crop is taken from it. On a pool thread with a
+    /// core to spare ([`crate::threads::on_pool`]) the band's two halves are coded side by side.
     pub fn rgb_as_recorded(
         &mut self,
         width: u32,
@@ -46,33 +52,80 @@ impl Preprocessor {
         rgb: &[u8],
         quality: u8,
     ) -> Result<Input, PreprocessError> {
+        let split = crate::threads::cores() >= 2 && rayon::current_thread_index().is_some();
+        self.round_trip(Frame { width, height, rgb }, quality, split)
+    }
+
+    fn round_trip(
+        &mut self,
+        frame: Frame<'_>,
+        quality: u8,
+        split: bool,
+    ) -> Result<Input, PreprocessError> {
+        let Frame { width, height, rgb } = frame;
         self.check_size(width, height)?;
         let row_bytes = width as usize * 3;
         if rgb.len() < row_bytes * height as usize {
             return Err(PreprocessError::Buffer { got: rgb.len(), width, height });
         }
         let band = recorded_band(self.spec());
-        let pixels = &rgb[band.start as usize * row_bytes..band.end as usize * row_bytes];
-        let jpeg = crate::sim::camera::encode_jpeg_at(pixels, width, band.len() as u32, quality);
-        self.jpeg_rows(&jpeg, Rows { width, first: band.start, count: band.len() as u32 })
+        let whole = Rows { width, first: band.start, count: band.len() as u32 };
+        let jpeg = |rows: &Range<u32>| {
+            let pixels = &rgb[rows.start as usize * row_bytes..rows.end as usize * row_bytes];
+            encode_jpeg_at(pixels, width, rows.len() as u32, quality)
+        };
+        let blocks = band.len() as u32 / BLOCK_ROWS;
+        if !split || blocks < 4 {
+            return self.jpeg_rows(&jpeg(&band), whole);
+        }
+        // Halves that overlap by a block row, each its own JPEG: the upper one's rows down to
+        // `middle` and the lower one's below it are none of them a half's first or last row,
+        // so all decode as in the whole band.
+        let middle = band.start + blocks / 2 * BLOCK_ROWS;
+        let (upper, lower) = (band.start..middle + BLOCK_ROWS, middle..band.end);
+        let coded = |rows: Range<u32>| -> Result<Vec<u8>, PreprocessError> {
+            let mut out = Vec::new();
+            decode_jpeg_into(&jpeg(&rows), (width, rows.len() as u32), &mut out)?;
+            Ok(out)
+        };
+        let (upper_rgb, lower_rgb) = rayon::join(|| coded(upper), || coded(lower));
+        let (upper_rgb, lower_rgb) = (upper_rgb?, lower_rgb?);
+        let mut pixels = Vec::with_capacity(band.len() * row_bytes);
+        pixels.extend_from_slice(&upper_rgb[..(middle - band.start + 1) as usize * row_bytes]);
+        pixels.extend_from_slice(&lower_rgb[row_bytes..]);
+        self.crop_resize(whole, &pixels)
     }
+}
+
+/// A whole frame, raw.
+#[derive(Clone, Copy)]
+struct Frame<'a> {
+    width: u32,
+    height: u32,
+    rgb: &'a [u8],
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::camera::{CameraId, Pose, Renderer, encode_jpeg_at};
+    use crate::sim::camera::{CameraId, Pose, Renderer};
     use crate::sim::rng::SplitMix64;
     use crate::sim::track::{Track, TrackPoint};
     use crate::sim::world::{World, WorldPreset};
 
-    /// The whole round trip against the band's, for one frame: the same bytes.
+    /// The whole round trip against the band's, in one piece and in two, for one frame: the
+    /// same bytes.
     fn same_as_whole(spec: PreprocessSpec, rgb: &[u8], quality: u8, what: &str) {
-        let (w, h) = (spec.frame_width, spec.frame_height);
+        let (width, height) = (spec.frame_width, spec.frame_height);
         let mut p = Preprocessor::new(spec);
-        let whole = p.jpeg(&encode_jpeg_at(rgb, w, h, quality)).unwrap();
-        let band = p.rgb_as_recorded(w, h, rgb, quality).unwrap();
-        assert!(whole == band, "{what}: {w}x{h} crop {spec:?} at quality {quality} differs");
+        let whole = p.jpeg(&encode_jpeg_at(rgb, width, height, quality)).unwrap();
+        for split in [false, true] {
+            let band = p.round_trip(Frame { width, height, rgb }, quality, split).unwrap();
+            assert!(
+                whole == band,
+                "{what}: {width}x{height} crop {spec:?} at quality {quality} (split {split}) differs"
+            );
+        }
     }
 
     fn noise(w: u32, h: u32, seed: u64) -> Vec<u8> {
