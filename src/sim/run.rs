@@ -88,18 +88,21 @@ impl Driver for Expert {
     }
 }
 
-/// Drives `options.laps` laps with the scripted expert (see [`run`]).
+/// Drives `options.laps` laps with the scripted expert (see [`run`]), on a pool thread
+/// ([`crate::threads::on_pool`]): each frame's render is split over the cores.
 pub fn run_expert(
     options: &RunOptions,
-    on_frame: impl FnMut(&Frame, Controls) -> ControlFlow<()>,
+    on_frame: impl FnMut(&Frame, Controls) -> ControlFlow<()> + Send,
 ) -> RunReport {
-    let mut expert = Expert::new(
-        &options.track,
-        options.expert,
-        options.sim.car,
-        options.sim.speed_cap_mph * MPS_PER_MPH,
-    );
-    run(options, &mut expert, on_frame)
+    crate::threads::on_pool(|| {
+        let mut expert = Expert::new(
+            &options.track,
+            options.expert,
+            options.sim.car,
+            options.sim.speed_cap_mph * MPS_PER_MPH,
+        );
+        run(options, &mut expert, on_frame)
+    })
 }
 
 /// Drives `options.laps` laps with `driver`, handing every frame to `on_frame` in order with
