@@ -22,7 +22,7 @@ pub(super) fn train(args: &TrainArgs) -> anyhow::Result<()> {
 /// epoch as it ends. The study's cells train through this too.
 pub(super) fn train_model(
     args: &TrainArgs,
-    mut on_epoch: impl FnMut(&crate::train::EpochReport),
+    mut on_epoch: impl FnMut(&crate::train::EpochReport) + Send,
 ) -> anyhow::Result<crate::train::TrainReport> {
     let job = job_of(args)?;
     let tty = std::io::stderr().is_terminal();

@@ -56,7 +56,7 @@ pub enum Progress<'a> {
 pub fn run(
     job: &TrainJob,
     cancel: &AtomicBool,
-    mut progress: impl FnMut(Progress<'_>),
+    mut progress: impl FnMut(Progress<'_>) + Send,
 ) -> anyhow::Result<TrainReport> {
     let init = job.init.as_deref().map(Model::load).transpose()?;
     let sessions = job.sessions.iter().map(Session::open).collect::<Result<Vec<_>, _>>()?;

@@ -92,8 +92,20 @@ impl Default for TrainConfig {
 }
 
 /// Trains on `data` from `start` (or from seeded weights, or from the checkpoint when
-/// resuming), reporting to `progress`.
+/// resuming), reporting to `progress`, on a pool thread ([`crate::threads::on_pool`]): the
+/// convolution's passes and candle's matrix multiplies wait for their helpers there without
+/// sleeping.
 pub fn train(
+    start: Option<&Model>,
+    data: &Dataset,
+    config: &TrainConfig,
+    cancel: &AtomicBool,
+    progress: impl FnMut(TrainEvent) + Send,
+) -> Result<(Model, TrainReport), ModelError> {
+    crate::threads::on_pool(|| train_here(start, data, config, cancel, progress))
+}
+
+fn train_here(
     start: Option<&Model>,
     data: &Dataset,
     config: &TrainConfig,
