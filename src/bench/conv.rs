@@ -183,12 +183,14 @@ fn net(conv: ConvImpl) -> candle_core::Result<NetBench> {
     let mut adam = Adam::new(vars, AdamParams::with_lr(1e-4))?;
     let mut rng = SplitMix64::new(7);
     let target = Tensor::zeros(100, candle_core::DType::F32, &Device::Cpu)?;
-    // 20 steps, as the PyTorch reference times.
-    let step = time(20, || {
-        let mask = dropout_mask(100, &mut rng)?;
-        let features = net.features(&batch, Some(&mask))?;
-        let pred = net.head(HeadKind::Steering).forward(&features)?;
-        adam.backward_step(&candle_nn::loss::mse(&pred, &target)?)
+    // 20 steps, as the PyTorch reference times, on a pool thread as the trainer runs them.
+    let step = crate::threads::on_pool(|| {
+        time(20, || {
+            let mask = dropout_mask(100, &mut rng)?;
+            let features = net.features(&batch, Some(&mask))?;
+            let pred = net.head(HeadKind::Steering).forward(&features)?;
+            adam.backward_step(&candle_nn::loss::mse(&pred, &target)?)
+        })
     })?;
     Ok(NetBench {
         infer_1_ms_p50: infer_1 * 1e3,
