@@ -107,6 +107,8 @@ pub struct BenchReport {
     pub infer_1_ms_p50: Option<f64>,
     /// 99th percentile PilotNet forward time for one frame.
     pub infer_1_ms_p99: Option<f64>,
+    /// Median PilotNet forward time for one frame on a thread of rayon's pool.
+    pub infer_1_pool_ms_p50: Option<f64>,
     /// PilotNet forward images per second at batch 100.
     pub infer_100_images_per_s: Option<f64>,
     /// JPEG frames to network input per second, one thread.
@@ -210,6 +212,7 @@ impl BenchReport {
             ("session_open_50k_ms", self.session_open_50k_ms, "ms"),
             ("infer_1_ms_p50", self.infer_1_ms_p50, "ms"),
             ("infer_1_ms_p99", self.infer_1_ms_p99, "ms"),
+            ("infer_1_pool_ms_p50", self.infer_1_pool_ms_p50, "ms"),
             ("infer_100_images_per_s", self.infer_100_images_per_s, "images/s"),
             ("preprocess_images_per_s", self.preprocess_images_per_s, "images/s"),
             ("train_samples_per_s", self.train_samples_per_s, "samples/s"),
@@ -304,6 +307,7 @@ pub fn run(parts: &[BenchPart], effort: Effort) -> BenchReport {
                 let m = model::run(&track, effort);
                 report.infer_1_ms_p50 = measured("infer_1_ms_p50", m.infer_1_ms_p50);
                 report.infer_1_ms_p99 = measured("infer_1_ms_p99", m.infer_1_ms_p99);
+                report.infer_1_pool_ms_p50 = measured("infer_1_pool_ms_p50", m.infer_1_pool_ms_p50);
                 report.infer_100_images_per_s =
                     measured("infer_100_images_per_s", m.infer_100_images_per_s);
                 report.preprocess_images_per_s =

@@ -22,6 +22,8 @@ pub struct ModelBench {
     pub infer_1_ms_p50: f64,
     /// 99th percentile single-frame forward time.
     pub infer_1_ms_p99: f64,
+    /// The same on a thread of rayon's pool, as evaluation and training run the network.
+    pub infer_1_pool_ms_p50: f64,
     /// Images per second through forward at batch 100.
     pub infer_100_images_per_s: f64,
     /// JPEG frames preprocessed per second on one thread.
@@ -56,6 +58,7 @@ pub fn run(track: &Track, effort: super::Effort) -> ModelBench {
         return ModelBench {
             infer_1_ms_p50: f64::NAN,
             infer_1_ms_p99: f64::NAN,
+            infer_1_pool_ms_p50: f64::NAN,
             infer_100_images_per_s: f64::NAN,
             preprocess_images_per_s,
             train_samples_per_s: f64::NAN,
@@ -82,12 +85,27 @@ pub fn run(track: &Track, effort: super::Effort) -> ModelBench {
             None => break,
         }
     }
+    // The same frames from a pool thread, whose wait for the kernels' helper does not sleep.
+    let mut pooled: Vec<f64> = crate::threads::on_pool(|| {
+        let mut times = Vec::new();
+        let started = Instant::now();
+        while started.elapsed().as_secs_f64() < effort.seconds(3.0)
+            || times.len() < effort.count(100)
+        {
+            match forward(&[&inputs[times.len() % inputs.len()]]) {
+                Some(s) => times.push(s * 1e3),
+                None => break,
+            }
+        }
+        times
+    });
     let batch: Vec<&Input> = (0..100).map(|i| &inputs[i % inputs.len()]).collect();
     let _ = forward(&batch);
     let mut rates: Vec<f64> = (0..5).filter_map(|_| forward(&batch)).map(|s| 100.0 / s).collect();
     ModelBench {
         infer_1_ms_p50: super::percentile(&mut single, 0.5),
         infer_1_ms_p99: super::percentile(&mut single, 0.99),
+        infer_1_pool_ms_p50: super::percentile(&mut pooled, 0.5),
         infer_100_images_per_s: super::median(&mut rates),
         preprocess_images_per_s,
         train_samples_per_s: train_rate(&inputs),
