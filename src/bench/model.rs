@@ -75,19 +75,9 @@ pub fn run(track: &Track, effort: super::Effort) -> ModelBench {
     for input in inputs.iter().take(10) {
         let _ = forward(&[input]);
     }
-    let mut single: Vec<f64> = Vec::new();
-    let started = Instant::now();
-    while started.elapsed().as_secs_f64() < effort.seconds(3.0) || single.len() < effort.count(100)
-    {
-        let input = &inputs[single.len() % inputs.len()];
-        match forward(&[input]) {
-            Some(s) => single.push(s * 1e3),
-            None => break,
-        }
-    }
-    // The same frames from a pool thread, whose wait for the kernels' helper does not sleep.
-    let mut pooled: Vec<f64> = crate::threads::on_pool(|| {
-        let mut times = Vec::new();
+    // One frame at a time, cycling through the frames, milliseconds each.
+    let frame_times = || {
+        let mut times: Vec<f64> = Vec::new();
         let started = Instant::now();
         while started.elapsed().as_secs_f64() < effort.seconds(3.0)
             || times.len() < effort.count(100)
@@ -98,7 +88,10 @@ pub fn run(track: &Track, effort: super::Effort) -> ModelBench {
             }
         }
         times
-    });
+    };
+    let mut single = frame_times();
+    // The same from a pool thread, whose wait for the kernels' helper does not sleep.
+    let mut pooled = crate::threads::on_pool(frame_times);
     let batch: Vec<&Input> = (0..100).map(|i| &inputs[i % inputs.len()]).collect();
     let _ = forward(&batch);
     let mut rates: Vec<f64> = (0..5).filter_map(|_| forward(&batch)).map(|s| 100.0 / s).collect();

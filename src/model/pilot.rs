@@ -139,8 +139,9 @@ impl Policy {
     }
 
     /// Decides on a built-in simulator frame from its center camera: its JPEG, or raw RGB seen
-    /// as its JPEG would show it ([`Preprocessor::rgb_as_recorded`]). A model trained on donkeycar frames (160 x 120) gets the frame as a donkeycar camera's
-    /// ([`donkey_jpeg`]), exactly as a tub recorded on the built-in simulator holds it.
+    /// as its JPEG would show it ([`Preprocessor::rgb_as_recorded`]). A model trained on
+    /// donkeycar frames (160 x 120) gets the frame as a donkeycar camera's ([`donkey_jpeg`]),
+    /// exactly as a tub recorded on the built-in simulator holds it.
     pub fn decide_frame(&mut self, frame: &Frame) -> Result<Decision, PolicyError> {
         let image = frame.cameras.center.as_ref().ok_or(PolicyError::NoImage(frame.seq))?;
         let spec = self.model.meta.preprocess;

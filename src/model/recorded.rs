@@ -53,56 +53,50 @@ impl Preprocessor {
         quality: u8,
     ) -> Result<Input, PreprocessError> {
         let split = crate::threads::cores() >= 2 && rayon::current_thread_index().is_some();
-        self.round_trip(Frame { width, height, rgb }, quality, split)
+        self.round_trip((width, height, rgb), quality, split)
     }
 
+    /// [`Self::rgb_as_recorded`], the band coded in two halves side by side when `split`.
     fn round_trip(
         &mut self,
-        frame: Frame<'_>,
+        (width, height, rgb): (u32, u32, &[u8]),
         quality: u8,
         split: bool,
     ) -> Result<Input, PreprocessError> {
-        let Frame { width, height, rgb } = frame;
         self.check_size(width, height)?;
         let row_bytes = width as usize * 3;
         if rgb.len() < row_bytes * height as usize {
             return Err(PreprocessError::Buffer { got: rgb.len(), width, height });
         }
         let band = recorded_band(self.spec());
-        let whole = Rows { width, first: band.start, count: band.len() as u32 };
+        let band_rows = Rows { width, first: band.start, count: band.len() as u32 };
         let jpeg = |rows: &Range<u32>| {
             let pixels = &rgb[rows.start as usize * row_bytes..rows.end as usize * row_bytes];
             encode_jpeg_at(pixels, width, rows.len() as u32, quality)
         };
         let blocks = band.len() as u32 / BLOCK_ROWS;
         if !split || blocks < 4 {
-            return self.jpeg_rows(&jpeg(&band), whole);
+            return self.jpeg_rows(&jpeg(&band), band_rows);
         }
         // Halves that overlap by a block row, each its own JPEG: the upper one's rows down to
         // `middle` and the lower one's below it are none of them a half's first or last row,
         // so all decode as in the whole band.
         let middle = band.start + blocks / 2 * BLOCK_ROWS;
         let (upper, lower) = (band.start..middle + BLOCK_ROWS, middle..band.end);
-        let coded = |rows: Range<u32>| -> Result<Vec<u8>, PreprocessError> {
-            let mut out = Vec::new();
+        // The upper half is decoded into room for the whole band, which the lower half's rows
+        // then complete in place.
+        let coded = |rows: Range<u32>, room: usize| -> Result<Vec<u8>, PreprocessError> {
+            let mut out = Vec::with_capacity(room);
             decode_jpeg_into(&jpeg(&rows), (width, rows.len() as u32), &mut out)?;
             Ok(out)
         };
-        let (upper_rgb, lower_rgb) = rayon::join(|| coded(upper), || coded(lower));
-        let (upper_rgb, lower_rgb) = (upper_rgb?, lower_rgb?);
-        let mut pixels = Vec::with_capacity(band.len() * row_bytes);
-        pixels.extend_from_slice(&upper_rgb[..(middle - band.start + 1) as usize * row_bytes]);
+        let (pixels, lower_rgb) =
+            rayon::join(|| coded(upper, band.len() * row_bytes), || coded(lower, 0));
+        let (mut pixels, lower_rgb) = (pixels?, lower_rgb?);
+        pixels.truncate((middle - band.start + 1) as usize * row_bytes);
         pixels.extend_from_slice(&lower_rgb[row_bytes..]);
-        self.crop_resize(whole, &pixels)
+        self.crop_resize(band_rows, &pixels)
     }
-}
-
-/// A whole frame, raw.
-#[derive(Clone, Copy)]
-struct Frame<'a> {
-    width: u32,
-    height: u32,
-    rgb: &'a [u8],
 }
 
 #[cfg(test)]
@@ -120,7 +114,7 @@ mod tests {
         let mut p = Preprocessor::new(spec);
         let whole = p.jpeg(&encode_jpeg_at(rgb, width, height, quality)).unwrap();
         for split in [false, true] {
-            let band = p.round_trip(Frame { width, height, rgb }, quality, split).unwrap();
+            let band = p.round_trip((width, height, rgb), quality, split).unwrap();
             assert!(
                 whole == band,
                 "{what}: {width}x{height} crop {spec:?} at quality {quality} (split {split}) differs"
