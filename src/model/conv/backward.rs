@@ -5,23 +5,37 @@
 //!
 //! With `g` the output gradient after the ELU's, NHWC (`g[q][o]`),
 //! `dW[o][r] = Σ_q x[row_base(q) + tap_offset(r)] · g[q][o]`: tiles of 6 reduction indices by
-//! 8, 12 or 16 channels (or 3 by 24), summed over blocks of 512 positions into running sums in
-//! place; the batch's positions are split into parts fixed by their number (not by the thread
+//! 8, 12 or 16 channels (or 3 by 24), summed into running sums in place over blocks of 512
+//! positions, which each tile sweeps 64 positions at a time when the input is NHWC; the
+//! batch's positions are split into parts fixed by their number (not by the thread
 //! count), each part summed on its own and the parts added in order at the end, so the result
 //! is the same bit for bit on any number of threads.
 
 use candle_core::{CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape};
 
 use super::forward::{threads_for, units_per_piece, zeroed_split};
-use super::geometry::{Dims, InputLayout, mixed_blocks};
-use super::kernel::{LANES, MR, Offsets, Tile, cols_rows, cols_tile, rows_per_tile};
+use super::geometry::{Block, Dims, InputLayout, mixed_blocks};
+use super::kernel::{
+    ColsTile, ColsTiles, LANES, MR, Offsets, Tile, cols_each, cols_tile, rows_per_tile,
+};
 use super::slice;
 
-/// Output positions per block of the weight gradient: the block's gradient rows (at most
-/// 512 x 64 floats) stay in the L2 cache while every tile sweeps them. Each tile is loaded and
-/// stored once per block: 512 measured 3 % faster than 256 on the first three layers, 128
-/// slower, 1024 mixed.
+/// Output positions per block of the weight gradient: its gradient rows (at most 512 x 64
+/// floats) are made once (ELU'd and padded where needed) and its bias gradient summed while
+/// they are in cache. It also fixes how the positions are split into parts (see [`PARTS`]),
+/// so it decides the sums' order: changing it changes the trained weights' last bits.
 const POSITIONS_PER_BLOCK: usize = 512;
+
+/// Positions every tile sweeps before the next tile takes them, when the input is NHWC. Each
+/// position's patch row there starts a position's whole channel run further on, so each tile
+/// reads a new cache line of the input per position; with 64 positions the lines and the
+/// gradient rows (64 x 64 floats at most) stay in the L1 cache for all the tiles that read
+/// them. In the layers of PilotNet after the first, 64 took 16-26 % less time than sweeping
+/// the whole block of 512 (48 and 96 were within noise of it, 128 half way). An NCHW input
+/// (the first layer) is read along its rows, which the hardware prefetches: there a tile
+/// sweeps the whole block. The sums' order does not depend on this: each tile's sums are
+/// loaded, advanced over the positions in order and stored.
+const POSITIONS_PER_PASS_NHWC: usize = 64;
 
 /// The most parts the weight gradient's positions are split into, each summed on its own (and
 /// so the most threads it uses). A fixed split keeps a seeded training run the same on any
@@ -35,6 +49,21 @@ const PARTS: usize = 16;
 /// row by row (for the first layer, whose `g` nothing else reads: a pass over 7 million values
 /// and their buffer saved).
 pub(super) fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dims) -> Vec<f32> {
+    let per_pass = match d.layout {
+        InputLayout::Nhwc => POSITIONS_PER_PASS_NHWC,
+        InputLayout::Nchw => POSITIONS_PER_BLOCK,
+    };
+    weight_grad_in_passes(x, g, elu_out, d, per_pass)
+}
+
+/// [`weight_grad`] with each tile sweeping `per_pass` positions at a time.
+fn weight_grad_in_passes(
+    x: &[f32],
+    g: &[f32],
+    elu_out: Option<&[f32]>,
+    d: &Dims,
+    per_pass: usize,
+) -> Vec<f32> {
     let (o, patch, rows) = (d.o, d.patch(), d.rows());
     // Each block tiles the reduction on its own, so blocks may differ in rows per tile.
     let out_blocks = mixed_blocks(0, o);
@@ -50,9 +79,10 @@ pub(super) fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dim
     let per_sum = (patch + 1) * o;
     let mut partial = vec![0.0f32; parts * per_sum];
     let taps = d.tap_offsets();
+    let plans: Vec<BlockPlan> = out_blocks.iter().map(|&b| BlockPlan::new(b, &taps, o)).collect();
     rayon::in_place_scope(|scope| {
         for (t, sums) in partial.chunks_mut(parts_per_thread * per_sum).enumerate() {
-            let (out_blocks, taps) = (&out_blocks, &taps);
+            let plans = &plans;
             scope.spawn(move |_| {
                 let mut block_g =
                     vec![0.0f32; if direct { 0 } else { POSITIONS_PER_BLOCK * padded }];
@@ -62,8 +92,6 @@ pub(super) fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dim
                     let end = ((part + 1) * per_part).min(rows);
                     for first in (part * per_part..end).step_by(POSITIONS_PER_BLOCK) {
                         let last = (first + POSITIONS_PER_BLOCK).min(end);
-                        let bases = d.row_bases(first).take(last - first).map(|b| b as u32);
-                        let bases = Offsets::new(bases.collect());
                         // The gradient rows the tiles read: `g` itself where its rows need no
                         // padding and no ELU (a copy of every row saved), else padded rows, so a
                         // block's last lanes read zeros, not the next row.
@@ -90,32 +118,14 @@ pub(super) fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dim
                                 *db += *v;
                             }
                         }
-                        for b in out_blocks {
-                            let mr = rows_per_tile(b.width);
-                            for r0 in (0..patch).step_by(mr) {
-                                let valid = (patch - r0).min(mr);
-                                let offs =
-                                    std::array::from_fn(|i| taps[r0 + i.min(valid - 1)] as usize);
-                                let gb = (&gb[b.start..], g_stride);
-                                if valid == mr && b.valid == b.width {
-                                    // Whole rows of whole lanes: accumulated in the sums in place.
-                                    let rows =
-                                        std::array::from_fn(|i| (r0 + i.min(mr - 1)) * o + b.start);
-                                    cols_rows(b.width, x, &bases, &offs, gb, (&mut sum[..], &rows));
-                                    continue;
-                                }
-                                for (i, values) in tile.iter_mut().enumerate() {
-                                    values.fill(0.0);
-                                    if i < valid {
-                                        let at = (r0 + i) * o + b.start;
-                                        values[..b.valid].copy_from_slice(&sum[at..at + b.valid]);
-                                    }
-                                }
-                                cols_tile(b.width, x, &bases, &offs, gb, &mut tile);
-                                for (i, values) in tile.iter().take(valid).enumerate() {
-                                    let at = (r0 + i) * o + b.start;
-                                    sum[at..at + b.valid].copy_from_slice(&values[..b.valid]);
-                                }
+                        for pass in (first..last).step_by(per_pass) {
+                            let pass_end = (pass + per_pass).min(last);
+                            let bases = d.row_bases(pass).take(pass_end - pass).map(|b| b as u32);
+                            let bases = Offsets::new(bases.collect());
+                            let gs = &gb[(pass - first) * g_stride..];
+                            for plan in plans {
+                                let gs = (&gs[plan.block.start..], g_stride);
+                                plan.accumulate((x, &bases, gs), (&mut *sum, o), &mut tile);
                             }
                         }
                     }
@@ -138,6 +148,67 @@ pub(super) fn weight_grad(x: &[f32], g: &[f32], elu_out: Option<&[f32]>, d: &Dim
     }
     dw[o * patch..].copy_from_slice(&total[patch * o..]);
     dw
+}
+
+/// One block of output channels' tiles over the patch: the tiles of whole rows and lanes, run
+/// by one kernel call per block of positions, and the rest (the patch's last rows, or a block
+/// with lanes past `o`), run through a copy.
+struct BlockPlan {
+    block: Block,
+    whole: ColsTiles,
+    partial: Vec<PartialTile>,
+}
+
+/// A tile of `valid` patch rows from `r0` whose sums are copied in and out: rows or lanes of it
+/// lie past the sums'.
+struct PartialTile {
+    r0: usize,
+    valid: usize,
+    offs: [usize; MR],
+}
+
+impl BlockPlan {
+    fn new(block: Block, taps: &[u32], o: usize) -> Self {
+        let (patch, mr) = (taps.len(), rows_per_tile(block.width));
+        let (mut whole, mut partial) = (Vec::new(), Vec::new());
+        for r0 in (0..patch).step_by(mr) {
+            let valid = (patch - r0).min(mr);
+            let offs = std::array::from_fn(|i| taps[r0 + i.min(valid - 1)] as usize);
+            if valid == mr && block.valid == block.width {
+                let rows = std::array::from_fn(|i| (r0 + i) * o + block.start);
+                whole.push(ColsTile { offs, rows });
+            } else {
+                partial.push(PartialTile { r0, valid, offs });
+            }
+        }
+        Self { block, whole: ColsTiles::new(block.width, whole), partial }
+    }
+
+    /// Every tile's sums in `sum` (row `r` of the patch at `r·o`) advanced over the positions
+    /// `bases`, whose gradient rows start at `g` (this block's first lane).
+    fn accumulate(
+        &self,
+        (x, bases, g): (&[f32], &Offsets, (&[f32], usize)),
+        (sum, o): (&mut [f32], usize),
+        tile: &mut Tile,
+    ) {
+        let b = self.block;
+        cols_each(x, bases, &self.whole, g, sum);
+        for &PartialTile { r0, valid, offs } in &self.partial {
+            for (i, values) in tile.iter_mut().enumerate() {
+                values.fill(0.0);
+                if i < valid {
+                    let at = (r0 + i) * o + b.start;
+                    values[..b.valid].copy_from_slice(&sum[at..at + b.valid]);
+                }
+            }
+            cols_tile(b.width, x, bases, &offs, g, tile);
+            for (i, values) in tile.iter().take(valid).enumerate() {
+                let at = (r0 + i) * o + b.start;
+                sum[at..at + b.valid].copy_from_slice(&values[..b.valid]);
+            }
+        }
+    }
 }
 
 /// `dy · elu'` at an ELU output `y`.
@@ -265,5 +336,52 @@ impl CustomOp3 for WeightGrad {
         let y = if self.elu { Some(slice(s3, l3)?) } else { None };
         let dw_db = weight_grad(slice(s1, l1)?, slice(s2, l2)?, y, &d);
         Ok((CpuStorage::F32(dw_db), Shape::from(o * c * k * k2 + o)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn values(n: usize, seed: u32) -> Vec<f32> {
+        (0..n as u32)
+            .map(|i| ((i.wrapping_mul(2_654_435_761) ^ seed) % 2001) as f32 / 1000.0 - 1.0)
+            .collect()
+    }
+
+    /// However many positions a tile sweeps at a time, every sum is advanced over the positions
+    /// in the same order: the same bits, for both layouts, with and without the ELU, for blocks
+    /// of whole tiles and of partial rows and lanes, over several blocks of positions.
+    #[test]
+    fn the_sums_do_not_depend_on_the_positions_per_pass() {
+        // (n, c, h, w, o, k, s): 972 and 1,083 positions, patches of 45 and 75 rows, 36 and 20
+        // output channels (24 + 12 lanes; 16 + 8 with 4 lanes past o).
+        let cases = [(3, 5, 20, 20, 36, 3, 1), (3, 3, 43, 43, 20, 5, 2)];
+        for (n, c, h, w, o, k, s) in cases {
+            for layout in [InputLayout::Nhwc, InputLayout::Nchw] {
+                let x_dims = match layout {
+                    InputLayout::Nhwc => [n, h, w, c],
+                    InputLayout::Nchw => [n, c, h, w],
+                };
+                let d = Dims::of(&x_dims, &[o, c, k, k], s, layout).expect("valid sizes");
+                let x = values(n * c * h * w, 1);
+                let g = values(d.rows() * o, 2);
+                let y = values(d.rows() * o, 3);
+                for elu_out in [None, Some(y.as_slice())] {
+                    let whole = weight_grad_in_passes(&x, &g, elu_out, &d, POSITIONS_PER_BLOCK);
+                    assert!(whole.iter().any(|v| *v != 0.0));
+                    for per_pass in [1, 7, 64, 100] {
+                        let passes = weight_grad_in_passes(&x, &g, elu_out, &d, per_pass);
+                        let same =
+                            whole.iter().zip(&passes).all(|(a, b)| a.to_bits() == b.to_bits());
+                        assert!(
+                            same,
+                            "{layout:?} o {o}, elu {}, {per_pass} a pass",
+                            elu_out.is_some()
+                        );
+                    }
+                }
+            }
+        }
     }
 }

@@ -11,7 +11,7 @@ use std::arch::x86_64::{
     _mm256_storeu_ps, _mm256_sub_epi32, _mm256_sub_ps,
 };
 
-use super::{MR, Tile};
+use super::{ColsTile, MR, Tile};
 
 /// Where a rows kernel's result goes.
 pub(super) enum Epilogue<'a> {
@@ -190,6 +190,7 @@ pub(super) unsafe fn rows<const V: usize, const H: usize, const R: usize>(
 /// j·g_stride + 8V + 4H]` must be in bounds for every `i < R` and `j`, and `sum` must point
 /// into a live buffer, borrowed exclusively, that holds every row it names.
 #[target_feature(enable = "avx2,fma")]
+#[inline]
 pub(super) unsafe fn cols<const V: usize, const H: usize, const R: usize>(
     src: *const f32,
     bases: &[u32],
@@ -228,6 +229,26 @@ pub(super) unsafe fn cols<const V: usize, const H: usize, const R: usize>(
                 _mm_storeu_ps(row(i).add(8 * V), *acc);
             }
         }
+    }
+}
+
+/// [`cols`] for each tile of `tiles` in turn, over the same positions (`bases`) and gradient
+/// rows `g`: one call for a block's tiles, so a block of few positions costs no more than its
+/// multiply-adds.
+///
+/// # Safety
+/// As [`cols`], for every tile.
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn cols_each<const V: usize, const H: usize, const R: usize>(
+    src: *const f32,
+    bases: &[u32],
+    tiles: &[ColsTile],
+    g: (*const f32, usize),
+    sum: *mut f32,
+) {
+    for tile in tiles {
+        // SAFETY: the caller's contract, tile by tile.
+        unsafe { cols::<V, H, R>(src, bases, &tile.offs, g, (sum, &tile.rows)) };
     }
 }
 

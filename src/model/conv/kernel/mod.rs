@@ -27,6 +27,11 @@ use std::sync::OnceLock;
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+mod cols;
+
+#[cfg(test)]
+use cols::portable_cols;
+pub(super) use cols::{ColsTile, ColsTiles, cols_each, cols_tile};
 
 #[cfg(target_arch = "x86_64")]
 use avx2::Epilogue;
@@ -281,70 +286,6 @@ fn run_rows(
     }
 }
 
-/// See the module docs. `width` is 8, 12, 16 or 24 (rows as in [`rows_tile`]); `tile` is
-/// accumulated into.
-pub(super) fn cols_tile(
-    width: usize,
-    src: &[f32],
-    bases: &Offsets,
-    offs: &[usize; MR],
-    g: (&[f32], usize),
-    tile: &mut Tile,
-) {
-    let tile_rows = std::array::from_fn(|i| i * LANES);
-    cols_rows(width, src, bases, offs, g, (tile.as_flattened_mut(), &tile_rows));
-}
-
-/// [`cols_tile`] accumulating into `sum[sum_rows[i] .. sum_rows[i] + width]` (rows that do not
-/// overlap) in place of a tile: the weight gradient's running sums, with no copy into a tile and
-/// back around each call.
-pub(super) fn cols_rows(
-    width: usize,
-    src: &[f32],
-    bases: &Offsets,
-    offs: &[usize; MR],
-    (g, g_stride): (&[f32], usize),
-    (sum, sum_rows): (&mut [f32], &[usize; MR]),
-) {
-    let (j, r) = (bases.as_slice().len(), rows_per_tile(width));
-    let top = offs[..r].iter().copied().max().unwrap_or(0);
-    assert!(matches!(width, 8 | 12 | 16 | 24), "tile width {width}");
-    assert!(j == 0 || bases.max() + top < src.len(), "a patch element is past the input");
-    assert!(j == 0 || (j - 1) * g_stride + width <= g.len(), "the gradient block is short");
-    assert!(sum_rows[..r].iter().all(|&at| at + width <= sum.len()), "a row is past the sums");
-    #[cfg(target_arch = "x86_64")]
-    if simd() {
-        // SAFETY: as in `rows_tile`: features detected, every index bounded by the asserts,
-        // `sum` borrowed exclusively.
-        #[expect(unsafe_code, reason = "calling a target_feature kernel after detection")]
-        unsafe {
-            let (src, bases, g) = (src.as_ptr(), bases.as_slice(), (g.as_ptr(), g_stride));
-            let out = (sum.as_mut_ptr(), sum_rows);
-            match width {
-                8 => avx2::cols::<1, 0, 6>(src, bases, offs, g, out),
-                12 => avx2::cols::<1, 1, 6>(src, bases, offs, g, out),
-                16 => avx2::cols::<2, 0, 6>(src, bases, offs, g, out),
-                _ => avx2::cols::<3, 0, 3>(src, bases, offs, g, out),
-            }
-        }
-        return;
-    }
-    let mut tile = [[0.0; LANES]; MR];
-    for (values, &at) in tile.iter_mut().zip(sum_rows).take(r) {
-        values[..width].copy_from_slice(&sum[at..at + width]);
-    }
-    let b = bases.as_slice();
-    match width {
-        8 => portable_cols::<8, 6>(src, b, offs, g, g_stride, &mut tile),
-        12 => portable_cols::<12, 6>(src, b, offs, g, g_stride, &mut tile),
-        16 => portable_cols::<16, 6>(src, b, offs, g, g_stride, &mut tile),
-        _ => portable_cols::<24, 3>(src, b, offs, g, g_stride, &mut tile),
-    }
-    for (values, &at) in tile.iter().zip(sum_rows).take(r) {
-        sum[at..at + width].copy_from_slice(&values[..width]);
-    }
-}
-
 fn portable_rows<const W: usize, const R: usize>(
     src: &[f32],
     rows: &[usize; MR],
@@ -360,32 +301,6 @@ fn portable_rows<const W: usize, const R: usize>(
     for (&tap, b) in taps.iter().zip(panel.chunks_exact(W)) {
         for (row, &start) in acc.iter_mut().zip(rows) {
             let a = src[start + tap as usize];
-            for (v, &b) in row.iter_mut().zip(b) {
-                *v += a * b;
-            }
-        }
-    }
-    for (out, row) in tile.iter_mut().zip(&acc) {
-        out[..W].copy_from_slice(row);
-    }
-}
-
-fn portable_cols<const W: usize, const R: usize>(
-    src: &[f32],
-    bases: &[u32],
-    offs: &[usize; MR],
-    g: &[f32],
-    g_stride: usize,
-    tile: &mut Tile,
-) {
-    let mut acc = [[0.0f32; W]; R];
-    for (row, out) in acc.iter_mut().zip(tile.iter()) {
-        row.copy_from_slice(&out[..W]);
-    }
-    for (j, &base) in bases.iter().enumerate() {
-        let b = &g[j * g_stride..j * g_stride + W];
-        for (row, &off) in acc.iter_mut().zip(offs) {
-            let a = src[base as usize + off];
             for (v, &b) in row.iter_mut().zip(b) {
                 *v += a * b;
             }
