@@ -23,6 +23,7 @@
 pub mod donkey;
 mod ground;
 mod ground_map;
+mod lanes;
 mod lens;
 mod light;
 mod motion;

@@ -9,6 +9,7 @@
 //! row's depth from the ground, which is right for the road and the verge and close for what
 //! stands on them; the sky, at no depth, stays sharp.
 
+use super::lanes::{Lanes, truncate};
 use super::lens::Moment;
 use super::light::Look;
 use super::scene::hood_edge;
@@ -20,11 +21,9 @@ const MAX_SAMPLES: usize = 8;
 /// Rolls smaller than this (radians) move no corner by a tenth of a pixel: not worth a pass.
 const MIN_ROLL_RAD: f32 = 5e-4;
 
-/// A painted pixel in floats, padded and aligned to four lanes so that a sample's arithmetic
-/// on its three channels is one vector operation (the fourth lane carries zeros through).
-#[derive(Debug, Clone, Copy)]
-#[repr(C, align(16))]
-pub(super) struct Texel([f32; 4]);
+/// A painted pixel in floats, in four lanes so that a sample's arithmetic on its three channels
+/// is one vector operation (the fourth lane carries zeros through).
+pub(super) type Texel = Lanes;
 
 /// `STEPS[n][i]`: how far back along the smear sample `i` of `n` lies, `i / n`. A table, since a
 /// division per sample costs more than the rest of the sample's position.
@@ -126,9 +125,10 @@ impl Motion {
         source.clear();
         source.extend(
             rgb.chunks_exact(3)
-                .map(|c| Texel([f32::from(c[0]), f32::from(c[1]), f32::from(c[2]), 0.0])),
+                .map(|c| Lanes::rgb(f32::from(c[0]), f32::from(c[1]), f32::from(c[2]))),
         );
-        let src = source.as_slice();
+        let src: &[Texel; WIDTH * HEIGHT] =
+            source.as_slice().try_into().expect("a frame is WIDTH x HEIGHT pixels");
         let row = |(v, out): (usize, &mut [u8])| self.row(src, v, out);
         if crate::threads::cores() < 2 {
             rgb.chunks_exact_mut(WIDTH * 3).enumerate().for_each(row);
@@ -139,7 +139,7 @@ impl Motion {
     }
 
     /// Row `v` of the moved frame.
-    fn row(&self, src: &[Texel], v: usize, out: &mut [u8]) {
+    fn row(&self, src: &[Texel; WIDTH * HEIGHT], v: usize, out: &mut [u8]) {
         let (cx, cy) = (WIDTH as f32 / 2.0, HEIGHT as f32 / 2.0);
         let y = v as f32 + 0.5 - cy;
         let (y_sin, y_cos) = (y * self.sin, y * self.cos);
@@ -156,7 +156,7 @@ impl Motion {
                 (u as f32 + 0.5, v as f32 + 0.5)
             };
             let share =
-                if self.blurred { self.flow[(sy.max(0.0) as usize).min(HEIGHT - 1)] } else { 0.0 };
+                if self.blurred { self.flow[truncate(sy.max(0.0)).min(HEIGHT - 1)] } else { 0.0 };
             let d = [(sx - self.focus[0]) * share, (sy - self.focus[1]) * share];
             let samples = sample_count(d[0], d[1]);
             if samples == 1 && !self.rolled {
@@ -164,39 +164,32 @@ impl Motion {
             }
             // The light that reached this pixel while the shutter was open came from nearer the
             // focus at first: sample back along the flow.
-            let mut sum = [0f32; 4];
+            let mut sum = Lanes::zero();
             for &t in &STEPS[samples][..samples] {
-                let c = self.sample(src, sx - d[0] * t, sy - d[1] * t);
-                for k in 0..4 {
-                    sum[k] += c[k];
-                }
+                sum = sum.add(self.sample(src, sx - d[0] * t, sy - d[1] * t));
             }
-            let scale = 1.0 / samples as f32;
-            for k in 0..3 {
-                px[k] = (sum[k] * scale + 0.5) as u8;
-            }
+            let scale = Lanes::splat(1.0 / samples as f32);
+            px.copy_from_slice(&sum.mul(scale).add(Lanes::splat(0.5)).bytes());
         }
     }
 
     /// The painted image at `(x, y)` (pixel centres at halves), bilinear, kept off the hood.
+    ///
+    /// The positions are clamped into the frame before they become indices, so the indices'
+    /// own clamps change nothing but let the compiler see that every read is in bounds.
     #[inline]
-    fn sample(&self, src: &[Texel], x: f32, y: f32) -> [f32; 4] {
+    fn sample(&self, src: &[Texel; WIDTH * HEIGHT], x: f32, y: f32) -> Lanes {
         let x = (x - 0.5).clamp(0.0, (WIDTH - 1) as f32);
-        let column = ((x + 0.5) as usize).min(WIDTH - 1);
+        let column = truncate(x + 0.5).min(WIDTH - 1);
         let y = (y - 0.5).clamp(0.0, self.lowest[column]);
-        let (x0, y0) = (x as usize, y as usize);
+        let (x0, y0) = (truncate(x).min(WIDTH - 1), truncate(y).min(HEIGHT - 1));
         let (x1, y1) = ((x0 + 1).min(WIDTH - 1), (y0 + 1).min(HEIGHT - 1));
-        let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+        let (fx, fy) = (Lanes::splat(x - x0 as f32), Lanes::splat(y - y0 as f32));
         let (upper, lower) = (y0 * WIDTH, y1 * WIDTH);
-        let (a, b, c, e) =
-            (src[upper + x0].0, src[upper + x1].0, src[lower + x0].0, src[lower + x1].0);
-        let mut out = [0f32; 4];
-        for k in 0..4 {
-            let top = a[k] + (b[k] - a[k]) * fx;
-            let bottom = c[k] + (e[k] - c[k]) * fx;
-            out[k] = top + (bottom - top) * fy;
-        }
-        out
+        let (a, b, c, e) = (src[upper + x0], src[upper + x1], src[lower + x0], src[lower + x1]);
+        let top = a.add(b.sub(a).mul(fx));
+        let bottom = c.add(e.sub(c).mul(fx));
+        top.add(bottom.sub(top).mul(fy))
     }
 }
 
