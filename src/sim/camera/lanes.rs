@@ -19,8 +19,9 @@ mod imp {
         _mm_sub_ps,
     };
 
-    /// Four lanes.
+    /// Four lanes, laid out as four `f32` (the motion pass's vector rows read them so).
     #[derive(Debug, Clone, Copy)]
+    #[repr(transparent)]
     pub struct Lanes(__m128);
 
     impl Lanes {
@@ -33,6 +34,12 @@ mod imp {
         #[inline]
         pub fn zero() -> Self {
             Self(unsafe { _mm_setzero_ps() })
+        }
+
+        /// The register itself, for vector code that works on several pixels at once.
+        #[inline]
+        pub fn vector(self) -> __m128 {
+            self.0
         }
 
         #[inline]

@@ -9,12 +9,18 @@
 //! row's depth from the ground, which is right for the road and the verge and close for what
 //! stands on them; the sky, at no depth, stays sharp.
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
 use super::lanes::{Lanes, truncate};
 use super::lens::Moment;
 use super::light::Look;
 use super::scene::hood_edge;
 use super::view::View;
 use super::{CameraSpec, HEIGHT, WIDTH};
+
+/// A row's pixels, each moved, in place: one implementation of [`Motion::row`]'s contract.
+type RowPass = fn(&Motion, &[Texel; WIDTH * HEIGHT], usize, &mut [u8]);
 
 /// At most this many samples along one pixel's smear.
 const MAX_SAMPLES: usize = 8;
@@ -48,9 +54,10 @@ pub(super) struct Motion {
     sin: f32,
     cos: f32,
     rolled: bool,
-    /// Per column: its offset from the image's centre times `cos` and times `sin`, the column's
-    /// half of the turn.
-    turned: [[f32; 2]; WIDTH],
+    /// Per column: its offset from the image's centre times `cos` (`turned[0]`) and times `sin`
+    /// (`turned[1]`), the column's half of the turn; a row per factor, so that the vector pass
+    /// loads eight columns' at once.
+    turned: [[f32; WIDTH]; 2],
     /// The point the ground flows away from (where the car is heading, on the horizon).
     focus: [f32; 2],
     /// Per row: how far the ground there moves while the shutter is open, as a share of its
@@ -61,6 +68,8 @@ pub(super) struct Motion {
     hood: [f32; WIDTH],
     /// Per column: the lowest sample row that stays clear of the hood (two rows above it).
     lowest: [f32; WIDTH],
+    /// The least of `lowest`: a sample above it is clear of the hood in every column.
+    lowest_anywhere: f32,
 }
 
 impl Motion {
@@ -102,10 +111,9 @@ impl Motion {
         hood: &[f32; WIDTH],
     ) -> Self {
         let (sin, cos) = roll.sin_cos();
-        let turned = std::array::from_fn(|u| {
-            let x = u as f32 + 0.5 - WIDTH as f32 / 2.0;
-            [x * cos, x * sin]
-        });
+        let lowest = hood.map(|edge| (edge - 2.0).max(0.0));
+        let x = |u: usize| u as f32 + 0.5 - WIDTH as f32 / 2.0;
+        let turned = [std::array::from_fn(|u| x(u) * cos), std::array::from_fn(|u| x(u) * sin)];
         Self {
             sin,
             cos,
@@ -115,12 +123,18 @@ impl Motion {
             flow: *flow,
             blurred,
             hood: *hood,
-            lowest: hood.map(|edge| (edge - 2.0).max(0.0)),
+            lowest,
+            lowest_anywhere: lowest.iter().copied().fold(f32::INFINITY, f32::min),
         }
     }
 
     /// Moves the frame `rgb` (RGB8), using `source` as scratch.
     pub(super) fn apply(&self, rgb: &mut [u8], source: &mut Vec<Texel>) {
+        self.apply_rows(rgb, source, Self::row);
+    }
+
+    /// [`Self::apply`] with the rows moved by `pass`.
+    fn apply_rows(&self, rgb: &mut [u8], source: &mut Vec<Texel>, pass: RowPass) {
         // The painted frame in floats once, rather than each byte again at every sample.
         source.clear();
         source.extend(
@@ -129,7 +143,7 @@ impl Motion {
         );
         let src: &[Texel; WIDTH * HEIGHT] =
             source.as_slice().try_into().expect("a frame is WIDTH x HEIGHT pixels");
-        let row = |(v, out): (usize, &mut [u8])| self.row(src, v, out);
+        let row = |(v, out): (usize, &mut [u8])| pass(self, src, v, out);
         if crate::threads::cores() < 2 {
             rgb.chunks_exact_mut(WIDTH * 3).enumerate().for_each(row);
         } else {
@@ -138,8 +152,17 @@ impl Motion {
         }
     }
 
-    /// Row `v` of the moved frame.
+    /// Row `v` of the moved frame: eight pixels at a time where the CPU has AVX2, else one.
     fn row(&self, src: &[Texel; WIDTH * HEIGHT], v: usize, out: &mut [u8]) {
+        #[cfg(target_arch = "x86_64")]
+        if avx2::row(self, src, v, out) {
+            return;
+        }
+        self.row_portable(src, v, out);
+    }
+
+    /// Row `v` of the moved frame, a pixel at a time.
+    fn row_portable(&self, src: &[Texel; WIDTH * HEIGHT], v: usize, out: &mut [u8]) {
         let (cx, cy) = (WIDTH as f32 / 2.0, HEIGHT as f32 / 2.0);
         let y = v as f32 + 0.5 - cy;
         let (y_sin, y_cos) = (y * self.sin, y * self.cos);
@@ -150,7 +173,7 @@ impl Motion {
             }
             // Where this pixel's light enters the camera before the roll.
             let (sx, sy) = if self.rolled {
-                let [x_cos, x_sin] = self.turned[u];
+                let (x_cos, x_sin) = (self.turned[0][u], self.turned[1][u]);
                 (x_cos - y_sin + cx, x_sin + y_cos + cy)
             } else {
                 (u as f32 + 0.5, v as f32 + 0.5)
@@ -193,14 +216,17 @@ impl Motion {
     }
 }
 
+/// How near a whole number a smear's length must lie for the platform's `hypot` to decide its
+/// sample count: far wider than any libm's hypot error (a few ulp) for lengths up to
+/// [`MAX_SAMPLES`].
+const HAIR: f64 = 1e-5;
+
 /// `ceil(hypot(dx, dy))`, clamped to `1..=MAX_SAMPLES`: how many samples a smear of that
 /// length takes. The length in f64 decides it exactly unless it lies within a hair of a whole
 /// number, where the platform's `hypot` decides, as it alone would; so the count never depends
 /// on the shortcut, and the libm call is made for almost no pixel.
 #[inline]
 fn sample_count(dx: f32, dy: f32) -> usize {
-    // A hair far wider than any libm's hypot error (a few ulp) for lengths up to MAX_SAMPLES.
-    const HAIR: f64 = 1e-5;
     let squared = f64::from(dx) * f64::from(dx) + f64::from(dy) * f64::from(dy);
     if squared == 0.0 {
         return 1;
@@ -322,12 +348,16 @@ mod tests {
         for (seed, (roll, share)) in cases.into_iter().enumerate() {
             let motion = motion(roll, share);
             let painted = frame(seed as u64);
-            let mut fast = painted.clone();
-            motion.apply(&mut fast, &mut Vec::new());
             let expected = plain(&motion, &painted);
-            let differing = fast.iter().zip(&expected).filter(|(a, b)| a != b).count();
-            assert_eq!(differing, 0, "roll {roll}, flow share {share}: bytes differ");
-            assert_ne!(fast, painted, "roll {roll}, flow share {share}: nothing moved");
+            let passes: [(&str, RowPass); 2] =
+                [("dispatched", Motion::row), ("portable", Motion::row_portable)];
+            for (name, pass) in passes {
+                let mut fast = painted.clone();
+                motion.apply_rows(&mut fast, &mut Vec::new(), pass);
+                let differing = fast.iter().zip(&expected).filter(|(a, b)| a != b).count();
+                assert_eq!(differing, 0, "{name}, roll {roll}, flow share {share}: bytes differ");
+                assert_ne!(fast, painted, "{name}, roll {roll}, flow share {share}: nothing moved");
+            }
         }
     }
 
