@@ -172,14 +172,14 @@ impl Sensor {
         let y = (vf - HEIGHT as f32 / 2.0) / (HEIGHT as f32 / 2.0);
         let row_r2 = 0.5 * y * y;
         let edge = 0.6 * self.vignette;
-        let table = noise_table();
-        let start = (v * WIDTH + first) as u64 * NOISE_STRIDE + self.noise_seed;
+        let table = noise_along_stride();
+        let start = (v * WIDTH + first) as u64 + self.noise_seed * STRIDE_INVERSE;
         let scale = self.noise * NOISE_UNIT;
         let columns = &self.column_r2[first..first + row.len()];
         for (k, (px, x2)) in row.iter_mut().zip(columns).enumerate() {
             let r2 = x2 + row_r2;
             let fall = 1.0 - edge * r2 * r2;
-            let n = table[((start + k as u64 * NOISE_STRIDE) as usize) & (NOISE_TABLE - 1)];
+            let n = table[((start + k as u64) as usize) & (NOISE_TABLE - 1)];
             for i in 0..3 {
                 px[i] = px[i] * self.gain[i] * fall + scale * f32::from(n[i]);
             }
@@ -221,17 +221,62 @@ const NOISE_TABLE: usize = 1 << 16;
 const NOISE_STRIDE: u64 = 40_503;
 const NOISE_UNIT: f32 = 1.0 / 32.0;
 
+/// `NOISE_STRIDE`'s inverse modulo the table's size: `NOISE_STRIDE * STRIDE_INVERSE` is 1
+/// modulo `NOISE_TABLE` (the stride is odd, so it has one; Newton's iteration doubles the
+/// correct low bits each step, from 3 bits at the start).
+const STRIDE_INVERSE: u64 = {
+    let mut inverse = NOISE_STRIDE;
+    let mut i = 0;
+    while i < 5 {
+        inverse = inverse.wrapping_mul(2u64.wrapping_sub(NOISE_STRIDE.wrapping_mul(inverse)));
+        i += 1;
+    }
+    inverse % NOISE_TABLE as u64
+};
+const _: () = assert!(NOISE_STRIDE * STRIDE_INVERSE % NOISE_TABLE as u64 == 1);
+
 /// Sensor noise, three channels an entry, each about normal with a deviation of 32 steps (a
-/// sum of four uniforms, scaled), made once.
-fn noise_table() -> &'static [[i8; 3]] {
+/// sum of four uniforms, scaled): pixel `p` of a frame with seed `seed` reads entry `(p *
+/// NOISE_STRIDE + seed) mod NOISE_TABLE`.
+fn noise_table() -> Vec<[i8; 3]> {
+    let mut rng = SplitMix64::new(0x5E45_0A15);
+    let mut normal = || {
+        let sum: f64 = (0..4).map(|_| rng.next_f64()).sum();
+        // Four uniforms on [0, 1): mean 2, variance 1/3.
+        ((sum - 2.0) * 3f64.sqrt() * 32.0).round().clamp(-127.0, 127.0) as i8
+    };
+    (0..NOISE_TABLE).map(|_| [normal(), normal(), normal()]).collect()
+}
+
+/// [`noise_table`] in the order a row reads it, made once: entry `j` is the table's entry `j *
+/// NOISE_STRIDE`. Pixel `p` then reads entry `p + seed * STRIDE_INVERSE` (both modulo the size),
+/// the same noise, but neighbouring pixels read neighbouring entries instead of one a stride
+/// apart: a row's noise is a few cache lines, not a line a pixel.
+fn noise_along_stride() -> &'static [[i8; 3]] {
     static TABLE: std::sync::OnceLock<Vec<[i8; 3]>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
-        let mut rng = SplitMix64::new(0x5E45_0A15);
-        let mut normal = || {
-            let sum: f64 = (0..4).map(|_| rng.next_f64()).sum();
-            // Four uniforms on [0, 1): mean 2, variance 1/3.
-            ((sum - 2.0) * 3f64.sqrt() * 32.0).round().clamp(-127.0, 127.0) as i8
-        };
-        (0..NOISE_TABLE).map(|_| [normal(), normal(), normal()]).collect()
+        let table = noise_table();
+        (0..NOISE_TABLE as u64)
+            .map(|j| table[(j * NOISE_STRIDE) as usize & (NOISE_TABLE - 1)])
+            .collect()
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_noise_read_along_the_stride_is_the_noise_of_the_table() {
+        let table = noise_table();
+        let along = noise_along_stride();
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        for p in (0..(WIDTH * HEIGHT) as u64).step_by(7) {
+            seed = SplitMix64::new(seed).next_u64() >> 40;
+            let direct = table[((p * NOISE_STRIDE + seed) as usize) & (NOISE_TABLE - 1)];
+            let reordered = along[((p + seed * STRIDE_INVERSE) as usize) & (NOISE_TABLE - 1)];
+            assert_eq!(direct, reordered, "pixel {p}, seed {seed}");
+        }
+        assert_ne!(table[..64], along[..64], "the reordering moved nothing");
+    }
 }

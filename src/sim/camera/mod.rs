@@ -142,12 +142,19 @@ struct FrameParts<'a> {
     visible: &'a [usize],
 }
 
+/// Where a strip's finished rows go: RGB8 rows, and for a frame that moves, the same pixels
+/// as the motion pass's texels.
+struct StripOut<'a> {
+    rgb: Vec<&'a mut [u8]>,
+    texels: Option<Vec<&'a mut [motion::Texel]>>,
+}
+
 /// Paints one vertical strip, walls, sprites and all, and writes it out as RGB8 rows.
 fn paint_strip(
     f: &FrameParts<'_>,
     cols: std::ops::Range<usize>,
     strip: &mut Strip,
-    out: Vec<&mut [u8]>,
+    out: StripOut<'_>,
 ) {
     strip.pixels.resize(cols.len() * HEIGHT, [0.0; 3]);
     strip.walls.resize(cols.len(), scene::WallHit::NONE);
@@ -160,11 +167,17 @@ fn paint_strip(
     scene::draw_hood(f.spec, f.look, &mut band);
     let width = band.cols.len();
     let first = band.cols.start;
-    for (v, o) in out.into_iter().enumerate() {
+    let mut texel_rows = out.texels.map(Vec::into_iter);
+    for (v, o) in out.rgb.into_iter().enumerate() {
         let row = &mut band.pixels[v * width..(v + 1) * width];
         f.sensor.develop(v, first, row);
         for (c, &x) in o.iter_mut().zip(row.as_flattened()) {
             *c = channel_byte(x);
+        }
+        if let Some(texels) = texel_rows.as_mut().and_then(Iterator::next) {
+            for (t, px) in texels.iter_mut().zip(o.chunks_exact(3)) {
+                *t = motion::texel(px);
+            }
         }
     }
 }
@@ -290,7 +303,22 @@ impl Renderer {
                 strip_rows.push(piece);
             }
         }
-        let jobs: Vec<_> = self.strips.iter_mut().zip(rows).enumerate().collect();
+        // A frame that moves has its painted pixels copied as texels by the strips, in
+        // parallel, rather than by the motion pass on one thread.
+        let mut texel_rows: Vec<Option<Vec<&mut [motion::Texel]>>> =
+            (0..STRIPS).map(|_| None).collect();
+        if motion.is_some() {
+            self.unmoved.resize(WIDTH * HEIGHT, motion::Texel::zero());
+            for row in self.unmoved.chunks_exact_mut(WIDTH) {
+                for (strip_rows, piece) in
+                    texel_rows.iter_mut().zip(row.chunks_exact_mut(STRIP_WIDTH))
+                {
+                    strip_rows.get_or_insert_with(|| Vec::with_capacity(HEIGHT)).push(piece);
+                }
+            }
+        }
+        let outs = rows.into_iter().zip(texel_rows).map(|(rgb, texels)| StripOut { rgb, texels });
+        let jobs: Vec<_> = self.strips.iter_mut().zip(outs).enumerate().collect();
         let queue = std::sync::Mutex::new(jobs);
         let parts = FrameParts {
             textures: &self.textures,
@@ -319,7 +347,7 @@ impl Renderer {
             });
         }
         if let Some(motion) = motion {
-            motion.apply(rgb, &mut self.unmoved);
+            motion.apply(rgb, &self.unmoved);
         }
     }
 

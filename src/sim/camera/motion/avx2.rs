@@ -15,17 +15,18 @@
 use std::arch::x86_64::{
     __m128, __m256, __m256i, _CMP_GT_OQ, _CMP_LE_OQ, _CMP_LT_OQ, _MM_FROUND_NO_EXC,
     _MM_FROUND_TO_NEAREST_INT, _mm_setzero_si128, _mm256_add_epi32, _mm256_add_pd, _mm256_add_ps,
-    _mm256_and_pd, _mm256_and_ps, _mm256_andnot_ps, _mm256_blendv_ps, _mm256_castps256_ps128,
-    _mm256_castsi256_pd, _mm256_castsi256_ps, _mm256_ceil_pd, _mm256_cmp_pd, _mm256_cmp_ps,
-    _mm256_cmpeq_epi32, _mm256_cmpgt_epi32, _mm256_cvtepi32_ps, _mm256_cvtpd_epi32,
-    _mm256_cvtps_pd, _mm256_cvttps_epi32, _mm256_div_ps, _mm256_extractf128_ps,
-    _mm256_i32gather_ps, _mm256_loadu_ps, _mm256_loadu_si256, _mm256_max_epi32, _mm256_max_pd,
-    _mm256_max_ps, _mm256_min_epi32, _mm256_min_epu32, _mm256_min_pd, _mm256_min_ps,
-    _mm256_movemask_pd, _mm256_movemask_ps, _mm256_mul_pd, _mm256_mul_ps, _mm256_mullo_epi32,
-    _mm256_permutevar8x32_ps, _mm256_round_pd, _mm256_set_m128, _mm256_set_m128i,
-    _mm256_set1_epi32, _mm256_set1_epi64x, _mm256_set1_pd, _mm256_set1_ps, _mm256_setr_epi32,
-    _mm256_setzero_ps, _mm256_sqrt_pd, _mm256_storeu_ps, _mm256_storeu_si256, _mm256_sub_pd,
-    _mm256_sub_ps,
+    _mm256_and_pd, _mm256_and_ps, _mm256_and_si256, _mm256_andnot_ps, _mm256_blendv_ps,
+    _mm256_castps_si256, _mm256_castps256_ps128, _mm256_castsi256_pd, _mm256_castsi256_ps,
+    _mm256_ceil_pd, _mm256_cmp_pd, _mm256_cmp_ps, _mm256_cmpeq_epi32, _mm256_cmpgt_epi32,
+    _mm256_cvtepi32_ps, _mm256_cvtpd_epi32, _mm256_cvtps_pd, _mm256_cvtsi256_si32,
+    _mm256_cvttps_epi32, _mm256_div_ps, _mm256_extractf128_ps, _mm256_i32gather_ps,
+    _mm256_loadu_ps, _mm256_loadu_si256, _mm256_max_epi32, _mm256_max_pd, _mm256_max_ps,
+    _mm256_min_epi32, _mm256_min_epu32, _mm256_min_pd, _mm256_min_ps, _mm256_movemask_pd,
+    _mm256_movemask_ps, _mm256_mul_pd, _mm256_mul_ps, _mm256_mullo_epi32,
+    _mm256_permute2x128_si256, _mm256_permutevar8x32_ps, _mm256_round_pd, _mm256_set_m128,
+    _mm256_set_m128i, _mm256_set1_epi32, _mm256_set1_epi64x, _mm256_set1_pd, _mm256_set1_ps,
+    _mm256_setr_epi32, _mm256_setzero_ps, _mm256_shuffle_epi32, _mm256_sqrt_pd, _mm256_storeu_ps,
+    _mm256_storeu_si256, _mm256_sub_pd, _mm256_sub_ps,
 };
 
 use super::{HAIR, MAX_SAMPLES, Motion, Texel, sample_count};
@@ -114,14 +115,7 @@ fn row_avx2(m: &Motion, src: &[Texel; WIDTH * HEIGHT], v: usize, out: &mut [u8])
         if moved_bits == 0 {
             continue;
         }
-        let mut count_of = [0i32; LANES];
-        // SAFETY: `count_of` holds eight i32.
-        unsafe { _mm256_storeu_si256(count_of.as_mut_ptr().cast(), counts) };
-        let most = (0..LANES)
-            .filter(|l| moved_bits & (1 << l) != 0)
-            .map(|l| count_of[l])
-            .max()
-            .unwrap_or(1);
+        let most = widest(_mm256_and_si256(counts, _mm256_castps_si256(moved)));
         let n = _mm256_cvtepi32_ps(counts);
         // A pixel's sum in four lanes (three channels and a zero), two pixels a vector.
         let mut sums = [_mm256_setzero_ps(); LANES / 2];
@@ -155,6 +149,16 @@ fn row_avx2(m: &Motion, src: &[Texel; WIDTH * HEIGHT], v: usize, out: &mut [u8])
             }
         }
     }
+}
+
+/// The largest of eight lanes.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn widest(v: __m256i) -> i32 {
+    let v = _mm256_max_epi32(v, _mm256_permute2x128_si256::<1>(v, v));
+    let v = _mm256_max_epi32(v, _mm256_shuffle_epi32::<0b0100_1110>(v));
+    let v = _mm256_max_epi32(v, _mm256_shuffle_epi32::<0b1011_0001>(v));
+    _mm256_cvtsi256_si32(v)
 }
 
 /// Lanes `2 * pair` and `2 * pair + 1` of `v`, each repeated four times: a value per pixel

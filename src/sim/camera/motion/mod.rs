@@ -19,6 +19,13 @@ use super::scene::hood_edge;
 use super::view::View;
 use super::{CameraSpec, HEIGHT, WIDTH};
 
+/// A painted pixel (RGB8) as the texel the pass samples: the frame is read in floats, rather
+/// than each byte again at every sample. The painters make these as they write the bytes.
+#[inline]
+pub(super) fn texel(rgb: &[u8]) -> Texel {
+    Lanes::rgb(f32::from(rgb[0]), f32::from(rgb[1]), f32::from(rgb[2]))
+}
+
 /// A row's pixels, each moved, in place: one implementation of [`Motion::row`]'s contract.
 type RowPass = fn(&Motion, &[Texel; WIDTH * HEIGHT], usize, &mut [u8]);
 
@@ -128,21 +135,19 @@ impl Motion {
         }
     }
 
-    /// Moves the frame `rgb` (RGB8), using `source` as scratch.
-    pub(super) fn apply(&self, rgb: &mut [u8], source: &mut Vec<Texel>) {
-        self.apply_rows(rgb, source, Self::row);
+    /// Moves the frame `rgb` (RGB8) whose pixels `painted` holds as texels (see [`texel`]).
+    ///
+    /// # Panics
+    /// If `painted` is not `WIDTH * HEIGHT` texels or `rgb` not their bytes.
+    pub(super) fn apply(&self, rgb: &mut [u8], painted: &[Texel]) {
+        self.apply_rows(rgb, painted, Self::row);
     }
 
     /// [`Self::apply`] with the rows moved by `pass`.
-    fn apply_rows(&self, rgb: &mut [u8], source: &mut Vec<Texel>, pass: RowPass) {
-        // The painted frame in floats once, rather than each byte again at every sample.
-        source.clear();
-        source.extend(
-            rgb.chunks_exact(3)
-                .map(|c| Lanes::rgb(f32::from(c[0]), f32::from(c[1]), f32::from(c[2]))),
-        );
+    fn apply_rows(&self, rgb: &mut [u8], painted: &[Texel], pass: RowPass) {
+        assert_eq!(rgb.len(), WIDTH * HEIGHT * 3, "a frame is WIDTH x HEIGHT RGB pixels");
         let src: &[Texel; WIDTH * HEIGHT] =
-            source.as_slice().try_into().expect("a frame is WIDTH x HEIGHT pixels");
+            painted.try_into().expect("a frame is WIDTH x HEIGHT pixels");
         let row = |(v, out): (usize, &mut [u8])| pass(self, src, v, out);
         if crate::threads::cores() < 2 {
             rgb.chunks_exact_mut(WIDTH * 3).enumerate().for_each(row);
@@ -353,7 +358,8 @@ mod tests {
                 [("dispatched", Motion::row), ("portable", Motion::row_portable)];
             for (name, pass) in passes {
                 let mut fast = painted.clone();
-                motion.apply_rows(&mut fast, &mut Vec::new(), pass);
+                let texels: Vec<Texel> = painted.chunks_exact(3).map(texel).collect();
+                motion.apply_rows(&mut fast, &texels, pass);
                 let differing = fast.iter().zip(&expected).filter(|(a, b)| a != b).count();
                 assert_eq!(differing, 0, "{name}, roll {roll}, flow share {share}: bytes differ");
                 assert_ne!(fast, painted, "{name}, roll {roll}, flow share {share}: nothing moved");
