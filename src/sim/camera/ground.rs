@@ -1,6 +1,6 @@
 //! Sky, hills and the ground plane: road surface, lane and edge lines, curbs, grass and water.
 
-use super::ground_map::{GroundMap, GroundSample};
+use super::ground_map::{GroundMap, GroundSample, MapRow};
 use super::light::{Look, lit};
 use super::sky::SkyColumns;
 use super::texture::{MipLevel, TexelPos};
@@ -43,11 +43,13 @@ struct Corner {
     valid: bool,
 }
 
-/// Two rows of pixel corners, reused across frames.
+/// Two rows of pixel corners, and a row's ground map readings, reused across frames.
 #[derive(Debug, Default)]
 pub(super) struct Scratch {
     top: Vec<Corner>,
     bottom: Vec<Corner>,
+    map_row: MapRow,
+    ground: Vec<GroundSample>,
 }
 
 /// Per-row shading inputs: texture levels chosen for the row's footprint.
@@ -114,14 +116,14 @@ pub(super) fn draw_sky_and_ground(
             };
             let step =
                 TexAt { asphalt: shade.asphalt.step(dx, dy), grass: shade.grass.step(dx, dy) };
+            if let Some((map, level)) = map {
+                read_map_row(map, level, lap, scratch);
+            }
             for (u, px) in row.iter_mut().enumerate() {
                 let quad =
                     [scratch.top[u], scratch.top[u + 1], scratch.bottom[u], scratch.bottom[u + 1]];
                 let on_field = quad[0].valid && quad[1].valid && quad[2].valid && quad[3].valid;
-                let ground = match map {
-                    Some((map, level)) if on_field => sample(map, level, lap, &quad),
-                    _ => GroundSample::NONE,
-                };
+                let ground = if map.is_some() { scratch.ground[u] } else { GroundSample::NONE };
                 let mut color = if on_field {
                     shade_ground(&shade, track, lap, &quad, at, &ground)
                 } else {
@@ -316,12 +318,23 @@ fn asphalt(shade: &RowShade<'_>, at: TexAt, ground: &GroundSample) -> [f32; 3] {
     [ASPHALT[0] + n, ASPHALT[1] + n, ASPHALT[2] + n]
 }
 
-/// The ground map at a pixel's centre, from its four corners.
-#[inline]
-fn sample(map: &GroundMap, level: usize, lap: f32, quad: &[Corner; 4]) -> GroundSample {
-    let (a, b) = (quad[0].s, quad[3].s);
-    let s = if (a - b).abs() < 0.5 * lap { 0.5 * (a + b) } else { a };
-    map.sample(s, 0.25 * (quad[0].d + quad[1].d + quad[2].d + quad[3].d), level)
+/// The ground map at each pixel's centre of the row between the corner rows in `scratch`
+/// (from its four corners), into `scratch.ground`; nothing off the field.
+fn read_map_row(map: &GroundMap, level: usize, lap: f32, scratch: &mut Scratch) {
+    let n = scratch.top.len() - 1;
+    let at = &mut scratch.map_row;
+    at.s.clear();
+    at.d.clear();
+    at.on_field.clear();
+    for u in 0..n {
+        let quad = [scratch.top[u], scratch.top[u + 1], scratch.bottom[u], scratch.bottom[u + 1]];
+        let (a, b) = (quad[0].s, quad[3].s);
+        at.s.push(if (a - b).abs() < 0.5 * lap { 0.5 * (a + b) } else { a });
+        at.d.push(0.25 * (quad[0].d + quad[1].d + quad[2].d + quad[3].d));
+        at.on_field.push(quad.iter().all(|c| c.valid));
+    }
+    scratch.ground.resize(n, GroundSample::NONE);
+    map.sample_row(at, level, &mut scratch.ground);
 }
 
 /// Rain on the ground: everything darker when wet, the sky mirrored in the puddles.

@@ -8,6 +8,9 @@
 //! paint, kerb paint, green grass), and how deep a puddle stands. A bake takes tens of milliseconds; the
 //! maps are shared between renderers through a cache of the ones alive.
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
 use std::sync::{Arc, Mutex, Weak};
 
 use super::shadows::{Across, Shadows};
@@ -151,6 +154,39 @@ impl GroundMap {
     }
 }
 
+/// Where a row's pixels read the ground map: per pixel its `s` along the lap and `d` across,
+/// and whether the pixel lies on the field at all (off it, the map says nothing).
+#[derive(Debug, Default)]
+pub(super) struct MapRow {
+    pub s: Vec<f32>,
+    pub d: Vec<f32>,
+    pub on_field: Vec<bool>,
+}
+
+impl GroundMap {
+    /// [`Self::sample`] at each pixel of `row` that is on the field, [`GroundSample::NONE`]
+    /// elsewhere, into `out` (one sample a pixel): eight pixels at a time where the CPU has
+    /// AVX2, the same samples either way.
+    ///
+    /// # Panics
+    /// If `row`'s three lists and `out` differ in length, or `level` is not a level.
+    pub(super) fn sample_row(&self, row: &MapRow, level: usize, out: &mut [GroundSample]) {
+        let n = out.len();
+        assert!(row.s.len() == n && row.d.len() == n && row.on_field.len() == n, "one per pixel");
+        #[cfg(target_arch = "x86_64")]
+        let done = avx2::sample_row(self, &self.levels[level], row, level, out);
+        #[cfg(not(target_arch = "x86_64"))]
+        let done = 0;
+        for (k, slot) in out.iter_mut().enumerate().skip(done) {
+            *slot = if row.on_field[k] {
+                self.sample(row.s[k], row.d[k], level)
+            } else {
+                GroundSample::NONE
+            };
+        }
+    }
+}
+
 impl Level {
     fn new(rows: usize, cols: usize, s_cell: f32, d_cell: f32, cells: Vec<[u8; 4]>) -> Self {
         Self { rows, cols, s_cell, d_cell, per_s: 1.0 / s_cell, per_d: 1.0 / d_cell, cells }
@@ -194,6 +230,59 @@ pub(super) fn track_key(track: &Track) -> u64 {
 mod tests {
     use super::*;
     use crate::sim::world::World;
+
+    #[test]
+    fn a_row_read_at_once_gives_each_pixel_its_own_sample() {
+        let track = Track::builtin("lake").unwrap();
+        let world = World::from_toml(
+            "light = \"sun\"\nshadows = 1\nsurface_wear = 1\nline_wear = 0.7\nrain = 0.8\nseed = 3\n",
+            "t",
+        )
+        .unwrap();
+        let map = GroundMap::bake(&track, &world.look(0));
+        let lap = track.length() as f32;
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        // 43 pixels: five groups of eight and a tail the scalar sample takes.
+        for level in 0..map.levels.len() {
+            for _ in 0..200 {
+                let mut row = MapRow::default();
+                for k in 0..43 {
+                    row.s.push(match k {
+                        0 => 0.0,
+                        1 => lap.next_down(),
+                        2 => -0.2,
+                        3 => lap + 0.1,
+                        _ => next() * lap,
+                    });
+                    row.d.push(match k {
+                        4 => map.d_min,
+                        5 => -map.d_min,
+                        6 => f32::NAN,
+                        _ => (next() - 0.5) * 2.4 * -map.d_min,
+                    });
+                    row.on_field.push(next() > 0.1);
+                }
+                let mut out = vec![GroundSample::NONE; 43];
+                map.sample_row(&row, level, &mut out);
+                for (k, got) in out.iter().enumerate() {
+                    let want = if row.on_field[k] {
+                        map.sample(row.s[k], row.d[k], level)
+                    } else {
+                        GroundSample::NONE
+                    };
+                    let bits =
+                        |g: &GroundSample| [g.shadow, g.tone, g.paint, g.puddle].map(f32::to_bits);
+                    assert_eq!(bits(got), bits(&want), "level {level}, pixel {k}: {row:?}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn trees_cast_shadows_on_the_road_and_beside_it() {
