@@ -143,10 +143,25 @@ struct FrameParts<'a> {
 }
 
 /// Where a strip's finished rows go: RGB8 rows, and for a frame that moves, the same pixels
-/// as the motion pass's texels.
+/// as the motion pass's texels (no rows for a still frame).
 struct StripOut<'a> {
     rgb: Vec<&'a mut [u8]>,
-    texels: Option<Vec<&'a mut [motion::Texel]>>,
+    texels: Vec<&'a mut [motion::Texel]>,
+}
+
+/// Image rows cut into the [`STRIPS`] vertical strips' pieces of `piece_len` elements each:
+/// per strip, its piece of every row, top to bottom.
+fn into_strips<'a, T>(
+    rows: impl Iterator<Item = &'a mut [T]>,
+    piece_len: usize,
+) -> Vec<Vec<&'a mut [T]>> {
+    let mut strips: Vec<Vec<&mut [T]>> = (0..STRIPS).map(|_| Vec::with_capacity(HEIGHT)).collect();
+    for row in rows {
+        for (strip_rows, piece) in strips.iter_mut().zip(row.chunks_exact_mut(piece_len)) {
+            strip_rows.push(piece);
+        }
+    }
+    strips
 }
 
 /// Paints one vertical strip, walls, sprites and all, and writes it out as RGB8 rows.
@@ -167,14 +182,14 @@ fn paint_strip(
     scene::draw_hood(f.spec, f.look, &mut band);
     let width = band.cols.len();
     let first = band.cols.start;
-    let mut texel_rows = out.texels.map(Vec::into_iter);
+    let mut texel_rows = out.texels.into_iter();
     for (v, o) in out.rgb.into_iter().enumerate() {
         let row = &mut band.pixels[v * width..(v + 1) * width];
         f.sensor.develop(v, first, row);
         for (c, &x) in o.iter_mut().zip(row.as_flattened()) {
             *c = channel_byte(x);
         }
-        if let Some(texels) = texel_rows.as_mut().and_then(Iterator::next) {
+        if let Some(texels) = texel_rows.next() {
             for (t, px) in texels.iter_mut().zip(o.chunks_exact(3)) {
                 *t = motion::texel(px);
             }
@@ -296,27 +311,15 @@ impl Renderer {
         // Strips need nothing from each other, so there is no barrier but the end; and because
         // they are small, a thread that the OS pre-empts (for the JPEG encoder, say) just takes
         // fewer of them.
-        let mut rows: Vec<Vec<&mut [u8]>> =
-            (0..STRIPS).map(|_| Vec::with_capacity(HEIGHT)).collect();
-        for row in rgb.chunks_exact_mut(WIDTH * 3) {
-            for (strip_rows, piece) in rows.iter_mut().zip(row.chunks_exact_mut(STRIP_WIDTH * 3)) {
-                strip_rows.push(piece);
-            }
-        }
+        let rows = into_strips(rgb.chunks_exact_mut(WIDTH * 3), STRIP_WIDTH * 3);
         // A frame that moves has its painted pixels copied as texels by the strips, in
         // parallel, rather than by the motion pass on one thread.
-        let mut texel_rows: Vec<Option<Vec<&mut [motion::Texel]>>> =
-            (0..STRIPS).map(|_| None).collect();
+        let mut texel_rows: Vec<Vec<&mut [motion::Texel]>> = Vec::new();
         if motion.is_some() {
             self.unmoved.resize(WIDTH * HEIGHT, motion::Texel::zero());
-            for row in self.unmoved.chunks_exact_mut(WIDTH) {
-                for (strip_rows, piece) in
-                    texel_rows.iter_mut().zip(row.chunks_exact_mut(STRIP_WIDTH))
-                {
-                    strip_rows.get_or_insert_with(|| Vec::with_capacity(HEIGHT)).push(piece);
-                }
-            }
+            texel_rows = into_strips(self.unmoved.chunks_exact_mut(WIDTH), STRIP_WIDTH);
         }
+        texel_rows.resize_with(STRIPS, Vec::new);
         let outs = rows.into_iter().zip(texel_rows).map(|(rgb, texels)| StripOut { rgb, texels });
         let jobs: Vec<_> = self.strips.iter_mut().zip(outs).enumerate().collect();
         let queue = std::sync::Mutex::new(jobs);

@@ -28,11 +28,11 @@ const LANES: usize = 8;
 /// how many pixels it did (the rest are the caller's); 0 without AVX2.
 pub(super) fn sample_row(
     map: &GroundMap,
-    l: &Level,
     row: &MapRow,
     level: usize,
     out: &mut [GroundSample],
 ) -> usize {
+    let l = &map.levels[level];
     if !std::arch::is_x86_feature_detected!("avx2") || l.cols < 2 || l.rows < 1 {
         return 0;
     }

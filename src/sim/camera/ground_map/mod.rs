@@ -174,7 +174,7 @@ impl GroundMap {
         let n = out.len();
         assert!(row.s.len() == n && row.d.len() == n && row.on_field.len() == n, "one per pixel");
         #[cfg(target_arch = "x86_64")]
-        let done = avx2::sample_row(self, &self.levels[level], row, level, out);
+        let done = avx2::sample_row(self, row, level, out);
         #[cfg(not(target_arch = "x86_64"))]
         let done = 0;
         for (k, slot) in out.iter_mut().enumerate().skip(done) {
@@ -239,15 +239,14 @@ mod tests {
             "t",
         )
         .unwrap();
+        if std::env::var_os("CI").is_some() {
+            // Else this would compare the scalar sample with itself.
+            assert!(std::arch::is_x86_feature_detected!("avx2"), "CI runs on CPUs with AVX2");
+        }
         let map = GroundMap::bake(&track, &world.look(0));
         let lap = track.length() as f32;
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::sim::rng::SplitMix64::new(0x9e37_79b9_7f4a_7c15);
+        let mut next = || rng.next_f64() as f32;
         // 43 pixels: five groups of eight and a tail the scalar sample takes.
         for level in 0..map.levels.len() {
             for _ in 0..200 {

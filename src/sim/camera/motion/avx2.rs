@@ -310,13 +310,8 @@ mod tests {
         if std::env::var_os("CI").is_some() {
             assert!(std::arch::is_x86_feature_detected!("avx2"), "CI runs on CPUs with AVX2");
         }
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32 * 24.0 - 12.0
-        };
+        let mut rng = crate::sim::rng::SplitMix64::new(0x9e37_79b9_7f4a_7c15);
+        let mut next = || rng.range(-12.0, 12.0) as f32;
         let mut cases: Vec<([f32; LANES], [f32; LANES])> = (0..20_000)
             .map(|_| (std::array::from_fn(|_| next()), std::array::from_fn(|_| next())))
             .collect();
