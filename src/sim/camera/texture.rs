@@ -87,8 +87,8 @@ pub struct MipLevel<'a> {
 }
 
 /// A texture position in 16.16 fixed point, wrapping: the texture tiles the plane, so only the
-/// position modulo its size matters, and stepping along an image row is two integer additions
-/// instead of two float-to-int conversions per pixel.
+/// position modulo its size matters, and a pixel along an image row is an integer multiply and
+/// add from the row's start instead of two float-to-int conversions.
 #[derive(Debug, Clone, Copy)]
 pub struct TexelPos {
     x: u32,
@@ -96,15 +96,28 @@ pub struct TexelPos {
 }
 
 impl TexelPos {
-    /// Moves by `step` (from [`MipLevel::step`]).
+    /// This position moved by `n` steps of `step` (from [`MipLevel::step`]), wrapping.
     #[inline]
-    pub fn advance(&mut self, step: TexelPos) {
-        self.x = self.x.wrapping_add(step.x);
-        self.y = self.y.wrapping_add(step.y);
+    pub fn advanced(self, step: TexelPos, n: usize) -> Self {
+        let n = n as u32;
+        Self {
+            x: self.x.wrapping_add(step.x.wrapping_mul(n)),
+            y: self.y.wrapping_add(step.y.wrapping_mul(n)),
+        }
+    }
+
+    /// The fixed-point coordinates, `[x, y]`.
+    pub fn fixed(self) -> [u32; 2] {
+        [self.x, self.y]
     }
 }
 
-impl MipLevel<'_> {
+impl<'a> MipLevel<'a> {
+    /// The level's texels, row by row, and its side in texels (a power of two).
+    pub fn texels(&self) -> (&'a [f32], usize) {
+        (self.texels, self.size)
+    }
+
     /// The fixed-point position of a world point in this level.
     pub fn position(&self, x: f32, y: f32) -> TexelPos {
         let wrap = |v: f32| {

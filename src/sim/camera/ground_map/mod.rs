@@ -24,8 +24,10 @@ const D_CELL_M: f32 = 0.25;
 /// The map reaches this far beyond the run-off.
 const MARGIN_M: f32 = 2.0;
 
-/// One ground sample: blocked sun, surface tone, colour left, puddle depth.
+/// One ground sample: blocked sun, surface tone, colour left, puddle depth (laid out as four
+/// f32s in this order, which the ground painter's vector pass reads).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub(super) struct GroundSample {
     pub shadow: f32,
     pub tone: f32,
