@@ -185,15 +185,8 @@ fn paint_strip(
     let mut texel_rows = out.texels.into_iter();
     for (v, o) in out.rgb.into_iter().enumerate() {
         let row = &mut band.pixels[v * width..(v + 1) * width];
-        f.sensor.develop(v, first, row);
-        for (c, &x) in o.iter_mut().zip(row.as_flattened()) {
-            *c = channel_byte(x);
-        }
-        if let Some(texels) = texel_rows.next() {
-            for (t, px) in texels.iter_mut().zip(o.chunks_exact(3)) {
-                *t = motion::texel(px);
-            }
-        }
+        let texels = texel_rows.next().unwrap_or_default();
+        f.sensor.finish_row(v, first, row, o, texels);
     }
 }
 

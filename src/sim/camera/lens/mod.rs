@@ -1,11 +1,17 @@
 //! The camera's own part of the picture: a rig whose three cameras differ a little (focal
 //! length, mounting height and tilt), the pitch the suspension adds at speed, and what the
 //! sensor does to the light: exposure and white balance drifting slowly, low-sun glare,
-//! vignetting, raindrops on the lens and noise.
+//! vignetting, raindrops on the lens and noise; and a strip's rows developed and written out
+//! as bytes (and as the motion pass's texels), eight pixels at a time where the CPU has AVX2
+//! ([`avx2`]).
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 
 use super::light::Look;
+use super::motion::{self, Texel};
 use super::view::View;
-use super::{CameraId, CameraSpec, HEIGHT, WIDTH};
+use super::{CameraId, CameraSpec, HEIGHT, WIDTH, channel_byte};
 use crate::sim::rng::SplitMix64;
 
 /// When and how fast a frame is taken: what the camera's drifts and the suspension follow.
@@ -132,8 +138,52 @@ impl Sensor {
         }
     }
 
-    /// Develops row `v` of a strip, columns from `first`, in place.
-    pub(super) fn develop(&self, v: usize, first: usize, row: &mut [[f32; 3]]) {
+    /// Develops row `v` of a strip (columns from `first`) and writes it out: `rgb` gets its
+    /// bytes and `texels`, unless empty, the same pixels as texels. The row is left developed.
+    pub(super) fn finish_row(
+        &self,
+        v: usize,
+        first: usize,
+        row: &mut [[f32; 3]],
+        rgb: &mut [u8],
+        texels: &mut [Texel],
+    ) {
+        self.veil(v, first, row);
+        #[cfg(target_arch = "x86_64")]
+        let done = avx2::finish_row(self, v, first, row, rgb, texels);
+        #[cfg(not(target_arch = "x86_64"))]
+        let done = 0;
+        self.finish_portable(v, first, done, row, rgb, texels);
+    }
+
+    /// [`Self::finish_row`]'s work after the veil, from pixel `from` of the row on, one pixel at
+    /// a time.
+    fn finish_portable(
+        &self,
+        v: usize,
+        first: usize,
+        from: usize,
+        row: &mut [[f32; 3]],
+        rgb: &mut [u8],
+        texels: &mut [Texel],
+    ) {
+        if self.active {
+            self.expose(v, first, from, row);
+        }
+        let bytes = rgb.chunks_exact_mut(3).zip(row.iter()).skip(from);
+        for (out, px) in bytes {
+            for (c, &x) in out.iter_mut().zip(px) {
+                *c = channel_byte(x);
+            }
+        }
+        for (t, px) in texels.iter_mut().zip(rgb.chunks_exact(3)).skip(from) {
+            *t = motion::texel(px);
+        }
+    }
+
+    /// The light the lens adds to row `v` (columns from `first`) in place: low-sun glare and the
+    /// raindrops on it.
+    fn veil(&self, v: usize, first: usize, row: &mut [[f32; 3]]) {
         if !self.active {
             return;
         }
@@ -166,6 +216,12 @@ impl Sensor {
                 }
             }
         }
+    }
+
+    /// Exposure, white balance, vignetting and noise on pixels `from..` of row `v` (columns
+    /// from `first`), in place.
+    fn expose(&self, v: usize, first: usize, from: usize, row: &mut [[f32; 3]]) {
+        let vf = v as f32 + 0.5;
         // Exposure, white balance and vignetting in one gain a pixel, then the sensor's noise:
         // the shared table read from this frame's own offset, along a stride that no image
         // row or column repeats.
@@ -176,7 +232,7 @@ impl Sensor {
         let start = (v * WIDTH + first) as u64 + self.noise_seed * STRIDE_INVERSE;
         let scale = self.noise * NOISE_UNIT;
         let columns = &self.column_r2[first..first + row.len()];
-        for (k, (px, x2)) in row.iter_mut().zip(columns).enumerate() {
+        for (k, (px, x2)) in row.iter_mut().zip(columns).enumerate().skip(from) {
             let r2 = x2 + row_r2;
             let fall = 1.0 - edge * r2 * r2;
             let n = table[((start + k as u64) as usize) & (NOISE_TABLE - 1)];
@@ -278,5 +334,72 @@ mod tests {
             assert_eq!(direct, reordered, "pixel {p}, seed {seed}");
         }
         assert_ne!(table[..64], along[..64], "the reordering moved nothing");
+    }
+
+    #[test]
+    fn a_row_finished_at_once_gives_each_pixel_its_own_bytes_and_texels() {
+        use crate::sim::camera::Pose;
+        use crate::sim::track::Track;
+        use crate::sim::world::World;
+        if std::env::var_os("CI").is_some() {
+            // Else this would compare the scalar pass with itself.
+            assert!(std::arch::is_x86_feature_detected!("avx2"), "CI runs on CPUs with AVX2");
+        }
+        let track = Track::builtin("technical").unwrap();
+        let mut rng = SplitMix64::new(0x0DE7_E10B);
+        for world in [
+            "",
+            "light = \"sun\"\nsun_elevation_deg = 6\nsun_azimuth_deg = 0\nrain = 0.7\n\
+                       sensor_noise = 0.2\nvignette = 0.8\nexposure_drift_stops = 0.5\n\
+                       white_balance_drift = 0.1\nseed = 2\n",
+        ] {
+            let world = World::from_toml(world, "t").unwrap();
+            let look = Look::new(&track, &world.look(0));
+            let spec = CameraSpec::dashboard(CameraId::Center);
+            let view = View::new(Pose { x: 0.0, y: 0.0, heading: 0.0 }, &spec);
+            for case in 0..3000 {
+                let moment = Moment { t_s: rng.range(0.0, 1000.0), ..Moment::default() };
+                let mut sensor = Sensor::new(&look, &view, &spec, moment);
+                // Every row a strip can start at and lengths with and without a tail; values
+                // beyond 0..=1 and the odd NaN, as painting can make.
+                let v = case % HEIGHT;
+                let len = [40, 43, 8, 5][case % 4];
+                let first = (rng.next_u64() as usize) % (WIDTH - len + 1);
+                if case % 3 == 0 {
+                    // A group whose noise runs round the table's end: the row starts at entry
+                    // `end` (a seed `s` starts it `s * STRIDE_INVERSE` on).
+                    let end = NOISE_TABLE as u64 - 1 - rng.next_u64() % 40;
+                    let offset = end.wrapping_sub((v * WIDTH + first) as u64);
+                    sensor.noise_seed = offset.wrapping_mul(NOISE_STRIDE) % NOISE_TABLE as u64;
+                }
+                let row: Vec<[f32; 3]> = (0..len)
+                    .map(|k| {
+                        std::array::from_fn(|c| match (k + c + case) % 97 {
+                            0 => f32::NAN,
+                            1 => -0.3,
+                            2 => 1.7,
+                            _ => rng.next_f64() as f32,
+                        })
+                    })
+                    .collect();
+                let finish = |vector: bool| {
+                    let mut row = row.clone();
+                    let mut rgb = vec![0u8; 3 * len];
+                    let mut texels = vec![Texel::zero(); len];
+                    if vector {
+                        sensor.finish_row(v, first, &mut row, &mut rgb, &mut texels);
+                    } else {
+                        sensor.veil(v, first, &mut row);
+                        sensor.finish_portable(v, first, 0, &mut row, &mut rgb, &mut texels);
+                    }
+                    let floats: Vec<u32> = row.as_flattened().iter().map(|x| x.to_bits()).collect();
+                    (rgb, texels.iter().map(|t| format!("{t:?}")).collect::<Vec<_>>(), floats)
+                };
+                let (want, got) = (finish(false), finish(true));
+                assert_eq!(got.0, want.0, "case {case}: row {v}, columns {first}+{len}: bytes");
+                assert_eq!(got.1, want.1, "case {case}: texels");
+                assert_eq!(got.2, want.2, "case {case}: the developed row");
+            }
+        }
     }
 }
