@@ -144,8 +144,10 @@ pub(super) fn paint_walls(
                 color = lit(color, light);
             }
             let color = lerp3(color, look.haze, fog);
+            // Wholly covered, the hood's own colour: a blend at full cover would carry the last
+            // bits of what lay there, and below the ground's last row that is a past frame's.
             let px = band.px(v, u);
-            *px = lerp3(*px, color, cover);
+            *px = if cover >= 1.0 { color } else { lerp3(*px, color, cover) };
         }
     }
 }
@@ -324,8 +326,10 @@ pub(super) fn draw_hood(spec: &CameraSpec, look: &Look, band: &mut Band<'_>) {
             if let Some(light) = light {
                 color = lit(color, light);
             }
+            // Wholly covered, the hood's own colour: a blend at full cover would carry the last
+            // bits of what lay there, and below the ground's last row that is a past frame's.
             let px = band.px(v, u);
-            *px = lerp3(*px, color, cover);
+            *px = if cover >= 1.0 { color } else { lerp3(*px, color, cover) };
         }
     }
 }

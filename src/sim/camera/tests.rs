@@ -46,3 +46,33 @@ fn a_channel_becomes_the_byte_of_the_saturating_cast() {
     }
     assert!(checked > 1_000_000, "{checked}");
 }
+
+#[test]
+fn the_hood_covers_what_lay_under_it_entirely() {
+    use crate::sim::rng::SplitMix64;
+    let track = crate::sim::track::Track::builtin("speedway").unwrap();
+    let world = crate::sim::world::World::from_toml("light = \"sun\"\nseed = 1\n", "t").unwrap();
+    let look = light::Look::new(&track, &world.look(0));
+    let mut rng = SplitMix64::new(0x400D);
+    for id in CameraId::ALL {
+        let spec = CameraSpec::dashboard(id);
+        for strip in 0..STRIPS {
+            let cols = strip * STRIP_WIDTH..(strip + 1) * STRIP_WIDTH;
+            let hood_row = scene::hood_full_row(&spec, cols.clone());
+            // Two different pasts under the hood: what it covers wholly must not show.
+            let covered = [0, 1].map(|_| {
+                let mut pixels: Vec<[f32; 3]> = (0..STRIP_WIDTH * HEIGHT)
+                    .map(|_| std::array::from_fn(|_| rng.next_f64() as f32))
+                    .collect();
+                let mut band = Band { cols: cols.clone(), hood_row, pixels: &mut pixels };
+                scene::draw_hood(&spec, &look, &mut band);
+                pixels[hood_row * STRIP_WIDTH..]
+                    .iter()
+                    .map(|p| p.map(f32::to_bits))
+                    .collect::<Vec<_>>()
+            });
+            assert!(hood_row < HEIGHT && !covered[0].is_empty());
+            assert_eq!(covered[0], covered[1], "{id:?}, strip {strip}: rows from {hood_row}");
+        }
+    }
+}
