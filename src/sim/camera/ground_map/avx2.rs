@@ -14,9 +14,9 @@ use std::arch::x86_64::{
     _mm256_add_epi32, _mm256_add_ps, _mm256_and_ps, _mm256_and_si256, _mm256_andnot_si256,
     _mm256_blendv_ps, _mm256_cmp_ps, _mm256_cmpeq_epi32, _mm256_cvtepi32_ps, _mm256_cvttps_epi32,
     _mm256_i32gather_epi32, _mm256_loadu_ps, _mm256_max_epi32, _mm256_min_epi32,
-    _mm256_movemask_ps, _mm256_mul_ps, _mm256_mullo_epi32, _mm256_or_ps, _mm256_set1_epi32,
-    _mm256_set1_ps, _mm256_srli_epi32, _mm256_srlv_epi32, _mm256_storeu_ps, _mm256_sub_epi32,
-    _mm256_sub_ps,
+    _mm256_movemask_ps, _mm256_mul_ps, _mm256_mullo_epi32, _mm256_or_ps, _mm256_permute2f128_ps,
+    _mm256_set1_epi32, _mm256_set1_ps, _mm256_shuffle_ps, _mm256_srli_epi32, _mm256_srlv_epi32,
+    _mm256_storeu_ps, _mm256_sub_epi32, _mm256_sub_ps, _mm256_unpackhi_ps, _mm256_unpacklo_ps,
 };
 
 use super::{GroundMap, GroundSample, Level, MapRow};
@@ -121,17 +121,31 @@ fn sample_group(
     };
     let byte =
         |cell: __m256i, k: i32| _mm256_and_si256(_mm256_srlv_epi32(cell, int(8 * k)), int(0xFF));
-    let mut channels = [[0f32; LANES]; 4];
-    for (k, channel) in channels.iter_mut().enumerate() {
-        let k = k as i32;
+    let channel = |k: i32| {
         let top = mix(byte(c00, k), byte(c01, k), wx);
         let bottom = mix(byte(c10, k), byte(c11, k), wx);
-        let v = _mm256_mul_ps(_mm256_cvtepi32_ps(mix(top, bottom, wy)), splat(1.0 / 255.0));
+        _mm256_mul_ps(_mm256_cvtepi32_ps(mix(top, bottom, wy)), splat(1.0 / 255.0))
+    };
+    let vectors = [
+        channel(0),
+        _mm256_mul_ps(_mm256_sub_ps(channel(1), splat(0.5)), splat(0.5)),
+        channel(2),
+        channel(3),
+    ];
+    let inside_bits = _mm256_movemask_ps(inside);
+    let astray_bits = _mm256_movemask_ps(_mm256_and_ps(astray, inside));
+    if inside_bits == 0xFF
+        && astray_bits == 0
+        && row.on_field[first..first + LANES].iter().all(|&on| on)
+    {
+        store_samples(vectors, out);
+        return;
+    }
+    let mut channels = [[0f32; LANES]; 4];
+    for (channel, v) in channels.iter_mut().zip(vectors) {
         // SAFETY: `channel` holds eight floats.
         unsafe { _mm256_storeu_ps(channel.as_mut_ptr(), v) };
     }
-    let inside_bits = _mm256_movemask_ps(inside);
-    let astray_bits = _mm256_movemask_ps(_mm256_and_ps(astray, inside));
     for (lane, slot) in out.iter_mut().enumerate() {
         let k = first + lane;
         *slot = if !row.on_field[k] || inside_bits & (1 << lane) == 0 {
@@ -141,10 +155,38 @@ fn sample_group(
         } else {
             GroundSample {
                 shadow: channels[0][lane],
-                tone: (channels[1][lane] - 0.5) * 0.5,
+                tone: channels[1][lane],
                 paint: channels[2][lane],
                 puddle: channels[3][lane],
             }
         };
+    }
+}
+
+/// Eight samples, given as one register a field, into `out`: a transpose of the four
+/// registers into eight samples of four floats (the sample is `repr(C)`).
+#[target_feature(enable = "avx2")]
+fn store_samples(fields: [__m256; 4], out: &mut [GroundSample]) {
+    assert_eq!(out.len(), LANES);
+    let [shadow, tone, paint, puddle] = fields;
+    let (low_st, high_st) = (_mm256_unpacklo_ps(shadow, tone), _mm256_unpackhi_ps(shadow, tone));
+    let (low_pq, high_pq) = (_mm256_unpacklo_ps(paint, puddle), _mm256_unpackhi_ps(paint, puddle));
+    // Samples 0 and 4, 1 and 5, 2 and 6, 3 and 7, one a half.
+    let pairs = [
+        _mm256_shuffle_ps::<0x44>(low_st, low_pq),
+        _mm256_shuffle_ps::<0xEE>(low_st, low_pq),
+        _mm256_shuffle_ps::<0x44>(high_st, high_pq),
+        _mm256_shuffle_ps::<0xEE>(high_st, high_pq),
+    ];
+    let ordered = [
+        _mm256_permute2f128_ps::<0x20>(pairs[0], pairs[1]),
+        _mm256_permute2f128_ps::<0x20>(pairs[2], pairs[3]),
+        _mm256_permute2f128_ps::<0x31>(pairs[0], pairs[1]),
+        _mm256_permute2f128_ps::<0x31>(pairs[2], pairs[3]),
+    ];
+    let floats = out.as_mut_ptr().cast::<f32>();
+    for (k, v) in ordered.into_iter().enumerate() {
+        // SAFETY: `out` holds eight samples of four floats: 32 floats, eight a store.
+        unsafe { _mm256_storeu_ps(floats.add(8 * k), v) };
     }
 }
