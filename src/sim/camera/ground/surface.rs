@@ -14,7 +14,7 @@ pub(super) const ASPHALT: [f32; 3] = [0.36, 0.36, 0.38];
 pub(super) const GRASS: [f32; 3] = [0.30, 0.52, 0.22];
 pub(super) const ROUGH: [f32; 3] = [0.22, 0.40, 0.17];
 const WATER: [f32; 3] = [0.20, 0.38, 0.55];
-const PAINT: [f32; 3] = [0.92, 0.92, 0.90];
+pub(super) const PAINT: [f32; 3] = [0.92, 0.92, 0.90];
 const CURB_RED: [f32; 3] = [0.78, 0.12, 0.10];
 const CURB_WHITE: [f32; 3] = [0.90, 0.90, 0.88];
 /// A kerb with its paint worn off, and grass worn down to dry earth.
@@ -25,8 +25,8 @@ pub(super) const BARE_EARTH: [f32; 3] = [0.46, 0.40, 0.28];
 pub(super) const EDGE_LINE_M: f32 = 0.20;
 /// Lane divider width, dash length and dash period.
 pub(super) const DIVIDER_M: f32 = 0.15;
-const DASH_M: f32 = 3.0;
-const DASH_PERIOD_M: f32 = 9.0;
+pub(super) const DASH_M: f32 = 3.0;
+pub(super) const DASH_PERIOD_M: f32 = 9.0;
 /// Curb stripe period (one red, one white block).
 const CURB_PERIOD_M: f32 = 2.0;
 

@@ -8,27 +8,25 @@
 //! every pixel, so that pass takes all of them.
 #![expect(unsafe_code, reason = "AVX2 intrinsics and gathers at indices masked into their lists")]
 
+mod classes;
+mod lines;
+
+use classes::{Across, Classes, classify};
+
 use std::arch::x86_64::{
-    __m256, __m256i, _CMP_GE_OQ, _CMP_GT_OQ, _CMP_LT_OQ, _CMP_NLE_UQ, _CMP_UNORD_Q,
-    _mm_loadl_epi64, _mm256_add_epi32, _mm256_add_ps, _mm256_and_ps, _mm256_and_si256,
-    _mm256_andnot_ps, _mm256_blendv_ps, _mm256_castsi256_ps, _mm256_cmp_ps, _mm256_cmpgt_epi32,
-    _mm256_cvtepi32_ps, _mm256_cvtepu8_epi32, _mm256_i32gather_ps, _mm256_loadu_ps, _mm256_max_ps,
-    _mm256_min_ps, _mm256_movemask_ps, _mm256_mul_ps, _mm256_mullo_epi32, _mm256_or_ps,
-    _mm256_set1_epi32, _mm256_set1_ps, _mm256_setr_epi32, _mm256_setzero_ps, _mm256_setzero_si256,
-    _mm256_srli_epi32, _mm256_storeu_ps, _mm256_sub_ps,
+    __m256, __m256i, _CMP_GE_OQ, _CMP_NLE_UQ, _mm256_add_epi32, _mm256_add_ps, _mm256_and_si256,
+    _mm256_blendv_ps, _mm256_cmp_ps, _mm256_cvtepi32_ps, _mm256_i32gather_ps, _mm256_loadu_ps,
+    _mm256_movemask_ps, _mm256_mul_ps, _mm256_mullo_epi32, _mm256_set1_epi32, _mm256_set1_ps,
+    _mm256_setr_epi32, _mm256_srli_epi32, _mm256_storeu_ps, _mm256_sub_ps,
 };
 
 use super::super::ground_map::GroundSample;
 use super::super::texture::{MipLevel, TexelPos};
 use super::CornerRow;
-use super::surface::{
-    ASPHALT, BARE_EARTH, DIVIDER_M, EDGE_LINE_M, GRASS, Planes, ROUGH, RowPaint, surface_colour,
-};
+use super::surface::{ASPHALT, BARE_EARTH, GRASS, Planes, ROUGH, RowPaint, surface_colour};
 
 /// Pixels a step works on.
 const LANES: usize = 8;
-/// Lane dividers a row's thresholds hold; a track with more lanes is shaded by the scalar pass.
-const MAX_DIVIDERS: usize = 7;
 
 /// Fields of a `GroundSample`, as offsets in floats (it is `repr(C)`: shadow, tone, paint and
 /// puddle). The shadows come to the light pass as a list of their own.
@@ -36,44 +34,6 @@ const TONE: i32 = 1;
 const PAINT: i32 = 2;
 const PUDDLE: i32 = 3;
 const _: () = assert!(size_of::<GroundSample>() == 16);
-
-/// The scalar pass's thresholds across the road, worked out as it works them out.
-struct Across {
-    inner: f32,
-    /// Per divider, the `d` range a pixel touches it in: above `.0` and below `.1`.
-    dividers: [(f32, f32); MAX_DIVIDERS],
-    count: usize,
-    /// Grass from `curb_out` to `runoff_edge` on the left, and mirrored on the right.
-    curb_out: f32,
-    runoff_edge: f32,
-    curb_out_right: f32,
-}
-
-impl Across {
-    fn of(p: &RowPaint<'_>) -> Option<Self> {
-        let track = p.track;
-        let hw = (track.width * 0.5) as f32;
-        let lane_w = hw * 2.0 / track.lanes as f32;
-        let count = track.lanes.saturating_sub(1) as usize;
-        if count > MAX_DIVIDERS {
-            return None;
-        }
-        let mut dividers = [(0.0, 0.0); MAX_DIVIDERS];
-        for (k, slot) in dividers.iter_mut().enumerate().take(count) {
-            let at = hw - lane_w * (k + 1) as f32;
-            *slot = (at - DIVIDER_M, at + DIVIDER_M);
-        }
-        let cw = track.curb_width as f32;
-        Some(Self {
-            inner: hw - EDGE_LINE_M,
-            dividers,
-            count,
-            curb_out: hw + cw,
-            runoff_edge: hw + track.runoff as f32,
-            curb_out_right: -hw - cw,
-        })
-    }
-}
 
 /// The surfaces of the row's whole groups of eight pixels into `out` when this CPU has AVX2,
 /// returning how many pixels it did (the rest are the caller's); 0 without AVX2.
@@ -161,15 +121,6 @@ fn field(ground: &[GroundSample], first: usize, offset: i32) -> __m256 {
     unsafe { _mm256_i32gather_ps::<4>(group.as_ptr().cast::<f32>(), index) }
 }
 
-/// Which of eight corners from `first` are valid, as lane masks.
-#[target_feature(enable = "avx2")]
-fn valid(row: &CornerRow, first: usize) -> __m256 {
-    let bytes = &row.valid[first..first + LANES];
-    // SAFETY: the slice holds eight bytes, each a bool (0 or 1).
-    let wide = unsafe { _mm256_cvtepu8_epi32(_mm_loadl_epi64(bytes.as_ptr().cast())) };
-    _mm256_castsi256_ps(_mm256_cmpgt_epi32(wide, _mm256_setzero_si256()))
-}
-
 /// The eight pixels from `first`.
 #[target_feature(enable = "avx2")]
 fn surface_group(
@@ -182,54 +133,13 @@ fn surface_group(
     out: &mut Planes,
 ) {
     let splat = _mm256_set1_ps;
-    let load = |v: &[f32], at: usize| {
-        let s = &v[at..at + LANES];
-        // SAFETY: `s` holds eight floats.
-        unsafe { _mm256_loadu_ps(s.as_ptr()) }
-    };
-    let quad = [
-        load(&top.d, first),
-        load(&top.d, first + 1),
-        load(&bottom.d, first),
-        load(&bottom.d, first + 1),
-    ];
-    let on = _mm256_and_ps(
-        _mm256_and_ps(valid(top, first), valid(top, first + 1)),
-        _mm256_and_ps(valid(bottom, first), valid(bottom, first + 1)),
-    );
-    // A corner that is not a number is left to the scalar pass's own minimum.
-    let odd = _mm256_or_ps(
-        _mm256_cmp_ps::<_CMP_UNORD_Q>(quad[0], quad[1]),
-        _mm256_cmp_ps::<_CMP_UNORD_Q>(quad[2], quad[3]),
-    );
-    let d0 = _mm256_min_ps(_mm256_min_ps(_mm256_min_ps(quad[0], quad[1]), quad[2]), quad[3]);
-    let d1 = _mm256_max_ps(_mm256_max_ps(_mm256_max_ps(quad[0], quad[1]), quad[2]), quad[3]);
-    let above = |v: __m256, t: f32| _mm256_cmp_ps::<_CMP_GT_OQ>(v, splat(t));
-    let below = |v: __m256, t: f32| _mm256_cmp_ps::<_CMP_LT_OQ>(v, splat(t));
-    let mut touches = _mm256_setzero_ps();
-    for &(lo, hi) in &across.dividers[..across.count] {
-        touches = _mm256_or_ps(touches, _mm256_and_ps(above(d1, lo), below(d0, hi)));
-    }
-    let plain = _mm256_andnot_ps(odd, on);
-    let road = _mm256_andnot_ps(
-        touches,
-        _mm256_and_ps(plain, _mm256_and_ps(above(d0, -across.inner), below(d1, across.inner))),
-    );
-    let lawn = _mm256_andnot_ps(
-        road,
-        _mm256_and_ps(
-            plain,
-            _mm256_or_ps(
-                _mm256_and_ps(above(d0, across.curb_out), below(d1, across.runoff_edge)),
-                _mm256_and_ps(below(d1, across.curb_out_right), above(d0, -across.runoff_edge)),
-            ),
-        ),
-    );
+    let Classes { on, road, lawn, lined, extent } = classify(across, top, bottom, first);
     let road_bits = _mm256_movemask_ps(road);
     let lawn_bits = _mm256_movemask_ps(lawn);
+    let lined_bits = _mm256_movemask_ps(lined);
     let on_bits = _mm256_movemask_ps(on);
     let mut planes = [splat(0.0); 3];
-    if road_bits != 0 {
+    if road_bits | lined_bits != 0 {
         let [x, y] = positions(p.at.asphalt, p.step.asphalt, first);
         let n = _mm256_add_ps(
             _mm256_mul_ps(splat(0.07), sample(&p.asphalt, x, y)),
@@ -239,21 +149,30 @@ fn surface_group(
             *plane = _mm256_add_ps(splat(ASPHALT[c]), n);
         }
     }
-    if lawn_bits != 0 || on_bits != 0xFF {
+    if lawn_bits | lined_bits != 0 || on_bits != 0xFF {
         let [x, y] = positions(p.at.grass, p.step.grass, first);
         let texture = sample(&p.grass, x, y);
         let lerp =
             |a: f32, b: f32, t: __m256| _mm256_add_ps(splat(a), _mm256_mul_ps(splat(b - a), t));
-        if lawn_bits != 0 {
+        if lawn_bits | lined_bits != 0 {
             let t = _mm256_add_ps(splat(0.5), _mm256_mul_ps(splat(0.5), texture));
             let (tone, left) = (field(ground, first, TONE), field(ground, first, PAINT));
             let fresh = _mm256_cmp_ps::<_CMP_GE_OQ>(left, splat(1.0));
-            for (c, plane) in planes.iter_mut().enumerate() {
+            let mut grass = [splat(0.0); 3];
+            for (c, g) in grass.iter_mut().enumerate() {
                 let green = lerp(GRASS[c], ROUGH[c], t);
                 let bare = splat(BARE_EARTH[c]);
                 let worn = _mm256_add_ps(bare, _mm256_mul_ps(_mm256_sub_ps(green, bare), left));
-                let colour = _mm256_add_ps(_mm256_blendv_ps(worn, green, fresh), tone);
-                *plane = _mm256_blendv_ps(*plane, colour, lawn);
+                *g = _mm256_add_ps(_mm256_blendv_ps(worn, green, fresh), tone);
+            }
+            if lined_bits != 0 {
+                let painted = lines::lined_road(across, &extent, grass, planes, left);
+                for (plane, v) in planes.iter_mut().zip(painted) {
+                    *plane = _mm256_blendv_ps(*plane, v, lined);
+                }
+            }
+            for (plane, g) in planes.iter_mut().zip(grass) {
+                *plane = _mm256_blendv_ps(*plane, g, lawn);
             }
         }
         if on_bits != 0xFF {
@@ -268,7 +187,7 @@ fn surface_group(
         // SAFETY: `dst` holds eight floats.
         unsafe { _mm256_storeu_ps(dst.as_mut_ptr(), *plane) };
     }
-    let scalar = on_bits & !(road_bits | lawn_bits);
+    let scalar = on_bits & !(road_bits | lawn_bits | lined_bits);
     for lane in (0..LANES).filter(|k| scalar & (1 << k) != 0) {
         let u = first + lane;
         out.set(u, surface_colour(p, top, bottom, u, &ground[u]));
