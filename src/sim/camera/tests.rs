@@ -23,6 +23,8 @@ fn projection_and_ground_rays_agree() {
         let wy = view.y + view.fwd[1] * z;
         let (u, v, _) = view.project(wx, wy, 0.0).expect("in front");
         assert!((u - view.cx).abs() < 1e-3 && (v - row).abs() < 1e-2, "row {row}: {u} {v}");
+        let back = view.b_at_ground_z(z);
+        assert!((back - b).abs() < 1e-5, "row {row}: b {b}, back from {z} m: {back}");
     }
     assert!(view.horizon_row() > 50.0 && view.horizon_row() < 60.0, "{}", view.horizon_row());
 }
@@ -75,4 +77,39 @@ fn the_hood_covers_what_lay_under_it_entirely() {
             assert_eq!(covered[0], covered[1], "{id:?}, strip {strip}: rows from {hood_row}");
         }
     }
+}
+
+#[test]
+fn a_frame_does_not_depend_on_the_frames_rendered_before_it() {
+    use crate::sim::track::{Track, TrackPoint};
+    use crate::sim::world::{World, WorldPreset};
+    let mut differing = Vec::new();
+    for preset in [WorldPreset::Realistic, WorldPreset::Hard] {
+        let world = World::preset(preset).seeded(|| 9);
+        for name in Track::builtin_names() {
+            let track = Track::builtin(name).unwrap().in_world(world.clone());
+            let pose_at = |fraction: f64, d: f64| {
+                let s = fraction * track.length();
+                let p = track.line.world(TrackPoint { s, d });
+                Pose { x: p[0], y: p[1], heading: track.line.heading_at(s) }
+            };
+            // Drawn in a turn at speed, so the body pitches and rolls and the ground smears.
+            let moment = Moment { t_s: 3.0, speed_mps: 25.0, lap: 0, lateral_mps2: 3.0 };
+            let (seen, before) = (pose_at(0.3, 1.0), pose_at(0.7, -4.0));
+            for id in CameraId::ALL {
+                let fresh = Renderer::new().render_at(&track, seen, moment, id, false).rgb;
+                let mut used = Renderer::new();
+                let past = Moment { t_s: 11.0, speed_mps: 5.0, lap: 0, lateral_mps2: -2.0 };
+                let _ = used.render_at(&track, before, past, id, false);
+                let after = used.render_at(&track, seen, moment, id, false).rgb;
+                assert_eq!(fresh.len(), WIDTH * HEIGHT * 3);
+                if fresh != after {
+                    let at = fresh.iter().zip(after.iter()).position(|(a, b)| a != b).unwrap();
+                    let (v, u) = (at / 3 / WIDTH, at / 3 % WIDTH);
+                    differing.push(format!("{preset:?} {name} {id:?}: row {v}, column {u}"));
+                }
+            }
+        }
+    }
+    assert!(differing.is_empty(), "frames that depend on their past: {differing:#?}");
 }

@@ -68,6 +68,12 @@ impl View {
         self.height * (self.cos_p - b * self.sin_p) / self.descent(b)
     }
 
+    /// The row coordinate whose ray meets the ground `z` ahead: the inverse of
+    /// [`Self::ground_z`].
+    pub(super) fn b_at_ground_z(&self, z: f32) -> f32 {
+        (self.height * self.cos_p - z * self.sin_p) / (z * self.cos_p + self.height * self.sin_p)
+    }
+
     /// Image row of the horizon.
     pub(super) fn horizon_row(&self) -> f32 {
         self.cy - self.focal * self.sin_p / self.cos_p

@@ -98,6 +98,12 @@ pub(super) fn draw_sky_and_ground(
         let row = band.row(v);
         let (b_top, b_bot) = (view.b(v as f32), view.b((v + 1) as f32));
         if bottom_ok {
+            if !top_ok {
+                // The row's top edge is above the horizon or beyond the fog: the ground it shows
+                // starts where the fog does.
+                let b_fog = view.b_at_ground_z(FOG_M);
+                corners_at(track, view, b_fog, FOG_M, cols.start, &mut scratch.top);
+            }
             let z_top = if top_ok { view.ground_z(b_top) } else { FOG_M };
             let z_bot = view.ground_z(b_bot);
             let z_mid = 0.5 * (z_top.min(FOG_M) + z_bot);
@@ -192,6 +198,13 @@ fn corner_row(track: &Track, view: &View, v: f32, first: usize, out: &mut Corner
     if z > FOG_M {
         return false;
     }
+    corners_at(track, view, b, z, first, out);
+    true
+}
+
+/// The `(s, d)` of the pixel corners where the ray of row coordinate `b` meets the ground `z`
+/// ahead; `out`'s corner `j` is the corner at column edge `first + j`.
+fn corners_at(track: &Track, view: &View, b: f32, z: f32, first: usize, out: &mut CornerRow) {
     let field = track.field();
     let lateral_per_a = view.height / view.descent(b);
     let (wx, wy) = (
@@ -221,7 +234,6 @@ fn corner_row(track: &Track, view: &View, v: f32, first: usize, out: &mut Corner
         };
         out.set(j, c);
     }
-    true
 }
 
 /// The ground map at each pixel's centre of the row between the corner rows in `scratch`
