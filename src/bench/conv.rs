@@ -24,7 +24,7 @@ pub struct LayerBench {
     /// Forward, pitwall's op.
     pub fwd_ms: f64,
     /// Backward (input and weight gradients), pitwall's op, through autograd from a loss
-    /// `sum(y · r)` (so it includes candle's own ops on that loss).
+    /// `sum(y · r)`, less that loss's own forward and backward timed alone.
     pub bwd_ms: f64,
     /// The weight and bias gradients alone.
     pub dw_ms: f64,
@@ -102,6 +102,14 @@ fn time(runs: usize, mut f: impl FnMut() -> candle_core::Result<()>) -> candle_c
     Ok(super::median(&mut times))
 }
 
+/// Milliseconds of the timing loss `sum(y · r)` alone, forward and backward, on a variable
+/// shaped as a layer's output `y`: what the autograd pass spends on the loss rather than on the
+/// layer.
+fn loss_ms(y: &Tensor, r: &Tensor) -> candle_core::Result<f64> {
+    let out = Var::from_tensor(&y.detach())?;
+    Ok(time(7, || out.mul(r)?.sum_all()?.backward().map(drop))? * 1e3)
+}
+
 fn layer(
     i: usize,
     (c, h, w, o, k, s): (usize, usize, usize, usize, usize, usize),
@@ -127,7 +135,9 @@ fn layer(
     let fwd_ms = time(7, || fast().map(drop))? * 1e3;
     let y = fast()?;
     let r = random(y.dims(), 4)?;
-    let bwd_ms = time(7, || fast()?.mul(&r)?.sum_all()?.backward().map(drop))? * 1e3 - fwd_ms;
+    let bwd_ms = time(7, || fast()?.mul(&r)?.sum_all()?.backward().map(drop))? * 1e3
+        - fwd_ms
+        - loss_ms(&y, &r)?;
     let g = r.contiguous()?;
     let dw_ms =
         time(7, || conv::weight_grad(&x_fast, &g, weight.dims4()?, s, layout).map(drop))? * 1e3;
@@ -141,7 +151,9 @@ fn layer(
     if with_stock {
         let fwd = time(3, || stock(&x).map(drop))? * 1e3;
         let r = r.permute((0, 3, 1, 2))?.contiguous()?;
-        let bwd = time(3, || stock(&x)?.mul(&r)?.sum_all()?.backward().map(drop))? * 1e3 - fwd;
+        let loss = loss_ms(&stock(&x)?, &r)?;
+        let bwd =
+            time(3, || stock(&x)?.mul(&r)?.sum_all()?.backward().map(drop))? * 1e3 - fwd - loss;
         (fwd_ms_stock, bwd_ms_stock) = (Some(fwd), Some(bwd));
     }
     let (oh, ow) = ((h - k) / s + 1, (w - k) / s + 1);
