@@ -13,7 +13,6 @@ use std::arch::x86_64::{
 use super::super::CornerRow;
 use super::super::surface::{DIVIDER_M, EDGE_LINE_M, RowPaint};
 use super::LANES;
-use super::lines::Extent;
 
 /// Lane dividers a row's thresholds hold; a track with more lanes is shaded by the scalar pass.
 const MAX_DIVIDERS: usize = 7;
@@ -69,6 +68,15 @@ impl Across {
             curb_out_right: -hw - cw,
         })
     }
+}
+
+/// Eight pixels' extent on the ground: across the road (`d`) and along the lap (`s`), from
+/// their four corners.
+pub(super) struct Extent {
+    pub d0: __m256,
+    pub d1: __m256,
+    pub s0: __m256,
+    pub s1: __m256,
 }
 
 /// Which of eight pixels from `first` are which surface, and their extent on the ground.

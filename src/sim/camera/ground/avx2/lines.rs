@@ -9,16 +9,7 @@ use std::arch::x86_64::{
 };
 
 use super::super::surface::{DASH_M, DASH_PERIOD_M, PAINT};
-use super::classes::Across;
-
-/// A pixel's extent on the ground: across the road (`d`) and along the lap (`s`), each wider
-/// than the scalar pass's point-sample limit.
-pub(super) struct Extent {
-    pub d0: __m256,
-    pub d1: __m256,
-    pub s0: __m256,
-    pub s1: __m256,
-}
+use super::classes::{Across, Extent};
 
 /// The colour of eight pixels wholly on the road, from their grass and asphalt colours (the
 /// scalar pass starts from the grass and blends the road over it at full cover) and how much
