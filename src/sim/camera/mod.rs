@@ -43,7 +43,7 @@ use std::sync::Arc;
 use super::controls::CameraImage;
 use super::track::Track;
 use texture::NoiseTexture;
-use view::{View, coverage, lerp3, periodic_coverage};
+use view::{View, cover_with, coverage, lerp3, periodic_coverage};
 
 /// Image width, as the Udacity simulator's cameras.
 pub const WIDTH: usize = 320;

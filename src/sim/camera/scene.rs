@@ -2,7 +2,7 @@
 //! (sprites with box-filtered edges, drawn far to near) and the car's hood.
 
 use super::light::{Look, lit};
-use super::{Band, CameraSpec, HEIGHT, View, WIDTH, coverage, lerp3};
+use super::{Band, CameraSpec, HEIGHT, View, WIDTH, cover_with, coverage, lerp3};
 use crate::sim::track::{ObjectKind, Track};
 
 const WALL: [f32; 3] = [0.78, 0.78, 0.76];
@@ -144,10 +144,8 @@ pub(super) fn paint_walls(
                 color = lit(color, light);
             }
             let color = lerp3(color, look.haze, fog);
-            // Wholly covered, the hood's own colour: a blend at full cover would carry the last
-            // bits of what lay there, and below the ground's last row that is a past frame's.
             let px = band.px(v, u);
-            *px = if cover >= 1.0 { color } else { lerp3(*px, color, cover) };
+            *px = cover_with(*px, color, cover);
         }
     }
 }
@@ -326,10 +324,8 @@ pub(super) fn draw_hood(spec: &CameraSpec, look: &Look, band: &mut Band<'_>) {
             if let Some(light) = light {
                 color = lit(color, light);
             }
-            // Wholly covered, the hood's own colour: a blend at full cover would carry the last
-            // bits of what lay there, and below the ground's last row that is a past frame's.
             let px = band.px(v, u);
-            *px = if cover >= 1.0 { color } else { lerp3(*px, color, cover) };
+            *px = cover_with(*px, color, cover);
         }
     }
 }

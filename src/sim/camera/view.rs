@@ -99,6 +99,14 @@ pub(super) fn lerp3(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
     [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t]
 }
 
+/// `colour` laid over `under`, covering `cover` of the pixel: exactly `colour` where it covers
+/// the pixel wholly, since a blend at full cover keeps the last bits of what lay under it (and
+/// under the hood, that is a past frame's pixel).
+#[inline]
+pub(super) fn cover_with(under: [f32; 3], colour: [f32; 3], cover: f32) -> [f32; 3] {
+    if cover >= 1.0 { colour } else { lerp3(under, colour, cover) }
+}
+
 /// `floor` without a libm call (baseline x86-64 has no rounding instruction); exact for the
 /// magnitudes a frame sees.
 #[inline]
