@@ -124,3 +124,49 @@ fn a_stack_checks_its_parameters_and_shapes() {
     let grads = y.sum_all().unwrap().backward().unwrap();
     assert!(grads.get(&x_var).is_none(), "no input gradient asked for, none computed");
 }
+
+/// The backbone's output and every gradient at batch `n`, flattened, on the threads the caller
+/// offers.
+fn backbone_pass(n: usize) -> Vec<Vec<f32>> {
+    let layers = [(3, 24, 5, 2), (24, 36, 5, 2), (36, 48, 5, 2), (48, 64, 3, 1), (64, 64, 3, 1)];
+    let x = Var::from_tensor(&random(&[n, 80, 160, 3], 5)).unwrap();
+    let params: Vec<(Var, Var, usize)> = layers
+        .iter()
+        .zip(1u64..)
+        .map(|(&(c, o, k, s), seed)| {
+            let weight = Var::from_tensor(&random(&[o, c, k, k], 10 * seed)).unwrap();
+            (weight, Var::from_tensor(&random(&[o], 10 * seed + 1)).unwrap(), s)
+        })
+        .collect();
+    let refs: Vec<(&Tensor, &Tensor, usize)> =
+        params.iter().map(|(w, b, s)| (w.as_tensor(), b.as_tensor(), *s)).collect();
+    let y = conv2d_stack(&x, &refs, InputLayout::Nhwc, true, true).unwrap();
+    let r = random(y.dims(), 6);
+    let grads = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
+    let mut out = vec![values(&y), values(grads.get(&x).unwrap())];
+    for (weight, bias, _) in &params {
+        out.push(values(grads.get(weight).unwrap()));
+        out.push(values(grads.get(bias).unwrap()));
+    }
+    out
+}
+
+#[test]
+fn a_pass_cut_into_many_tasks_on_the_pool_gives_the_bits_of_one_thread() {
+    // On a pool thread each pass is cut into several runs per thread, taken by whichever
+    // thread is free; the weight gradient's parts are fixed by the positions alone. A batch of
+    // 8 is large enough for every layer's passes to be cut.
+    let one = pitwall::threads::with_cores(1, || backbone_pass(8));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+    let tasks = pool.install(|| pitwall::threads::with_cores(3, || backbone_pass(8)));
+    for (i, (got, want)) in tasks.iter().zip(&one).enumerate() {
+        let what = match i {
+            0 => "output".to_owned(),
+            1 => "input gradient".to_owned(),
+            _ => format!("layer {} {} gradient", (i - 2) / 2, ["weight", "bias"][i % 2]),
+        };
+        let differ = got.iter().zip(want).filter(|(a, b)| a != b).count();
+        assert_eq!(got.len(), want.len(), "{what}: length");
+        assert_eq!(differ, 0, "{what}: {differ} of {} values differ", want.len());
+    }
+}

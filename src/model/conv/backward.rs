@@ -13,7 +13,7 @@
 
 use candle_core::{CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape};
 
-use super::forward::{threads_for, units_per_piece, zeroed_split};
+use super::forward::{tasks_for, units_per_piece, zeroed_split};
 use super::geometry::{Block, Dims, InputLayout, mixed_blocks};
 use super::kernel::{
     ColsTile, ColsTiles, LANES, MR, Offsets, Tile, cols_each, cols_tile, rows_per_tile,
@@ -73,22 +73,21 @@ fn weight_grad_in_passes(
     // and the parts added in order, so the sums do not depend on how many threads share them.
     let parts = rows.div_ceil(POSITIONS_PER_BLOCK).clamp(1, PARTS);
     let per_part = rows.div_ceil(parts);
-    let threads = threads_for(rows * patch * o, parts);
-    let parts_per_thread = parts.div_ceil(threads);
+    let parts_per_task = parts.div_ceil(tasks_for(rows * patch * o, parts));
     // One (patch + 1) x o partial sum per part: row r holding dW[..][r], then db.
     let per_sum = (patch + 1) * o;
     let mut partial = vec![0.0f32; parts * per_sum];
     let taps = d.tap_offsets();
     let plans: Vec<BlockPlan> = out_blocks.iter().map(|&b| BlockPlan::new(b, &taps, o)).collect();
     rayon::in_place_scope(|scope| {
-        for (t, sums) in partial.chunks_mut(parts_per_thread * per_sum).enumerate() {
+        for (t, sums) in partial.chunks_mut(parts_per_task * per_sum).enumerate() {
             let plans = &plans;
             scope.spawn(move |_| {
                 let mut block_g =
                     vec![0.0f32; if direct { 0 } else { POSITIONS_PER_BLOCK * padded }];
                 let mut tile: Tile = [[0.0; LANES]; MR];
                 for (k, sum) in sums.chunks_mut(per_sum).enumerate() {
-                    let part = t * parts_per_thread + k;
+                    let part = t * parts_per_task + k;
                     let end = ((part + 1) * per_part).min(rows);
                     for first in (part * per_part..end).step_by(POSITIONS_PER_BLOCK) {
                         let last = (first + POSITIONS_PER_BLOCK).min(end);
@@ -225,9 +224,9 @@ pub(super) fn elu_grad_in_place(g: &mut [f32], y: &[f32]) {
             *g = elu_grad(*g, *y);
         }
     };
-    let per_thread = g.len().div_ceil(threads_for(g.len() * 4, g.len())).max(1);
+    let per_task = g.len().div_ceil(tasks_for(g.len() * 4, g.len())).max(1);
     rayon::in_place_scope(|scope| {
-        let mut pieces = g.chunks_mut(per_thread).zip(y.chunks(per_thread)).peekable();
+        let mut pieces = g.chunks_mut(per_task).zip(y.chunks(per_task)).peekable();
         while let Some((g, y)) = pieces.next() {
             // The last piece on the calling thread.
             if pieces.peek().is_none() {
@@ -261,8 +260,8 @@ impl CustomOp2 for EluGrad {
         }
         // An elementwise pass over up to 7 million values (the first layer's output at batch
         // 100): on every core.
-        let threads = threads_for(dy.len() * 4, dy.len());
-        let g = zeroed_split(dy.len(), 1, threads, units_per_piece(1), |first, chunk| {
+        let tasks = tasks_for(dy.len() * 4, dy.len());
+        let g = zeroed_split(dy.len(), 1, tasks, units_per_piece(1), |first, chunk| {
             let (dy, y) = (&dy[first..first + chunk.len()], &y[first..first + chunk.len()]);
             for ((g, d), y) in chunk.iter_mut().zip(dy).zip(y) {
                 *g = elu_grad(*d, *y);

@@ -17,8 +17,30 @@ use super::kernel::{LANES, MR, Offsets, rows_tile_write};
 const MACS_PER_THREAD: usize = 1 << 21;
 
 /// Threads for `macs` multiply-adds over `units` independent pieces of work.
-pub(super) fn threads_for(macs: usize, units: usize) -> usize {
+fn threads_for(macs: usize, units: usize) -> usize {
     crate::threads::cores().min(units).min(macs / MACS_PER_THREAD).max(1)
+}
+
+/// Tasks per thread that a pass is cut into on a thread of rayon's pool. A shared machine
+/// serves its cores unevenly (a core's other hyperthread busy, a virtual CPU descheduled), and
+/// with one equal run per thread the faster thread then waits for the slower; with several
+/// runs each, whichever thread is free takes the next. On 2 cores (`bench --conv --net-only`,
+/// 8 rounds alternating 1, 4, 8 and 16 on a busy host) a training step's median was 190, 235,
+/// 253 and 217 samples per second.
+const TASKS_PER_THREAD: usize = 8;
+
+/// The runs a pass of `macs` multiply-adds over `units` independent pieces is cut into, each
+/// done by whichever thread is free: one per thread of [`threads_for`], or [`TASKS_PER_THREAD`]
+/// per thread on a pool thread, but never one smaller than `MACS_PER_THREAD` (so a one-frame
+/// pass keeps its split). Outside the pool the calling thread only runs its own run and then
+/// waits on a lock (see `threads::on_pool`): there, more runs than threads would put one more
+/// thread than there are cores to work.
+pub(super) fn tasks_for(macs: usize, units: usize) -> usize {
+    let threads = threads_for(macs, units);
+    if threads < 2 || rayon::current_thread_index().is_none() {
+        return threads;
+    }
+    (threads * TASKS_PER_THREAD).min(units).min(macs / MACS_PER_THREAD).max(threads)
 }
 
 /// Bytes of output a thread hands to the work at a time. Where the work needs zeros
@@ -26,9 +48,9 @@ pub(super) fn threads_for(macs: usize, units: usize) -> usize {
 /// caches between the two, so the kernels' stores hit lines the zeroing just brought in.
 const PIECE_BYTES: usize = 32 << 10;
 
-/// A vector of `len` values made by `work(first_unit, piece)` on `threads` runs of whole
-/// units of `unit_len` elements (the last run on the calling thread). Each thread zeroes its
-/// run piece by piece, `units_per_piece` units at a time, right before `work` fills the piece.
+/// A vector of `len` values made by `work(first_unit, piece)` in `tasks` runs of whole units
+/// of `unit_len` elements, spread over rayon's threads (the last run on the calling thread).
+/// Each run is zeroed piece by piece, `units_per_piece` units at a time, right before `work` fills the piece.
 ///
 /// Zeroing on the calling thread before the work (as `vec![0.0; len]` does once freed memory
 /// is reused, see `model::memory`) was about 12 ms of one core per training step. Zeroing a
@@ -38,7 +60,7 @@ const PIECE_BYTES: usize = 32 << 10;
 pub(super) fn zeroed_split(
     len: usize,
     unit_len: usize,
-    threads: usize,
+    tasks: usize,
     units_per_piece: usize,
     work: impl Fn(usize, &mut [f32]) + Sync,
 ) -> Vec<f32> {
@@ -55,7 +77,7 @@ pub(super) fn zeroed_split(
     // SAFETY: `zeroed` initialises every element of each piece.
     #[expect(unsafe_code, reason = "a split whose every piece is initialised")]
     unsafe {
-        filled_split(len, unit_len, threads, units_per_piece, zeroed)
+        filled_split(len, unit_len, tasks, units_per_piece, zeroed)
     }
 }
 
@@ -68,23 +90,23 @@ pub(super) fn zeroed_split(
 pub(super) unsafe fn filled_split(
     len: usize,
     unit_len: usize,
-    threads: usize,
+    tasks: usize,
     units_per_piece: usize,
     work: impl Fn(usize, &mut [MaybeUninit<f32>]) + Sync,
 ) -> Vec<f32> {
     let unit_len = unit_len.max(1);
     let mut out: Vec<f32> = Vec::with_capacity(len);
     let units = len / unit_len;
-    let per_thread = units.div_ceil(threads.max(1)).max(1);
+    let per_task = units.div_ceil(tasks.max(1)).max(1);
     let piece_len = units_per_piece.max(1) * unit_len;
     rayon::in_place_scope(|scope| {
         let spare = &mut out.spare_capacity_mut()[..len];
-        let mut chunks = spare.chunks_mut(per_thread * unit_len).enumerate().peekable();
+        let mut chunks = spare.chunks_mut(per_task * unit_len).enumerate().peekable();
         while let Some((t, chunk)) = chunks.next() {
             let work = &work;
             let mut run = move || {
                 for (p, piece) in chunk.chunks_mut(piece_len).enumerate() {
-                    work(t * per_thread + p * piece_len / unit_len, piece);
+                    work(t * per_task + p * piece_len / unit_len, piece);
                 }
             };
             if chunks.peek().is_none() {
@@ -137,7 +159,7 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
 pub(super) fn forward_packed(x: &[f32], panels: &[Panel], elu: bool, d: &Dims) -> Vec<f32> {
     let o = d.o;
     let taps = Offsets::new(d.tap_offsets());
-    let threads = threads_for(d.rows() * d.patch() * o, d.rows().div_ceil(MR));
+    let tasks = tasks_for(d.rows() * d.patch() * o, d.rows().div_ceil(MR));
     // Whole tiles per piece, so that only the last piece has a short tile.
     let piece = (units_per_piece(o) / MR).max(1) * MR;
     let fill = |first: usize, chunk: &mut [MaybeUninit<f32>]| {
@@ -170,7 +192,7 @@ pub(super) fn forward_packed(x: &[f32], panels: &[Panel], elu: bool, d: &Dims) -
     // cover the channels `0..o`, each writing its `b.valid` lanes of every valid row.
     #[expect(unsafe_code, reason = "the forward pass writes its whole output")]
     unsafe {
-        filled_split(d.rows() * o, o, threads, piece, fill)
+        filled_split(d.rows() * o, o, tasks, piece, fill)
     }
 }
 

@@ -17,7 +17,7 @@
 //! output positions by runs of reduction indices that are contiguous in memory, added back
 //! into the input gradient row by row.
 
-use super::forward::{threads_for, zeroed_split};
+use super::forward::{tasks_for, zeroed_split};
 use super::geometry::{Block, Dims, InputLayout, contiguous_blocks, mixed_blocks, pack_transposed};
 use super::kernel::{
     LANES, MR, Offsets, Tile, rows_per_tile, rows_tile, rows_tile_add, rows_tile_write,
@@ -203,10 +203,10 @@ fn gathered(g: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
         }
     }
     let in_sample = d.in_sample();
-    let threads = threads_for(d.rows() * d.patch() * d.o, d.n);
+    let tasks = tasks_for(d.rows() * d.patch() * d.o, d.n);
     // A piece is one sample: its padded gradient (100 KB for the second layer) and its input
     // gradient (285 KB) stay in the L2 cache.
-    zeroed_split(d.n * in_sample, in_sample, threads, 1, |first_sample, chunk| {
+    zeroed_split(d.n * in_sample, in_sample, tasks, 1, |first_sample, chunk| {
         let mut padded = Vec::with_capacity(pad.len(d));
         for (n, dx) in (first_sample..).zip(chunk.chunks_mut(in_sample)) {
             // Each element written once: zero columns, the sample's rows, zero columns.
@@ -237,9 +237,9 @@ fn scattered(g: &[f32], weight: &[f32], d: &Dims) -> Vec<f32> {
     // Row q of the GEMM reads g[q·o + k] for k in 0..o.
     let taps = Offsets::new((0..o as u32).collect());
     let zero = [0.0f32; LANES];
-    let threads = threads_for(d.rows() * d.patch() * o, d.n);
+    let tasks = tasks_for(d.rows() * d.patch() * o, d.n);
     // A piece is one sample (a first layer's output is 285 KB of it: in the L2 cache).
-    zeroed_split(d.n * in_sample, in_sample, threads, 1, |first_sample, chunk| {
+    zeroed_split(d.n * in_sample, in_sample, tasks, 1, |first_sample, chunk| {
         let origin = first_sample * in_sample;
         let (q0, count) = (first_sample * positions, chunk.len() / in_sample * positions);
         let mut tile: Tile = [[0.0; LANES]; MR];
