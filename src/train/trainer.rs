@@ -279,8 +279,8 @@ fn training_info(data: &Dataset, config: &TrainConfig) -> TrainingInfo {
         seed: config.seed,
         batch_size: config.batch,
         learning_rate: config.lr,
-        // The weight gradient sums per-thread partial sums, so the thread count is part of what
-        // makes a seeded run repeat.
+        // The thread count explains the run's speed; it does not change the weights (the weight
+        // gradient's partial sums are fixed by the batch, not by the threads).
         settings: [
             ("augment".to_owned(), format!("{:?}", config.augment)),
             ("threads".to_owned(), crate::threads::cores().to_string()),

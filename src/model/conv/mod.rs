@@ -21,7 +21,9 @@
 //! computes the input gradient with a direct `conv_transpose2d` loop and the weight gradient
 //! with a convolution whose "kernel" is the whole gradient image. The work is split across the
 //! cores over output positions (one frame uses them all), each thread running single-threaded
-//! kernels, so the op never oversubscribes. The first layer's input (the camera image) needs
+//! kernels, so the op never oversubscribes; on rayon's pool (training, evaluation) a large pass
+//! is cut into several runs per thread, so that a core the host serves less does not hold the
+//! other waiting. The first layer's input (the camera image) needs
 //! no gradient, and [`Conv2dOp::input_grad`] skips it.
 //!
 //! For training, [`conv2d_stack`] runs a whole backbone as one op with the same passes
