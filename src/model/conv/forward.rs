@@ -31,10 +31,10 @@ const TASKS_PER_THREAD: usize = 8;
 
 /// The runs a pass of `macs` multiply-adds over `units` independent pieces is cut into, each
 /// done by whichever thread is free: one per thread of [`threads_for`], or [`TASKS_PER_THREAD`]
-/// per thread on a pool thread, but never one smaller than `MACS_PER_THREAD` (so a one-frame
-/// pass keeps its split). Outside the pool the calling thread only runs its own run and then
-/// waits on a lock (see `threads::on_pool`): there, more runs than threads would put one more
-/// thread than there are cores to work.
+/// per thread on a pool thread, but never one smaller than `MACS_PER_THREAD` (so small passes,
+/// such as one frame's first and last layers, keep their split). Outside the pool the calling
+/// thread only runs its own run and then waits on a lock (see `threads::on_pool`): there, more
+/// runs than threads would put one more thread than there are cores to work.
 pub(super) fn tasks_for(macs: usize, units: usize) -> usize {
     let threads = threads_for(macs, units);
     if threads < 2 || rayon::current_thread_index().is_none() {
@@ -50,7 +50,8 @@ const PIECE_BYTES: usize = 32 << 10;
 
 /// A vector of `len` values made by `work(first_unit, piece)` in `tasks` runs of whole units
 /// of `unit_len` elements, spread over rayon's threads (the last run on the calling thread).
-/// Each run is zeroed piece by piece, `units_per_piece` units at a time, right before `work` fills the piece.
+/// Each run is zeroed piece by piece, `units_per_piece` units at a time, right before `work`
+/// fills the piece.
 ///
 /// Zeroing on the calling thread before the work (as `vec![0.0; len]` does once freed memory
 /// is reused, see `model::memory`) was about 12 ms of one core per training step. Zeroing a
