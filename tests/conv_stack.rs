@@ -25,6 +25,29 @@ fn assert_same(what: &str, got: &Tensor, want: &Tensor) {
     assert_eq!(differ, 0, "{what}: {differ} of {} values differ", want.len());
 }
 
+/// PilotNet's backbone as (in channels, out channels, kernel, stride), at 160 x 80.
+const BACKBONE: [(usize, usize, usize, usize); 5] =
+    [(3, 24, 5, 2), (24, 36, 5, 2), (36, 48, 5, 2), (48, 64, 3, 1), (64, 64, 3, 1)];
+
+/// Random weights and biases for `layers` (as [`BACKBONE`]), each with its stride, layer `i`
+/// seeded from `seed + i`.
+fn layer_params(layers: &[(usize, usize, usize, usize)], seed: u64) -> Vec<(Var, Var, usize)> {
+    layers
+        .iter()
+        .zip(seed..)
+        .map(|(&(c, o, k, s), seed)| {
+            let weight = Var::from_tensor(&random(&[o, c, k, k], 10 * seed)).unwrap();
+            let bias = Var::from_tensor(&random(&[o], 10 * seed + 1)).unwrap();
+            (weight, bias, s)
+        })
+        .collect()
+}
+
+/// The layers as `conv2d_stack` takes them.
+fn tensors(params: &[(Var, Var, usize)]) -> Vec<(&Tensor, &Tensor, usize)> {
+    params.iter().map(|(w, b, s)| (w.as_tensor(), b.as_tensor(), *s)).collect()
+}
+
 /// Layers as (in channels, out channels, kernel, stride).
 fn check(n: usize, (h, w): (usize, usize), layers: &[(usize, usize, usize, usize)], seed: u64) {
     for (layout, input_grad, elu) in [
@@ -39,17 +62,8 @@ fn check(n: usize, (h, w): (usize, usize), layers: &[(usize, usize, usize, usize
         };
         let what = format!("n{n} {h}x{w} {layers:?} {layout:?} elu {elu}");
         let x = Var::from_tensor(&random(&shape, seed)).unwrap();
-        let params: Vec<(Var, Var, usize)> = layers
-            .iter()
-            .zip(seed + 1..)
-            .map(|(&(c, o, k, s), seed)| {
-                let weight = Var::from_tensor(&random(&[o, c, k, k], 10 * seed)).unwrap();
-                let bias = Var::from_tensor(&random(&[o], 10 * seed + 1)).unwrap();
-                (weight, bias, s)
-            })
-            .collect();
-        let refs: Vec<(&Tensor, &Tensor, usize)> =
-            params.iter().map(|(w, b, s)| (w.as_tensor(), b.as_tensor(), *s)).collect();
+        let params = layer_params(layers, seed + 1);
+        let refs = tensors(&params);
         let stacked = conv2d_stack(&x, &refs, layout, input_grad, elu).unwrap();
         let mut one_by_one = x.as_tensor().clone();
         for (i, (weight, bias, stride)) in refs.iter().enumerate() {
@@ -83,9 +97,7 @@ fn check(n: usize, (h, w): (usize, usize), layers: &[(usize, usize, usize, usize
 
 #[test]
 fn the_pilotnet_backbone_as_one_op_matches_its_layers_one_by_one() {
-    // The backbone at 160 x 80, batch 2.
-    let layers = [(3, 24, 5, 2), (24, 36, 5, 2), (36, 48, 5, 2), (48, 64, 3, 1), (64, 64, 3, 1)];
-    check(2, (80, 160), &layers, 1);
+    check(2, (80, 160), &BACKBONE, 1);
 }
 
 #[test]
@@ -125,48 +137,34 @@ fn a_stack_checks_its_parameters_and_shapes() {
     assert!(grads.get(&x_var).is_none(), "no input gradient asked for, none computed");
 }
 
-/// The backbone's output and every gradient at batch `n`, flattened, on the threads the caller
+/// The backbone's output and every gradient at batch `n`, named, on the threads the caller
 /// offers.
-fn backbone_pass(n: usize) -> Vec<Vec<f32>> {
-    let layers = [(3, 24, 5, 2), (24, 36, 5, 2), (36, 48, 5, 2), (48, 64, 3, 1), (64, 64, 3, 1)];
+fn backbone_pass(n: usize) -> Vec<(String, Tensor)> {
     let x = Var::from_tensor(&random(&[n, 80, 160, 3], 5)).unwrap();
-    let params: Vec<(Var, Var, usize)> = layers
-        .iter()
-        .zip(1u64..)
-        .map(|(&(c, o, k, s), seed)| {
-            let weight = Var::from_tensor(&random(&[o, c, k, k], 10 * seed)).unwrap();
-            (weight, Var::from_tensor(&random(&[o], 10 * seed + 1)).unwrap(), s)
-        })
-        .collect();
-    let refs: Vec<(&Tensor, &Tensor, usize)> =
-        params.iter().map(|(w, b, s)| (w.as_tensor(), b.as_tensor(), *s)).collect();
-    let y = conv2d_stack(&x, &refs, InputLayout::Nhwc, true, true).unwrap();
+    let params = layer_params(&BACKBONE, 1);
+    let y = conv2d_stack(&x, &tensors(&params), InputLayout::Nhwc, true, true).unwrap();
     let r = random(y.dims(), 6);
     let grads = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
-    let mut out = vec![values(&y), values(grads.get(&x).unwrap())];
-    for (weight, bias, _) in &params {
-        out.push(values(grads.get(weight).unwrap()));
-        out.push(values(grads.get(bias).unwrap()));
+    let mut out = vec![("input gradient".to_owned(), grads.get(&x).unwrap().clone())];
+    for (i, (weight, bias, _)) in params.iter().enumerate() {
+        out.push((format!("layer {i} weight gradient"), grads.get(weight).unwrap().clone()));
+        out.push((format!("layer {i} bias gradient"), grads.get(bias).unwrap().clone()));
     }
+    out.insert(0, ("output".to_owned(), y));
     out
 }
 
 #[test]
 fn a_pass_cut_into_many_tasks_on_the_pool_gives_the_bits_of_one_thread() {
     // On a pool thread each pass is cut into several runs per thread, taken by whichever
-    // thread is free; the weight gradient's parts are fixed by the positions alone. A batch of
-    // 8 is large enough for every layer's passes to be cut.
+    // thread is free; the weight gradient's parts are fixed by the positions alone. At batch 8
+    // most passes are cut (the first layer's forward pass into 20 runs, its weight gradient
+    // into 16).
     let one = pitwall::threads::with_cores(1, || backbone_pass(8));
     let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
     let tasks = pool.install(|| pitwall::threads::with_cores(3, || backbone_pass(8)));
-    for (i, (got, want)) in tasks.iter().zip(&one).enumerate() {
-        let what = match i {
-            0 => "output".to_owned(),
-            1 => "input gradient".to_owned(),
-            _ => format!("layer {} {} gradient", (i - 2) / 2, ["weight", "bias"][i % 2]),
-        };
-        let differ = got.iter().zip(want).filter(|(a, b)| a != b).count();
-        assert_eq!(got.len(), want.len(), "{what}: length");
-        assert_eq!(differ, 0, "{what}: {differ} of {} values differ", want.len());
+    assert_eq!(tasks.len(), one.len());
+    for ((what, got), (_, want)) in tasks.iter().zip(&one) {
+        assert_same(what, got, want);
     }
 }

@@ -40,7 +40,8 @@ pub(super) fn tasks_for(macs: usize, units: usize) -> usize {
     if threads < 2 || rayon::current_thread_index().is_none() {
         return threads;
     }
-    (threads * TASKS_PER_THREAD).min(units).min(macs / MACS_PER_THREAD).max(threads)
+    // Never below `threads`: `threads_for` is at most `units` and `macs / MACS_PER_THREAD`.
+    (threads * TASKS_PER_THREAD).min(units).min(macs / MACS_PER_THREAD)
 }
 
 /// Bytes of output a thread hands to the work at a time. Where the work needs zeros

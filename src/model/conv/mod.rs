@@ -23,8 +23,8 @@
 //! cores over output positions (one frame uses them all), each thread running single-threaded
 //! kernels, so the op never oversubscribes; on rayon's pool (training, evaluation) a large pass
 //! is cut into several runs per thread, so that a core the host serves less does not hold the
-//! other waiting. The first layer's input (the camera image) needs
-//! no gradient, and [`Conv2dOp::input_grad`] skips it.
+//! other waiting. The first layer's input (the camera image) needs no gradient, and
+//! [`Conv2dOp::input_grad`] skips it.
 //!
 //! For training, [`conv2d_stack`] runs a whole backbone as one op with the same passes
 //! ([`mod@stack`]): autograd's bookkeeping between the layers (a fresh zeroed gradient per
