@@ -36,7 +36,6 @@ mod forward;
 mod frozen;
 mod geometry;
 mod input_grad;
-mod kernel;
 mod stack;
 
 use backward::{EluGrad, InputGrad, WeightGrad};
@@ -45,6 +44,8 @@ pub use frozen::FrozenConv;
 use geometry::Dims;
 pub use geometry::InputLayout;
 pub use kernel::{KERNELS_VAR, simd_name};
+// The micro-kernels, a crate of their own for their build settings (crates/kernels).
+use pitwall_kernels as kernel;
 pub use stack::conv2d_stack;
 
 /// A convolution without padding or dilation, with its bias, and ELU (alpha 1) when asked.

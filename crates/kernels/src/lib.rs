@@ -19,7 +19,13 @@
 //! (36 channels: 24 + 12, not 24 + 16 with a tenth of the work on padding). Elsewhere the
 //! same loops run portably (the compiler vectorises them for the baseline target).
 //!
-//! The safe entry points check every index the kernels will touch before the unchecked loops.
+//! The safe entry points check every index the kernels will touch before the unchecked loops,
+//! and panic when one is out of bounds.
+//!
+//! pitwall's convolution (`pitwall::model::conv`) is the only caller. The kernels are a crate
+//! of their own so that a debug or test build can compile them optimised and without debug
+//! assertions (the project's `Cargo.toml` says how) while the rest of pitwall keeps its checks:
+//! the training and evaluation that the tests run spend most of their time here.
 
 use std::marker::PhantomData;
 use std::mem::MaybeUninit;
@@ -28,32 +34,34 @@ use std::sync::OnceLock;
 #[cfg(target_arch = "x86_64")]
 mod avx2;
 mod cols;
+mod elu;
 
 #[cfg(test)]
 use cols::portable_cols;
-pub(super) use cols::{ColsTile, ColsTiles, cols_each, cols_tile};
+pub use cols::{ColsTile, ColsTiles, cols_each, cols_tile};
+pub use elu::elu_in_place;
 
 #[cfg(target_arch = "x86_64")]
 use avx2::Epilogue;
 
 /// Rows per tile, at most.
-pub(super) const MR: usize = 6;
+pub const MR: usize = 6;
 
 /// Lanes per row, at most.
-pub(super) const LANES: usize = 24;
+pub const LANES: usize = 24;
 
 /// One tile of results (a `width`-lane block uses `rows_per_tile(width)` rows of `width`).
-pub(super) type Tile = [[f32; LANES]; MR];
+pub type Tile = [[f32; LANES]; MR];
 
 /// Rows a tile of `width` lanes has: 3 for 24 lanes (9 accumulators), else 6.
-pub(super) fn rows_per_tile(width: usize) -> usize {
+pub fn rows_per_tile(width: usize) -> usize {
     if width == 24 { 3 } else { MR }
 }
 
 /// Floats the kernels only write, never read, borrowed exclusively: initialised (the gathered
 /// input gradient, zeroed first) or not (the forward pass's output, every element of which the
 /// tiles write: zeroing it first was 9 % of the first layer's forward pass).
-pub(super) struct WriteOnly<'a> {
+pub struct WriteOnly<'a> {
     ptr: *mut f32,
     len: usize,
     _borrow: PhantomData<&'a mut [MaybeUninit<f32>]>,
@@ -91,21 +99,24 @@ impl WriteOnly<'_> {
 
 /// A table of offsets with its largest value, so a kernel call checks its bounds in O(1).
 #[derive(Debug, Clone)]
-pub(super) struct Offsets {
+pub struct Offsets {
     values: Vec<u32>,
     max: usize,
 }
 
 impl Offsets {
+    /// The table, with its largest value found once.
     pub fn new(values: Vec<u32>) -> Self {
         let max = values.iter().copied().max().unwrap_or(0) as usize;
         Self { values, max }
     }
 
+    /// The offsets, in order.
     pub fn as_slice(&self) -> &[u32] {
         &self.values
     }
 
+    /// The largest offset (0 for an empty table).
     pub fn max(&self) -> usize {
         self.max
     }
@@ -115,7 +126,9 @@ impl Offsets {
 /// to rule the SIMD kernels out when something looks wrong).
 pub const KERNELS_VAR: &str = "PITWALL_KERNELS";
 
-pub(super) fn simd() -> bool {
+/// Whether the AVX2 and FMA kernels run: the CPU has both and [`KERNELS_VAR`] does not say
+/// `portable`. Found once.
+fn simd() -> bool {
     static SIMD: OnceLock<bool> = OnceLock::new();
     *SIMD.get_or_init(|| {
         if std::env::var(KERNELS_VAR).is_ok_and(|v| v.trim() == "portable") {
@@ -140,7 +153,7 @@ pub fn simd_name() -> &'static str {
 
 /// See the module docs. `width` is 8, 12, 16 or 24; rows past `rows_per_tile(width)` are
 /// unused.
-pub(super) fn rows_tile(
+pub fn rows_tile(
     width: usize,
     src: &[f32],
     rows: &[usize; MR],
@@ -157,8 +170,12 @@ pub(super) fn rows_tile(
 /// the registers: the forward pass's output and the gathered input gradient, with no tile copy
 /// and no second pass for the ELU. A 24-lane tile covers 6 rows in two calls of 3; a short
 /// call repeats its last row, computed and dropped.
+///
+/// # Panics
+/// When `valid` is not 1 to [`MR`], and, as every entry point here, when a read or a write
+/// would leave its slice.
 #[expect(clippy::too_many_arguments, reason = "a GEMM tile's operands")]
-pub(super) fn rows_tile_write(
+pub fn rows_tile_write(
     width: usize,
     src: &[f32],
     rows: &[usize; MR],
@@ -184,7 +201,7 @@ pub(super) fn rows_tile_write(
 /// dst_rows[i] + width]` for the first `valid` rows, one after the other (rows may overlap),
 /// straight from the registers: the input gradient's scatter-add.
 #[expect(clippy::too_many_arguments, reason = "a GEMM tile's operands")]
-pub(super) fn rows_tile_add(
+pub fn rows_tile_add(
     width: usize,
     src: &[f32],
     rows: &[usize; MR],
@@ -278,7 +295,7 @@ fn run_rows(
         RowsOut::Write { mut dst, rows, valid, lanes, elu } => {
             for (values, &at) in tile.iter_mut().zip(rows).take(valid) {
                 if elu {
-                    super::forward::elu_in_place(&mut values[..lanes]);
+                    elu_in_place(&mut values[..lanes]);
                 }
                 dst.write(at, &values[..lanes]);
             }

@@ -1,4 +1,4 @@
-//! The AVX2 and FMA versions of the micro-kernels (see the parent module), compiled with
+//! The AVX2 and FMA versions of the micro-kernels (see the crate docs), compiled with
 //! those features enabled and called only after they were detected at run time.
 #![expect(unsafe_code, reason = "AVX2 intrinsics on raw pointers, bounds checked by the callers")]
 
@@ -24,8 +24,8 @@ pub(super) enum Epilogue<'a> {
     Write { dst: *mut f32, rows: &'a [usize; MR], valid: usize, lanes: usize, elu: bool },
 }
 
-/// `elu(z)` on `N` vectors of 8 lanes: `forward::elu_in_place`'s steps, with fused
-/// multiply-adds (tested against libm in `kernel::tests`). Each step runs on all `N` vectors
+/// `elu(z)` on `N` vectors of 8 lanes: [`crate::elu_in_place`]'s steps, with fused
+/// multiply-adds (tested against libm in the crate's tests). Each step runs on all `N` vectors
 /// before the next, so the `N` dependency chains (about 15 operations each) overlap: one
 /// vector at a time, the forward pass's epilogue was 30 % of the first layer's kernel time.
 #[target_feature(enable = "avx2,fma")]

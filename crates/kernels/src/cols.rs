@@ -1,4 +1,4 @@
-//! The weight gradient's kernel entries: [`cols_tile`] (see the parent module), and
+//! The weight gradient's kernel entries: [`cols_tile`] (see the crate docs), and
 //! [`cols_each`], the same into running sums in place over a list of tiles checked once.
 
 #[cfg(target_arch = "x86_64")]
@@ -7,7 +7,7 @@ use super::{LANES, MR, Offsets, Tile, rows_per_tile, simd};
 
 /// See the module docs. `width` is 8, 12, 16 or 24 (rows as in [`rows_tile`]); `tile` is
 /// accumulated into.
-pub(in crate::model::conv) fn cols_tile(
+pub fn cols_tile(
     width: usize,
     src: &[f32],
     bases: &Offsets,
@@ -23,14 +23,16 @@ pub(in crate::model::conv) fn cols_tile(
 /// One tile of the weight gradient's running sums: the patch offsets its rows read and where
 /// its rows' sums lie (`width` lanes each, rows that do not overlap).
 #[derive(Debug, Clone, Copy)]
-pub(in crate::model::conv) struct ColsTile {
+pub struct ColsTile {
+    /// Where each row's patch element lies from a position's base in `src`.
     pub offs: [usize; MR],
+    /// Where each row's running sums start.
     pub rows: [usize; MR],
 }
 
 /// Tiles of one width, checked once, that [`cols_each`] runs over block after block.
 #[derive(Debug, Clone)]
-pub(in crate::model::conv) struct ColsTiles {
+pub struct ColsTiles {
     width: usize,
     tiles: Vec<ColsTile>,
     /// See [`reach`].
@@ -40,6 +42,9 @@ pub(in crate::model::conv) struct ColsTiles {
 
 impl ColsTiles {
     /// `tiles` of `width` lanes (8, 12, 16 or 24; `rows_per_tile(width)` rows each).
+    ///
+    /// # Panics
+    /// On any other width.
     pub fn new(width: usize, tiles: Vec<ColsTile>) -> Self {
         assert!(matches!(width, 8 | 12 | 16 | 24), "tile width {width}");
         let (top, end) = reach(width, &tiles);
@@ -58,7 +63,7 @@ fn reach(width: usize, tiles: &[ColsTile]) -> (usize, usize) {
 /// `sum[rows[i] .. rows[i] + width] += Σ_j src[bases[j] + offs[i]] · g[j·g_stride ..]` for
 /// every tile of `tiles` in turn over the same positions and gradient rows, with the bounds
 /// checked once for them all: a block's tiles in one call.
-pub(in crate::model::conv) fn cols_each(
+pub fn cols_each(
     src: &[f32],
     bases: &Offsets,
     tiles: &ColsTiles,

@@ -150,7 +150,7 @@ fn writing_a_tile_with_elu_matches_the_tile_and_the_scalar_elu() {
         for (&row, &at) in rows.iter().zip(&dst_rows).take(valid) {
             let mut tile = [[0.0; LANES]; MR];
             rows_tile(width, &src, &[row; MR], &taps, &panel, &init, &mut tile);
-            crate::model::conv::forward::elu_in_place(&mut tile[0][..lanes]);
+            elu_in_place(&mut tile[0][..lanes]);
             want[at..at + lanes].copy_from_slice(&tile[0][..lanes]);
         }
         assert!(want.iter().any(|v| *v < 0.0 && *v > -1.0), "some ELU values are curved");
