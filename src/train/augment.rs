@@ -69,6 +69,9 @@ impl Augment {
         }
         let (w, h) = (INPUT_WIDTH as i64, INPUT_HEIGHT as i64);
         let (dx, dy) = (dx as i64, dy as i64);
+        // The brightness of each of the 256 values, worked out once: the same numbers as per
+        // pixel, without a multiply and a libm `round` for every one of a sample's 38,400.
+        let scaled: [u8; 256] = std::array::from_fn(|v| (v as f64 * gain).round().min(255.0) as u8);
         let mut out = vec![0u8; input.0.len()];
         for y in 0..h {
             let sy = y - dy;
@@ -85,7 +88,7 @@ impl Augment {
                 let src = ((sy * w + sx) * 3) as usize;
                 let dst = ((y * w + ox) * 3) as usize;
                 for c in 0..3 {
-                    out[dst + c] = (f64::from(input.0[src + c]) * gain).round().min(255.0) as u8;
+                    out[dst + c] = scaled[usize::from(input.0[src + c])];
                 }
             }
         }
@@ -137,6 +140,22 @@ mod tests {
             let dx = x as f64 - 10.0;
             assert!(dx.abs() <= 8.0 && (y as i64 - 40).abs() <= 3);
             assert!((f64::from(s) - (0.1 + dx * 0.002)).abs() < 1e-6, "{s} for a shift of {dx}");
+        }
+    }
+
+    #[test]
+    fn brightness_scales_every_value_and_rounds_it_as_the_formula_says() {
+        let only_brightness = Augment { brightness: 0.3, ..Augment::OFF };
+        let every_value: Vec<u8> = (0..INPUT_BYTES).map(|i| (i % 256) as u8).collect();
+        for seed in 0..20 {
+            // With only brightness on, the gain is the one number drawn.
+            let gain = SplitMix64::new(seed).range(0.7, 1.3);
+            let (out, _) =
+                only_brightness.apply(&Input(every_value.clone()), 0.0, &mut SplitMix64::new(seed));
+            for (v, got) in every_value.iter().zip(&out.0) {
+                let want = (f64::from(*v) * gain).round().min(255.0) as u8;
+                assert_eq!(*got, want, "value {v} at gain {gain}");
+            }
         }
     }
 
