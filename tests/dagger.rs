@@ -15,8 +15,7 @@
 //!   same epochs, also fails with a collision in lap 1. The aggregate helps because of what the
 //!   expert labelled, not because there is twice the data.
 //!
-//! About 3.5 minutes in the debug profile: 50 s and 95 s of training, 50 s for the passing
-//! evaluation.
+//! The longest test: most of its time is the two trainings and the passing evaluation.
 
 use std::path::Path;
 use std::process::Command;

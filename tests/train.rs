@@ -230,8 +230,7 @@ fn a_short_run_on_expert_laps_fits_and_beats_the_mean_on_held_out_stretches() {
     // six epochs of stage 1 at lr 1e-3 with augmentation and dropout. The held-out stretches
     // are ranked by how hard they steer, so they hold a turn: predicting the mean scores about
     // 0.017 there, and the network about 0.0164-0.0167 from epoch 3 (its training loss falls
-    // from 0.005 to under 0.0002), measured on the 2-core dev machine. The test takes about
-    // half a minute in the debug profile.
+    // from 0.005 to under 0.0002), measured on the 2-core dev machine.
     use std::ops::ControlFlow;
 
     use pitwall::recording::{ControlMode, RecordedFrame, Recorder};
