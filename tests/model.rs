@@ -69,7 +69,11 @@ fn the_fast_backbone_matches_stock_candle_in_training_and_inference() {
     drop(data);
     // Inference, as a loaded model runs (weights without gradients): layer by layer, the
     // weights packed on the first pass and reused, the same kernels on the same panels.
-    let frozen = Model::from_varmap(&varmap, ModelMeta::untrained()).unwrap().net;
+    let model = Model::from_varmap(&varmap, ModelMeta::untrained()).unwrap();
+    // A trained model's weights are cut from the varmap's autograd: with a link back to the
+    // variables, the network would run the training path here, not the packed one.
+    assert!(model.tensors().values().all(|t| !t.track_op()), "weights that take no gradient");
+    let frozen = model.net;
     let first = frozen.features(&x, None).unwrap();
     assert_close("frozen features", &first, &f_stock);
     let values = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();

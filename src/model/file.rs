@@ -248,13 +248,17 @@ pub struct Model {
 }
 
 impl Model {
-    /// Wraps trained variables (a training run's [`VarMap`]) with their metadata.
+    /// Wraps trained variables (a training run's [`VarMap`]) with their metadata, as weights
+    /// that take no gradient: the same network a file loads to.
     pub fn from_varmap(varmap: &VarMap, meta: ModelMeta) -> Result<Self, ModelError> {
         let data =
             varmap.data().lock().map_err(|_| candle_core::Error::Msg("varmap lock".into()))?;
+        // A copy of a variable remembers it as its source for autograd, and the network would
+        // then run the training path (its weights repacked every frame) and keep the varmap
+        // alive; `detach` drops that link, the copy keeps the values as they are now.
         let tensors: HashMap<String, Tensor> = data
             .iter()
-            .map(|(k, v)| Ok((k.clone(), v.as_tensor().copy()?)))
+            .map(|(k, v)| Ok((k.clone(), v.as_tensor().copy()?.detach())))
             .collect::<candle_core::Result<_>>()?;
         drop(data);
         Self::from_tensors(tensors, meta)
