@@ -1,19 +1,20 @@
 //! The forward pass: `y[q][o] = elu(b[o] + Σ_r x[row_base(q) + tap_offset(r)] · w[o][r])`,
 //! written NHWC (a row of `O` channels per output position), in tiles of 6 positions by 8, 12
-//! or 16 channels or 3 by 24 (channels in 24-lane blocks as far as they go), and the work split
-//! across the cores.
+//! or 16 channels or 3 by 24 (channels in 24-lane blocks as far as they go), the cores claiming
+//! the output a few tiles at a time ([`super::claimed`]). The gradients' passes split their work
+//! into fixed runs with the helpers here.
 
 use std::mem::MaybeUninit;
 
+use super::claimed::{CLAIM_MACS, claimed_split, claiming_threads};
 use super::geometry::{Block, Dims, mixed_blocks, pack_weights};
 use super::kernel::{LANES, MR, Offsets, rows_tile_write};
 
-/// Multiply-adds below which one more thread costs more than it saves: handing work to a
-/// helper and waiting for it costs tens of microseconds, and a core does about 20 million
-/// multiply-adds per millisecond. One frame's forward pass (`bench --conv --net-only`, 2-core
-/// Xeon, medians of three alternating runs) took 1.06 ms at 2 million (its first three layers on
-/// two threads, the last two on one) against 1.11 ms at 8 million (only the second layer on
-/// two); at 1 million, every layer on two threads was slower than one thread for all five.
+/// Multiply-adds below which one more thread costs more than it saves in a pass cut into fixed
+/// runs: handing work to a helper and waiting for it costs tens of microseconds, and a core
+/// does about 20 million multiply-adds per millisecond. Measured on one frame's forward pass
+/// when it was split so (2-core Xeon, medians of three alternating runs): 1.06 ms at 2 million
+/// against 1.11 ms at 8 million; at 1 million, every layer on two threads was slower.
 const MACS_PER_THREAD: usize = 1 << 21;
 
 /// Threads for `macs` multiply-adds over `units` independent pieces of work.
@@ -161,9 +162,10 @@ pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Di
 pub(super) fn forward_packed(x: &[f32], panels: &[Panel], elu: bool, d: &Dims) -> Vec<f32> {
     let o = d.o;
     let taps = Offsets::new(d.tap_offsets());
-    let tasks = tasks_for(d.rows() * d.patch() * o, d.rows().div_ceil(MR));
-    // Whole tiles per piece, so that only the last piece has a short tile.
-    let piece = (units_per_piece(o) / MR).max(1) * MR;
+    let row_macs = d.patch() * o;
+    let threads = claiming_threads(d.rows() * row_macs, d.rows().div_ceil(MR));
+    // Whole tiles per claim, so that only the last claim has a short tile.
+    let rows_per_claim = (CLAIM_MACS / row_macs.max(1) / MR).max(1) * MR;
     let fill = |first: usize, chunk: &mut [MaybeUninit<f32>]| {
         let count = chunk.len() / o;
         let mut bases = d.row_bases(first);
@@ -194,7 +196,7 @@ pub(super) fn forward_packed(x: &[f32], panels: &[Panel], elu: bool, d: &Dims) -
     // cover the channels `0..o`, each writing its `b.valid` lanes of every valid row.
     #[expect(unsafe_code, reason = "the forward pass writes its whole output")]
     unsafe {
-        filled_split(d.rows() * o, o, tasks, piece, fill)
+        claimed_split(d.rows() * o, o, threads, rows_per_claim, fill)
     }
 }
 

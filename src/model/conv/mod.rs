@@ -21,9 +21,10 @@
 //! computes the input gradient with a direct `conv_transpose2d` loop and the weight gradient
 //! with a convolution whose "kernel" is the whole gradient image. The work is split across the
 //! cores over output positions (one frame uses them all), each thread running single-threaded
-//! kernels, so the op never oversubscribes; on rayon's pool (training, evaluation) a large pass
-//! is cut into several runs per thread, so that a core the host serves less does not hold the
-//! other waiting. The first layer's input (the camera image) needs no gradient, and
+//! kernels, so the op never oversubscribes. So that a core the host serves less, or a helper
+//! that wakes late, does not hold the other waiting, the forward pass's threads claim its
+//! output a few tiles at a time ([`mod@claimed`]), and on rayon's pool (training, evaluation) a
+//! gradient's pass is cut into several runs per thread. The first layer's input (the camera image) needs no gradient, and
 //! [`Conv2dOp::input_grad`] skips it.
 //!
 //! For training, [`conv2d_stack`] runs a whole backbone as one op with the same passes
@@ -32,6 +33,7 @@
 //! one op trains 3-6 % more samples per second.
 
 mod backward;
+mod claimed;
 mod forward;
 mod frozen;
 mod geometry;
