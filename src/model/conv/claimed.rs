@@ -20,8 +20,7 @@ pub(super) const CLAIM_MACS: usize = 1 << 18;
 /// Multiply-adds below which one more claiming thread costs more than it saves. With claims,
 /// a helper that comes late only does less, so the bar is lower than for a fixed split:
 /// splitting one frame's last two layers (2.1 and 1.4 million multiply-adds) took them from
-/// 0.22 and 0.16 ms to 0.12 and 0.09 ms (medians, 2 cores), and a quarter of that bar no
-/// better than half.
+/// 0.22 and 0.16 ms to 0.12 and 0.09 ms (medians, 2 cores); half this bar was no better.
 const MACS_PER_THREAD: usize = 1 << 19;
 
 /// Threads for a claimed pass of `macs` multiply-adds over `units` pieces at most.
