@@ -253,18 +253,21 @@ impl Model {
     pub fn from_varmap(varmap: &VarMap, meta: ModelMeta) -> Result<Self, ModelError> {
         let data =
             varmap.data().lock().map_err(|_| candle_core::Error::Msg("varmap lock".into()))?;
-        // A copy of a variable remembers it as its source for autograd, and the network would
-        // then run the training path (its weights repacked every frame) and keep the varmap
-        // alive; `detach` drops that link, the copy keeps the values as they are now.
+        // A copy, so that training on afterwards leaves this model as it is now.
         let tensors: HashMap<String, Tensor> = data
             .iter()
-            .map(|(k, v)| Ok((k.clone(), v.as_tensor().copy()?.detach())))
+            .map(|(k, v)| Ok((k.clone(), v.as_tensor().copy()?)))
             .collect::<candle_core::Result<_>>()?;
         drop(data);
         Self::from_tensors(tensors, meta)
     }
 
+    /// Every model is made here. Its weights take no gradient, whatever they came from: a copy
+    /// of a variable remembers it as its source for autograd, and the network would then run
+    /// the training path (its weights repacked every frame) and keep the varmap alive.
     fn from_tensors(tensors: HashMap<String, Tensor>, meta: ModelMeta) -> Result<Self, ModelError> {
+        let tensors: HashMap<String, Tensor> =
+            tensors.into_iter().map(|(name, t)| (name, t.detach())).collect();
         let vb = VarBuilder::from_tensors(tensors.clone(), DType::F32, &crate::model::device());
         Ok(Self { net: PilotNet::new(&vb)?, meta, tensors })
     }

@@ -24,8 +24,8 @@
 //! kernels, so the op never oversubscribes. So that a core the host serves less, or a helper
 //! that wakes late, does not hold the other waiting, the forward pass's threads claim its
 //! output a few tiles at a time ([`mod@claimed`]), and on rayon's pool (training, evaluation) a
-//! gradient's pass is cut into several runs per thread. The first layer's input (the camera image) needs no gradient, and
-//! [`Conv2dOp::input_grad`] skips it.
+//! gradient's pass is cut into several runs per thread. The first layer's input (the camera
+//! image) needs no gradient, and [`Conv2dOp::input_grad`] skips it.
 //!
 //! For training, [`conv2d_stack`] runs a whole backbone as one op with the same passes
 //! ([`mod@stack`]): autograd's bookkeeping between the layers (a fresh zeroed gradient per
