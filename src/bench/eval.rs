@@ -31,8 +31,8 @@ pub struct EvalBench {
 }
 
 /// Records and trains a model in `dir` with `exe`, then times the evaluation and the sweeps.
-/// At [`Effort::Quick`] the lap is the shorter lake's at 40 mph, training is one epoch of 300
-/// frames, and every run is one lap.
+/// At [`Effort::Quick`] the lap is the shorter lake's at 40 mph with the center camera alone,
+/// training is one epoch of 300 frames, and every run is one lap.
 pub fn measure(exe: &Path, dir: &Path, effort: Effort) -> anyhow::Result<EvalBench> {
     let session = dir.join("lap1");
     let model = dir.join("lap1.safetensors");
@@ -41,13 +41,17 @@ pub fn measure(exe: &Path, dir: &Path, effort: Effort) -> anyhow::Result<EvalBen
         Effort::Quick => ("lake", "40", "1", 1),
     };
     run(exe, "record", |c| {
+        if effort == Effort::Quick {
+            // The side cameras are two thirds of the lap's rendering and encoding.
+            c.args(["--cameras", "center"]);
+        }
         c.args(["--expert", "--track", track, "--laps", "1", "--speed", speed])
             .args(["--no-history", "--out"])
             .arg(&session)
     })?;
     run(exe, "train", |c| {
         if effort == Effort::Quick {
-            c.args(["--frames", "300"]);
+            c.args(["--frames", "300", "--side-correction", "0"]);
         }
         c.arg(&session).args(["--epochs", epochs, "--no-history", "--out"]).arg(&model)
     })?;
