@@ -48,6 +48,12 @@ pub fn cores() -> usize {
     THREAD_CAP.with(std::cell::Cell::get).unwrap_or_else(process)
 }
 
+/// Threads for `work` (any unit of cost) over `pieces` independent pieces: as many of
+/// [`cores`] as each get at least `work_per_thread` and a piece, and always one.
+pub fn cores_for(work: usize, pieces: usize, work_per_thread: usize) -> usize {
+    cores().min(pieces).min(work / work_per_thread.max(1)).max(1)
+}
+
 thread_local! {
     static THREAD_CAP: std::cell::Cell<Option<usize>> = const { std::cell::Cell::new(None) };
 }

@@ -7,9 +7,9 @@
 //!   that fails, or a key added without its documentation, fails here.
 //! - `pitwall bench --soak`: the shortest soak (one minute) runs the real drive loop and reports
 //!   what it measured, with its controls (a fixed redraw, the machine's CPU shares; Linux, where
-//!   CI runs). Its numbers are checked only for being measured and plausible (they hold with the
-//!   quick run beside it: every frame received, over a thousand redraws); the limits (memory
-//!   growth, no drops, steady p99) are judged on a quiet machine by hand.
+//!   CI runs). Its numbers are checked only for being measured and plausible, which they are by
+//!   wide margins with the quick run beside it; the limits (memory growth, no drops, steady
+//!   p99) are judged on a quiet machine by hand.
 
 use std::collections::BTreeSet;
 use std::process::Command;

@@ -36,25 +36,25 @@ pub struct EvalBench {
 pub fn measure(exe: &Path, dir: &Path, effort: Effort) -> anyhow::Result<EvalBench> {
     let session = dir.join("lap1");
     let model = dir.join("lap1.safetensors");
-    let (track, speed, epochs, laps) = match effort {
-        Effort::Full => ("speedway", "60", "4", 2),
-        Effort::Quick => ("lake", "40", "1", 1),
+    // The quick run records the center camera alone (the side cameras are two thirds of the
+    // lap's rendering and encoding) and trains on 300 of its frames without them.
+    let (track, speed, laps, record, train): (_, _, _, &[&str], &[&str]) = match effort {
+        Effort::Full => ("speedway", "60", 2, &[], &["--epochs", "4"]),
+        Effort::Quick => (
+            "lake",
+            "40",
+            1,
+            &["--cameras", "center"],
+            &["--epochs", "1", "--frames", "300", "--side-correction", "0"],
+        ),
     };
     run(exe, "record", |c| {
-        if effort == Effort::Quick {
-            // The side cameras are two thirds of the lap's rendering and encoding.
-            c.args(["--cameras", "center"]);
-        }
-        c.args(["--expert", "--track", track, "--laps", "1", "--speed", speed])
+        c.args(record)
+            .args(["--expert", "--track", track, "--laps", "1", "--speed", speed])
             .args(["--no-history", "--out"])
             .arg(&session)
     })?;
-    run(exe, "train", |c| {
-        if effort == Effort::Quick {
-            c.args(["--frames", "300", "--side-correction", "0"]);
-        }
-        c.arg(&session).args(["--epochs", epochs, "--no-history", "--out"]).arg(&model)
-    })?;
+    run(exe, "train", |c| c.arg(&session).args(train).args(["--no-history", "--out"]).arg(&model))?;
 
     let track = Track::builtin(track)?;
     let config = EvalConfig { track, laps, set_speed_mph: Some(40.0), speed_cap_mph: 40.0 };

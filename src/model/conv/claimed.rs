@@ -25,7 +25,7 @@ const MACS_PER_THREAD: usize = 1 << 19;
 
 /// Threads for a claimed pass of `macs` multiply-adds over `units` pieces at most.
 pub(super) fn claiming_threads(macs: usize, units: usize) -> usize {
-    crate::threads::cores().min(units).min(macs / MACS_PER_THREAD).max(1)
+    crate::threads::cores_for(macs, units, MACS_PER_THREAD)
 }
 
 /// The start of an output buffer, shared with the threads that write its claims.

@@ -19,7 +19,7 @@ const MACS_PER_THREAD: usize = 1 << 21;
 
 /// Threads for `macs` multiply-adds over `units` independent pieces of work.
 fn threads_for(macs: usize, units: usize) -> usize {
-    crate::threads::cores().min(units).min(macs / MACS_PER_THREAD).max(1)
+    crate::threads::cores_for(macs, units, MACS_PER_THREAD)
 }
 
 /// Tasks per thread that a pass is cut into on a thread of rayon's pool. A shared machine
