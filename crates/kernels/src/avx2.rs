@@ -96,6 +96,7 @@ fn elu_halves<const H: usize, const R: usize>(acc: &mut [[__m128; H]; R]) {
 /// `dst[rows[i] .. rows[i] + w]` for every `i < valid` (`.. rows[i] + lanes]` with
 /// `Epilogue::Write`).
 #[target_feature(enable = "avx2,fma")]
+#[inline]
 pub(super) unsafe fn rows<const V: usize, const H: usize, const R: usize>(
     src: *const f32,
     rows: &[usize; MR],
@@ -179,6 +180,33 @@ pub(super) unsafe fn rows<const V: usize, const H: usize, const R: usize>(
                 }
             }
         }
+    }
+}
+
+/// [`rows`] over `src_rows` `R` at a time, row `i`'s first `lanes` lanes written at
+/// `dst_rows[i]` (after ELU when `elu`); a short last tile repeats its last row, computed and
+/// dropped.
+///
+/// # Safety
+/// As [`rows`] with `Epilogue::Write`, for every row of the two lists (of equal length).
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn rows_write<const V: usize, const H: usize, const R: usize>(
+    src: *const f32,
+    (src_rows, dst_rows): (&[usize], &[usize]),
+    taps: &[u32],
+    panel: *const f32,
+    init: &[f32; super::LANES],
+    (dst, lanes, elu): (*mut f32, usize, bool),
+) {
+    for (src_tile, dst_tile) in src_rows.chunks(R).zip(dst_rows.chunks(R)) {
+        let valid = src_tile.len();
+        let rows_of = |tile: &[usize]| -> [usize; MR] {
+            std::array::from_fn(|i| tile[i.min(tile.len() - 1)])
+        };
+        let (tile_rows, tile_dst) = (rows_of(src_tile), rows_of(dst_tile));
+        let out = Epilogue::Write { dst, rows: &tile_dst, valid, lanes, elu };
+        // SAFETY: the caller's contract, tile by tile (a repeated row is one of the list's).
+        unsafe { rows::<V, H, R>(src, &tile_rows, taps, panel, init, out) };
     }
 }
 

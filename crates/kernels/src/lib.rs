@@ -90,11 +90,6 @@ impl WriteOnly<'_> {
             self.ptr.add(at).copy_from_nonoverlapping(values.as_ptr(), values.len());
         }
     }
-
-    /// The same run, borrowed again for one call.
-    fn reborrow(&mut self) -> WriteOnly<'_> {
-        WriteOnly { ptr: self.ptr, len: self.len, _borrow: PhantomData }
-    }
 }
 
 /// A table of offsets with its largest value, so a kernel call checks its bounds in O(1).
@@ -165,35 +160,62 @@ pub fn rows_tile(
     run_rows(width, (src, rows, taps, panel), init, RowsOut::Tile(tile));
 }
 
-/// [`rows_tile`] for the first `valid` (1 to [`MR`]) of `rows`, with row `i` of the result
-/// (after ELU when `elu`) written to `dst[dst_rows[i] .. dst_rows[i] + lanes]`, straight from
-/// the registers: the forward pass's output and the gathered input gradient, with no tile copy
-/// and no second pass for the ELU. A 24-lane tile covers 6 rows in two calls of 3; a short
-/// call repeats its last row, computed and dropped.
+/// [`rows_tile`] for each of `src_rows`, with row `i`'s result (after ELU when `elu`) written
+/// to `dst[dst_rows[i] .. dst_rows[i] + lanes]` straight from the registers: the forward
+/// pass's output and the gathered input gradient, with no tile copy and no second pass for the
+/// ELU. The rows go through the kernel a tile at a time inside one call, with the bounds
+/// checked once for the run: the first layer's reduction is only 75 long, so checking and
+/// calling per tile was a tenth of a frame. A short last tile repeats its last row, computed
+/// and dropped.
 ///
 /// # Panics
-/// When `valid` is not 1 to [`MR`], and, as every entry point here, when a read or a write
-/// would leave its slice.
-#[expect(clippy::too_many_arguments, reason = "a GEMM tile's operands")]
-pub fn rows_tile_write(
+/// When the two row lists differ in length or `lanes` exceeds `width`, and, as every entry
+/// point here, when a read or a write would leave its slice.
+#[expect(clippy::too_many_arguments, reason = "a GEMM's operands")]
+pub fn rows_write(
     width: usize,
     src: &[f32],
-    rows: &[usize; MR],
+    src_rows: &[usize],
     taps: &Offsets,
     panel: &[f32],
     init: &[f32; LANES],
-    (mut dst, dst_rows): (WriteOnly<'_>, &[usize; MR]),
-    (valid, lanes, elu): (usize, usize, bool),
+    (mut dst, dst_rows): (WriteOnly<'_>, &[usize]),
+    (lanes, elu): (usize, bool),
 ) {
-    assert!((1..=MR).contains(&valid), "{valid} rows");
-    let mr = rows_per_tile(width);
-    for sub in (0..valid).step_by(mr) {
-        let row = |i: usize| (sub + i).min(valid - 1);
-        let sub_rows: [usize; MR] = std::array::from_fn(|i| rows[row(i)]);
-        let sub_dst: [usize; MR] = std::array::from_fn(|i| dst_rows[row(i)]);
-        let valid = (valid - sub).min(mr);
-        let out = RowsOut::Write { dst: dst.reborrow(), rows: &sub_dst, valid, lanes, elu };
-        run_rows(width, (src, &sub_rows, taps, panel), init, out);
+    assert_eq!(src_rows.len(), dst_rows.len(), "one destination per row");
+    assert!(lanes <= width, "{lanes} lanes of {width}");
+    let Some(&top) = src_rows.iter().max() else { return };
+    check_rows(width, src, top, taps, panel);
+    assert!(dst_rows.iter().all(|&r| r + lanes <= dst.len), "a row writes past dst");
+    #[cfg(target_arch = "x86_64")]
+    if simd() {
+        let (src, taps, panel, dst) = (src.as_ptr(), taps.as_slice(), panel.as_ptr(), dst.ptr);
+        let rows = (src_rows, dst_rows);
+        // SAFETY: the features were detected; the asserts above bound every read
+        // (src[src_rows[i] + taps[k]], panel[k·width + l] for l < width) and every write
+        // (dst[dst_rows[i] + l] for l < lanes, borrowed exclusively for the call).
+        #[expect(unsafe_code, reason = "calling a target_feature kernel after detection")]
+        unsafe {
+            match width {
+                8 => avx2::rows_write::<1, 0, 6>(src, rows, taps, panel, init, (dst, lanes, elu)),
+                12 => avx2::rows_write::<1, 1, 6>(src, rows, taps, panel, init, (dst, lanes, elu)),
+                16 => avx2::rows_write::<2, 0, 6>(src, rows, taps, panel, init, (dst, lanes, elu)),
+                _ => avx2::rows_write::<3, 0, 3>(src, rows, taps, panel, init, (dst, lanes, elu)),
+            }
+        }
+        return;
+    }
+    let r = rows_per_tile(width);
+    for (src_tile, dst_tile) in src_rows.chunks(r).zip(dst_rows.chunks(r)) {
+        let rows = std::array::from_fn(|i| src_tile[i.min(src_tile.len() - 1)]);
+        let mut tile = [[0.0; LANES]; MR];
+        portable_tile(width, src, &rows, taps.as_slice(), panel, init, &mut tile);
+        for (values, &at) in tile.iter_mut().zip(dst_tile) {
+            if elu {
+                elu_in_place(&mut values[..lanes]);
+            }
+            dst.write(at, &values[..lanes]);
+        }
     }
 }
 
@@ -215,11 +237,19 @@ pub fn rows_tile_add(
     run_rows(width, (src, rows, taps, panel), &[0.0; LANES], out);
 }
 
-/// Where a rows tile goes: the three entry points above.
+/// Where a rows tile goes: [`rows_tile`] and [`rows_tile_add`].
 enum RowsOut<'a> {
     Tile(&'a mut Tile),
     Add { dst: &'a mut [f32], rows: &'a [usize; MR], valid: usize },
-    Write { dst: WriteOnly<'a>, rows: &'a [usize; MR], valid: usize, lanes: usize, elu: bool },
+}
+
+/// The reads every rows kernel makes: `src[top + taps[k]]` for the largest row start `top`,
+/// and `panel[k·width + l]` for `l < width`.
+fn check_rows(width: usize, src: &[f32], top: usize, taps: &Offsets, panel: &[f32]) {
+    let k = taps.as_slice().len();
+    assert!(matches!(width, 8 | 12 | 16 | 24), "tile width {width}");
+    assert!(k == 0 || top + taps.max() < src.len(), "a row reads past its input");
+    assert!(panel.len() >= k * width, "the weight panel is short");
 }
 
 /// The rows kernel's one safe entry: checks every read and every write, then runs the AVX2
@@ -230,23 +260,14 @@ fn run_rows(
     init: &[f32; LANES],
     out: RowsOut<'_>,
 ) {
-    let top = rows[..rows_per_tile(width)].iter().copied().max().unwrap_or(0);
-    let k = taps.as_slice().len();
     assert!(matches!(width, 8 | 12 | 16 | 24), "tile width {width}");
-    assert!(k == 0 || top + taps.max() < src.len(), "a row reads past its input");
-    assert!(panel.len() >= k * width, "the weight panel is short");
+    let top = rows[..rows_per_tile(width)].iter().copied().max().unwrap_or(0);
+    check_rows(width, src, top, taps, panel);
     match &out {
         RowsOut::Tile(_) => {}
         RowsOut::Add { dst, rows, valid } => {
             assert!(*valid <= rows_per_tile(width), "{valid} rows in a tile of {width} lanes");
             assert!(rows[..*valid].iter().all(|&r| r + width <= dst.len()), "a row adds past dst");
-        }
-        RowsOut::Write { dst, rows, valid, lanes, .. } => {
-            assert!(
-                *valid <= rows_per_tile(width) && *lanes <= width,
-                "{valid} rows, {lanes} lanes"
-            );
-            assert!(rows[..*valid].iter().all(|&r| r + lanes <= dst.len), "a row writes past dst");
         }
     }
     #[cfg(target_arch = "x86_64")]
@@ -255,9 +276,6 @@ fn run_rows(
             RowsOut::Tile(tile) => Epilogue::Store(tile),
             RowsOut::Add { dst, rows, valid } => {
                 Epilogue::Add { dst: dst.as_mut_ptr(), rows, valid }
-            }
-            RowsOut::Write { dst, rows, valid, lanes, elu } => {
-                Epilogue::Write { dst: dst.ptr, rows, valid, lanes, elu }
             }
         };
         let (src, taps, panel) = (src.as_ptr(), taps.as_slice(), panel.as_ptr());
@@ -276,13 +294,7 @@ fn run_rows(
         return;
     }
     let mut tile = [[0.0; LANES]; MR];
-    let t = taps.as_slice();
-    match width {
-        8 => portable_rows::<8, 6>(src, rows, t, panel, init, &mut tile),
-        12 => portable_rows::<12, 6>(src, rows, t, panel, init, &mut tile),
-        16 => portable_rows::<16, 6>(src, rows, t, panel, init, &mut tile),
-        _ => portable_rows::<24, 3>(src, rows, t, panel, init, &mut tile),
-    }
+    portable_tile(width, src, rows, taps.as_slice(), panel, init, &mut tile);
     match out {
         RowsOut::Tile(out) => *out = tile,
         RowsOut::Add { dst, rows, valid } => {
@@ -292,14 +304,24 @@ fn run_rows(
                 }
             }
         }
-        RowsOut::Write { mut dst, rows, valid, lanes, elu } => {
-            for (values, &at) in tile.iter_mut().zip(rows).take(valid) {
-                if elu {
-                    elu_in_place(&mut values[..lanes]);
-                }
-                dst.write(at, &values[..lanes]);
-            }
-        }
+    }
+}
+
+/// The portable loops for a tile of `width` lanes.
+fn portable_tile(
+    width: usize,
+    src: &[f32],
+    rows: &[usize; MR],
+    taps: &[u32],
+    panel: &[f32],
+    init: &[f32; LANES],
+    tile: &mut Tile,
+) {
+    match width {
+        8 => portable_rows::<8, 6>(src, rows, taps, panel, init, tile),
+        12 => portable_rows::<12, 6>(src, rows, taps, panel, init, tile),
+        16 => portable_rows::<16, 6>(src, rows, taps, panel, init, tile),
+        _ => portable_rows::<24, 3>(src, rows, taps, panel, init, tile),
     }
 }
 

@@ -124,30 +124,24 @@ fn adding_a_tile_into_overlapping_rows_matches_adding_it_row_by_row() {
     }
 }
 
-/// The write epilogue (ELU in registers, partial lane counts) against the tile, the scalar
-/// ELU and a copy.
+/// The write epilogue (ELU in registers, partial lane counts) over runs of several tiles with
+/// a short last one, against one row per tile, the scalar ELU and a copy.
 #[test]
-fn writing_a_tile_with_elu_matches_the_tile_and_the_scalar_elu() {
-    let (src, taps, panel, rows) = rows_operands(9, 3.0, 4.0);
+fn writing_a_run_of_rows_with_elu_matches_the_tile_and_the_scalar_elu() {
+    let src: Vec<f32> = (0..400).map(|i| ((i * 29 % 83) as f32 - 41.0) / 41.0).collect();
+    let taps = Offsets::new((0..9).map(|t| t * 7).collect());
+    let panel: Vec<f32> = (0..9 * 24).map(|i| ((i * 13 % 31) as f32 - 15.0) / 15.0).collect();
     let init: [f32; LANES] = std::array::from_fn(|l| l as f32 * 0.3 - 3.0);
     let cases = [(8, 4), (12, 12), (12, 10), (16, 16), (16, 12), (24, 24), (24, 20)];
-    for ((width, lanes), valid) in cases.into_iter().flat_map(|c| [(c, MR), (c, MR - 1)]) {
-        let dst_rows = std::array::from_fn(|i| i * 30);
-        let mut got = vec![7.0f32; 200];
-        let args = (valid, lanes, true);
-        rows_tile_write(
-            width,
-            &src,
-            &rows,
-            &taps,
-            &panel,
-            &init,
-            ((&mut got[..]).into(), &dst_rows),
-            args,
-        );
-        // Row by row, each alone in a tile: independent of how the call tiles its rows.
-        let mut want = vec![7.0f32; 200];
-        for (&row, &at) in rows.iter().zip(&dst_rows).take(valid) {
+    for ((width, lanes), count) in cases.into_iter().flat_map(|c| [(c, 1), (c, 6), (c, 14)]) {
+        // Rows out of order and destinations that are not a stride apart.
+        let src_rows: Vec<usize> = (0..count).map(|i| (i * 37) % 300).collect();
+        let dst_rows: Vec<usize> = (0..count).map(|i| (count - 1 - i) * 30 + i % 3).collect();
+        let mut got = vec![7.0f32; 30 * count + 30];
+        let dst = ((&mut got[..]).into(), &dst_rows[..]);
+        rows_write(width, &src, &src_rows, &taps, &panel, &init, dst, (lanes, true));
+        let mut want = vec![7.0f32; 30 * count + 30];
+        for (&row, &at) in src_rows.iter().zip(&dst_rows) {
             let mut tile = [[0.0; LANES]; MR];
             rows_tile(width, &src, &[row; MR], &taps, &panel, &init, &mut tile);
             elu_in_place(&mut tile[0][..lanes]);
@@ -155,10 +149,20 @@ fn writing_a_tile_with_elu_matches_the_tile_and_the_scalar_elu() {
         }
         assert!(want.iter().any(|v| *v < 0.0 && *v > -1.0), "some ELU values are curved");
         for (g, w) in got.iter().zip(&want) {
-            let case = format!("{width}/{lanes}, {valid} rows");
+            let case = format!("{width}/{lanes}, {count} rows");
             assert!((g - w).abs() <= 1e-6 * w.abs().max(1.0), "{case}: {g} against {w}");
         }
     }
+}
+
+#[test]
+#[should_panic(expected = "writes past dst")]
+fn a_run_writing_past_its_destination_is_refused() {
+    let src = [0.0f32; 10];
+    let taps = Offsets::new(vec![0, 1]);
+    let mut dst = [0.0f32; 20];
+    let rows = ((&mut dst[..]).into(), &[0, 8, 13][..]);
+    rows_write(8, &src, &[0, 1, 2], &taps, &[0.0; 16], &[0.0; LANES], rows, (8, false));
 }
 
 fn assert_close(a: &Tile, b: &Tile, width: usize) {

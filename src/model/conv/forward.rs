@@ -8,7 +8,7 @@ use std::mem::MaybeUninit;
 
 use super::claimed::{CLAIM_MACS, claimed_split, claiming_threads};
 use super::geometry::{Block, Dims, mixed_blocks, pack_weights};
-use super::kernel::{LANES, MR, Offsets, rows_tile_write};
+use super::kernel::{LANES, MR, Offsets, rows_write};
 
 /// Multiply-adds below which one more thread costs more than it saves in a pass cut into fixed
 /// runs: handing work to a helper and waiting for it costs tens of microseconds, and a core
@@ -168,32 +168,25 @@ pub(super) fn forward_packed(x: &[f32], panels: &[Panel], elu: bool, d: &Dims) -
     let rows_per_claim = (CLAIM_MACS / row_macs.max(1) / MR).max(1) * MR;
     let fill = |first: usize, chunk: &mut [MaybeUninit<f32>]| {
         let count = chunk.len() / o;
-        let mut bases = d.row_bases(first);
-        for start in (0..count).step_by(MR) {
-            let valid = (count - start).min(MR);
-            let mut rows = [0; MR];
-            for row in rows.iter_mut().take(valid) {
-                *row = bases.next().unwrap_or(0);
-            }
-            let out: [usize; MR] = std::array::from_fn(|i| (start + i) * o);
-            for panel in panels {
-                let b = panel.block;
-                rows_tile_write(
-                    b.width,
-                    x,
-                    &rows,
-                    &taps,
-                    &panel.weights,
-                    &panel.bias,
-                    ((&mut *chunk).into(), &out.map(|at| at + b.start)),
-                    (valid, b.valid, elu),
-                );
-            }
+        let src_rows: Vec<usize> = d.row_bases(first).take(count).collect();
+        let dst_rows: Vec<usize> = (0..count).map(|i| i * o).collect();
+        for panel in panels {
+            let b = panel.block;
+            rows_write(
+                b.width,
+                x,
+                &src_rows,
+                &taps,
+                &panel.weights,
+                &panel.bias,
+                ((&mut chunk[b.start..]).into(), &dst_rows),
+                (b.valid, elu),
+            );
         }
     };
-    // SAFETY: `fill` writes every element of its piece: the tiles step over all of the
-    // piece's `count` rows (`valid` rows each, the last tile short), and the panels' blocks
-    // cover the channels `0..o`, each writing its `b.valid` lanes of every valid row.
+    // SAFETY: `fill` writes every element of its piece: each panel writes all of the piece's
+    // `count` rows, and the panels' blocks cover the channels `0..o`, each writing its
+    // `b.valid` lanes of every row.
     #[expect(unsafe_code, reason = "the forward pass writes its whole output")]
     unsafe {
         claimed_split(d.rows() * o, o, threads, rows_per_claim, fill)

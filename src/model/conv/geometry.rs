@@ -105,7 +105,9 @@ impl Dims {
         }
     }
 
-    /// `x[row_base(q) + tap_offset(r)]` is the patch element `(q, r)`.
+    /// `x[row_base(q) + tap_offset(r)]` is the patch element `(q, r)`: the formula that
+    /// [`Self::tap_offsets`] walks.
+    #[cfg(test)]
     pub fn tap_offset(&self, r: usize) -> usize {
         let (c, ky, kx) = self.tap(r);
         match self.layout {
@@ -120,10 +122,29 @@ impl Dims {
         (c * self.k + ky) * self.k + kx
     }
 
-    /// All tap offsets, in `r` order.
+    /// All tap offsets, in `r` order: [`Self::tap_offset`] of each, walked in nested loops
+    /// instead of dividing per index (a loaded model's every frame builds these tables).
     pub fn tap_offsets(&self) -> Vec<u32> {
+        let (c, k, h, w) = (self.c, self.k, self.h, self.w);
+        let mut offsets = Vec::with_capacity(self.patch());
         // `of` checked that every offset fits in 32 bits.
-        (0..self.patch()).map(|r| self.tap_offset(r) as u32).collect()
+        match self.layout {
+            InputLayout::Nchw => {
+                for ch in 0..c {
+                    for ky in 0..k {
+                        offsets.extend((0..k).map(|kx| (ch * h * w + ky * w + kx) as u32));
+                    }
+                }
+            }
+            InputLayout::Nhwc => {
+                for ky in 0..k {
+                    for kx in 0..k {
+                        offsets.extend((0..c).map(|ch| ((ky * w + kx) * c + ch) as u32));
+                    }
+                }
+            }
+        }
+        offsets
     }
 }
 
@@ -257,6 +278,10 @@ mod tests {
             let (n, c, y, x) = (i / 297, i / 99 % 3, i / 11 % 9, i % 11);
             ((n * 9 + y) * 11 + x) * 3 + c
         };
+        for d in [nchw, nhwc] {
+            let each: Vec<u32> = (0..d.patch()).map(|r| d.tap_offset(r) as u32).collect();
+            assert_eq!(d.tap_offsets(), each, "{:?}", d.layout);
+        }
         let bases: Vec<usize> = nchw.row_bases(5).take(nchw.rows() - 5).collect();
         assert_eq!(bases, (5..nchw.rows()).map(|q| nchw.row_base(q)).collect::<Vec<_>>());
         for q in 0..nchw.rows() {

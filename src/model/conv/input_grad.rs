@@ -20,7 +20,7 @@
 use super::forward::{tasks_for, zeroed_split};
 use super::geometry::{Block, Dims, InputLayout, contiguous_blocks, mixed_blocks, pack_transposed};
 use super::kernel::{
-    LANES, MR, Offsets, Tile, rows_per_tile, rows_tile, rows_tile_add, rows_tile_write,
+    LANES, MR, Offsets, Tile, rows_per_tile, rows_tile, rows_tile_add, rows_write,
 };
 
 /// `dx` in the input's layout, from the output gradient `g` (N, OH, OW, O) and the weights.
@@ -144,8 +144,7 @@ fn gather_class(
             continue;
         };
         // Pixel p of the run is (a, b) = (first + p / row_len, p % row_len): its row base in
-        // the padded gradient, and where its channels go in dx; walked once per tile, without
-        // divisions.
+        // the padded gradient, and where its channels go in dx; walked once, without divisions.
         let (mut a, mut b) = (first, 0);
         let mut next_pixel = || {
             let at = (
@@ -159,24 +158,19 @@ fn gather_class(
             at
         };
         let count = (a1 - first) * row_len;
-        for p0 in (0..count).step_by(MR) {
-            let valid = (count - p0).min(MR);
-            let (mut src_rows, mut dst_rows) = ([0; MR], [0; MR]);
-            for i in 0..valid {
-                (src_rows[i], dst_rows[i]) = next_pixel();
-            }
-            for (block, panel) in blocks.iter().zip(&class.panels) {
-                rows_tile_write(
-                    block.width,
-                    padded,
-                    &src_rows,
-                    taps,
-                    &panel[lo * tx_len * o * block.width..],
-                    &zero,
-                    ((&mut *dx).into(), &dst_rows.map(|at| at + block.start)),
-                    (valid, block.valid, false),
-                );
-            }
+        let (src_rows, dst_rows): (Vec<usize>, Vec<usize>) =
+            (0..count).map(|_| next_pixel()).unzip();
+        for (block, panel) in blocks.iter().zip(&class.panels) {
+            rows_write(
+                block.width,
+                padded,
+                &src_rows,
+                taps,
+                &panel[lo * tx_len * o * block.width..],
+                &zero,
+                ((&mut dx[block.start..]).into(), &dst_rows),
+                (block.valid, false),
+            );
         }
     }
 }
