@@ -6,6 +6,7 @@
 
 pub mod conv;
 pub mod file;
+pub mod head;
 pub mod memory;
 pub mod pilot;
 pub mod pilotnet;

@@ -19,11 +19,13 @@
 //! seeded training runs repeat exactly.
 
 use candle_core::{DType, Module, Tensor};
-use candle_nn::{Conv2d, Conv2dConfig, Linear, VarBuilder, VarMap};
+use candle_nn::{Conv2d, Conv2dConfig, VarBuilder, VarMap};
 
 use std::sync::{Arc, OnceLock};
 
 use super::conv::{FrozenConv, InputLayout, conv2d_stack};
+use super::head::DENSE;
+pub use super::head::Head;
 use crate::sim::rng::SplitMix64;
 
 /// Input height.
@@ -78,37 +80,6 @@ pub fn variables() -> Vec<(String, Vec<usize>)> {
 /// (in channels, out channels, kernel) of conv1..conv5; the first three have stride 2.
 const CONVS: [(usize, usize, usize); 5] =
     [(3, 24, 5), (24, 36, 5), (36, 48, 5), (48, 64, 3), (64, 64, 3)];
-/// (in, out) of fc1..fc4.
-const DENSE: [(usize, usize); 4] = [(FEATURES, 100), (100, 50), (50, 10), (10, 1)];
-
-/// One fully connected head.
-#[derive(Debug, Clone)]
-pub struct Head {
-    layers: Vec<Linear>,
-}
-
-impl Head {
-    fn new(vb: &VarBuilder) -> candle_core::Result<Self> {
-        let layers = DENSE
-            .iter()
-            .enumerate()
-            .map(|(i, (fin, fout))| candle_nn::linear(*fin, *fout, vb.pp(format!("fc{}", i + 1))))
-            .collect::<candle_core::Result<_>>()?;
-        Ok(Self { layers })
-    }
-
-    /// (n, 2496) features to (n,) outputs.
-    pub fn forward(&self, features: &Tensor) -> candle_core::Result<Tensor> {
-        let mut x = features.clone();
-        for (i, layer) in self.layers.iter().enumerate() {
-            x = layer.forward(&x)?;
-            if i + 1 < self.layers.len() {
-                x = x.elu(1.0)?;
-            }
-        }
-        x.squeeze(1)
-    }
-}
 
 /// Which convolution the backbone runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -184,8 +184,8 @@ pub(super) unsafe fn rows<const V: usize, const H: usize, const R: usize>(
 }
 
 /// [`rows`] over `src_rows` `R` at a time, row `i`'s first `lanes` lanes written at
-/// `dst_rows[i]` (after ELU when `elu`); a short last tile repeats its last row, computed and
-/// dropped.
+/// `dst_rows[i]` (after ELU when `elu`); the rows past the last whole tile one at a time
+/// (a dense layer's single frame is one row: a tile would compute it `R` times over).
 ///
 /// # Safety
 /// As [`rows`] with `Epilogue::Write`, for every row of the two lists (of equal length).
@@ -198,15 +198,18 @@ pub(super) unsafe fn rows_write<const V: usize, const H: usize, const R: usize>(
     init: &[f32; super::LANES],
     (dst, lanes, elu): (*mut f32, usize, bool),
 ) {
-    for (src_tile, dst_tile) in src_rows.chunks(R).zip(dst_rows.chunks(R)) {
-        let valid = src_tile.len();
-        let rows_of = |tile: &[usize]| -> [usize; MR] {
-            std::array::from_fn(|i| tile[i.min(tile.len() - 1)])
-        };
-        let (tile_rows, tile_dst) = (rows_of(src_tile), rows_of(dst_tile));
-        let out = Epilogue::Write { dst, rows: &tile_dst, valid, lanes, elu };
-        // SAFETY: the caller's contract, tile by tile (a repeated row is one of the list's).
+    let whole = src_rows.len() / R * R;
+    for (src_tile, dst_tile) in src_rows[..whole].chunks(R).zip(dst_rows[..whole].chunks(R)) {
+        let tile_rows: [usize; MR] = std::array::from_fn(|i| src_tile[i % R]);
+        let tile_dst: [usize; MR] = std::array::from_fn(|i| dst_tile[i % R]);
+        let out = Epilogue::Write { dst, rows: &tile_dst, valid: R, lanes, elu };
+        // SAFETY: the caller's contract, tile by tile (rows past `R` are not read).
         unsafe { rows::<V, H, R>(src, &tile_rows, taps, panel, init, out) };
+    }
+    for (&row, &at) in src_rows[whole..].iter().zip(&dst_rows[whole..]) {
+        let out = Epilogue::Write { dst, rows: &[at; MR], valid: 1, lanes, elu };
+        // SAFETY: the caller's contract, for one of its rows.
+        unsafe { rows::<V, H, 1>(src, &[row; MR], taps, panel, init, out) };
     }
 }
 

@@ -165,8 +165,8 @@ pub fn rows_tile(
 /// pass's output and the gathered input gradient, with no tile copy and no second pass for the
 /// ELU. The rows go through the kernel a tile at a time inside one call, with the bounds
 /// checked once for the run: the first layer's reduction is only 75 long, so checking and
-/// calling per tile was a tenth of a frame. A short last tile repeats its last row, computed
-/// and dropped.
+/// calling per tile was a tenth of a frame. With AVX2, rows past the last whole tile go
+/// through one at a time; the portable loops repeat a short tile's last row and drop it.
 ///
 /// # Panics
 /// When the two row lists differ in length or `lanes` exceeds `width`, and, as every entry

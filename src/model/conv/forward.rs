@@ -155,13 +155,19 @@ pub(super) fn pack_panels(weight: &[f32], bias: &[f32], d: &Dims) -> Vec<Panel> 
 }
 
 pub(super) fn forward(x: &[f32], weight: &[f32], bias: &[f32], elu: bool, d: &Dims) -> Vec<f32> {
-    forward_packed(x, &pack_panels(weight, bias, d), elu, d)
+    let taps = Offsets::new(d.tap_offsets());
+    forward_packed(x, (&pack_panels(weight, bias, d), &taps), elu, d)
 }
 
-/// [`forward`] with the weights packed once by [`pack_panels`] (a loaded model's frozen layers).
-pub(super) fn forward_packed(x: &[f32], panels: &[Panel], elu: bool, d: &Dims) -> Vec<f32> {
+/// [`forward`] with the weights packed once by [`pack_panels`] and the tap offsets of `d`
+/// (a loaded model's frozen layers, which keep both).
+pub(super) fn forward_packed(
+    x: &[f32],
+    (panels, taps): (&[Panel], &Offsets),
+    elu: bool,
+    d: &Dims,
+) -> Vec<f32> {
     let o = d.o;
-    let taps = Offsets::new(d.tap_offsets());
     let row_macs = d.patch() * o;
     let threads = claiming_threads(d.rows() * row_macs, d.rows().div_ceil(MR));
     // Whole tiles per claim, so that only the last claim has a short tile.
@@ -176,7 +182,7 @@ pub(super) fn forward_packed(x: &[f32], panels: &[Panel], elu: bool, d: &Dims) -
                 b.width,
                 x,
                 &src_rows,
-                &taps,
+                taps,
                 &panel.weights,
                 &panel.bias,
                 ((&mut chunk[b.start..]).into(), &dst_rows),
