@@ -92,28 +92,20 @@ impl Head {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::HeadKind;
+    use crate::model::file::{Model, ModelMeta};
+    use crate::model::pilotnet::FEATURES;
 
     /// The packed layers against candle's on a loaded model's weights: the same outputs to
     /// rounding, for one frame and for a batch (whose rows go through whole tiles).
     #[test]
     fn the_packed_head_matches_candles_layers() {
-        let (varmap, net) = crate::model::PilotNet::seeded(4).unwrap();
-        let model = crate::model::file::Model::from_varmap(
-            &varmap,
-            crate::model::file::ModelMeta::untrained(),
-        )
-        .unwrap();
-        drop(net);
-        let head = model.net.head(crate::model::HeadKind::Steering);
+        let (varmap, _) = crate::model::PilotNet::seeded(4).unwrap();
+        let model = Model::from_varmap(&varmap, ModelMeta::untrained()).unwrap();
+        let head = model.net.head(HeadKind::Steering);
         assert!(!head.trains(), "a loaded model's head takes no gradient");
         for n in [1, 7] {
-            let f = Tensor::rand(
-                -2f32,
-                2f32,
-                (n, super::super::pilotnet::FEATURES),
-                &crate::model::device(),
-            )
-            .unwrap();
+            let f = Tensor::rand(-2f32, 2f32, (n, FEATURES), &crate::model::device()).unwrap();
             let packed = head.forward(&f).unwrap().to_vec1::<f32>().unwrap();
             let candle = head.forward_candle(&f).unwrap().to_vec1::<f32>().unwrap();
             assert_eq!(packed.len(), n);

@@ -260,7 +260,6 @@ fn run_rows(
     init: &[f32; LANES],
     out: RowsOut<'_>,
 ) {
-    assert!(matches!(width, 8 | 12 | 16 | 24), "tile width {width}");
     let top = rows[..rows_per_tile(width)].iter().copied().max().unwrap_or(0);
     check_rows(width, src, top, taps, panel);
     match &out {

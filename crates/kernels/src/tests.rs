@@ -54,12 +54,7 @@ fn simd_and_portable_kernels_agree() {
         let (mut fast, mut plain) = ([[0.0; LANES]; MR], [[0.0; LANES]; MR]);
         rows_tile(width, &src, &rows, &taps, &panel, &init, &mut fast);
         let t = taps.as_slice();
-        match width {
-            8 => portable_rows::<8, 6>(&src, &rows, t, &panel, &init, &mut plain),
-            12 => portable_rows::<12, 6>(&src, &rows, t, &panel, &init, &mut plain),
-            16 => portable_rows::<16, 6>(&src, &rows, t, &panel, &init, &mut plain),
-            _ => portable_rows::<24, 3>(&src, &rows, t, &panel, &init, &mut plain),
-        }
+        portable_tile(width, &src, &rows, t, &panel, &init, &mut plain);
         assert_close(&fast, &plain, width);
         // One element by the formula.
         let want = init[2]
